@@ -33,8 +33,10 @@ static child bodies and rotated geoms are handled):
 A geom is in the band when the z range of those points overlaps the band;
 the footprint is the projection of the whole geom, exact for vertical prisms (the
 paper's obstacles are uniform in height) and conservative otherwise. Circles are
-circumscribed, so footprints never under-state an obstacle. Planes and height
-fields are the ground, not obstacles; geoms with ``contype = conaffinity = 0``
+circumscribed, so footprints never under-state an obstacle. A height field's
+footprint is where it rises above the band's floor (its grid cells); a plane that
+is not horizontal is drawn as its rectangle with a 5 cm slab behind it, while
+horizontal planes are floors or ceilings and have none; geoms with ``contype = conaffinity = 0``
 are visual only and are skipped too.
 
 Units: metres. Frame: world, z up.
@@ -54,6 +56,7 @@ from shapely.geometry import MultiPoint, Point, Polygon
 from shapely.ops import unary_union
 
 from .errors import MapError
+from .physics import RESERVED_PREFIX, enforce_project_physics, reserved_names_used
 
 __all__ = [
     "MAPS_DIR", "DEFAULT_VEHICLE_RADIUS_M", "ALTITUDE_BAND_HALF_HEIGHT_M",
@@ -68,7 +71,7 @@ ALTITUDE_BAND_HALF_HEIGHT_M = 0.5
 _DEFAULT_ALTITUDE_M = 5.0  # the paper's flight altitude (section 3)
 _CIRCLE_SIDES = 32
 
-_GROUND_TYPES = (int(mujoco.mjtGeom.mjGEOM_PLANE), int(mujoco.mjtGeom.mjGEOM_HFIELD))
+_PROBE_NAME = "vehicle/clearance_probe"  # in the reserved prefix: no map can use it
 
 
 @dataclass(frozen=True)
@@ -92,6 +95,8 @@ class MapSpec:
         follow: the map's ``follow`` custom text, "left" or "right": the
             boundary-following direction its designer chose (a Bug planner turns
             one way at every hit); None if absent.
+        physics_notices: one line per option of the map replaced by the
+            project's physics (:mod:`quadbug_mj.physics`).
     """
 
     name: str
@@ -105,6 +110,7 @@ class MapSpec:
     bounds: tuple[float, float, float, float] | None
     area_xy: tuple[float, float, float, float] | None = None
     follow: str | None = None
+    physics_notices: tuple[str, ...] = ()
 
     @cached_property
     def obstacles(self):
@@ -141,8 +147,12 @@ def resolve_map_path(source: str | Path) -> tuple[str, Path]:
     return path.stem, path.resolve()
 
 
-def compile_map_spec(path: Path) -> tuple[mujoco.MjSpec, mujoco.MjModel]:
-    """Parse and compile a map file, turning MuJoCo's errors into MapError."""
+def compile_map_spec(path: Path, *, probe: bool = False) -> tuple[mujoco.MjSpec, mujoco.MjModel, tuple[str, ...]]:
+    """Parse and compile a map file, turning MuJoCo's errors into MapError.
+
+    Names the vehicle reserves are refused, and options that would change what a
+    flight means are replaced by the project's (:mod:`quadbug_mj.physics`):
+    returns (spec, model, the notices of those replacements)."""
     try:
         spec = mujoco.MjSpec.from_file(str(path))
     except ValueError as e:
@@ -151,12 +161,23 @@ def compile_map_spec(path: Path) -> tuple[mujoco.MjSpec, mujoco.MjModel]:
             f"-- fix the XML (a <mujoco> root with a <worldbody> of static geoms)") from e
     from .meshes import validate_map_meshes  # here: meshes imports nothing of maps
     validate_map_meshes(spec, path)  # MeshError with the fix, before MuJoCo's terser errors
+    reserved = reserved_names_used(spec)
+    if reserved:
+        raise MapError(
+            f"map {path}: uses {', '.join(reserved)}, reserved for the vehicle: the composition names "
+            f"every vehicle element '{RESERVED_PREFIX}...' and adds the frame 'vehicle_start' and the "
+            "keyframe 'hover'; rename them in the map")
+    notices = enforce_project_physics(spec, path)
+    if probe:  # a sphere that collides with nothing, for the 3-D endpoint checks (clearance.py)
+        body = spec.worldbody.add_body(name=_PROBE_NAME, mocap=True, pos=[0.0, 0.0, -1e3])
+        body.add_geom(name=_PROBE_NAME, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.1, 0, 0],
+                      contype=0, conaffinity=0, rgba=[0, 0, 0, 0])
     try:
         model = spec.compile()
     except ValueError as e:
         raise MapError(f"map {path}: MJCF does not compile; MuJoCo says: {str(e).strip()} "
                        f"-- fix the element it names") from e
-    return spec, model
+    return spec, model, notices
 
 
 def _numeric(model: mujoco.MjModel, path: Path, name: str, size: int) -> tuple[float, ...] | None:
@@ -219,17 +240,70 @@ def _geom_points(model: mujoco.MjModel, data: mujoco.MjData, g: int) -> np.ndarr
     return pos + local @ rot.T
 
 
-def _footprints(model: mujoco.MjModel, path: Path, band: tuple[float, float]):
-    data = mujoco.MjData(model)
-    mujoco.mj_kinematics(model, data)
+def _hfield_footprint(model: mujoco.MjModel, data: mujoco.MjData, g: int, band: tuple[float, float]):
+    """Where height field ``g`` rises above the band's floor: the union of the grid
+    cells (one per sample, centred on it; max-pooled to at most 128 x 128 cells)
+    whose sample is above ``band[0]``; None when it stays below."""
+    h = int(model.geom_dataid[g])
+    nrow, ncol = int(model.hfield_nrow[h]), int(model.hfield_ncol[h])
+    adr = int(model.hfield_adr[h])
+    rx, ry, top, _ = (float(v) for v in model.hfield_size[h])
+    z = float(data.geom_xpos[g, 2]) + top * np.asarray(model.hfield_data[adr:adr + nrow * ncol], float).reshape(nrow, ncol)
+    step = max(1, math.ceil(max(nrow, ncol) / 128))
+    rows, cols = math.ceil(nrow / step), math.ceil(ncol / step)
+    pooled = np.full((rows * step, cols * step), -np.inf)
+    pooled[:nrow, :ncol] = z
+    pooled = pooled.reshape(rows, step, cols, step).max(axis=(1, 3))
+    above = np.argwhere(pooled > band[0])
+    if len(above) == 0:
+        return None
+    dx, dy = 2 * rx / max(ncol - 1, 1), 2 * ry / max(nrow - 1, 1)
+    rot = data.geom_xmat[g].reshape(3, 3)
+    pos = data.geom_xpos[g]
+    cells = []
+    for i, j in above:  # cell (i, j) of the pooled grid covers samples i*step.., j*step..
+        x0, x1 = -rx + dx * (j * step - 0.5), -rx + dx * ((j + 1) * step - 0.5)
+        y0, y1 = -ry + dy * (i * step - 0.5), -ry + dy * ((i + 1) * step - 0.5)
+        corners = np.array([[x0, y0, 0], [x1, y0, 0], [x1, y1, 0], [x0, y1, 0]]) @ rot.T + pos
+        cells.append(Polygon(corners[:, :2]))
+    return unary_union(cells)
+
+
+def _plane_points(model: mujoco.MjModel, data: mujoco.MjData, g: int) -> np.ndarray | None:
+    """Corners of a non-horizontal plane's rectangle (50 m where its size is 0) and
+    of that rectangle moved 0.05 m behind it (MuJoCo's plane is a half-space: a
+    thin slab behind the face stands for it in the figures). None for a
+    horizontal plane (a floor or a ceiling, not drawn)."""
+    rot = data.geom_xmat[g].reshape(3, 3)
+    if abs(rot[2, 2]) > 0.99:
+        return None
+    sx, sy = (float(v) if v > 0 else 50.0 for v in model.geom_size[g, :2])
+    local = np.array([[x, y, z] for x in (-sx, sx) for y in (-sy, sy) for z in (0.0, -0.05)])
+    return data.geom_xpos[g] + local @ rot.T
+
+
+def _footprints(model: mujoco.MjModel, path: Path, band: tuple[float, float], data=None):
+    if data is None:
+        data = mujoco.MjData(model)
+        mujoco.mj_kinematics(model, data)
     names, polys = [], []
     for g in range(model.ngeom):
         gtype = int(model.geom_type[g])
-        if gtype in _GROUND_TYPES:
-            continue
         if model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0:
             continue  # visual only
-        pts = _geom_points(model, data, g)
+        if gtype == int(mujoco.mjtGeom.mjGEOM_HFIELD):
+            shape = _hfield_footprint(model, data, g, band)
+            for poly in getattr(shape, "geoms", [shape] if shape is not None else []):
+                if isinstance(poly, Polygon) and poly.area > 0:
+                    names.append(model.geom(g).name or f"geom{g}")
+                    polys.append(poly)
+            continue
+        if gtype == int(mujoco.mjtGeom.mjGEOM_PLANE):
+            pts = _plane_points(model, data, g)
+            if pts is None:
+                continue
+        else:
+            pts = _geom_points(model, data, g)
         name = model.geom(g).name or f"geom{g}"
         if pts is None:
             raise MapError(f"map {path}: geom {name!r} has type "
@@ -256,15 +330,20 @@ def _footprints(model: mujoco.MjModel, path: Path, band: tuple[float, float]):
 
 
 def load_map(source: str | Path, *, vehicle_radius_m: float = DEFAULT_VEHICLE_RADIUS_M,
-             altitude_band_m: tuple[float, float] | None = None) -> MapSpec:
+             altitude_band_m: tuple[float, float] | None = None,
+             start_xyz: Sequence[float] | None = None, goal_xyz: Sequence[float] | None = None) -> MapSpec:
     """Load and validate a map.
 
     Args:
         source: a built-in name (see :func:`builtin_maps`) or an MJCF file path.
         vehicle_radius_m: the map's own start/goal must be at least this far from
             every footprint.
-        altitude_band_m: (z_min, z_max) of the flight; default the start altitude
-            (5 m without a start) +- ``ALTITUDE_BAND_HALF_HEIGHT_M``.
+        altitude_band_m: (z_min, z_max) of the flight; default from the lower to
+            the higher of the flown start and goal altitudes (5 m without them),
+            widened by ``ALTITUDE_BAND_HALF_HEIGHT_M``.
+        start_xyz, goal_xyz: the endpoints that will be flown, when they are not
+            the map's own (``--start``/``--goal``): these are the ones checked,
+            in 3-D (:mod:`quadbug_mj.clearance`: inside, under, over, beside).
 
     Raises:
         MapError: file missing, not XML/MJCF, does not compile (MuJoCo's message is
@@ -273,7 +352,7 @@ def load_map(source: str | Path, *, vehicle_radius_m: float = DEFAULT_VEHICLE_RA
             ``vehicle_radius_m`` of an obstacle.
     """
     name, path = resolve_map_path(source)
-    _, model = compile_map_spec(path)
+    map_mj, model, notices = compile_map_spec(path, probe=True)
     if model.njnt > 0:
         bodies = sorted({model.body(int(b)).name or f"body{int(b)}" for b in model.jnt_bodyid})
         raise MapError(f"map {path}: bodies {bodies} have joints; a map must be static: "
@@ -289,13 +368,22 @@ def load_map(source: str | Path, *, vehicle_radius_m: float = DEFAULT_VEHICLE_RA
         raise MapError(f"map {path}: custom text 'follow' is {follow!r}; write \"left\" or \"right\"")
     if sensor is not None and not sensor[0] > 0:
         raise MapError(f"map {path}: sensor_range = {sensor[0]} m must be > 0")
-    if altitude_band_m is None:
-        z = start[2] if start is not None else _DEFAULT_ALTITUDE_M
-        altitude_band_m = (z - ALTITUDE_BAND_HALF_HEIGHT_M, z + ALTITUDE_BAND_HALF_HEIGHT_M)
+    flown = [(label, own if given is None else given)
+             for label, own, given in (("start", start, start_xyz), ("goal", goal, goal_xyz))]
+    flown = [(label, xyz) for label, xyz in flown if xyz is not None]
+    for label, xyz in flown:
+        v = np.asarray(xyz, dtype=float).ravel()
+        if v.shape != (3,) or not np.all(np.isfinite(v)):
+            raise MapError(f"map {path}: {label} {tuple(np.ravel(xyz))} must be 3 finite numbers (x, y, z) [m]")
+    if altitude_band_m is None:  # the altitudes flown: from the start's to the goal's
+        zs = [float(xyz[2]) for _, xyz in flown] or [_DEFAULT_ALTITUDE_M]
+        altitude_band_m = (min(zs) - ALTITUDE_BAND_HALF_HEIGHT_M, max(zs) + ALTITUDE_BAND_HALF_HEIGHT_M)
     band = (float(altitude_band_m[0]), float(altitude_band_m[1]))
     if not (all(math.isfinite(b) for b in band) and band[0] <= band[1]):
         raise ValueError(f"altitude_band_m must be finite (z_min, z_max), got {altitude_band_m}")
-    names, polys = _footprints(model, path, band)
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    names, polys = _footprints(model, path, band, data)
     bounds = None
     if polys:
         b = np.array([p.bounds for p in polys])
@@ -303,9 +391,47 @@ def load_map(source: str | Path, *, vehicle_radius_m: float = DEFAULT_VEHICLE_RA
     spec = MapSpec(name=name, path=path, start_xyz=start, goal_xyz=goal,
                    sensor_range_m=None if sensor is None else sensor[0],
                    altitude_band_m=band, obstacle_names=names, footprints=polys, bounds=bounds,
-                   area_xy=area, follow=follow)
-    check_endpoints(spec, start, goal, vehicle_radius_m)
+                   area_xy=area, follow=follow, physics_notices=notices)
+    _check_flown_endpoints(model, data, path, flown, vehicle_radius_m)
     return spec
+
+
+def _check_flown_endpoints(model: mujoco.MjModel, data: mujoco.MjData, path: Path, flown, radius_m: float) -> None:
+    """3-D clearance of the flown endpoints (:mod:`quadbug_mj.clearance`) against every
+    colliding geom of the map; a mesh by its true footprint over the endpoint's
+    z +- R (its hull would fill a concave courtyard that its convex parts leave free)."""
+    from .clearance import check_clearance_3d
+    from .meshes import footprint_polygons, triangle_footprint
+
+    probe = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, _PROBE_NAME)
+    colliding = [g for g in range(model.ngeom) if g != probe
+                 and (model.geom_contype[g] or model.geom_conaffinity[g])]
+    mesh = int(mujoco.mjtGeom.mjGEOM_MESH)
+
+    mocap = int(model.body_mocapid[model.geom_bodyid[probe]])
+
+    def place(p):
+        data.mocap_pos[mocap] = p
+        mujoco.mj_kinematics(model, data)
+
+    check_clearance_3d(model, data, probe, place, [g for g in colliding if model.geom_type[g] != mesh],
+                       flown, radius_m, str(path))
+    meshes = [g for g in colliding if model.geom_type[g] == mesh]
+    for label, xyz in flown if meshes else ():
+        z = float(xyz[2])
+        band = (z - radius_m, z + radius_m)
+        place(np.asarray(xyz, float))
+        names, polys = [], []
+        for g in meshes:
+            pts = _geom_points(model, data, g)
+            m = int(model.geom_dataid[g])
+            fa, fn = int(model.mesh_faceadr[m]), int(model.mesh_facenum[m])
+            for poly in footprint_polygons(triangle_footprint(pts, model.mesh_face[fa:fa + fn], band)):
+                names.append(model.geom(g).name or f"geom{g}")
+                polys.append(poly)
+        only = MapSpec(name="", path=path, start_xyz=None, goal_xyz=None, sensor_range_m=None,
+                       altitude_band_m=band, obstacle_names=tuple(names), footprints=tuple(polys), bounds=None)
+        check_endpoints(only, xyz if label == "start" else None, xyz if label == "goal" else None, radius_m)
 
 
 def check_endpoints(map_spec: MapSpec, start: Sequence[float] | None, goal: Sequence[float] | None,

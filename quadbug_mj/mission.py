@@ -21,7 +21,8 @@ missions keep altitude and attitude, section 2-2).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+import numbers
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -79,23 +80,80 @@ class MissionSettings:
     pfc: PfcSettings = field(default_factory=PfcSettings)
 
     def __post_init__(self) -> None:
-        if self.follow not in (None, "left", "right"):
-            raise ValueError(f"follow must be 'left' or 'right', got {self.follow!r}")
-        if self.planner not in PLANNERS:
-            raise ValueError(f"unknown planner {self.planner!r}: choose one of {', '.join(PLANNERS)}")
+        for name, allowed in (("planner", tuple(PLANNERS)), ("follow", (None, "left", "right"))):
+            v = getattr(self, name)
+            if v not in allowed or (v is not None and not isinstance(v, str)):
+                raise ValueError(f"{_label(name)} = {v!r} is not one of "
+                                 f"{', '.join(repr(a) for a in allowed if a is not None)}")
         for name in ("sensor_range_m", "speed_mps", "clearance_m", "max_time_s"):
             v = getattr(self, name)
-            if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be a positive number, got {v!r}")
-        if self.max_time_s is not None and not self.pfc.sample_time_s <= self.max_time_s <= MAX_FLIGHT_TIME_S:
-            raise ValueError(f"max_time_s must lie between one control period ({self.pfc.sample_time_s} s) "
-                             f"and {MAX_FLIGHT_TIME_S:g} s, got {self.max_time_s!r}")
+            if v is not None:
+                object.__setattr__(self, name, _real(name, v))
+        object.__setattr__(self, "physics_timestep_s", _real("physics_timestep_s", self.physics_timestep_s))
         for name in ("start_xyz", "goal_xyz"):
             v = getattr(self, name)
             if v is not None:
-                a = np.asarray(v, dtype=float)
-                if a.shape != (3,) or not np.isfinite(a).all():
-                    raise ValueError(f"{name} must be three finite numbers (x, y, z) in metres, got {v!r}")
+                object.__setattr__(self, name, _point(name, v))
+        if not isinstance(self.record_prediction, (bool, np.bool_)):
+            raise ValueError(f"record_prediction must be True or False, got {self.record_prediction!r}")
+        if not isinstance(self.pfc, PfcSettings):
+            raise ValueError(f"pfc must be a PfcSettings, got {type(self.pfc).__name__}")
+        if self.sensor_range_m is not None:
+            check_sensor_range(self.sensor_range_m, _label("sensor_range_m"))
+        if self.speed_mps is not None and not MIN_SPEED_MPS <= self.speed_mps <= MAX_SPEED_MPS:
+            raise ValueError(
+                f"{_label('speed_mps')} = {self.speed_mps:g} m/s is outside the allowed "
+                f"{MIN_SPEED_MPS:g}..{MAX_SPEED_MPS:g} m/s (slower than twice the 1 cm/s arrival "
+                "speed would count cruising as settled; faster, the vehicle cannot stop within its "
+                "sensors' reach and the planner's look-ahead tables grow with the square of the speed)")
+        if self.max_time_s is not None and not self.pfc.sample_time_s <= self.max_time_s <= MAX_FLIGHT_TIME_S:
+            raise ValueError(f"max_time_s must lie between one control period ({self.pfc.sample_time_s:g} s) "
+                             f"and {MAX_FLIGHT_TIME_S:g} s (24 h), got {self.max_time_s:g} (option --seconds)")
+
+
+#: Command-line options of the settings' fields, so that both name the same thing.
+OPTION_OF = {"sensor_range_m": "--sensor-range", "speed_mps": "--speed", "max_time_s": "--seconds",
+             "start_xyz": "--start", "goal_xyz": "--goal", "planner": "--planner", "follow": "--follow"}
+#: Allowed flight speeds [m/s] (MissionSettings.speed_mps and --speed).
+MIN_SPEED_MPS, MAX_SPEED_MPS = 0.02, 5.0
+#: Allowed sensor ranges [m]: from 5 cm (the hit gap, range / 8, is then 6 mm)
+#: to 1.5 m (the planner's hit gap must stay below its 0.25 m return radius,
+#: i.e. range < 2 m; the paper uses 0.2 and 0.4).
+MIN_SENSOR_RANGE_M, MAX_SENSOR_RANGE_M = 0.05, 1.5
+
+
+def _label(name: str) -> str:
+    return f"{name} ({OPTION_OF[name]})" if name in OPTION_OF else name
+
+
+def _real(name: str, v) -> float:
+    """A real number as float: Python and numpy numbers accepted, booleans refused."""
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
+        raise ValueError(f"{_label(name)} must be a number, got {v!r} ({type(v).__name__})")
+    f = float(v)
+    if not (math.isfinite(f) and f > 0):
+        raise ValueError(f"{_label(name)} must be a positive number, got {v!r}")
+    return f
+
+
+def _point(name: str, v) -> tuple[float, float, float]:
+    items = list(v) if isinstance(v, (list, tuple, np.ndarray)) else None
+    if items is None or len(items) != 3 or any(
+            isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real) for x in items):
+        raise ValueError(f"{_label(name)} must be three finite numbers (x, y, z) in metres, got {v!r}")
+    out = tuple(float(x) for x in items)
+    if not all(math.isfinite(x) for x in out):
+        raise ValueError(f"{_label(name)} must be three finite numbers (x, y, z) in metres, got {v!r}")
+    return out
+
+
+def check_sensor_range(range_m: float, what: str) -> None:
+    """ValueError naming ``what`` unless MIN_SENSOR_RANGE_M <= range_m <= MAX_SENSOR_RANGE_M."""
+    if not MIN_SENSOR_RANGE_M <= range_m <= MAX_SENSOR_RANGE_M:
+        raise ValueError(
+            f"{what} = {range_m:g} m is outside the allowed {MIN_SENSOR_RANGE_M:g}..{MAX_SENSOR_RANGE_M:g} m "
+            "(above 1.5 m the planner's hit gap, range / 8, reaches its 0.25 m return radius; "
+            "the paper uses 0.2 and 0.4)")
 
 
 class PlannerReference:
@@ -139,10 +197,12 @@ class PlannerReference:
 def default_time_limit_s(map_spec: MapSpec, start, goal, speed_mps: float, standoff_m: float) -> float:
     """Generous time limit: four times Lumelsky & Stepanov's Bug2 bound
     (D + sum of the grown obstacles' perimeters, taking every n_i = 2) at the
-    flight speed, plus 30 s to start and settle. The planner never sees it."""
+    flight speed, plus 30 s to start and settle, at most ``MAX_FLIGHT_TIME_S``
+    (big maps and slow speeds: the default then still fits). The planner never
+    sees it."""
     d = float(np.linalg.norm(np.asarray(goal[:2]) - np.asarray(start[:2])))
     perimeter = sum(p.buffer(standoff_m).length for p in map_spec.footprints) if map_spec.footprints else 0.0
-    return 30.0 + 4.0 * (d + perimeter) / speed_mps
+    return min(30.0 + 4.0 * (d + perimeter) / speed_mps, MAX_FLIGHT_TIME_S)
 
 
 @dataclass
@@ -194,6 +254,7 @@ class Mission:
             "meshes": [{"path": str(ob.path), "pos": list(ob.pos_xyz), "scale": ob.scale,
                         "yaw_deg": ob.yaw_deg} for ob in self.meshes],
             "mujoco_version": mujoco.__version__,
+            "physics_notices": list(self.world.physics_notices),
         })
         # per-period planner records (numpy; to_dict turns them into lists)
         result.extra["planner_series"] = {
@@ -219,26 +280,55 @@ def prepare_mission(map_source: str | Path | MapSpec, settings: MissionSettings 
             inside / too near an obstacle, missing start, goal or range).
         ValueError: bad settings (timestep, planner, numbers).
     """
+    if not isinstance(settings, MissionSettings):
+        raise TypeError(f"settings must be a MissionSettings, got {settings!r}; "
+                        "pass MissionSettings(...) or leave it out for the defaults")
+    if edit_spec is not None and not callable(edit_spec):
+        raise TypeError(f"edit_spec must be a function of an MjSpec, got {edit_spec!r}")
+    if isinstance(meshes, (str, Path, MeshObstacle)):
+        raise TypeError("meshes must be a sequence of MeshObstacle, e.g. meshes=[MeshObstacle(path)]")
     for ob in meshes:  # MeshError before any other work (reading and checking only)
         if not isinstance(ob, MeshObstacle):
             raise TypeError(f"meshes must be MeshObstacle, got {type(ob).__name__}")
         validate_mesh(ob.path, scale=ob.scale)
-    map_spec = map_source if isinstance(map_source, MapSpec) else load_map(map_source)
+    if not isinstance(map_source, (str, Path, MapSpec)):
+        raise TypeError(f"map_source must be a built-in map name, a file path or a MapSpec, "
+                        f"got {map_source!r}")
+    for name in ("start_xyz", "goal_xyz"):  # before any map work: below the ground is no map's fault
+        p = getattr(settings, name)
+        if p is not None and p[2] < MIN_ALTITUDE_M:
+            raise MapError(f"the {name[:-4]} altitude z = {p[2]:g} m is below {MIN_ALTITUDE_M} m "
+                           f"({OPTION_OF[name]}): the rotor discs would touch the ground; fly higher "
+                           "(the paper flies at 5 m)")
+    # the endpoints flown (not the map's own, when overridden) decide the altitude band
+    # and are checked in 3-D (quadbug_mj.clearance)
+    if isinstance(map_source, MapSpec):
+        map_spec = map_source
+        if settings.start_xyz is not None or settings.goal_xyz is not None:
+            map_spec = load_map(map_spec.path, start_xyz=settings.start_xyz, goal_xyz=settings.goal_xyz)
+    else:
+        map_spec = load_map(map_source, start_xyz=settings.start_xyz, goal_xyz=settings.goal_xyz)
+    n_map = len(map_spec.footprints)
     if meshes:
         map_spec = add_mesh_footprints(map_spec, meshes)
     start = settings.start_xyz if settings.start_xyz is not None else map_spec.start_xyz
     goal = settings.goal_xyz if settings.goal_xyz is not None else map_spec.goal_xyz
     if start is None:
         raise MapError(f"{map_spec.path}: the map has no 'start' numeric; add "
-                       "<numeric name=\"start\" data=\"x y z\"/> to its <custom> or pass a start")
+                       "<numeric name=\"start\" data=\"x y z\"/> to its <custom> or pass a start (--start)")
     if goal is None:
         raise MapError(f"{map_spec.path}: the map has no 'goal' numeric; add "
-                       "<numeric name=\"goal\" data=\"x y z\"/> to its <custom> or pass a goal")
+                       "<numeric name=\"goal\" data=\"x y z\"/> to its <custom> or pass a goal (--goal)")
     start, goal = np.asarray(start, float), np.asarray(goal, float)
     rng = settings.sensor_range_m if settings.sensor_range_m is not None else map_spec.sensor_range_m
     if rng is None:
         raise MapError(f"{map_spec.path}: the map has no 'sensor_range' numeric; add "
-                       "<numeric name=\"sensor_range\" data=\"0.4\"/> or pass a sensor range")
+                       "<numeric name=\"sensor_range\" data=\"0.4\"/> or pass a sensor range (--sensor-range)")
+    if settings.sensor_range_m is None:
+        try:
+            check_sensor_range(float(rng), f"map {map_spec.path}: its numeric sensor_range")
+        except ValueError as exc:
+            raise MapError(f"{exc}; change the map's numeric or pass --sensor-range") from None
     if np.linalg.norm(goal[:2] - start[:2]) < 1e-6:
         raise ValueError(f"start {start.tolist()} and goal {goal.tolist()} are the same point in the plane")
     if map_spec.area_xy is not None:
@@ -252,12 +342,29 @@ def prepare_mission(map_source: str | Path | MapSpec, settings: MissionSettings 
         if p[2] < MIN_ALTITUDE_M:
             raise MapError(f"{map_spec.path}: the {name} altitude z = {p[2]:g} m is below {MIN_ALTITUDE_M} m: "
                            "the rotor discs would touch the ground; fly higher (the paper flies at 5 m)")
-    check_endpoints(map_spec, start, goal)
+    if len(map_spec.footprints) > n_map:  # the user meshes' true footprints (the map's: in 3-D, load_map)
+        check_endpoints(replace(map_spec, obstacle_names=map_spec.obstacle_names[n_map:],
+                                footprints=map_spec.footprints[n_map:]), start, goal)
     follow = settings.follow or map_spec.follow or "left"
-    planner_settings = PlannerSettings(
-        sample_time_s=settings.pfc.sample_time_s, horizon_steps=settings.pfc.prediction_horizon,
-        sensor_range_m=float(rng), speed_mps=settings.speed_mps, follow=follow,
-        clearance_m=settings.clearance_m)
+    try:
+        planner_settings = PlannerSettings(
+            sample_time_s=settings.pfc.sample_time_s, horizon_steps=settings.pfc.prediction_horizon,
+            sensor_range_m=float(rng), speed_mps=settings.speed_mps, follow=follow,
+            clearance_m=settings.clearance_m)
+    except ValueError as exc:
+        raise ValueError(f"the planner cannot use these settings (sensor range {float(rng):g} m, "
+                         f"clearance {settings.clearance_m}): {exc}") from None
+    speed = planner_settings.effective_speed_mps
+    if not MIN_SPEED_MPS <= speed <= MAX_SPEED_MPS:
+        raise ValueError(f"the flight speed {speed:g} m/s that the sensor range gives is outside the allowed "
+                         f"{MIN_SPEED_MPS:g}..{MAX_SPEED_MPS:g} m/s; pass --speed (speed_mps)")
+    line_s = float(np.linalg.norm(goal[:2] - start[:2])) / speed
+    if settings.max_time_s is None and line_s > MAX_FLIGHT_TIME_S:
+        raise ValueError(f"{_label('speed_mps')} = {speed:g} m/s: the straight line alone takes {line_s:.0f} s, "
+                         f"beyond the {MAX_FLIGHT_TIME_S:g} s cap on a flight; fly faster than "
+                         f"{line_s * speed / MAX_FLIGHT_TIME_S:.3g} m/s")
+    max_time = settings.max_time_s or default_time_limit_s(
+        map_spec, start, goal, speed, planner_settings.standoff_m)
     if meshes:  # every check passed: now the (cached) convex decomposition
         mesh_edit, user_edit = mesh_edit_spec(meshes), edit_spec
 
@@ -267,14 +374,15 @@ def prepare_mission(map_source: str | Path | MapSpec, settings: MissionSettings 
                 user_edit(spec)
     world = build_world(map_spec, start_xyz=start, sensor_range_m=float(rng),
                         physics_timestep_s=settings.physics_timestep_s,
-                        control_period_s=settings.pfc.sample_time_s, edit_spec=edit_spec)
+                        control_period_s=settings.pfc.sample_time_s, edit_spec=edit_spec,
+                        start_checked=True)
     plant = Plant(world.model, world.data, control_period_s=settings.pfc.sample_time_s,
                   prefix=world.vehicle_prefix, contact_probe=world.contacts,
                   probe_distance_m=world.clearance_probe_m)
     controller = PredictiveFunctionalController(QuadrotorModel(plant.params), settings.pfc)
     planner = PLANNERS[settings.planner](start[:2], goal[:2], planner_settings)
-    max_time = settings.max_time_s or default_time_limit_s(
-        map_spec, start, goal, planner_settings.effective_speed_mps, planner_settings.standoff_m)
+    # 3-D, on the composed world (user meshes and the convex parts of concave ones included)
+    world.check_clearance([("start", start), ("goal", goal)])
     return Mission(map_spec=map_spec, settings=settings, world=world, plant=plant,
                    controller=controller, planner=planner, start_xyz=start, goal_xyz=goal,
                    sensor_range_m=float(rng), planner_settings=planner_settings, max_time_s=max_time,

@@ -20,7 +20,10 @@ What is changed in the composed model, and why:
 * the physics timestep, which must divide the control period (0.02 s, the
   paper's Ts) into a whole number of substeps;
 * gravity (0, 0, -9.81) m/s^2, no air density or viscosity (the paper's model has
-  no aerodynamic drag), whatever the map says;
+  no aerodynamic drag), whatever the map says; every other option that would
+  change what a flight means (flags, integrator, memory, obstacle collision bits
+  and margins) is the project's too, with a notice
+  (:func:`quadbug_mj.physics.enforce_project_physics`);
 * the vehicle's collision geoms get ``margin = 0`` and ``gap = clearance_probe_m``.
   In MuJoCo 4 (changelog 4.0.0, breaking change a4e49f2d; Computation chapter,
   "margin and gap") a contact is detected when the surface distance is below
@@ -45,6 +48,7 @@ Units: SI. Frame: world z up; free-joint quaternion w, x, y, z (MuJoCo's).
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -53,7 +57,9 @@ import mujoco
 import numpy as np
 
 from . import _kernels
-from .maps import DEFAULT_VEHICLE_RADIUS_M, MapSpec, check_endpoints, load_map
+from .errors import MapError
+from .maps import DEFAULT_VEHICLE_RADIUS_M, MapSpec, load_map
+from .physics import enforce_project_physics
 from .plant import substeps_per_period
 from .vehicle import ACTUATOR_NAMES, FREE_JOINT, IR_NAMES, VEHICLE_BODY, VEHICLE_XML
 from .meshes import treat_map_meshes
@@ -93,7 +99,11 @@ class World:
             ids. Obstacles are every non-vehicle geom except planes and height
             fields (including geoms added through ``edit_spec``).
         hover_thrust_n: m g / 4, each rotor's thrust in hover.
+        physics_notices: one line per option of the map replaced by the
+            project's physics (:mod:`quadbug_mj.physics`).
     """
+
+    physics_notices: tuple[str, ...] = ()
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, map_spec: MapSpec, *,
                  sensor_range_m: float, control_period_s: float, start_xyz: Sequence[float],
@@ -194,6 +204,35 @@ class World:
         """True when the vehicle touches something."""
         return self.contacts()[0]
 
+    def check_clearance(self, endpoints: Sequence[tuple[str, Sequence[float]]],
+                        radius_m: float = DEFAULT_VEHICLE_RADIUS_M) -> None:
+        """Refuse an endpoint whose sphere of ``radius_m`` meets a colliding geom of the
+        composed world (obstacles, ground, convex parts of concave meshes, user
+        meshes), in 3-D (:func:`quadbug_mj.clearance.check_clearance_3d`).
+
+        Works on a copy of the model in which the vehicle's hub is a sphere that
+        collides with nothing, so the flight's model and data are not touched.
+
+        Raises:
+            MapError: inside, under, over or too near an obstacle, with the fix.
+        """
+        from .clearance import check_clearance_3d
+
+        model = copy.copy(self.model)
+        hub = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, self.vehicle_name("hub"))
+        model.geom_type[hub] = mujoco.mjtGeom.mjGEOM_SPHERE
+        model.geom_pos[hub] = 0.0
+        data = mujoco.MjData(model)
+        qpos = slice(self.qpos_adr, self.qpos_adr + 7)
+
+        def place(p):
+            data.qpos[qpos] = (*p, 1.0, 0.0, 0.0, 0.0)
+            mujoco.mj_kinematics(model, data)
+
+        geoms = [g for g in sorted(self.obstacle_geom_ids | self.ground_geom_ids)
+                 if model.geom_contype[g] or model.geom_conaffinity[g]]
+        check_clearance_3d(model, data, hub, place, geoms, endpoints, radius_m, str(self.map_spec.path))
+
     def warnings(self) -> dict[str, int]:
         """MuJoCo's nonzero warning counters, by name (empty when all is well)."""
         out = {}
@@ -211,7 +250,7 @@ def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | 
                 clearance_probe_m: float = 0.25, control_period_s: float = CONTROL_PERIOD_S,
                 vehicle_radius_m: float = DEFAULT_VEHICLE_RADIUS_M,
                 edit_spec: Callable[[mujoco.MjSpec], None] | None = None,
-                vehicle_xml: str | Path = VEHICLE_XML) -> World:
+                vehicle_xml: str | Path = VEHICLE_XML, start_checked: bool = False) -> World:
     """Compose a map with the vehicle at ``start_xyz`` and compile it.
 
     Args:
@@ -232,11 +271,18 @@ def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | 
             (e.g. to add user meshes). Its geoms are obstacles for
             :meth:`World.contacts`, but not in ``map_spec.footprints``.
         vehicle_xml: the vehicle file.
+        start_checked: the caller checks the start itself on the composed world
+            (:func:`quadbug_mj.mission.prepare_mission` does, user meshes included).
+
+    The start is checked in 3-D (:meth:`World.check_clearance`) against every
+    colliding geom of the composed world; with ``edit_spec``, against the map's
+    own geoms only.
 
     Raises:
         ValueError: a timestep that does not divide the period, a missing start or
             sensor range, a non-positive probe or range.
-        MapError: a start inside or too near an obstacle (:func:`check_endpoints`).
+        MapError: a start inside, under, over or too near an obstacle, in 3-D
+            (:meth:`World.check_clearance`).
     """
     if not isinstance(map_spec, MapSpec):
         map_spec = load_map(map_spec)
@@ -245,7 +291,12 @@ def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | 
     if start is None:
         raise ValueError(f"map {map_spec.path} has no 'start' numeric: pass start_xyz=(x, y, z)")
     start = np.asarray(start, float)
-    check_endpoints(map_spec, start, None, vehicle_radius_m)
+    if start.shape != (3,) or not np.all(np.isfinite(start)):
+        raise MapError(f"map {map_spec.path}: start {start_xyz} must be 3 finite numbers (x, y, z) [m]")
+    if edit_spec is not None and not start_checked:
+        # the edit's geoms are the caller's (a test may place the vehicle against one on
+        # purpose): the start is judged against the map's own geoms, in 3-D
+        load_map(map_spec.path, vehicle_radius_m=vehicle_radius_m, start_xyz=start)
     rng = sensor_range_m if sensor_range_m is not None else map_spec.sensor_range_m
     if rng is None:
         raise ValueError(f"map {map_spec.path} has no 'sensor_range' numeric: pass sensor_range_m")
@@ -255,6 +306,7 @@ def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | 
         raise ValueError(f"clearance_probe_m must be > 0, got {clearance_probe_m}")
 
     spec = mujoco.MjSpec.from_file(str(map_spec.path))
+    notices = enforce_project_physics(spec, map_spec.path)  # the project's physics, not the map's
     treat_map_meshes(spec, map_spec.path)  # concave mesh geoms collide through convex parts
     if edit_spec is not None:
         edit_spec(spec)
@@ -279,6 +331,9 @@ def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | 
     world = World(model, mujoco.MjData(model), map_spec, sensor_range_m=rng,
                   control_period_s=control_period_s, start_xyz=start,
                   clearance_probe_m=clearance_probe_m)
+    world.physics_notices = notices
+    if edit_spec is None:
+        world.check_clearance([("start", start)], vehicle_radius_m)
     key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "hover")
     model.key_ctrl[key, world.actuator_ids] = world.hover_thrust_n
     world.reset(start)
