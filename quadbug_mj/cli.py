@@ -33,8 +33,10 @@ import argparse
 import json
 import math
 import os
+import signal
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -85,16 +87,17 @@ def add_mission_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--goal", nargs=3, type=float, metavar=("X", "Y", "Z"),
                    help="goal position [m] (default: the map's 'goal' numeric)")
     p.add_argument("--sensor-range", type=float, metavar="M", dest="sensor_range_m",
-                   help="range of the 32 infrared sensors [m] (default: the map's "
+                   help="range of the 32 infrared sensors [m], 0.05 to 1.5 (default: the map's "
                         "'sensor_range' numeric; the paper uses 0.4)")
     p.add_argument("--speed", type=float, metavar="MPS", dest="speed_mps",
-                   help="flight speed [m/s] (default: sensor range / prediction horizon time, "
-                        "the paper's look-ahead)")
+                   help="flight speed [m/s], 0.02 to 5 (default: sensor range / prediction horizon "
+                        "time, the paper's look-ahead)")
     p.add_argument("--follow", choices=("left", "right"), default=None,
                    help="which way to turn at an obstacle (default: the map's 'follow' "
                         "choice, else left)")
     p.add_argument("--seconds", type=float, metavar="S", dest="max_time_s",
-                   help="simulated time limit [s] (default: generous, from the map's size)")
+                   help="simulated time limit [s], 0.02 to 86400 (default: generous, from the "
+                        "map's size and the speed, at most 86400)")
     add_mesh_arguments(p)  # --mesh FILE [--mesh-pos X Y Z] [--mesh-scale S] [--mesh-yaw DEG]
 
 
@@ -130,7 +133,7 @@ def mission_from_args(args: argparse.Namespace, *, record_prediction: bool):
         settings = mission_settings_from_args(args, record_prediction=record_prediction)
         meshes = mesh_obstacles_from_args(args)  # MeshError (a ValueError) names file and fix
         return prepare_mission(args.map, settings, edit_spec=edit_spec_from_args(args), meshes=meshes)
-    except (MapError, ValueError) as exc:
+    except (MapError, ValueError, TypeError) as exc:
         raise UsageError(_one_line(exc)) from exc
 
 
@@ -149,8 +152,9 @@ def _add_video_arguments(p: argparse.ArgumentParser) -> None:
                    help="skip the video (no OpenGL needed; figures and result.json are still written)")
     p.add_argument("--video-size", type=_video_size, default=(640, 480), metavar="WxH",
                    help="size of the whole video frame, chase and top view side by side "
-                        "(default: 640x480; both even)")
-    p.add_argument("--fps", type=float, default=30.0, help="video frames per second (default: 30)")
+                        "(default: 640x480; both even, >= 32; each view at most the renderer's maximum "
+                        "framebuffer, 16384 px with Mesa, checked before flying)")
+    p.add_argument("--fps", type=float, default=30.0, help="video frames per second, above 0 and at most 240 (default: 30)")
 
 
 def _video_settings(args, progress: bool):
@@ -159,13 +163,53 @@ def _video_settings(args, progress: bool):
         return VideoSettings(width=args.video_size[0], height=args.video_size[1], fps=args.fps,
                              progress=progress)
     except ValueError as exc:
-        raise UsageError(_one_line(exc)) from exc
+        text = _one_line(exc)
+        for field, option in (("VideoSettings.fps", "--fps"), ("VideoSettings.width", "--video-size width"),
+                              ("VideoSettings.height", "--video-size height")):
+            text = text.replace(field, option)
+        raise UsageError(text) from exc
+
+
+def max_framebuffer_px() -> int:
+    """The renderer's largest off-screen framebuffer side [px] (OpenGL's
+    GL_MAX_RENDERBUFFER_SIZE and GL_MAX_VIEWPORT_DIMS, the smaller), read from a
+    16 x 16 context of MuJoCo's backend; RenderError without one."""
+    import mujoco
+
+    gl = None
+    try:
+        gl = mujoco.GLContext(16, 16)
+        gl.make_current()
+        from OpenGL import GL  # PyOpenGL: a dependency of the mujoco package
+        size = int(GL.glGetIntegerv(GL.GL_MAX_RENDERBUFFER_SIZE))
+        viewport = [int(v) for v in GL.glGetIntegerv(GL.GL_MAX_VIEWPORT_DIMS)]
+        return min([size] + viewport)
+    except Exception as exc:
+        from .gl_backend import gl_failure
+        raise gl_failure(exc) from exc
+    finally:
+        if gl is not None:
+            try:
+                gl.free()
+            except Exception:
+                pass
+
+
+def _check_video_limits(vs) -> None:
+    """UsageError naming --video-size when a view exceeds the renderer's framebuffer."""
+    limit = max_framebuffer_px()
+    half = vs.width // 2  # chase | top, side by side
+    if max(half, vs.height) > limit:
+        raise UsageError(
+            f"--video-size {vs.width}x{vs.height}: each view is {half}x{vs.height} px, beyond this renderer's "
+            f"maximum framebuffer of {limit} px a side; choose at most {2 * limit}x{limit}")
 
 
 # -- output folders ---------------------------------------------------------------
-def ensure_writable_dir(path: Path) -> None:
+def ensure_writable_dir(path: Path, option: str = "--out") -> list[Path]:
     """Create ``path`` (and parents) and test-write a file in it; UsageError naming
-    the folder if that fails (folders created by the attempt are removed)."""
+    the folder and ``option`` if that fails (folders created by the attempt are
+    removed). Returns the folders it created, deepest first."""
     path = Path(path)
     created = []
     p = path
@@ -184,8 +228,34 @@ def ensure_writable_dir(path: Path) -> None:
             except OSError:
                 pass
         reason = exc.strerror or type(exc).__name__
-        raise UsageError(f"output folder {path} is not writable ({reason}); "
-                         "choose another with --out") from exc
+        raise UsageError(f"{option}: output folder {path} is not writable ({reason}); "
+                         f"choose another with {option}") from exc
+    return created
+
+
+def _remove_created(created: Sequence[Path]) -> None:
+    for d in created:  # deepest first; only if still empty
+        try:
+            d.rmdir()
+        except OSError:
+            pass
+
+
+def _open_folder(path: Path, option: str = "--out"):
+    """Create, check and lock an output folder (:class:`quadbug_mj.outputs.OutputFolder`);
+    UsageError naming ``option`` (and nothing left behind) if it cannot be used."""
+    from .outputs import OutputFolder, OutputPathError
+
+    created = ensure_writable_dir(path, option)
+    folder = OutputFolder(path, option)
+    try:
+        folder.check_files()
+        folder.lock()
+    except (OutputPathError, OSError) as exc:
+        _remove_created(created)
+        raise UsageError(_one_line(exc)) from exc
+    folder.created = created
+    return folder
 
 
 def _atomic_write_text(path: Path, text: str) -> None:
@@ -261,6 +331,8 @@ def fly_to_folder(mission, out_dir: Path, *, video: bool, json_path: Path | None
             video_stats = render_video(result, mission.world, out_dir / "video.mp4", vs)
             files["video"] = "video.mp4"
         except (RenderError, ValueError) as exc:
+            if _interrupted():  # Ctrl-C also stops ffmpeg: that is the interrupt, not the encoder
+                raise KeyboardInterrupt from exc
             errors.append(f"video: {_one_line(exc)}")
     wall_total = time.perf_counter() - t0
     d = result.to_dict(series=True)
@@ -283,6 +355,25 @@ def fly_to_folder(mission, out_dir: Path, *, video: bool, json_path: Path | None
     else:
         code = EXIT_REACHED if result.outcome is Outcome.REACHED else EXIT_NOT_REACHED
     return code, result, d
+
+
+class _SigintFlag:
+    """Records that SIGINT arrived (then raises KeyboardInterrupt as Python does), so a
+    failure that Ctrl-C causes in a child process (ffmpeg) is told from a real one."""
+
+    def __init__(self) -> None:
+        self.seen = False
+
+    def __call__(self, signum, frame) -> None:
+        self.seen = True
+        raise KeyboardInterrupt
+
+
+_SIGINT: list[_SigintFlag] = []  # the handler installed by main(), if any (a stack, never global state)
+
+
+def _interrupted() -> bool:
+    return bool(_SIGINT) and _SIGINT[-1].seen
 
 
 def _version() -> str:
@@ -323,23 +414,71 @@ def _check_rendering() -> None:
 
 
 # -- commands ---------------------------------------------------------------------
+def _print_notices(mission, command: str) -> None:
+    for line in mission.world.physics_notices:
+        print(f"quadbug {command}: notice: {_one_line(line)}", file=sys.stderr)
+
+
+def _check_json_path(json_path: Path) -> None:
+    from .outputs import OutputPathError, check_output_file
+
+    if json_path.is_dir() and not json_path.is_symlink():
+        raise UsageError(f"--json {json_path} is a folder; give a file name with --json")
+    try:
+        check_output_file(json_path, "--json")
+    except OutputPathError as exc:
+        raise UsageError(_one_line(exc)) from exc
+
+
+def _report_folder(folder, written: Sequence[str]) -> None:
+    removed, kept = folder.finish(written)
+    if removed:
+        print(f"  removed from {folder.path}{os.sep} (an earlier run's, not written by this one): "
+              + ", ".join(removed))
+    if kept:
+        print(f"  kept other files in {folder.path}{os.sep}: " + ", ".join(kept[:8])
+              + (f" (+{len(kept) - 8} more)" if len(kept) > 8 else ""))
+
+
 def _cmd_fly(args) -> int:
     video = not args.no_video
     mission = mission_from_args(args, record_prediction=video)
     vs = _video_settings(args, _show_progress(args)) if video else None
     if video:
         _check_rendering()  # RenderError: before anything is written
+        _check_video_limits(vs)
     name = f"{mission.map_spec.name}-{mission.settings.planner}"
     out_dir = Path(args.out) if args.out else DEFAULT_RENDERS / name
     json_path = Path(args.json) if args.json else None
-    ensure_writable_dir(out_dir)
-    if json_path is not None:
-        ensure_writable_dir(json_path.parent if str(json_path.parent) else Path("."))
-        if json_path.is_dir():
-            raise UsageError(f"--json {json_path} is a folder; give a file name")
-    code, _, d = fly_to_folder(mission, out_dir, video=video, json_path=json_path,
-                               progress=_show_progress(args), label=name, video_settings=vs)
+    json_created: list[Path] = []
+    if json_path is not None:  # every check before the first folder is made
+        _check_json_path(json_path)
+        if json_path.resolve() in {(out_dir / n).resolve() for n in ("result.json",)}:
+            json_path = None  # the folder's own result.json: written once
+    folder = _open_folder(out_dir, "--out")
+    try:
+        if json_path is not None:
+            json_created = ensure_writable_dir(json_path.parent if str(json_path.parent) else Path("."),
+                                               "--json")
+    except UsageError:
+        folder.abandon()
+        _remove_created(folder.created)
+        raise
+    _print_notices(mission, "fly")
+    try:
+        code, _, d = fly_to_folder(mission, out_dir, video=video, json_path=json_path,
+                                   progress=_show_progress(args), label=name, video_settings=vs)
+    except BaseException:
+        folder.abandon()
+        if json_path is not None:
+            for tmp in (json_path.with_name(f".{json_path.name}.partial"),):
+                if tmp.exists():
+                    tmp.unlink()
+        _remove_created(folder.created)
+        _remove_created(json_created)
+        raise
     print(format_summary(d, out_dir))
+    _report_folder(folder, d["outputs"]["files"].values())
     return code
 
 
@@ -359,17 +498,42 @@ def _cmd_paper(args) -> int:
     vs = _video_settings(args, show) if video else None
     if video:
         _check_rendering()
-    ensure_writable_dir(root)
+        _check_video_limits(vs)
+    from .outputs import OutputPathError, check_output_file
+
+    folders = {}
+    try:  # every folder checked and locked before the first flight
+        root_folder = _open_folder(root, "--out")
+        folders[None] = root_folder
+        for name in ([f"{m}-comparison.png" for m in PAPER_MAPS]
+                     + [f"table{k}.{ext}" for k in (2, 3) for ext in ("md", "csv")]):
+            try:
+                check_output_file(root / name, f"--out (its {name})")
+            except OutputPathError as exc:
+                raise UsageError(_one_line(exc)) from exc
+        for key in missions:
+            folders[key] = _open_folder(root / f"{key[0]}-{key[1]}", "--out")
+    except BaseException:
+        for f in reversed(list(folders.values())):
+            f.abandon()
+            _remove_created(f.created)
+        raise
     codes, results, dicts = {}, {}, []
-    for (m, planner), mission in missions.items():
-        out_dir = root / f"{m}-{planner}"
-        ensure_writable_dir(out_dir)
-        code, result, d = fly_to_folder(mission, out_dir, video=video, progress=show,
-                                        label=f"{m}-{planner}", video_settings=vs)
-        print(format_summary(d, out_dir))
-        codes[(m, planner)] = code
-        results[(m, planner)] = (result, mission.map_spec)
-        dicts.append(d)
+    try:
+        for (m, planner), mission in missions.items():
+            out_dir = root / f"{m}-{planner}"
+            code, result, d = fly_to_folder(mission, out_dir, video=video, progress=show,
+                                            label=f"{m}-{planner}", video_settings=vs)
+            print(format_summary(d, out_dir))
+            _report_folder(folders[(m, planner)], d["outputs"]["files"].values())
+            codes[(m, planner)] = code
+            results[(m, planner)] = (result, mission.map_spec)
+            dicts.append(d)
+    except BaseException:
+        for key, f in folders.items():
+            if key is None or key not in codes:
+                f.abandon()
+        raise
     incomplete = []
     for m in PAPER_MAPS:
         pair = [results[(m, p)][0] for p in PAPER_PLANNERS]
@@ -387,6 +551,7 @@ def _cmd_paper(args) -> int:
           + ", ".join(f"{m}-comparison.png" for m in PAPER_MAPS))
     for e in incomplete:
         print(f"  INCOMPLETE: {e}")
+    root_folder.release()  # the root holds no per-flight files: nothing to tidy
     if incomplete or any(c == EXIT_INCOMPLETE for c in codes.values()):
         return EXIT_INCOMPLETE
     return EXIT_REACHED if all(c == EXIT_REACHED for c in codes.values()) else EXIT_NOT_REACHED
@@ -431,8 +596,13 @@ examples:
   quadbug paper --no-video                      all six flights of the paper and Tables 2-3
 
 exit status: 0 reached (and every output written), 1 the flight ended otherwise,
-2 bad arguments / unusable map / unwritable folder / no OpenGL (nothing written),
-3 an output is incomplete (e.g. the video encoder failed).
+2 bad arguments / unusable map / unwritable or busy folder / no OpenGL (nothing written),
+3 an output is incomplete (e.g. the video encoder failed), 130 interrupted (Ctrl-C:
+the run's partial outputs are removed).
+
+A map's physics options that would change what a flight means (<flag>, gravity,
+wind, integrator, <size memory>, obstacle collision bits and margins) are replaced
+by the project's, each with a notice on stderr.
 """
 
 _FLY_EPILOG = """\
@@ -460,9 +630,15 @@ def build_parser() -> argparse.ArgumentParser:
                          description="Fly one mission: validate it, fly it, write its outputs.",
                          epilog=_FLY_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_mission_arguments(fly)
-    fly.add_argument("--out", metavar="DIR", help="output folder (default: renders/<map>-<planner>/)")
+    fly.add_argument("--out", metavar="DIR",
+                     help="output folder (default: renders/<map>-<planner>/); locked while the run "
+                          "lasts (a second run into it is refused); files of an earlier run that this "
+                          "one does not write again (e.g. video.mp4 with --no-video) are removed, "
+                          "other files kept and listed")
     _add_video_arguments(fly)
-    fly.add_argument("--json", metavar="PATH", help="also write result.json to PATH")
+    fly.add_argument("--json", metavar="PATH",
+                     help="also write result.json to PATH; PATH must be absent or a regular file "
+                          "(a symbolic link, FIFO or device is refused, not written through)")
     fly.add_argument("--quiet", "-q", action="store_true", help="no progress bars")
     fly.set_defaults(func=_cmd_fly)
 
@@ -494,6 +670,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help, --version
         return int(exc.code or 0) if not isinstance(exc.code, str) else EXIT_USAGE
     configure_gl_backend(rendering=not getattr(args, "no_video", True))
+    flag = _SigintFlag()
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGINT, flag)
+    _SIGINT.append(flag)
     try:
         import_mujoco()
         return args.func(args)
@@ -504,12 +685,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"quadbug {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
-        print(f"quadbug {args.command}: interrupted", file=sys.stderr)
+        print(f"quadbug {args.command}: interrupted; the partial outputs of this run were removed",
+              file=sys.stderr)
         return 130
     except BrokenPipeError:  # e.g. 'quadbug list | head': stop quietly (Python docs' recipe)
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 1
+    finally:
+        _SIGINT.remove(flag)
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
 
 
 if __name__ == "__main__":  # pragma: no cover
