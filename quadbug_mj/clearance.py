@@ -59,7 +59,8 @@ def _fmt(v) -> str:
 
 def _hfield_heights(model, data, g: int, xy_points: np.ndarray) -> np.ndarray:
     """Surface height of height field ``g`` under each (x, y); -inf off the field."""
-    top = float(data.geom_xpos[g, 2]) + float(model.geom_size[g, 2]) + 1.0
+    elevation = float(model.hfield_size[int(model.geom_dataid[g]), 2])  # not geom_size: 0 for a field
+    top = float(data.geom_xpos[g, 2]) + elevation + 1.0
     down = np.array([0.0, 0.0, -1.0])
     out = np.full(len(xy_points), -math.inf)
     for i, (x, y) in enumerate(xy_points):

@@ -443,7 +443,7 @@ def _report_folder(folder, written: Sequence[str]) -> None:
 def _cmd_fly(args) -> int:
     video = not args.no_video
     mission = mission_from_args(args, record_prediction=video)
-    vs = _video_settings(args, _show_progress(args)) if video else None
+    vs = _video_settings(args, _show_progress(args))  # --fps and --video-size checked even without video
     if video:
         _check_rendering()  # RenderError: before anything is written
         _check_video_limits(vs)
@@ -495,7 +495,7 @@ def _cmd_paper(args) -> int:
                                     max_time_s=None)
             missions[(m, planner)] = mission_from_args(ns, record_prediction=video)
     show = _show_progress(args)
-    vs = _video_settings(args, show) if video else None
+    vs = _video_settings(args, show)  # --fps and --video-size checked even without video
     if video:
         _check_rendering()
         _check_video_limits(vs)

@@ -54,7 +54,7 @@ _VEHICLE_COLLISION_BIT = 1  # models/quadrotor.xml: contype = conaffinity = 1
 
 
 def _bits(mask: int, enum) -> list[str]:
-    return [name[6:].lower() for name, bit in enum.__members__.items()
+    return [name.split("_", 1)[1].lower() for name, bit in enum.__members__.items()
             if not name.startswith("mjN") and mask & int(bit)]
 
 

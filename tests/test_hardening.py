@@ -1,0 +1,375 @@
+"""Hardening (issue 12): odd but possible inputs, as a table, and what each leaves.
+
+Each row of ``CASES`` is an input (command line, and the map or files it needs),
+the exit status, a fragment of the message (stderr for refusals and notices,
+stdout for summaries) and what is left in --out afterwards (nothing at all for a
+refusal: the folder must not even exist). Refusals happen before any flight, so
+those rows take well under a second; the flights that should fly are 2 m hops
+(about 4 s of simulated time). Ctrl-C runs in a subprocess (SIGINT).
+
+Tolerances: the headroom and clearance figures come from MuJoCo's distance
+between a sphere and a box, exact for that pair (printed to 1 mm).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from quadbug_mj.gl_backend import configure_gl_backend
+
+configure_gl_backend()
+
+import mujoco  # noqa: E402
+
+from quadbug_mj import cli  # noqa: E402
+from quadbug_mj.errors import MapError  # noqa: E402
+from quadbug_mj.flight import MAX_FLIGHT_TIME_S  # noqa: E402
+from quadbug_mj.maps import load_map  # noqa: E402
+from quadbug_mj.mission import MissionSettings, fly_mission, prepare_mission  # noqa: E402
+from quadbug_mj.outputs import LOCK_NAME, OutputFolder  # noqa: E402
+from quadbug_mj.world import build_world  # noqa: E402
+
+REPO = Path(__file__).resolve().parent.parent
+FIGURES = {"path.png", "xyz.png", "angles.png", "result.json"}
+
+
+def write_map(folder: Path, body: str = "", *, head: str = "", start=(1, 1, 5), goal=(3, 1, 5),
+              name: str = "m.xml", extra_custom: str = "") -> Path:
+    """A small map: ground, optional elements, a 2 m free hop along y = 1 by default."""
+    custom = "".join(f'<numeric name="{k}" data="{" ".join(map(str, v))}"/>'
+                     for k, v in (("start", start), ("goal", goal)) if v is not None)
+    text = (f'<mujoco>{head}<custom>{custom}<numeric name="sensor_range" data="0.4"/>{extra_custom}'
+            f'</custom><worldbody><geom name="ground" type="plane" size="20 20 0.1"/>{body}'
+            "</worldbody></mujoco>")
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / name
+    path.write_text(text)
+    return path
+
+
+ROOF = '<geom name="roof" type="box" pos="2 1 {z}" size="0.2 0.5 0.05"/>'  # over the middle of the hop
+HILL = ('<asset><hfield name="hill" nrow="5" ncol="5" size="2 2 6 0.1" '
+        'elevation="0 0 0 0 0  0 0 0 0 0  0 0 1 0 0  0 0 0 0 0  0 0 0 0 0"/></asset>')
+
+
+def bridge(bottom_z: float) -> str:  # a slab over the start, 1 m thick
+    return f'<geom name="bridge" type="box" pos="1 1 {bottom_z + 0.5}" size="0.8 0.8 0.5"/>'
+
+
+def many_boxes(n_side: int) -> str:  # n_side^2 small boxes from y = 3 on: beside the route
+    return "".join(f'<geom type="box" pos="{0.5 * i:.2f} {3 + 0.5 * j:.2f} 5" size="0.1 0.1 5"/>'
+                   for i in range(n_side) for j in range(n_side))
+
+
+# (id, map builder or None for paper-2, extra args, exit, fragment, stream, left in --out)
+# "left": None = --out does not exist; a set = exactly these files (hidden files included).
+CASES = [
+    # 1. the physics is the project's
+    ("contact-disabled-roof-over-route", lambda t: write_map(
+        t, ROOF.format(z=5.07), head='<option><flag contact="disable"/></option>'), [],
+     1, "disables contact", "err", FIGURES),
+    ("gravity-disabled-is-flown-with-gravity", lambda t: write_map(
+        t, head='<option gravity="0 0 0"><flag gravity="disable"/></option>'), [],
+     0, "<option gravity=\"0 0 0\"> replaced", "err", FIGURES),
+    ("tiny-memory-is-resized", lambda t: write_map(t, head='<size memory="1K"/>'), [],
+     0, "<size memory=\"1024\"> replaced", "err", FIGURES),
+    ("map-integrator-and-wind-replaced", lambda t: write_map(
+        t, head='<option integrator="RK4" wind="5 0 0" density="1.2"/>'), [],
+     0, "integrator=\"rk4\"> replaced", "err", FIGURES),
+    ("reserved-key-hover", lambda t: write_map(t, head='<keyframe><key name="hover"/></keyframe>'), [],
+     2, "key 'hover', reserved for the vehicle", "err", None),
+    ("reserved-geom-vehicle-hub", lambda t: write_map(
+        t, '<geom name="vehicle/hub" type="box" pos="5 5 5" size="0.1 0.1 0.1"/>'), [],
+     2, "geom 'vehicle/hub', reserved for the vehicle", "err", None),
+    # 2. endpoints in 3-D, at the altitude flown
+    ("goal-inside-obstacle-at-flown-altitude", lambda t: write_map(
+        t, '<geom name="high" type="box" pos="3 1 8.5" size="0.5 0.5 1.5"/>', start=(1, 1, 5),
+        goal=(3, 1, 5)), ["--start", "1", "1", "8", "--goal", "3", "1", "8"],
+     2, "goal (3, 1, 8) is inside obstacle 'high'", "err", None),
+    ("start-under-bridge-low-headroom", lambda t: write_map(t, bridge(5.2)), [],
+     2, "start (1, 1, 5) is under obstacle 'bridge' with 0.200 m of headroom", "err", None),
+    ("start-under-bridge-flies", lambda t: write_map(t, bridge(5.45)), [],
+     0, "reached", "out", FIGURES),
+    ("start-inside-heightfield-hill", lambda t: write_map(
+        t, '<geom name="hill" type="hfield" hfield="hill" pos="1 1 0"/>', head=HILL), [],
+     2, "start (1, 1, 5) is inside obstacle 'hill'", "err", None),
+    ("start-over-heightfield-hill-too-low", lambda t: write_map(
+        t, '<geom name="hill" type="hfield" hfield="hill" pos="1 1 -1.2"/>', head=HILL), [],
+     2, "is over obstacle 'hill' (a height field) with only 0.200 m", "err", None),
+    ("start-over-a-raised-floor-plane", lambda t: write_map(
+        t, '<geom name="deck" type="plane" pos="0 0 4.8" size="20 20 0.1"/>'), [],
+     2, "is over obstacle 'deck', 0.200 m above it", "err", None),
+    ("thousands-of-obstacles-beside-the-route", lambda t: write_map(t, many_boxes(45)), [],
+     0, "reached", "out", FIGURES),
+    # 3. limits, before flying, naming the option and the range
+    ("speed-1000", None, ["--speed", "1000"], 2, "speed_mps (--speed) = 1000 m/s is outside the allowed 0.02..5",
+     "err", None),
+    ("speed-true-slow", None, ["--speed", "0.001"], 2, "outside the allowed 0.02..5 m/s", "err", None),
+    ("slow-speed-flies", lambda t: write_map(t, goal=(1.6, 1, 5)), ["--speed", "0.1"],
+     0, "reached", "out", FIGURES),
+    ("sensor-range-2", None, ["--sensor-range", "2"], 2,
+     "sensor_range_m (--sensor-range) = 2 m is outside the allowed 0.05..1.5 m", "err", None),
+    ("seconds-beyond-cap", None, ["--seconds", "1e6"], 2, "86400 s (24 h), got 1e+06 (option --seconds)",
+     "err", None),
+    ("straight-line-beyond-the-cap", lambda t: write_map(t, goal=(1801, 1, 5)), ["--speed", "0.02"],
+     2, "the straight line alone takes 90000 s", "err", None),
+    ("fps-1000", None, ["--fps", "1000", "--no-video"], 2, "--fps must be in (0, 240]", "err", None),
+    ("video-size-beyond-framebuffer", None, ["--video-size", "100000x100000"], 2,
+     "beyond this renderer's maximum framebuffer", "err", None),
+]
+
+
+def _run(args, capsys):
+    code = cli.main(args)
+    cap = capsys.readouterr()
+    return code, cap.out, cap.err
+
+
+def _left(out: Path):
+    return None if not out.exists() else {p.name for p in out.iterdir()}
+
+
+LONG = {"thousands-of-obstacles-beside-the-route"}  # 2025 geoms: ~10 s of figures and flight on a loaded machine
+
+
+@pytest.mark.parametrize("case", [pytest.param(c, id=c[0], marks=[pytest.mark.long] if c[0] in LONG else [])
+                                  for c in CASES])
+def test_hardening_table(case, tmp_path, capsys):
+    _, build, extra, want_code, fragment, stream, want_left = case
+    source = "paper-2" if build is None else str(build(tmp_path / "map"))
+    if build is None:
+        extra = ["--goal", "3", "1", "5"] + extra  # a 2 m hop on paper-2 if it flew at all
+    out = tmp_path / "out"
+    video = [] if "--video-size" in extra else ["--no-video"]
+    code, sout, serr = _run(["fly", source, "-q", "--out", str(out), *video, *extra], capsys)
+    text = serr if stream == "err" else sout
+    assert code == want_code, (sout, serr)
+    assert fragment in " ".join(text.split()), (sout, serr)
+    assert _left(out) == want_left
+    if want_code == 2:  # a refusal is one line on stderr and nothing else
+        assert len(serr.strip().splitlines()) == 1 and sout == ""
+    if want_left is not None:  # every flight: invariants on the result read back
+        d = json.loads((out / "result.json").read_text())
+        assert d["outputs"]["complete"] and d["output_errors"] == []
+        assert d["mujoco_version"] == mujoco.__version__
+        assert (d["outcome"] == "reached") == (code == 0)
+        if d["outcome"] == "reached":
+            assert d["contacts"] == 0 and d["final_error_m"] < 0.01  # arrival: within 1 cm
+
+
+def test_contact_disabled_map_collides_under_a_low_roof(tmp_path, capsys):
+    """The roof 1.5 cm below the top of the rotor discs (underside 5.02 m, discs to 5.035 m): with the
+    map's contact flag honoured this flew "reached, contacts 0"; here contacts count."""
+    path = write_map(tmp_path, ROOF.format(z=5.07), head='<option><flag contact="disable"/></option>')
+    code, sout, serr = _run(["fly", str(path), "-q", "--no-video", "--out", str(tmp_path / "o")], capsys)
+    d = json.loads((tmp_path / "o" / "result.json").read_text())
+    assert code == 1 and d["outcome"] == "collision" and d["contacts"] >= 1
+    assert any("disables contact" in n for n in d["physics_notices"])
+
+
+def test_project_physics_in_the_compiled_world(tmp_path):
+    """Every replaced option reads back as the project's value in the flight's model."""
+    head = ('<size memory="2K"/><option gravity="0 0 -1" wind="3 0 0" density="1.2" viscosity="1e-3" '
+            'integrator="implicitfast" cone="elliptic"><flag contact="disable" gravity="disable" '
+            'sensor="disable" override="enable"/></option>')
+    body = ('<geom name="deaf" type="box" pos="5 5 5" size="0.5 0.5 5" contype="2" conaffinity="2"/>'
+            '<geom name="padded" type="box" pos="5 8 5" size="0.5 0.5 5" margin="0.3" gap="0.1"/>')
+    world = build_world(write_map(tmp_path, body, head=head))
+    opt = world.model.opt
+    assert opt.disableflags == 0 and opt.enableflags == 0
+    assert np.array_equal(opt.gravity, [0, 0, -9.81]) and np.array_equal(opt.wind, [0, 0, 0])
+    assert opt.density == 0 and opt.viscosity == 0
+    assert opt.integrator == mujoco.mjtIntegrator.mjINT_EULER and opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
+    deaf, padded = world.model.geom("deaf"), world.model.geom("padded")
+    assert int(deaf.conaffinity[0]) & 1  # collides with the vehicle's contype 1 now
+    assert padded.margin[0] == 0 and padded.gap[0] == 0
+    text = " ".join(world.physics_notices)
+    for fragment in ("memory", "gravity", "wind", "density", "viscosity", "integrator", "cone",
+                     "contact", "sensor", "override", "'deaf'", "'padded'"):
+        assert fragment in text, fragment
+    data = world.data  # the map's 2 KB arena would not hold a step; the resized one does
+    for _ in range(10):
+        mujoco.mj_step(world.model, data)
+    assert world.warnings() == {}
+    # gravity acts: free fall from hover with the rotors off, 10 steps of 5 ms
+    world.reset()
+    data.ctrl[:] = 0.0
+    z0 = world.qpos[2]
+    for _ in range(10):
+        mujoco.mj_step(world.model, data)
+    dt = world.model.opt.timestep
+    # semi-implicit Euler: v_k = -k g dt, z drops by g dt^2 (1 + ... + 10) = 55 g dt^2 (float64 round-off)
+    assert z0 - world.qpos[2] == pytest.approx(55 * 9.81 * dt * dt, rel=1e-9)
+
+
+def test_a_paper_map_has_no_notices():
+    world = build_world("paper-2")
+    assert world.physics_notices == ()
+
+
+def test_heightfield_footprint_drawn_at_the_flight_band(tmp_path):
+    """The hill: one raised sample (6 m at the centre of a 4 x 4 m field) meets the 5 m band;
+    its footprint is the grid cell round that sample (1 m square, x 0.5..1.5)."""
+    path = write_map(tmp_path, '<geom name="hill" type="hfield" hfield="hill" pos="1 1 0"/>', head=HILL,
+                     start=(4, 4, 5), goal=(6, 4, 5))
+    spec = load_map(path)
+    polys = [p for n, p in zip(spec.obstacle_names, spec.footprints) if n == "hill"]
+    assert len(polys) == 1
+    assert polys[0].area == pytest.approx(1.0)
+    assert polys[0].bounds == pytest.approx((0.5, 0.5, 1.5, 1.5))
+    assert not [n for n in load_map(path, altitude_band_m=(6.5, 7.0)).obstacle_names if n == "hill"]
+
+
+def test_under_over_beside_are_told_apart(tmp_path):
+    """MuJoCo's sphere-box distance: a box under, over and beside the endpoint."""
+    box = '<geom name="b" type="box" pos="5 5 5" size="1 1 1"/>'
+    path = write_map(tmp_path, box, start=None, goal=None)
+    for start, fragment in [((5, 5, 3.8), "under obstacle 'b' with 0.200 m of headroom"),
+                            ((5, 5, 6.3), "over obstacle 'b', 0.300 m above it"),
+                            ((6.25, 5, 5), "is 0.250 m from obstacle 'b'"),
+                            ((5, 5, 5), "inside obstacle 'b'")]:
+        with pytest.raises(MapError, match=fragment.replace("(", r"\(").replace(")", r"\)")):
+            load_map(path, start_xyz=start, goal_xyz=(1, 1, 5))
+    load_map(path, start_xyz=(5, 5, 3.6), goal_xyz=(1, 1, 5))  # 0.4 m of headroom > 0.38: allowed
+    load_map(path, start_xyz=(5, 5, 6.4), goal_xyz=(1, 1, 5))
+
+
+def test_time_limit_of_a_big_map_at_a_slow_speed_fits_the_cap(tmp_path):
+    """2025 boxes: four times the Bug2 bound at 0.02 m/s is ~2e6 s; the default is the cap."""
+    m = prepare_mission(write_map(tmp_path, many_boxes(45)), MissionSettings(speed_mps=0.02))
+    assert m.max_time_s == MAX_FLIGHT_TIME_S
+    with pytest.raises(ValueError, match=r"max_time_s must lie between .* got 1e\+06 \(option --seconds\)"):
+        MissionSettings(max_time_s=1e6)
+
+
+# ----------------------------------------------------------------------------- outputs
+def test_json_through_a_symlink_fifo_or_device_is_refused(tmp_path, capsys):
+    target = tmp_path / "target.json"
+    target.write_text("keep")
+    link = tmp_path / "link.json"
+    link.symlink_to(target)
+    fifo = tmp_path / "fifo.json"
+    os.mkfifo(fifo)
+    for path, kind in ((link, "a symbolic link"), (fifo, "a FIFO"), (Path(os.devnull), "a character device")):
+        out = tmp_path / "out"
+        code, sout, serr = _run(["fly", "paper-2", "--no-video", "-q", "--out", str(out), "--json", str(path)],
+                                capsys)
+        assert code == 2 and f"--json {path} is {kind}" in serr and "--json" in serr.split("choose")[-1]
+        assert not out.exists()
+    assert link.is_symlink() and target.read_text() == "keep" and fifo.is_fifo()
+
+
+def test_output_file_in_out_that_is_a_link_is_refused(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "result.json").symlink_to(tmp_path / "elsewhere.json")
+    code, _, serr = _run(["fly", "paper-2", "--no-video", "-q", "--out", str(out)], capsys)
+    assert code == 2 and "--out (its result.json)" in serr and "symbolic link" in serr
+    assert {p.name for p in out.iterdir()} == {"result.json"}  # nothing else, no lock left
+
+
+def test_json_parent_unusable_names_json(tmp_path, capsys):
+    (tmp_path / "afile").write_text("")
+    out = tmp_path / "out"
+    code, _, serr = _run(["fly", "paper-2", "--no-video", "-q", "--out", str(out),
+                          "--json", str(tmp_path / "afile" / "r.json")], capsys)
+    assert code == 2 and serr.count("--json") >= 2 and "--out" not in serr
+    assert not out.exists()
+
+
+def test_an_earlier_runs_video_is_removed_and_other_files_kept(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "video.mp4").write_bytes(b"an old video of another map")
+    (out / "notes.txt").write_text("mine")
+    code, sout, _ = _run(["fly", str(write_map(tmp_path / "map")), "--no-video", "-q", "--out", str(out)], capsys)
+    assert code == 0
+    assert {p.name for p in out.iterdir()} == FIGURES | {"notes.txt"}
+    assert "removed" in sout and "video.mp4" in sout and "kept other files" in sout and "notes.txt" in sout
+
+
+def test_a_folder_in_use_is_refused(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    other = OutputFolder(out)
+    other.lock()  # another run holds it (flock: a second open file description conflicts)
+    try:
+        code, sout, serr = _run(["fly", "paper-2", "--no-video", "-q", "--out", str(out)], capsys)
+        assert code == 2 and f"is in use by another quadbug run (pid {os.getpid()})" in serr
+        assert {p.name for p in out.iterdir()} == {LOCK_NAME}
+    finally:
+        other.release()
+    assert list(out.iterdir()) == []  # released: the lock file goes with it
+
+
+def test_paper_checks_every_folder_before_the_first_flight(tmp_path, capsys):
+    root = tmp_path / "paper"
+    root.mkdir()
+    (root / "paper-3-online-bug2").write_text("a file where a folder must go")
+    code, sout, serr = _run(["paper", "--no-video", "-q", "--out", str(root)], capsys)
+    assert code == 2 and "paper-3-online-bug2" in serr and "--out" in serr and sout == ""
+    assert {p.name for p in root.iterdir()} == {"paper-3-online-bug2"}  # nothing flown, nothing made
+
+
+# ----------------------------------------------------------------------------- the Python API
+def test_api_arguments_are_validated_with_the_command_lines_messages(tmp_path, capsys):
+    with pytest.raises(TypeError, match="settings must be a MissionSettings, got None"):
+        fly_mission("paper-2", None)
+    with pytest.raises(TypeError, match="map_source must be"):
+        prepare_mission(3)
+    assert MissionSettings(speed_mps=np.float32(0.5)).speed_mps == 0.5
+    assert type(MissionSettings(sensor_range_m=np.float64(0.3)).sensor_range_m) is float
+    assert MissionSettings(start_xyz=np.array([1, 1, 5])).start_xyz == (1.0, 1.0, 5.0)
+    for kwargs, fragment in [(dict(speed_mps=True), "speed_mps (--speed) must be a number, got True"),
+                             (dict(max_time_s=np.bool_(True)), "max_time_s (--seconds) must be a number"),
+                             (dict(start_xyz=(True, 1, 5)), "start_xyz (--start) must be three finite"),
+                             (dict(speed_mps="1"), "speed_mps (--speed) must be a number, got '1'"),
+                             (dict(record_prediction=1), "record_prediction must be True or False")]:
+        with pytest.raises(ValueError, match=fragment.replace("(", r"\(").replace(")", r"\)")):
+            MissionSettings(**kwargs)
+    with pytest.raises(ValueError) as api:
+        MissionSettings(speed_mps=1000)
+    code, _, serr = _run(["fly", "paper-2", "--no-video", "--speed", "1000", "--out", str(tmp_path / "o")],
+                         capsys)
+    assert code == 2 and str(api.value) in serr  # the same message
+
+
+def test_reserved_names_are_listed(tmp_path):
+    path = write_map(tmp_path, '<frame name="vehicle_start"/>', head='<keyframe><key name="hover"/></keyframe>')
+    with pytest.raises(MapError, match="frame 'vehicle_start', key 'hover', reserved for the vehicle"):
+        load_map(path)
+
+
+# ----------------------------------------------------------------------------- Ctrl-C
+def _spawn(args, cwd):
+    env = dict(os.environ, PYTHONPATH=str(REPO), MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
+    return subprocess.Popen([sys.executable, "-m", "quadbug_mj.cli", *args], cwd=cwd, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+@pytest.mark.long
+@pytest.mark.parametrize("when", ["flight", "video"])
+def test_ctrl_c_exits_130_and_leaves_no_partial_file(tmp_path, when):
+    out = tmp_path / "out"
+    args = ["fly", "paper-3", "-q", "--out", str(out), "--video-size", "320x240"]
+    proc = _spawn(args, tmp_path)
+    deadline = time.monotonic() + 120
+    marker = out / LOCK_NAME if when == "flight" else out / "path.png"
+    while not marker.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5 if when == "flight" else 1.0)  # into the flight (66 s simulated) / the video
+    assert proc.poll() is None, proc.communicate()
+    proc.send_signal(signal.SIGINT)
+    sout, serr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, serr
+    assert "interrupted" in serr and "encod" not in serr
+    assert not out.exists() or list(out.iterdir()) == []
