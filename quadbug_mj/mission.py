@@ -28,6 +28,7 @@ from typing import Any, Callable, Sequence
 
 import mujoco
 import numpy as np
+import shapely
 
 from .control import PfcSettings, PredictiveFunctionalController
 from .dynamics import QuadrotorModel, X, Y
@@ -201,7 +202,8 @@ def default_time_limit_s(map_spec: MapSpec, start, goal, speed_mps: float, stand
     (big maps and slow speeds: the default then still fits). The planner never
     sees it."""
     d = float(np.linalg.norm(np.asarray(goal[:2]) - np.asarray(start[:2])))
-    perimeter = sum(p.buffer(standoff_m).length for p in map_spec.footprints) if map_spec.footprints else 0.0
+    perimeter = (float(shapely.length(shapely.buffer(np.array(map_spec.footprints, dtype=object), standoff_m)).sum())
+                 if map_spec.footprints else 0.0)
     return min(30.0 + 4.0 * (d + perimeter) / speed_mps, MAX_FLIGHT_TIME_S)
 
 

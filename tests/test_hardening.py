@@ -353,7 +353,8 @@ def test_reserved_names_are_listed(tmp_path):
 def _spawn(args, cwd):
     env = dict(os.environ, PYTHONPATH=str(REPO), MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
     return subprocess.Popen([sys.executable, "-m", "quadbug_mj.cli", *args], cwd=cwd, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # its own process group, as a shell job
 
 
 @pytest.mark.long
@@ -368,7 +369,7 @@ def test_ctrl_c_exits_130_and_leaves_no_partial_file(tmp_path, when):
         time.sleep(0.05)
     time.sleep(0.5 if when == "flight" else 1.0)  # into the flight (66 s simulated) / the video
     assert proc.poll() is None, proc.communicate()
-    proc.send_signal(signal.SIGINT)
+    os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C reaches the whole group: quadbug and its ffmpeg
     sout, serr = proc.communicate(timeout=60)
     assert proc.returncode == 130, serr
     assert "interrupted" in serr and "encod" not in serr
