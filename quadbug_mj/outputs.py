@@ -55,7 +55,7 @@ def check_output_file(path: Path, option: str) -> None:
     """OutputPathError unless ``path`` is absent or a regular file (not a link)."""
     try:
         st = os.lstat(path)
-    except FileNotFoundError:
+    except (FileNotFoundError, NotADirectoryError):  # absent (its folder is checked when made)
         return
     except OSError as exc:
         raise OutputPathError(f"{option} {path}: cannot be checked ({exc.strerror}); "
