@@ -252,72 +252,96 @@ def test_time_limit_of_a_big_map_at_a_slow_speed_fits_the_cap(tmp_path):
 
 
 # ----------------------------------------------------------------------------- outputs
-def test_json_through_a_symlink_fifo_or_device_is_refused(tmp_path, capsys):
-    target = tmp_path / "target.json"
-    target.write_text("keep")
-    link = tmp_path / "link.json"
-    link.symlink_to(target)
-    fifo = tmp_path / "fifo.json"
-    os.mkfifo(fifo)
-    for path, kind in ((link, "a symbolic link"), (fifo, "a FIFO"), (Path(os.devnull), "a character device")):
-        out = tmp_path / "out"
-        code, sout, serr = _run(["fly", "paper-2", "--no-video", "-q", "--out", str(out), "--json", str(path)],
-                                capsys)
-        assert code == 2 and f"--json {path} is {kind}" in serr and "--json" in serr.split("choose")[-1]
-        assert not out.exists()
-    assert link.is_symlink() and target.read_text() == "keep" and fifo.is_fifo()
+def _json_symlink(t, out):
+    (t / "target.json").write_text("keep")
+    (t / "link.json").symlink_to(t / "target.json")
+    return ["--json", str(t / "link.json")], lambda: (t / "link.json").is_symlink() and (
+        t / "target.json").read_text() == "keep"
 
 
-def test_output_file_in_out_that_is_a_link_is_refused(tmp_path, capsys):
-    out = tmp_path / "out"
+def _json_fifo(t, out):
+    os.mkfifo(t / "fifo.json")
+    return ["--json", str(t / "fifo.json")], lambda: (t / "fifo.json").is_fifo()
+
+
+def _json_device(t, out):
+    return ["--json", os.devnull], lambda: Path(os.devnull).is_char_device()
+
+
+def _out_file_is_a_link(t, out):
     out.mkdir()
-    (out / "result.json").symlink_to(tmp_path / "elsewhere.json")
-    code, _, serr = _run(["fly", "paper-2", "--no-video", "-q", "--out", str(out)], capsys)
-    assert code == 2 and "--out (its result.json)" in serr and "symbolic link" in serr
-    assert {p.name for p in out.iterdir()} == {"result.json"}  # nothing else, no lock left
+    (out / "result.json").symlink_to(t / "elsewhere.json")
+    return [], lambda: (out / "result.json").is_symlink()
 
 
-def test_json_parent_unusable_names_json(tmp_path, capsys):
-    (tmp_path / "afile").write_text("")
-    out = tmp_path / "out"
-    code, _, serr = _run(["fly", "paper-2", "--no-video", "-q", "--out", str(out),
-                          "--json", str(tmp_path / "afile" / "r.json")], capsys)
-    assert code == 2 and serr.count("--json") >= 2 and "--out" not in serr
-    assert not out.exists()
+def _json_under_a_file(t, out):
+    (t / "afile").write_text("")
+    return ["--json", str(t / "afile" / "r.json")], lambda: (t / "afile").read_text() == ""
 
 
-def test_an_earlier_runs_video_is_removed_and_other_files_kept(tmp_path, capsys):
-    out = tmp_path / "out"
+def _old_video_and_notes(t, out):
     out.mkdir()
     (out / "video.mp4").write_bytes(b"an old video of another map")
     (out / "notes.txt").write_text("mine")
-    code, sout, _ = _run(["fly", str(write_map(tmp_path / "map")), "--no-video", "-q", "--out", str(out)], capsys)
-    assert code == 0
-    assert {p.name for p in out.iterdir()} == FIGURES | {"notes.txt"}
-    assert "removed" in sout and "video.mp4" in sout and "kept other files" in sout and "notes.txt" in sout
+    return [str(write_map(t / "map"))], lambda: (out / "notes.txt").read_text() == "mine"
 
 
-def test_a_folder_in_use_is_refused(tmp_path, capsys):
-    out = tmp_path / "out"
+def _folder_in_use(t, out):
     out.mkdir()
     other = OutputFolder(out)
     other.lock()  # another run holds it (flock: a second open file description conflicts)
-    try:
-        code, sout, serr = _run(["fly", "paper-2", "--no-video", "-q", "--out", str(out)], capsys)
-        assert code == 2 and f"is in use by another quadbug run (pid {os.getpid()})" in serr
-        assert {p.name for p in out.iterdir()} == {LOCK_NAME}
-    finally:
+
+    def check():
+        left = {p.name for p in out.iterdir()}
         other.release()
-    assert list(out.iterdir()) == []  # released: the lock file goes with it
+        return left == {LOCK_NAME} and list(out.iterdir()) == []  # released: the lock file goes too
+    return [], check
 
 
-def test_paper_checks_every_folder_before_the_first_flight(tmp_path, capsys):
-    root = tmp_path / "paper"
-    root.mkdir()
-    (root / "paper-3-online-bug2").write_text("a file where a folder must go")
-    code, sout, serr = _run(["paper", "--no-video", "-q", "--out", str(root)], capsys)
-    assert code == 2 and "paper-3-online-bug2" in serr and "--out" in serr and sout == ""
-    assert {p.name for p in root.iterdir()} == {"paper-3-online-bug2"}  # nothing flown, nothing made
+def _paper_folder_is_a_file(t, out):
+    out.mkdir()
+    (out / "paper-3-online-bug2").write_text("a file where a folder must go")
+    return [], lambda: True
+
+
+# (id, setup(tmp, out) -> (extra args, check of what the setup made), command, exit, fragment, stream,
+#  left in --out: None = absent, a set = exactly these names)
+OUTPUT_CASES = [
+    ("json-through-a-symlink", _json_symlink, "fly", 2, "link.json is a symbolic link; quadbug writes only "
+     "regular files and does not follow links: remove it or choose another path with --json", "err", None),
+    ("json-a-fifo", _json_fifo, "fly", 2, "fifo.json is a FIFO", "err", None),
+    ("json-a-device", _json_device, "fly", 2, f"--json {os.devnull} is a character device", "err", None),
+    ("out-holds-a-link-under-an-output-name", _out_file_is_a_link, "fly", 2,
+     "--out (its result.json)", "err", {"result.json"}),
+    ("json-under-a-file-names-json", _json_under_a_file, "fly", 2,
+     "is not writable (File exists); choose another with --json", "err", None),
+    ("old-video-removed-other-files-kept", _old_video_and_notes, "fly", 0,
+     "(an earlier run's, not written by this one): video.mp4", "out", FIGURES | {"notes.txt"}),
+    ("second-run-into-a-folder-in-use", _folder_in_use, "fly", 2,
+     f"is in use by another quadbug run (pid {os.getpid()})", "err", {LOCK_NAME}),
+    ("paper-checks-every-folder-first", _paper_folder_is_a_file, "paper", 2,
+     "paper-3-online-bug2 is not writable", "err", {"paper-3-online-bug2"}),
+]
+
+
+@pytest.mark.parametrize("case", OUTPUT_CASES, ids=[c[0] for c in OUTPUT_CASES])
+def test_outputs_table(case, tmp_path, capsys):
+    _, setup, command, want_code, fragment, stream, want_left = case
+    out = tmp_path / "out"
+    extra, intact = setup(tmp_path, out)
+    if command == "fly":
+        source = extra.pop(0) if extra and extra[0].endswith(".xml") else "paper-2"
+        args = ["fly", source, "--no-video", "-q", "--out", str(out), *extra]
+    else:
+        args = ["paper", "--no-video", "-q", "--out", str(out)]
+    code, sout, serr = _run(args, capsys)
+    assert code == want_code, (sout, serr)
+    assert fragment in " ".join((serr if stream == "err" else sout).split()), (sout, serr)
+    assert _left(out) == want_left
+    if want_code == 2:
+        assert len(serr.strip().splitlines()) == 1 and sout == ""
+        assert "--out" not in serr or "--json" not in serr  # one option is named: the one at fault
+    assert intact()  # the link, FIFO, device, other run's lock, the user's own file: untouched
 
 
 # ----------------------------------------------------------------------------- the Python API
@@ -374,3 +398,16 @@ def test_ctrl_c_exits_130_and_leaves_no_partial_file(tmp_path, when):
     assert proc.returncode == 130, serr
     assert "interrupted" in serr and "encod" not in serr
     assert not out.exists() or list(out.iterdir()) == []
+
+
+def test_the_composed_world_judges_geoms_the_map_file_does_not_have(tmp_path):
+    """A box added by edit_spec at the goal: only the composed world knows it; the check
+    runs on a copy, so the flight's model keeps its box-shaped hub."""
+    def add_block(spec):
+        spec.worldbody.add_geom(name="added", type=mujoco.mjtGeom.mjGEOM_BOX, pos=[3, 1, 5.6],
+                                size=[0.3, 0.3, 0.3])  # underside 5.3 m: 0.3 m over the goal
+    with pytest.raises(MapError, match=r"goal \(3, 1, 5\) is under obstacle 'added' with 0.300 m of headroom"):
+        prepare_mission(write_map(tmp_path), edit_spec=add_block)
+    m = prepare_mission(write_map(tmp_path, name="ok.xml"))
+    hub = m.world.model.geom(m.world.vehicle_name("hub"))
+    assert hub.type[0] == mujoco.mjtGeom.mjGEOM_BOX and np.allclose(hub.size, [0.06, 0.06, 0.025])
