@@ -313,6 +313,14 @@ def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | 
     vehicle = mujoco.MjSpec.from_file(str(vehicle_xml))
     for key in list(vehicle.keys):
         vehicle.delete(key)  # its qpos is at the origin, not at the start
+    if spec.option.timestep not in (mujoco.MjSpec().option.timestep, physics_timestep_s):
+        notices += (f"map {map_spec.path}: <option timestep=\"{spec.option.timestep:g}\"> replaced by the "
+                    f"project's {physics_timestep_s:g} s (it must divide the control period)",)
+    spec.option.timestep = physics_timestep_s
+    spec.option.gravity = [0.0, 0.0, -GRAVITY_MPS2]
+    spec.option.density = 0.0
+    spec.option.viscosity = 0.0
+    vehicle.option.timestep = physics_timestep_s  # the same on both sides: no attach conflict
     frame = spec.worldbody.add_frame(name="vehicle_start", pos=start.tolist())
     body = frame.attach_body(vehicle.body(VEHICLE_BODY), VEHICLE_PREFIX, "")
     for geom in body.geoms:
@@ -322,10 +330,6 @@ def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | 
     for sensor in spec.sensors:
         if sensor.type == mujoco.mjtSensor.mjSENS_RANGEFINDER and sensor.name.startswith(VEHICLE_PREFIX):
             sensor.cutoff = float(rng)
-    spec.option.timestep = physics_timestep_s
-    spec.option.gravity = [0.0, 0.0, -GRAVITY_MPS2]
-    spec.option.density = 0.0
-    spec.option.viscosity = 0.0
     spec.add_key(name="hover", qpos=[*start, 1.0, 0.0, 0.0, 0.0])
     model = spec.compile()
     world = World(model, mujoco.MjData(model), map_spec, sensor_range_m=rng,

@@ -19,6 +19,7 @@ import signal
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -178,12 +179,14 @@ def test_contact_disabled_map_collides_under_a_low_roof(tmp_path, capsys):
 
 def test_project_physics_in_the_compiled_world(tmp_path):
     """Every replaced option reads back as the project's value in the flight's model."""
-    head = ('<size memory="2K"/><option gravity="0 0 -1" wind="3 0 0" density="1.2" viscosity="1e-3" '
+    head = ('<size memory="2K"/><option timestep="0.01" gravity="0 0 -1" wind="3 0 0" density="1.2" viscosity="1e-3" '
             'integrator="implicitfast" cone="elliptic"><flag contact="disable" gravity="disable" '
             'sensor="disable" override="enable"/></option>')
     body = ('<geom name="deaf" type="box" pos="5 5 5" size="0.5 0.5 5" contype="2" conaffinity="2"/>'
             '<geom name="padded" type="box" pos="5 8 5" size="0.5 0.5 5" margin="0.3" gap="0.1"/>')
-    world = build_world(write_map(tmp_path, body, head=head))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no attach conflict between the map's options and the vehicle's
+        world = build_world(write_map(tmp_path, body, head=head))
     opt = world.model.opt
     assert opt.disableflags == 0 and opt.enableflags == 0
     assert np.array_equal(opt.gravity, [0, 0, -9.81]) and np.array_equal(opt.wind, [0, 0, 0])
@@ -193,7 +196,8 @@ def test_project_physics_in_the_compiled_world(tmp_path):
     assert int(deaf.conaffinity[0]) & 1  # collides with the vehicle's contype 1 now
     assert padded.margin[0] == 0 and padded.gap[0] == 0
     text = " ".join(world.physics_notices)
-    for fragment in ("memory", "gravity", "wind", "density", "viscosity", "integrator", "cone",
+    assert world.model.opt.timestep == 0.002  # build_world's default, not the map's 0.01
+    for fragment in ("timestep=\"0.01\"", "memory", "gravity", "wind", "density", "viscosity", "integrator", "cone",
                      "contact", "sensor", "override", "'deaf'", "'padded'"):
         assert fragment in text, fragment
     data = world.data  # the map's 2 KB arena would not hold a step; the resized one does
