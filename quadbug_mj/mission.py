@@ -35,7 +35,8 @@ from .dynamics import QuadrotorModel, X, Y
 from .errors import MapError
 from .flight import MAX_FLIGHT_TIME_S, Arrival, FlightResult, FlightSettings, Outcome, fly
 from .maps import MapSpec, check_endpoints, load_map
-from .meshes import MeshObstacle, add_mesh_footprints, mesh_edit_spec, validate_mesh
+from .meshes import (MeshObstacle, add_mesh_footprints, footprint, footprint_polygons, mesh_edit_spec,
+                     validate_mesh)
 from .planning import Bug2Planner, Mode, OnlineBug2Planner, PlannerSettings
 from .plant import DEFAULT_TIMESTEP_S, Plant
 from .sensing import read_scan
@@ -310,7 +311,6 @@ def prepare_mission(map_source: str | Path | MapSpec, settings: MissionSettings 
             map_spec = load_map(map_spec.path, start_xyz=settings.start_xyz, goal_xyz=settings.goal_xyz)
     else:
         map_spec = load_map(map_source, start_xyz=settings.start_xyz, goal_xyz=settings.goal_xyz)
-    n_map = len(map_spec.footprints)
     if meshes:
         map_spec = add_mesh_footprints(map_spec, meshes)
     start = settings.start_xyz if settings.start_xyz is not None else map_spec.start_xyz
@@ -344,9 +344,18 @@ def prepare_mission(map_source: str | Path | MapSpec, settings: MissionSettings 
         if p[2] < MIN_ALTITUDE_M:
             raise MapError(f"{map_spec.path}: the {name} altitude z = {p[2]:g} m is below {MIN_ALTITUDE_M} m: "
                            "the rotor discs would touch the ground; fly higher (the paper flies at 5 m)")
-    if len(map_spec.footprints) > n_map:  # the user meshes' true footprints (the map's: in 3-D, load_map)
-        check_endpoints(replace(map_spec, obstacle_names=map_spec.obstacle_names[n_map:],
-                                footprints=map_spec.footprints[n_map:]), start, goal)
+    for label, p in (("start", start), ("goal", goal)) if meshes else ():
+        # the user meshes' true cross-sections at the endpoint's own altitude (cheap, before
+        # their decomposition; the map's own geoms were judged in 3-D by load_map): inside or
+        # beside a mesh is refused here; under or over one, by the composed world's 3-D check
+        band = (float(p[2]) - 1e-3, float(p[2]) + 1e-3)
+        names, polys = [], []
+        for i, ob in enumerate(meshes):
+            for poly in footprint_polygons(footprint(ob, band)):
+                names.append(f"mesh{i}")
+                polys.append(poly)
+        only = replace(map_spec, obstacle_names=tuple(names), footprints=tuple(polys), altitude_band_m=band)
+        check_endpoints(only, p if label == "start" else None, p if label == "goal" else None)
     follow = settings.follow or map_spec.follow or "left"
     try:
         planner_settings = PlannerSettings(

@@ -415,3 +415,19 @@ def test_the_composed_world_judges_geoms_the_map_file_does_not_have(tmp_path):
     m = prepare_mission(write_map(tmp_path, name="ok.xml"))
     hub = m.world.model.geom(m.world.vehicle_name("hub"))
     assert hub.type[0] == mujoco.mjtGeom.mjGEOM_BOX and np.allclose(hub.size, [0.06, 0.06, 0.025])
+
+
+def test_a_user_mesh_over_the_start_is_judged_in_3d(tmp_path):
+    """A 2 x 2 x 1 m slab mesh (--mesh) over the start: 0.5 m of headroom flies, 0.2 m is
+    refused as *under* it (not "inside", as its footprint over the band would say)."""
+    import trimesh
+
+    from quadbug_mj.meshes import MeshObstacle
+    stl = tmp_path / "slab.stl"
+    trimesh.creation.box(extents=(2.0, 2.0, 1.0)).export(stl)  # centred on its origin
+    path = write_map(tmp_path)
+    prepare_mission(path, meshes=[MeshObstacle(stl, pos_xyz=(1, 1, 6.0))])  # underside 5.5 m
+    with pytest.raises(MapError, match=r"start \(1, 1, 5\) is under obstacle 'mesh0' with 0.200 m of headroom"):
+        prepare_mission(path, meshes=[MeshObstacle(stl, pos_xyz=(1, 1, 5.7))])
+    with pytest.raises(MapError, match=r"start \(1, 1, 5\) is inside obstacle 'mesh0'"):
+        prepare_mission(path, meshes=[MeshObstacle(stl, pos_xyz=(1, 1, 5.0))])
