@@ -170,15 +170,23 @@ class PlannerReference:
         n = planner.settings.horizon_steps
         self._ref = np.zeros((n, 4))
         self._ref[:, 2] = altitude_m
-        self.scan_m = np.full((max_steps, len(world.rangefinder_ids)), np.inf)
+        # grown by doubling up to max_steps: a 24 h limit (slow speed, big map) must not
+        # allocate 1 GB of scans before the first step of what may be a short flight
+        self._max_steps = max_steps
+        n0 = min(max_steps, 4096)
+        self.scan_m = np.full((n0, len(world.rangefinder_ids)), np.inf)
         self.modes: list[str] = []
-        self.m_lines = np.zeros((max_steps, 2, 2))
+        self.m_lines = np.zeros((n0, 2, 2))
         self._k = 0
 
     def reference(self, time_s: float, state: np.ndarray) -> np.ndarray:
         scan = read_scan(self.world)
         plan = self.planner.step(time_s, state[[X, Y]], scan)
         k = self._k
+        if k == len(self.scan_m) and k < self._max_steps:
+            n = min(2 * k, self._max_steps)
+            self.scan_m = np.concatenate([self.scan_m, np.full((n - k, self.scan_m.shape[1]), np.inf)])
+            self.m_lines = np.concatenate([self.m_lines, np.zeros((n - k, 2, 2))])
         if k < len(self.scan_m):
             self.scan_m[k] = scan.distances_m
             self.m_lines[k, 0], self.m_lines[k, 1] = plan.m_line_xy

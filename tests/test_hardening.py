@@ -431,3 +431,21 @@ def test_a_user_mesh_over_the_start_is_judged_in_3d(tmp_path):
         prepare_mission(path, meshes=[MeshObstacle(stl, pos_xyz=(1, 1, 5.7))])
     with pytest.raises(MapError, match=r"start \(1, 1, 5\) is inside obstacle 'mesh0'"):
         prepare_mission(path, meshes=[MeshObstacle(stl, pos_xyz=(1, 1, 5.0))])
+
+
+def test_planner_records_grow_instead_of_allocating_the_whole_time_limit():
+    """A 24 h limit is 4.3 million periods: the scan record starts at 4096 rows and doubles."""
+    from quadbug_mj.mission import PlannerReference
+
+    m = prepare_mission("paper-2", MissionSettings(goal_xyz=(3, 1, 5)))
+    max_steps = int(MAX_FLIGHT_TIME_S / 0.02) + 2
+    source = PlannerReference(m.world, m.planner, 5.0, max_steps)
+    assert source.scan_m.shape[0] == 4096
+    state = np.zeros(12)
+    state[[8, 10]] = 1.0  # x, y at the start
+    for k in range(5000):
+        source.reference(0.02 * k, state)
+    assert source.scan_m.shape[0] == 8192 and source.m_lines.shape[0] == 8192
+    assert np.isfinite(source.m_lines[4999]).all() and np.all(source.m_lines[4999] == source.m_lines[0])
+    assert np.isinf(source.scan_m[5000:]).all()  # not yet written
+    assert len(source.modes) == 5000
