@@ -616,6 +616,14 @@ outputs (in --out, default renders/<map>-<planner>/):
 A map of your own: an MJCF file with static geoms in its worldbody and
 <custom><numeric name="start" data="x y z"/><numeric name="goal" data="x y z"/>
 <numeric name="sensor_range" data="0.4"/></custom>; see scenarios/README.md.
+Start and goal are judged in 3-D at the altitude flown: each needs a free sphere of
+the vehicle radius (0.38 m), so a start under a bridge flies with 0.38 m of headroom.
+The map's physics options that would change what a flight means (<flag>, gravity,
+wind, integrator, timestep, <size memory>, obstacle collision bits and margins) are
+replaced by the project's, each with a notice on stderr. Names beginning 'vehicle/',
+the frame 'vehicle_start' and the key 'hover' are reserved for the vehicle.
+
+Ctrl-C exits 130 and removes this run's partial outputs.
 """
 
 
