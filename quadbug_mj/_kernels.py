@@ -149,6 +149,71 @@ def pfc_kernel(x, x_prev, has_prev, u_prev, reference, alpha, n_tilt, n_vel, out
                want_prediction, du, predicted):
     """One unconstrained PFC solve (eq. 12-26), linearised at (x, u_prev).
 
+    Args and outputs as :func:`pfc_problem`, plus: du (m*4,) the optimal
+    increments (NaN if the Hessian is not positive definite); predicted: (p, 4)
+    predicted (x, y, z, psi) when want_prediction, else untouched.
+    """
+    g, free, hess, rhs = pfc_problem(x, x_prev, has_prev, u_prev, reference, alpha, n_tilt, n_vel,
+                                     out_idx, q_diag, r_diag, m_moves, sample_time_s, order, consts,
+                                     mixer_inv, spin_sign)
+    if not cholesky_solve(hess, rhs, du):
+        du[:] = np.nan
+        return
+    if want_prediction:          # free + Phi du, for overlays
+        predict_outputs(g, free, du, m_moves, 4, predicted)
+
+
+@numba.njit(cache=True)
+def predict_outputs(g, free, du, m_moves, n_out, predicted):
+    """predicted[i, o] = free[i, o] + sum_j G_{i-j}[o] du_j for the first n_out outputs."""
+    p = g.shape[0]
+    ni = g.shape[2]
+    for i in range(p):
+        for o in range(n_out):
+            acc = free[i, o]
+            for j in range(min(i + 1, m_moves)):
+                for k in range(ni):
+                    acc += g[i - j, o, k] * du[j * ni + k]
+            predicted[i, o] = acc
+
+
+@numba.njit(cache=True)
+def cholesky_solve(hess, rhs, out):
+    """out = hess^-1 rhs by Cholesky (H = L L', L z = rhs, L' out = z); False
+    (out untouched) when hess is not positive definite."""
+    nc = hess.shape[0]
+    chol = np.zeros((nc, nc))
+    for r in range(nc):
+        for c in range(r + 1):
+            acc = hess[r, c]
+            for t in range(c):
+                acc -= chol[r, t] * chol[c, t]
+            if r == c:
+                if not acc > 0.0:
+                    return False
+                chol[r, r] = math.sqrt(acc)
+            else:
+                chol[r, c] = acc / chol[c, c]
+    z = np.empty(nc)
+    for r in range(nc):
+        acc = rhs[r]
+        for c in range(r):
+            acc -= chol[r, c] * z[c]
+        z[r] = acc / chol[r, r]
+    for r in range(nc - 1, -1, -1):
+        acc = z[r]
+        for c in range(r + 1, nc):
+            acc -= chol[c, r] * out[c]
+        out[r] = acc / chol[r, r]
+    return True
+
+
+@numba.njit(cache=True)
+def pfc_problem(x, x_prev, has_prev, u_prev, reference, alpha, n_tilt, n_vel, out_idx,
+                q_diag, r_diag, m_moves, sample_time_s, order, consts, mixer_inv, spin_sign):
+    """The condensed PFC problem (eq. 12-25), linearised at (x, u_prev):
+    J(dU) = dU' H dU - 2 rhs' dU + const, minimiser H^-1 rhs (eq. 26 with Q).
+
     Args:
         reference: (p, 4) planned (x, y, z, psi) for k+1..k+p.
         alpha: exp(-Ts / tau) of the PFC reference trajectory, 0 for none.
@@ -157,10 +222,9 @@ def pfc_kernel(x, x_prev, has_prev, u_prev, reference, alpha, n_tilt, n_vel, out
             [phi, theta], [dx, dy, dz]).
         q_diag: (no,) output weights (the same at every predicted step);
         r_diag: (4,) input-increment weights (the same at every move).
-    Fills (outputs passed in, see :func:`scan_kernel`):
-        du: (m*4,) optimal increments (NaN if the Hessian is not positive
-        definite); predicted: (p, 4) predicted (x, y, z, psi) when
-        want_prediction, else untouched.
+    Returns:
+        (g, free, hess, rhs): the step response G (p, no, 4), the free
+        response (p, no), the Hessian H (m*4, m*4) and rhs (m*4,).
 
     G_d = C sum_{l<=d} Ad^l Bd is the step response; Phi is block lower-
     triangular Toeplitz with block (i, j) = G_{i-j}, and Q is the same at every
@@ -260,40 +324,7 @@ def pfc_kernel(x, x_prev, has_prev, u_prev, reference, alpha, n_tilt, n_vel, out
                 for k in range(ni):
                     rhs[j * ni + k] += gq[i - j, o, k] * e
 
-    # Cholesky H = L L', then L z = rhs, L' du = z
-    chol = np.zeros((nc, nc))
-    for r in range(nc):
-        for c in range(r + 1):
-            acc = hess[r, c]
-            for t in range(c):
-                acc -= chol[r, t] * chol[c, t]
-            if r == c:
-                if not acc > 0.0:
-                    du[:] = np.nan
-                    return
-                chol[r, r] = math.sqrt(acc)
-            else:
-                chol[r, c] = acc / chol[c, c]
-    z = np.empty(nc)
-    for r in range(nc):
-        acc = rhs[r]
-        for c in range(r):
-            acc -= chol[r, c] * z[c]
-        z[r] = acc / chol[r, r]
-    for r in range(nc - 1, -1, -1):
-        acc = z[r]
-        for c in range(r + 1, nc):
-            acc -= chol[c, r] * du[c]
-        du[r] = acc / chol[r, r]
-
-    if want_prediction:          # free + Phi du, for overlays
-        for i in range(p):
-            for o in range(4):
-                acc = free[i, o]
-                for j in range(min(i + 1, m_moves)):
-                    for k in range(ni):
-                        acc += g[i - j, o, k] * du[j * ni + k]
-                predicted[i, o] = acc
+    return g, free, hess, rhs
 
 
 @numba.njit(cache=True)
