@@ -1,0 +1,37 @@
+"""Constrained predictive control (issue 11): rotor-thrust, increment, tilt and
+sensed-wall constraints in the PFC's optimisation, solved as a QP every step
+(:mod:`.qp`, DAQP), and the speed governor (:mod:`.governor`).
+
+Interface:
+
+* :class:`ConstrainedController` (``step(state, reference)`` like the PFC, plus
+  ``observe_obstacles(points_xy)``) with :class:`ConstraintSettings`;
+* :func:`make_controller` ``("constrained" | "pfc", model, pfc, constraints)``:
+  the controller a mission flies; ``"pfc"`` is the paper's unconstrained PFC
+  with its rotor clipping;
+* :func:`govern_speed` with :class:`GovernorSettings`.
+"""
+
+from __future__ import annotations
+
+from ..control import PfcSettings, PredictiveFunctionalController
+from ..dynamics import QuadrotorModel
+from .controller import MAX_TILT_LIMIT_DEG, ConstrainedController, ConstraintReport, ConstraintSettings
+from .governor import GovernorSettings, SpeedDecision, govern_speed, stopping_speed_mps
+
+__all__ = ["CONTROLLERS", "ConstrainedController", "ConstraintReport", "ConstraintSettings",
+           "GovernorSettings", "MAX_TILT_LIMIT_DEG", "SpeedDecision", "govern_speed",
+           "make_controller", "stopping_speed_mps"]
+
+#: Controller names for missions and the command line; the first is the default.
+CONTROLLERS = ("constrained", "pfc")
+
+
+def make_controller(name: str, model: QuadrotorModel, pfc: PfcSettings = PfcSettings(),
+                    constraints: ConstraintSettings = ConstraintSettings()) -> PredictiveFunctionalController:
+    """The controller called ``name`` (one of :data:`CONTROLLERS`)."""
+    if name == "constrained":
+        return ConstrainedController(model, pfc, constraints)
+    if name == "pfc":
+        return PredictiveFunctionalController(model, pfc)
+    raise ValueError(f"unknown controller {name!r}: choose one of {', '.join(CONTROLLERS)}")
