@@ -89,7 +89,19 @@ def add_mission_arguments(p: argparse.ArgumentParser) -> None:
                         "'sensor_range' numeric; the paper uses 0.4)")
     p.add_argument("--speed", type=float, metavar="MPS", dest="speed_mps",
                    help="flight speed [m/s] (default: sensor range / prediction horizon time, "
-                        "the paper's look-ahead)")
+                        "the paper's look-ahead). A speed from which the vehicle cannot stop within "
+                        "its sensor range under --max-tilt is capped (printed; result.json records "
+                        "speed_requested_mps and speed_mps flown)")
+    p.add_argument("--controller", choices=("constrained", "pfc"), default="constrained",
+                   help="constrained: the predictive controller with rotor-thrust, tilt and "
+                        "sensed-wall constraints, a QP every step; pfc: the paper's unconstrained "
+                        "PFC, rotor commands clipped afterwards (default: %(default)s)")
+    p.add_argument("--max-tilt", type=float, metavar="DEG", dest="max_tilt_deg", default=30.0,
+                   help="tilt limit [deg] of the constrained controller and the speed governor, "
+                        "in (0, 60] (default: %(default)g)")
+    p.add_argument("--no-speed-governor", action="store_false", dest="speed_governor",
+                   help="fly --speed as asked, even when the vehicle cannot stop within its sensor "
+                        "range (the paper's behaviour)")
     p.add_argument("--follow", choices=("left", "right"), default=None,
                    help="which way to turn at an obstacle (default: the map's 'follow' "
                         "choice, else left)")
@@ -111,6 +123,9 @@ def mission_settings_from_args(args: argparse.Namespace, *, record_prediction: b
         follow=args.follow,
         max_time_s=args.max_time_s,
         record_prediction=record_prediction,
+        controller=args.controller,
+        max_tilt_deg=args.max_tilt_deg,
+        speed_governor=args.speed_governor,
     )
 
 
@@ -303,6 +318,11 @@ def format_summary(d: dict[str, Any], out_dir: Path) -> str:
         f"path {d['path_length_m']:.2f} m; peak tilt {d['max_tilt_deg']:.1f} deg; contacts {d['contacts']}; "
         f"controller {d['controller_ms']['median']:.3f} ms median",
     ]
+    if d.get("controller") == "constrained":
+        lines.append(f"  constrained controller: tilt limit {d['max_tilt_limit_deg']:g} deg, "
+                     f"{d['constraint_active_steps']} steps with an active constraint, "
+                     f"{d['slack_steps']} with slack, {d['qp_failures']} solver failures; "
+                     f"speed {d['speed_mps']:.2f} m/s (asked {d['speed_requested_mps']:.2f})")
     if d.get("video"):
         v = d["video"]
         lines.append(f"  video: {v['frames']} frames {v['width']}x{v['height']} at {v['fps']:g} fps, "
@@ -330,6 +350,8 @@ def _cmd_fly(args) -> int:
     if video:
         _check_rendering()  # RenderError: before anything is written
     name = f"{mission.map_spec.name}-{mission.settings.planner}"
+    if mission.speed is not None and mission.speed.capped:
+        print(mission.speed.message(mission.sensor_range_m, mission.settings.max_tilt_deg))
     out_dir = Path(args.out) if args.out else DEFAULT_RENDERS / name
     json_path = Path(args.json) if args.json else None
     ensure_writable_dir(out_dir)

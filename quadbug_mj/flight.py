@@ -230,7 +230,10 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
         controller: the PFC; it is reset to the current state and hover input.
         source: a reference source (``reference(time_s, state) -> (p, 4)``);
             a source may also have ``verdict() -> (Outcome, message) | None``
-            (a planner that proved the goal unreachable).
+            (a planner that proved the goal unreachable) and
+            ``obstacle_points_xy() -> (k, 2)``, the range hits it sensed this
+            period, which go to a controller with ``observe_obstacles`` (the
+            constrained controller's wall rows) before its step.
         settings: limits; ``settings.arrival`` turns on arrival at a goal.
         progress: optional callable(sim_time_s) called every simulated second.
     """
@@ -248,6 +251,11 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
     sat = np.zeros(n_max, bool)
     preds = np.empty((n_max, p, 4)) if settings.record_prediction else None
     verdict = getattr(source, "verdict", None)
+    # a controller that keeps off what the sensors see gets the source's range hits
+    observe = getattr(controller, "observe_obstacles", None)
+    sensed = getattr(source, "obstacle_points_xy", None)
+    if observe is None or sensed is None:
+        observe = None
     arrival = settings.arrival
     goal = np.asarray(arrival.goal_xyz, float) if arrival else None
     hold_steps = int(math.ceil(arrival.hold_s / ts - 1e-9)) if arrival else 0
@@ -286,6 +294,8 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
                 break
         c0 = time.perf_counter()
         try:
+            if observe is not None:
+                observe(sensed())
             cs = controller.step(x, ref, want_prediction=want_pred)
         except FloatingPointError as exc:  # the linearised problem broke down
             outcome, message = Outcome.DIVERGED, f"controller failed at t = {t:.2f} s: {exc}"
@@ -318,10 +328,13 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
             outcome = Outcome.COMPLETED
             message = f"flew the reference for {settings.max_time_s} s"
     # rows 0..k-1 are complete control periods (state, reference, input)
+    from .constrained import controller_record  # (constrained imports control, as this module does)
+
     return FlightResult(
         outcome=outcome, message=message, sample_time_s=ts,
         times_s=times[:k].copy(), states=states[:k].copy(), references=refs[:k].copy(),
         inputs=inputs[:k].copy(), thrusts_n=thrusts[:k].copy(), controller_time_s=ctrl_t[:k].copy(),
         saturated=sat[:k].copy(), predictions=None if preds is None else preds[:k].copy(),
         final_state=plant.state(psi_prev=x[PSI]), wall_time_s=wall,
-        contacts=plant.contact_count, min_clearance_m=plant.min_clearance_m)
+        contacts=plant.contact_count, min_clearance_m=plant.min_clearance_m,
+        extra=controller_record(controller))

@@ -20,6 +20,7 @@ missions keep altitude and attitude, section 2-2).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,6 +29,7 @@ from typing import Any, Callable, Sequence
 import mujoco
 import numpy as np
 
+from .constrained import CONTROLLERS, ConstraintSettings, SpeedDecision, govern_speed, make_controller
 from .control import PfcSettings, PredictiveFunctionalController
 from .dynamics import QuadrotorModel, X, Y
 from .errors import MapError
@@ -63,7 +65,17 @@ class MissionSettings:
         max_time_s: time limit; default from the map (see :func:`default_time_limit_s`).
         physics_timestep_s: MuJoCo's timestep; divides Ts = 0.02 s.
         record_prediction: keep the controller's predicted horizon (videos).
-        pfc: controller settings.
+        pfc: controller settings (horizons, weights: the cost of both controllers).
+        controller: "constrained" (default: the QP with thrust, tilt and
+            sensed-wall constraints, :mod:`quadbug_mj.constrained`) or "pfc" (the
+            paper's unconstrained PFC, rotor commands clipped afterwards).
+        max_tilt_deg: the tilt limit [deg] of the constrained controller and of
+            the speed governor (default 30).
+        speed_governor: cap the speed at the one from which the vehicle stops
+            within its sensor range under ``max_tilt_deg``
+            (:mod:`quadbug_mj.constrained.governor`); False flies the speed asked.
+        constraints: the constrained controller's other settings (its
+            ``max_tilt_deg`` is replaced by this mission's).
     """
 
     planner: str = "bug2"
@@ -77,8 +89,15 @@ class MissionSettings:
     physics_timestep_s: float = DEFAULT_TIMESTEP_S
     record_prediction: bool = False
     pfc: PfcSettings = field(default_factory=PfcSettings)
+    controller: str = CONTROLLERS[0]
+    max_tilt_deg: float = 30.0
+    speed_governor: bool = True
+    constraints: ConstraintSettings = field(default_factory=ConstraintSettings)
 
     def __post_init__(self) -> None:
+        if self.controller not in CONTROLLERS:
+            raise ValueError(f"unknown controller {self.controller!r}: choose one of {', '.join(CONTROLLERS)}")
+        self.constraint_settings  # ValueError for a bad tilt limit, before any work
         if self.follow not in (None, "left", "right"):
             raise ValueError(f"follow must be 'left' or 'right', got {self.follow!r}")
         if self.planner not in PLANNERS:
@@ -98,6 +117,12 @@ class MissionSettings:
                     raise ValueError(f"{name} must be three finite numbers (x, y, z) in metres, got {v!r}")
 
 
+    @property
+    def constraint_settings(self) -> ConstraintSettings:
+        """The constrained controller's settings with this mission's tilt limit."""
+        return dataclasses.replace(self.constraints, max_tilt_deg=self.max_tilt_deg)
+
+
 class PlannerReference:
     """The reference source of a mission: sense, plan, lift to (x, y, z, psi).
 
@@ -114,9 +139,11 @@ class PlannerReference:
         self.modes: list[str] = []
         self.m_lines = np.zeros((max_steps, 2, 2))
         self._k = 0
+        self._scan = None
 
     def reference(self, time_s: float, state: np.ndarray) -> np.ndarray:
         scan = read_scan(self.world)
+        self._scan = scan
         plan = self.planner.step(time_s, state[[X, Y]], scan)
         k = self._k
         if k < len(self.scan_m):
@@ -126,6 +153,11 @@ class PlannerReference:
         self._k += 1
         self._ref[:, :2] = plan.reference_xy
         return self._ref
+
+    def obstacle_points_xy(self) -> np.ndarray:
+        """(k, 2) world xy of this period's range hits (for the constrained
+        controller's wall rows)."""
+        return np.zeros((0, 2)) if self._scan is None else self._scan.points_xy
 
     def verdict(self) -> tuple[Outcome, str] | None:
         if self.planner.mode is Mode.UNREACHABLE:
@@ -161,6 +193,7 @@ class Mission:
     planner_settings: PlannerSettings
     max_time_s: float
     meshes: tuple[MeshObstacle, ...] = ()
+    speed: SpeedDecision | None = None
     flown: bool = False
 
     def fly(self, progress: Callable[[float], None] | None = None) -> FlightResult:
@@ -185,6 +218,10 @@ class Mission:
             "goal": self.goal_xyz.tolist(),
             "sensor_range_m": self.sensor_range_m,
             "speed_mps": self.planner_settings.effective_speed_mps,
+            "speed_requested_mps": (self.speed.requested_mps if self.speed is not None
+                                    else self.planner_settings.effective_speed_mps),
+            "speed_cap_mps": None if self.speed is None else self.speed.cap_mps,
+            "speed_governor": self.settings.speed_governor,
             "follow": self.planner_settings.follow,
             "standoff_m": self.planner_settings.standoff_m,
             "final_error_m": err,
@@ -271,14 +308,21 @@ def prepare_mission(map_source: str | Path | MapSpec, settings: MissionSettings 
     plant = Plant(world.model, world.data, control_period_s=settings.pfc.sample_time_s,
                   prefix=world.vehicle_prefix, contact_probe=world.contacts,
                   probe_distance_m=world.clearance_probe_m)
-    controller = PredictiveFunctionalController(QuadrotorModel(plant.params), settings.pfc)
+    controller = make_controller(settings.controller, QuadrotorModel(plant.params), settings.pfc,
+                                 settings.constraint_settings)
+    speed = None
+    if settings.speed_governor:
+        speed = govern_speed(planner_settings.effective_speed_mps, float(rng), settings.max_tilt_deg,
+                             plant.params.gravity_mps2)
+        if speed.capped:
+            planner_settings = dataclasses.replace(planner_settings, speed_mps=speed.flown_mps)
     planner = PLANNERS[settings.planner](start[:2], goal[:2], planner_settings)
     max_time = settings.max_time_s or default_time_limit_s(
         map_spec, start, goal, planner_settings.effective_speed_mps, planner_settings.standoff_m)
     return Mission(map_spec=map_spec, settings=settings, world=world, plant=plant,
                    controller=controller, planner=planner, start_xyz=start, goal_xyz=goal,
                    sensor_range_m=float(rng), planner_settings=planner_settings, max_time_s=max_time,
-                   meshes=tuple(meshes))
+                   meshes=tuple(meshes), speed=speed)
 
 
 def fly_mission(map_source: str | Path | MapSpec, settings: MissionSettings = MissionSettings(),

@@ -35,3 +35,18 @@ def make_controller(name: str, model: QuadrotorModel, pfc: PfcSettings = PfcSett
     if name == "pfc":
         return PredictiveFunctionalController(model, pfc)
     raise ValueError(f"unknown controller {name!r}: choose one of {', '.join(CONTROLLERS)}")
+
+
+def controller_record(controller) -> dict:
+    """What result.json records about the controller of a flight: its name, the
+    tilt limit (None for the PFC, which has none) and, for the constrained
+    controller, the steps with an active constraint, slack, solver iterations
+    and failures (:class:`ConstraintReport`)."""
+    report = getattr(controller, "report", None)
+    if isinstance(controller, ConstrainedController) and report is not None:
+        return {"controller": controller.name,
+                "max_tilt_limit_deg": controller.constraints.max_tilt_deg,
+                "wall_constraints": controller.constraints.walls,
+                **report.to_dict()}
+    return {"controller": "pfc", "max_tilt_limit_deg": None, "constraint_active_steps": None,
+            "qp_iterations_total": None, "qp_failures": None}
