@@ -23,7 +23,7 @@ INF = 1e30
 @numba.njit(cache=True)
 def assemble_qp(x, x_prev, has_prev, u_prev, reference, alpha, n_vel, out_idx, q_diag, r_diag,
                 m_moves, sample_time_s, order, consts, mixer_inv, spin_sign,
-                thrust_max, du_max, tilt_bound_rad, tilt_steps, tilt_dirs,
+                thrust_max, du_max, yaw_max, tilt_bound_rad, tilt_steps, tilt_dirs, rate_pos, terminal_time_s,
                 hits_xy, n_hits, nominal_xy, standoff_m, wall_steps, hits_per_step, reach_m,
                 slack_quad, slack_lin, feas_tol,
                 hess_full, f_full, a_rows, b_lower, b_upper, du_unc, g_out, free_out):
@@ -33,7 +33,8 @@ def assemble_qp(x, x_prev, has_prev, u_prev, reference, alpha, n_vel, out_idx, q
     H = 2 blockdiag(H_pfc, slack_quad), f = [-2 rhs; slack_lin] (so that the dU
     part is the PFC cost J = dU' H_pfc dU - 2 rhs' dU). Bounds and rows as
     documented in :mod:`quadbug_mj.constrained.qp`. out_idx must list phi and
-    theta at positions 4 and 5 (the tilt outputs).
+    theta at positions 4 and 5 (the tilt outputs) and their rates at rate_pos,
+    rate_pos + 1 (weight 0: they enter only the terminal tilt rows).
 
     ``ok`` is False when H_pfc is not positive definite. ``du_unc`` gets the
     unconstrained minimiser H_pfc^-1 rhs; ``unconstrained_feasible`` is True when
@@ -81,6 +82,14 @@ def assemble_qp(x, x_prev, has_prev, u_prev, reference, alpha, n_vel, out_idx, q
             b_lower[nz + row] = min(-t_prev, 0.0)
             b_upper[nz + row] = max(thrust_max - t_prev, 0.0)
             row += 1
+    # -- yaw torque |U4_j| <= yaw_max: yaw never takes the rotors' margin that
+    # roll and pitch need (the priority of the PFC's mixer, as a constraint)
+    for j in range(m_moves):
+        for l in range(j + 1):
+            a_rows[row, l * ni + 3] = 1.0
+        b_lower[nz + row] = min(-yaw_max - u_prev[3], 0.0)
+        b_upper[nz + row] = max(yaw_max - u_prev[3], 0.0)
+        row += 1
     # -- tilt: n_d . (phi_i, theta_i) - s_tilt <= bound, every direction d
     n_dirs = tilt_dirs.shape[0]
     for ii in range(tilt_steps.shape[0]):
@@ -94,6 +103,20 @@ def assemble_qp(x, x_prev, has_prev, u_prev, reference, alpha, n_vel, out_idx, q
             b_lower[nz + row] = -INF
             b_upper[nz + row] = tilt_bound_rad - (cph * free[i, 4] + cth * free[i, 5])
             row += 1
+    # -- terminal tilt: n_d . ((phi, theta) + tau (dphi, dtheta)) at step p, so the
+    # horizon does not end on a tilt rate that the next steps cannot arrest
+    i = p - 1
+    for dd in range(n_dirs):
+        cph, cth = tilt_dirs[dd, 0], tilt_dirs[dd, 1]
+        for j in range(min(i + 1, m_moves)):
+            for k in range(ni):
+                a_rows[row, j * ni + k] = (cph * (g[i - j, 4, k] + terminal_time_s * g[i - j, rate_pos, k])
+                                           + cth * (g[i - j, 5, k] + terminal_time_s * g[i - j, rate_pos + 1, k]))
+        a_rows[row, nd] = -1.0
+        b_lower[nz + row] = -INF
+        b_upper[nz + row] = tilt_bound_rad - (cph * (free[i, 4] + terminal_time_s * free[i, rate_pos])
+                                              + cth * (free[i, 5] + terminal_time_s * free[i, rate_pos + 1]))
+        row += 1
     # -- walls: n . (x_i, y_i) + s_wall >= standoff + n . h for the hits nearest
     # to the nominal position of step i; n from h toward the nominal position
     n_wall = 0

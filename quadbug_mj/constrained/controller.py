@@ -20,7 +20,7 @@ import numpy as np
 
 from .. import _kernels
 from ..control import ZOH_ORDER, ControlStep, PfcSettings, PredictiveFunctionalController
-from ..dynamics import DX, DY, DZ, N_INPUTS, PHI, PSI, THETA, X, Y, Z, QuadrotorModel
+from ..dynamics import DPHI, DTHETA, DX, DY, DZ, N_INPUTS, PHI, PSI, THETA, X, Y, Z, QuadrotorModel
 from ._qp_kernels import assemble_qp
 from .qp import DaqpSolver, tilt_directions
 
@@ -47,6 +47,16 @@ class ConstraintSettings:
             input's full range (U1: 4 T_max, U2 and U3: 2 T_max, U4: 4 T_max d/kf);
             default 0.25, so the full range takes four periods (80 ms, about a
             rotor's spin-up time).
+        max_yaw_torque_fraction: |U4| at most this fraction of the largest yaw
+            torque 2 T_max d/kf (default 0.25): the yaw, which matters least for
+            staying upright, never takes the thrust margin roll and pitch need
+            (without it, at 1.4 m/s before a wall, the QP spent the rotors on
+            yaw and lost the roll).
+        terminal_tilt_time_s: tau of the terminal tilt rows, which bound
+            (phi, theta) + tau (dphi, dtheta) at the last predicted step like the
+            tilt: without them the horizon may end on a tilt rate that the next
+            steps cannot arrest within the limit (seen at 1.4 m/s before a wall:
+            the vehicle rolled over). Default 0.2 s.
         walls: turn the range-hit half-planes on (True) or off.
         wall_standoff_m: d, distance kept from every hit by the predicted
             centre positions; default 0.45 m = the vehicle's circle 0.38 m +
@@ -65,6 +75,8 @@ class ConstraintSettings:
     max_tilt_deg: float = 30.0
     tilt_every_steps: int = 2
     max_increment_fraction: float = 0.25
+    terminal_tilt_time_s: float = 0.2
+    max_yaw_torque_fraction: float = 0.25
     walls: bool = True
     wall_standoff_m: float = 0.45
     wall_every_steps: int = 2
@@ -87,6 +99,12 @@ class ConstraintSettings:
         if not (math.isfinite(self.max_increment_fraction) and 0 < self.max_increment_fraction <= 1):
             raise ValueError("ConstraintSettings: max_increment_fraction must lie in (0, 1], got "
                              f"{self.max_increment_fraction!r}")
+        if not (math.isfinite(self.max_yaw_torque_fraction) and 0 < self.max_yaw_torque_fraction <= 1):
+            raise ValueError("ConstraintSettings: max_yaw_torque_fraction must lie in (0, 1], got "
+                             f"{self.max_yaw_torque_fraction!r}")
+        if not (math.isfinite(self.terminal_tilt_time_s) and self.terminal_tilt_time_s >= 0):
+            raise ValueError("ConstraintSettings: terminal_tilt_time_s must be >= 0, got "
+                             f"{self.terminal_tilt_time_s!r}")
         for name in ("wall_standoff_m", "wall_reach_m", "primal_tol"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
@@ -154,6 +172,9 @@ class ConstrainedController(PredictiveFunctionalController):
         if settings.velocity_weight > 0:
             outs += [DX, DY, DZ]
             w += [settings.velocity_weight] * 3
+        self._rate_pos = len(outs)   # tilt rates: unweighted outputs for the terminal rows
+        outs += [DPHI, DTHETA]
+        w += [0.0, 0.0]
         self.output_indices = np.array(outs, dtype=np.int64)
         self._q = np.asarray(w, float)
         self._no = len(outs)
@@ -174,7 +195,8 @@ class ConstrainedController(PredictiveFunctionalController):
             self._wall_steps = np.zeros(0, np.int64)
         nd = m * N_INPUTS
         self.n_variables = nd + 2
-        self.n_rows = (m * N_INPUTS + len(self._tilt_steps) * len(self._tilt_dirs)
+        self._yaw_max = constraints.max_yaw_torque_fraction * yaw_range / 2.0
+        self.n_rows = (m * N_INPUTS + m + (len(self._tilt_steps) + 1) * len(self._tilt_dirs)
                        + len(self._wall_steps) * constraints.hits_per_step)
         self._hess = np.zeros((self.n_variables, self.n_variables))
         self._f = np.zeros(self.n_variables)
@@ -236,8 +258,8 @@ class ConstrainedController(PredictiveFunctionalController):
             state, self._x_prev if has_prev else state, has_prev, self._u_prev, reference,
             self._alpha, self._n_vel, self.output_indices, self._q, self._r, self._m,
             self.settings.sample_time_s, ZOH_ORDER, model.kernel_consts, model.mixer_inv,
-            model.spin_sign, self._thrust_max, self._du_max, c.tilt_bound_rad, self._tilt_steps,
-            self._tilt_dirs, self._hits, self._n_hits, self._nominal, c.wall_standoff_m,
+            model.spin_sign, self._thrust_max, self._du_max, self._yaw_max, c.tilt_bound_rad, self._tilt_steps,
+            self._tilt_dirs, self._rate_pos, c.terminal_tilt_time_s, self._hits, self._n_hits, self._nominal, c.wall_standoff_m,
             self._wall_steps, c.hits_per_step, c.wall_reach_m, self._slack_quad, self._slack_lin,
             c.primal_tol, self._hess, self._f, self._a, self._bl, self._bu, self._du_unc,
             self._g, self._free)
