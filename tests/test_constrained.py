@@ -1,0 +1,432 @@
+"""The constrained predictive controller, its QP and the speed governor (issue 11).
+
+What each test holds the code against:
+
+* the QP's solution: quadprog (Goldfarb & Idnani's dual method, a second and
+  independent solver) on random problems of the controller's size;
+* the QP's rows: a literal numpy prediction of the Delta-u model (scipy's expm
+  for the discretisation), not the compiled kernels;
+* "no active constraint": the unconstrained PFC's own move;
+* the governor: its closed-form root put back into the stopping equation;
+* flights: MuJoCo's true state (tilt from its quaternion, contacts, distances).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from quadbug_mj import references
+from quadbug_mj.constrained import (ConstrainedController, ConstraintSettings, GovernorSettings,
+                                    govern_speed, make_controller, stopping_speed_mps)
+from quadbug_mj.constrained.qp import INF, DaqpSolver, solve_reference, tilt_directions
+from quadbug_mj.control import PfcSettings, PredictiveFunctionalController
+from quadbug_mj.dynamics import DPHI, DTHETA, DX, DY, PHI, PSI, THETA, X, Y, Z, QuadrotorModel
+from quadbug_mj.flight import FlightSettings, Outcome, fly
+from quadbug_mj.maps import load_map
+from quadbug_mj.plant import Plant
+from quadbug_mj.sensing import read_scan
+from quadbug_mj.vehicle import VehicleParams
+from quadbug_mj.world import build_world
+
+PARAMS = VehicleParams.from_xml()
+MODEL = QuadrotorModel(PARAMS)
+# Non-default weights, so a missing factor in the QP's cost shows.
+PFC = PfcSettings(output_weights=(2.0, 1.5, 3.0, 0.5), tilt_weight=0.7, velocity_weight=1.3,
+                  input_weights=(0.5, 2.0, 1.5, 3.0))
+HOVER = MODEL.hover_input
+
+
+def random_case(rng, *, tilt_deg=25.0, offset_m=1.5, n_hits=6):
+    """A state (tilted, moving), its predecessor, a reference and range hits."""
+    x = np.zeros(12)
+    x[[X, Y, Z]] = rng.uniform(-1, 1, 3) + [0, 0, 5]
+    x[[PHI, THETA]] = np.radians(rng.uniform(-tilt_deg, tilt_deg, 2))
+    x[PSI] = rng.uniform(-0.3, 0.3)
+    x[[DPHI, DTHETA]] = rng.uniform(-1, 1, 2)
+    x[[DX, DY]] = rng.uniform(-1.5, 1.5, 2)
+    x_prev = x.copy()
+    x_prev[[X, Y]] -= 0.02 * x[[DX, DY]]
+    x_prev[[PHI, THETA]] -= 0.02 * x[[DPHI, DTHETA]]
+    target = x[[X, Y, Z]] + rng.uniform(-offset_m, offset_m, 3) * [1, 1, 0.3]
+    s = np.linspace(0.05, 1.0, 20)[:, None]
+    ref = np.column_stack([x[[X, Y, Z]] + s * (target - x[[X, Y, Z]]), np.zeros(20)])
+    ang = rng.uniform(0, 2 * math.pi, n_hits)
+    dist = rng.uniform(0.45, 0.78, n_hits)
+    hits = x[[X, Y]] + dist[:, None] * np.column_stack([np.cos(ang), np.sin(ang)])
+    u_prev = HOVER + rng.uniform(-0.3, 0.3, 4) * [1, 0.5, 0.5, 0.01]
+    return x, x_prev, ref, hits, u_prev
+
+
+def stepped(controller, x, x_prev, ref, hits, u_prev):
+    controller.reset(x_prev, u_prev)
+    if hasattr(controller, "observe_obstacles"):
+        controller.observe_obstacles(hits)
+    return controller.step(x, ref)
+
+
+# -- the QP against a second solver --------------------------------------------------
+def test_qp_solutions_match_quadprog_on_random_controller_problems():
+    """60 random problems of the controller's size (42 variables, 158 rows):
+    DAQP and quadprog agree. Both are active-set methods that end on the exact
+    KKT point of their active set, but DAQP counts a row violated by less than its
+    primal tolerance (1e-6) as satisfied; a tilt row's gradient is ~1e-2 rad per N,
+    so that can move z by 1e-6 / 1e-2 = 1e-4 and the cost by about 1e-6 relative.
+    Both solutions satisfy every row to 1e-6. At least a third of the problems
+    have active rows and some need slack: the comparison is not of unconstrained
+    minima only."""
+    rng = np.random.default_rng(11)
+    active = slack = 0
+    for trial in range(60):
+        cs = ConstraintSettings(max_tilt_deg=float(rng.uniform(10, 30)))
+        c = ConstrainedController(MODEL, PFC, cs)
+        case = random_case(rng)
+        out = stepped(c, *case)
+        hess, f, a, bl, bu = c.last_problem()
+        assert hess.shape == (42, 42) and a.shape == (158, 42)
+        z_ref = solve_reference(hess, f, a, bl, bu)
+        z_daqp = DaqpSolver().solve(hess, f, a, bl, bu)
+        assert z_daqp.exitflag in (1, 2), trial
+        assert np.abs(z_daqp.z - z_ref).max() < 1e-4 * (1 + np.abs(z_ref).max()), trial
+        cost = lambda z: 0.5 * z @ hess @ z + f @ z  # noqa: E731
+        assert cost(z_daqp.z) == pytest.approx(cost(z_ref), rel=1e-6, abs=1e-6)
+        for z in (z_daqp.z, z_ref):
+            az = np.concatenate([z, a @ z])
+            assert (az >= bl - 1e-6).all() and (az <= bu + 1e-6).all()
+        # the controller applied the first move of that solution (warm-started solver)
+        if c.last_active and not out.saturated:
+            active += 1
+            np.testing.assert_allclose(out.inputs - case[4], z_ref[:4], atol=1e-4)
+        if z_ref[-2] > 1e-6 or z_ref[-1] > 1e-6:
+            slack += 1
+    assert active >= 20 and slack >= 3, (active, slack)
+
+
+def test_warm_started_solver_follows_a_sequence_of_random_dense_problems():
+    """The warm start (DAQP's workspace and active set kept across updates) gives
+    the same solutions as quadprog from scratch on a drifting sequence of random
+    strictly convex QPs of the controller's size."""
+    rng = np.random.default_rng(5)
+    n, rows = 42, 158
+    m = rng.normal(size=(80, n))
+    hess0 = m.T @ m + np.eye(n)
+    a = rng.normal(size=(rows, n))
+    solver = DaqpSolver()
+    iters = []
+    for k in range(40):
+        hess = hess0 * (1 + 0.05 * math.sin(k / 5))
+        f = rng.normal(size=n) * 3 + 5 * math.cos(k / 7)
+        bu = np.concatenate([np.full(n, 2.0), np.abs(rng.normal(size=rows)) + 0.3])
+        bl = np.concatenate([np.full(n, -2.0), np.full(rows, -INF)])
+        sol = solver.solve(hess, f, a, bl, bu)
+        iters.append(sol.iterations)
+        assert sol.exitflag == 1
+        z_ref = solve_reference(hess, f, a, bl, bu)
+        assert np.abs(sol.z - z_ref).max() < 1e-6 * (1 + np.abs(z_ref).max())
+    assert max(iters) > 0
+
+
+def test_no_active_constraint_gives_the_unconstrained_pfc_move():
+    """Small offsets near hover, no hits: every row is slack, and the constrained
+    controller applies exactly the PFC's move (same weights, non-default), step
+    after step. 1e-12: the same arithmetic in the same order (one kernel)."""
+    c = ConstrainedController(MODEL, PFC, ConstraintSettings(max_tilt_deg=20.0))
+    pfc = PredictiveFunctionalController(MODEL, PFC)
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        x = np.zeros(12)
+        x[[X, Y, Z]] = rng.uniform(-1, 1, 3) + [0, 0, 5]
+        x[[PHI, THETA]] = np.radians(rng.uniform(-1, 1, 2))
+        x[[DX, DY]] = rng.uniform(-0.05, 0.05, 2)
+        x_prev = x.copy()
+        x_prev[[X, Y]] -= 0.02 * x[[DX, DY]]
+        ref = np.tile(np.append(x[[X, Y, Z]] + rng.uniform(-0.05, 0.05, 3), 0.0), (20, 1))
+        u_prev = HOVER + rng.uniform(-0.02, 0.02, 4) * [1, 0.1, 0.1, 0.001]
+        a = stepped(c, x, x_prev, ref, np.zeros((0, 2)), u_prev)
+        b = stepped(pfc, x, x_prev, ref, None, u_prev)
+        assert not c.last_active
+        np.testing.assert_allclose(a.inputs, b.inputs, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(a.thrusts_n, b.thrusts_n, rtol=0, atol=1e-12)
+    assert c.report.active_steps == 0 and c.report.qp_iterations == 0
+
+
+def test_a_binding_tilt_limit_changes_the_move():
+    """A 2 m step: the PFC's move tilts past 10 deg in the prediction, the
+    constrained one (10 deg) is different and solved by the QP."""
+    x = np.zeros(12)
+    x[Z] = 5.0
+    ref = np.tile([2.0, 0.0, 5.0, 0.0], (20, 1))
+    c = ConstrainedController(MODEL, PFC, ConstraintSettings(max_tilt_deg=10.0))
+    pfc = PredictiveFunctionalController(MODEL, PFC)
+    a = stepped(c, x, x, ref, np.zeros((0, 2)), HOVER)
+    b = stepped(pfc, x, x, ref, None, HOVER)
+    assert c.last_active and c.report.active_steps == 1
+    assert np.abs(a.inputs - b.inputs).max() > 1e-3
+
+
+# -- the rows against a literal prediction --------------------------------------------
+def literal_prediction(x, x_prev, u_prev, du, p=20, m=10, ts=0.02):
+    """The Delta-u model of eq. 14-20 stepped forward in numpy: Ad, Bd from scipy's
+    expm of the analytic Jacobians at (x, u_prev)."""
+    a, b = MODEL.jacobians(x, u_prev)
+    big = np.zeros((16, 16))
+    big[:12, :12], big[:12, 12:] = a, b
+    e = scipy.linalg.expm(big * ts)
+    ad, bd = e[:12, :12], e[:12, 12:]
+    dx, xs, u, us = x - x_prev, [x.copy()], u_prev.copy(), []
+    cur = x.copy()
+    for i in range(p):
+        step = du[i] if i < m else np.zeros(4)
+        u = u + step
+        dx = ad @ dx + bd @ step
+        cur = cur + dx
+        xs.append(cur.copy())
+        us.append(u.copy())
+    return np.array(xs[1:]), np.array(us)
+
+
+def test_rows_are_the_predicted_thrusts_tilts_and_wall_distances():
+    """For random moves dU, each row A z of the assembled QP equals the literal
+    prediction: rotor thrusts M^-1 u_j, the tilt directions n . (phi_i, theta_i),
+    and the wall rows keep their meaning (n . p_i - n . h against the standoff).
+    Tolerance 1e-7: the kernel's Taylor hold (error < 3e-9 per step, dynamics.py)
+    accumulated over 20 steps of moves of size 1."""
+    rng = np.random.default_rng(8)
+    cs = ConstraintSettings(max_tilt_deg=25.0)
+    for _ in range(5):
+        c = ConstrainedController(MODEL, PFC, cs)
+        x, x_prev, ref, hits, u_prev = random_case(rng)
+        stepped(c, x, x_prev, ref, hits, u_prev)
+        _, _, a, bl, bu = c.last_problem()
+        nz = c.n_variables
+        du = rng.normal(size=(10, 4)) * [0.5, 0.1, 0.1, 0.002]
+        z = np.concatenate([du.ravel(), [0.0, 0.0]])
+        xs, us = literal_prediction(x, x_prev, u_prev, du)
+        az = a @ z
+        t_prev = MODEL.mixer_inv @ u_prev
+        for j in range(10):          # thrust rows: A z = T_j - T_prev
+            np.testing.assert_allclose(az[4 * j:4 * j + 4], MODEL.mixer_inv @ us[j] - t_prev, atol=1e-9)
+        yaw0 = 40
+        for j in range(10):          # yaw rows: A z = U4_j - U4_prev
+            assert az[yaw0 + j] == pytest.approx(us[j][3] - u_prev[3], abs=1e-12)
+        dirs = tilt_directions(8)
+        row = 50
+        for s in range(2, 21, 2):    # tilt rows: A z + n . free = n . (phi, theta)_s
+            for d in dirs:
+                free_part = cs.tilt_bound_rad - bu[nz + row]
+                assert az[row] + free_part == pytest.approx(d @ xs[s - 1][[PHI, THETA]], abs=1e-7)
+                row += 1
+        row += 8                     # terminal rows
+        n_wall = 0
+        while row < a.shape[0] and bl[nz + row] > -INF / 2:
+            n_wall += 1
+            row += 1
+        assert n_wall == 20  # 10 steps x 2 nearest hits, all within reach
+
+
+def test_wall_rows_keep_the_predicted_positions_off_the_hits():
+    """At the QP's solution, the literal predicted position of every constrained
+    step is at least standoff - slack from the two hits nearest to it (the
+    half-plane is tangent to the disc |p - h| >= d, so it is conservative).
+    1e-5 m: the solver's tolerance and the hold's error over the horizon."""
+    rng = np.random.default_rng(21)
+    cs = ConstraintSettings(max_tilt_deg=30.0)
+    checked = 0
+    for _ in range(10):
+        c = ConstrainedController(MODEL, PFC, cs)
+        x, x_prev, ref, hits, u_prev = random_case(rng, tilt_deg=3.0, n_hits=8)
+        x[[DX, DY]] *= 0.2
+        stepped(c, x, x_prev, ref, hits, u_prev)
+        hess, f, a, bl, bu = c.last_problem()
+        z = solve_reference(hess, f, a, bl, bu)
+        xs, _ = literal_prediction(x, x_prev, u_prev, z[:40].reshape(10, 4))
+        for s in range(2, 21, 2):
+            # the nominal positions of a first step are the vehicle's own
+            d = np.linalg.norm(hits - x[[X, Y]], axis=1)
+            for h in hits[np.argsort(d)[:2]]:
+                assert np.linalg.norm(xs[s - 1][[X, Y]] - h) >= cs.wall_standoff_m - z[-1] - 1e-5
+                checked += 1
+    assert checked == 200
+
+
+def test_tilt_octagon_lies_inside_the_tilt_limit():
+    """arccos(cos phi cos theta) <= |(phi, theta)| (so a bound on the vector bounds
+    the tilt), and every point of the octagon with apothem a cos(pi/8) has
+    |(phi, theta)| <= a (its vertices are on the circle)."""
+    g = np.radians(np.linspace(-60, 60, 241))
+    phi, theta = np.meshgrid(g, g)
+    tilt = np.arccos(np.cos(phi) * np.cos(theta))
+    assert (tilt <= np.hypot(phi, theta) + 1e-12).all()
+    cs = ConstraintSettings(max_tilt_deg=20.0)
+    dirs = tilt_directions(8)
+    pts = np.column_stack([phi.ravel(), theta.ravel()])
+    inside = (pts @ dirs.T <= cs.tilt_bound_rad).all(axis=1)
+    assert inside.sum() > 100
+    assert np.hypot(*pts[inside].T).max() <= math.radians(20.0) + 1e-12
+
+
+# -- infeasible steps and solver failures ----------------------------------------------
+def test_an_infeasible_tilt_is_met_with_slack_counted_not_a_crash():
+    """Rolled 45 deg and still rolling, the 20 deg limit cannot hold within the
+    horizon: the step uses tilt slack (reported), keeps the thrusts in range, and
+    its QP is quadprog's."""
+    x = np.zeros(12)
+    x[Z], x[PHI], x[DPHI] = 5.0, math.radians(45), 2.0
+    c = ConstrainedController(MODEL, PFC, ConstraintSettings(max_tilt_deg=20.0))
+    out = stepped(c, x, x, np.tile([0, 0, 5.0, 0], (20, 1)), np.zeros((0, 2)), HOVER)
+    assert c.report.slack_steps == 1 and c.report.tilt_slack_max_rad > 0.1
+    assert c.report.qp_failures == 0
+    assert (out.thrusts_n >= 0).all() and (out.thrusts_n <= PARAMS.thrust_max_n).all()
+    hess, f, a, bl, bu = c.last_problem()
+    assert solve_reference(hess, f, a, bl, bu)[-2] == pytest.approx(c.report.tilt_slack_max_rad, rel=1e-6)
+    # the roll torque opposes the roll
+    assert out.inputs[1] < 0
+
+
+def test_a_solver_failure_is_counted_and_reported():
+    """An iteration cap of 1 makes DAQP stop short on a problem that needs more:
+    the step applies the clipped unconstrained move, flags it saturated, and the
+    report counts the failure with its exit flag."""
+    x = np.zeros(12)
+    x[Z] = 5.0
+    ref = np.tile([3.0, 2.0, 5.0, 0.0], (20, 1))
+    c = ConstrainedController(MODEL, PFC, ConstraintSettings(max_tilt_deg=10.0, iter_limit=1))
+    out = stepped(c, x, x, ref, np.zeros((0, 2)), HOVER)
+    assert c.report.qp_failures == 1 and out.saturated
+    assert "exit flag" in c.report.failure_messages[0]
+    assert np.isfinite(out.thrusts_n).all()
+    assert (out.thrusts_n >= 0).all() and (out.thrusts_n <= PARAMS.thrust_max_n).all()
+    assert c.report.to_dict()["qp_failures"] == 1
+
+
+@pytest.mark.parametrize("kwargs, fragment", [
+    ({"max_tilt_deg": 0.0}, "max tilt"),
+    ({"max_tilt_deg": -5.0}, "max tilt"),
+    ({"max_tilt_deg": 61.0}, "max tilt"),
+    ({"max_tilt_deg": float("nan")}, "max tilt"),
+    ({"max_tilt_deg": "20"}, "max tilt"),
+    ({"tilt_every_steps": 0}, "tilt_every_steps"),
+    ({"max_increment_fraction": 0.0}, "max_increment_fraction"),
+    ({"max_yaw_torque_fraction": 2.0}, "max_yaw_torque_fraction"),
+    ({"wall_standoff_m": -0.1}, "wall_standoff_m"),
+    ({"tilt_slack_weights": (1.0,)}, "tilt_slack_weights"),
+    ({"terminal_tilt_time_s": float("inf")}, "terminal_tilt_time_s"),
+])
+def test_bad_constraint_settings(kwargs, fragment):
+    with pytest.raises(ValueError, match=fragment):
+        ConstraintSettings(**kwargs)
+
+
+def test_make_controller_names():
+    assert isinstance(make_controller("constrained", MODEL), ConstrainedController)
+    assert type(make_controller("pfc", MODEL)) is PredictiveFunctionalController
+    with pytest.raises(ValueError, match="constrained, pfc"):
+        make_controller("lqr", MODEL)
+
+
+def test_obstacle_points_must_be_finite():
+    c = ConstrainedController(MODEL)
+    with pytest.raises(ValueError, match="NaN"):
+        c.observe_obstacles(np.array([[1.0, np.nan]]))
+
+
+# -- the speed governor ------------------------------------------------------------
+@pytest.mark.parametrize("range_m, tilt_deg", [(0.4, 30.0), (0.4, 20.0), (0.3, 12.5), (1.5, 45.0)])
+def test_governed_speed_stops_within_the_sensed_room(range_m, tilt_deg):
+    """v t + v^2 / (2 eta g tan a) = range - margin at the cap (the root put back
+    into the stopping equation, to rounding), with non-default margins too."""
+    for gs in (GovernorSettings(), GovernorSettings(stop_margin_m=0.08, reaction_time_s=0.15,
+                                                    braking_efficiency=0.7)):
+        v = stopping_speed_mps(range_m, tilt_deg, 9.81, gs)
+        b = gs.braking_efficiency * 9.81 * math.tan(math.radians(tilt_deg))
+        assert v * gs.reaction_time_s + v * v / (2 * b) == pytest.approx(range_m - gs.stop_margin_m, rel=1e-12)
+
+
+def test_governor_caps_and_passes():
+    d = govern_speed(3.0, 0.4, 30.0, 9.81)
+    assert d.capped and d.flown_mps == d.cap_mps < 3.0 and d.requested_mps == 3.0
+    assert "asked 3.00 m/s" in d.message(0.4, 30.0)
+    slow = govern_speed(1.0, 0.4, 30.0, 9.81)
+    assert not slow.capped and slow.flown_mps == 1.0
+    # a lower tilt limit or a shorter range never allows more speed
+    assert govern_speed(3.0, 0.4, 20.0, 9.81).cap_mps < d.cap_mps
+    assert govern_speed(3.0, 0.3, 30.0, 9.81).cap_mps < d.cap_mps
+    with pytest.raises(ValueError, match="no room to stop"):
+        govern_speed(1.0, 0.04, 30.0, 9.81)
+
+
+# -- flights --------------------------------------------------------------------------
+WALL_XML = """<mujoco>
+  <worldbody>
+    <geom name="ground" type="plane" size="10 10 0.1"/>
+    <geom name="block" type="box" pos="3 -1 5" size="1 1 5"/>
+  </worldbody>
+</mujoco>"""
+
+
+class SensedLine:
+    """A timed reference that senses: a straight line that cuts the block's
+    corner, with this period's range hits for the controller."""
+
+    def __init__(self, world, line):
+        self.world, self.line, self._scan = world, line, None
+
+    def reference(self, time_s, state):
+        self._scan = read_scan(self.world)
+        return self.line.reference(time_s, state)
+
+    def obstacle_points_xy(self):
+        return self._scan.points_xy
+
+
+def block_distance(xy):
+    """Distance of centre positions from the block [2, 4] x [-2, 0] (analytic)."""
+    dx = np.maximum(np.maximum(2.0 - xy[:, 0], xy[:, 0] - 4.0), 0.0)
+    dy = np.maximum(np.maximum(-2.0 - xy[:, 1], xy[:, 1] - 0.0), 0.0)
+    return np.hypot(dx, dy)
+
+
+def corner_flight(tmp_path, controller_name, stop_on_contact=True):
+    path = tmp_path / "block.xml"
+    path.write_text(WALL_XML)
+    world = build_world(load_map(path), start_xyz=(0.0, 0.2, 5.0), sensor_range_m=0.4)
+    plant = Plant(world.model, world.data, control_period_s=0.02, prefix=world.vehicle_prefix,
+                  contact_probe=world.contacts, probe_distance_m=world.clearance_probe_m)
+    ctl = make_controller(controller_name, QuadrotorModel(plant.params), PfcSettings(),
+                          ConstraintSettings(max_tilt_deg=30.0))
+    # along y = 0.2 past the block's top face: the vehicle's circle (0.38 m) cuts in 0.18 m
+    line = references.line((0.0, 0.2, 5.0), (1.0, 0.0, 0.0), 1.0)
+    r = fly(plant, ctl, SensedLine(world, line), FlightSettings(max_time_s=6.0, stop_on_contact=stop_on_contact))
+    return r
+
+
+def check_invariants(r, tilt_limit_deg=None, tol_deg=1.0):
+    """What every flight here must satisfy: finite records, thrusts in range,
+    and (constrained) the tilt limit, scored on MuJoCo's state."""
+    assert np.isfinite(r.states).all() and np.isfinite(r.thrusts_n).all()
+    assert (r.thrusts_n >= 0).all() and (r.thrusts_n <= PARAMS.thrust_max_n).all()
+    if tilt_limit_deg is not None:
+        assert r.max_tilt_deg <= tilt_limit_deg + tol_deg
+        assert r.extra["qp_failures"] == 0
+
+
+def test_a_reference_into_a_corner_constrained_keeps_the_standoff_pfc_does_not(tmp_path):
+    """Witness for the wall rows: the same line, 0.2 m from the block's face, flown
+    by both controllers. The constrained one keeps its centre >= 0.45 - 0.03 m
+    from the block with no contact (0.03 m: the hits are points 11.25 deg apart
+    (3 mm dip between them at 0.45 m) and the prediction's error over the horizon
+    (a few cm at 1 m/s)); the PFC tracks the line into the block."""
+    con = corner_flight(tmp_path, "constrained")
+    check_invariants(con, 30.0)
+    assert con.outcome is Outcome.COMPLETED and con.contacts == 0
+    past = (con.positions[:, 0] > 2.0) & (con.positions[:, 0] < 4.0)
+    assert past.sum() > 50   # it flew past the block, not stopped before it
+    assert block_distance(con.positions[:, :2]).min() >= 0.45 - 0.03
+    assert con.extra["constraint_active_steps"] > 0 and con.extra["controller"] == "constrained"
+    pfc = corner_flight(tmp_path, "pfc")
+    check_invariants(pfc)
+    assert pfc.outcome is Outcome.COLLISION and pfc.contacts > 0
+    assert pfc.extra["controller"] == "pfc" and pfc.extra["max_tilt_limit_deg"] is None
