@@ -6,7 +6,10 @@ Prints, on one core with OPENBLAS_NUM_THREADS=1:
   (sense-free: the vehicle alone, a line and a turn);
 * the real-time factor of the paper's scenario 2 with each planner, and where
   a control period's time goes (sensing, planner, controller, physics).
-Targets: median <= 0.2 ms a step, real-time factor >= 100 (issue 2 and 3).
+Targets: median <= 0.2 ms a step, real-time factor >= 100 (issue 2 and 3);
+with the constrained controller (issue 11, the default): median <= 0.2 ms and
+p99 <= 1 ms a step with constraints active (the core flight at a 10 deg tilt
+limit, which binds in every turn), scenario 2 real-time factor >= 50.
 The project's machines switch between a fast and a slow state (the same step
 takes up to 1.7x longer in the slow one); the best of the repeats shows the fast
 state, the median what a run usually gets.
@@ -25,6 +28,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 from quadbug_mj import references  # noqa: E402
+from quadbug_mj.constrained import ConstrainedController, ConstraintSettings  # noqa: E402
 from quadbug_mj.control import PfcSettings, PredictiveFunctionalController  # noqa: E402
 from quadbug_mj.dynamics import QuadrotorModel  # noqa: E402
 from quadbug_mj.flight import FlightSettings, fly  # noqa: E402
@@ -33,9 +37,11 @@ from quadbug_mj.mission import MissionSettings, prepare_mission  # noqa: E402
 from quadbug_mj.plant import Plant  # noqa: E402
 
 
-def core_flight():
+def core_flight(controller: str = "pfc", max_tilt_deg: float = 10.0):
     plant = Plant.from_vehicle()
-    ctl = PredictiveFunctionalController(QuadrotorModel(plant.params), PfcSettings())
+    model = QuadrotorModel(plant.params)
+    ctl = (PredictiveFunctionalController(model, PfcSettings()) if controller == "pfc" else
+           ConstrainedController(model, PfcSettings(), ConstraintSettings(max_tilt_deg=max_tilt_deg)))
 
     def path(t):  # 10 s east at 1 m/s, then a 2 m radius turn
         out = np.zeros((len(t), 4))
@@ -60,10 +66,18 @@ def main(repeats: int = 5) -> None:
           f"({len(ctl_ms)} steps; target median <= 0.2 ms)")
     print(f"20 s flight without video: real-time factor median {statistics.median(rtf):.0f} "
           f"(min {min(rtf):.0f}, max {max(rtf):.0f}; target >= 100)")
-    for planner in ("bug2", "online-bug2"):
+    core_flight("constrained")
+    runs = [core_flight("constrained") for _ in range(repeats)]
+    ctl_ms = np.concatenate([r.controller_time_s for r in runs]) * 1e3
+    act = runs[0].extra["constraint_active_steps"]
+    print(f"constrained controller step, 10 deg tilt limit ({act} of {runs[0].extra['steps']} steps with an "
+          f"active constraint): median {np.median(ctl_ms):.3f} ms, p99 {np.percentile(ctl_ms, 99):.3f} ms "
+          f"(targets 0.2 / 1 ms); peak tilt {max(r.max_tilt_deg for r in runs):.1f} deg")
+    for planner, controller in (("bug2", "pfc"), ("online-bug2", "pfc"), ("bug2", "constrained"),
+                                ("online-bug2", "constrained")):
         vals, parts = [], None
         for _ in range(repeats):
-            mission = prepare_mission("paper-2", MissionSettings(planner=planner))
+            mission = prepare_mission("paper-2", MissionSettings(planner=planner, controller=controller))
             timers = _time_parts(mission)
             r = mission.fly()
             vals.append(r.realtime_factor)
@@ -71,8 +85,9 @@ def main(repeats: int = 5) -> None:
             if parts is None or r.realtime_factor == max(vals):
                 parts = {k: v / n * 1e6 for k, v in timers.items()}
                 period_us = r.wall_time_s / n * 1e6
-        print(f"paper-2 {planner}: real-time factor median {statistics.median(vals):.0f}, best {max(vals):.0f} "
-              f"(sim {r.sim_time_s:.1f} s, outcome {r.outcome.value}; target >= 100)")
+        target = 100 if controller == "pfc" else 50
+        print(f"paper-2 {planner} {controller}: real-time factor median {statistics.median(vals):.0f}, "
+              f"best {max(vals):.0f} (sim {r.sim_time_s:.1f} s, outcome {r.outcome.value}; target >= {target})")
         other = period_us - sum(parts.values())
         print("  a control period in the best run: " + ", ".join(f"{k} {v:.0f} us" for k, v in parts.items())
               + f", flight loop and records {other:.0f} us; total {period_us:.0f} us")

@@ -430,3 +430,122 @@ def test_a_reference_into_a_corner_constrained_keeps_the_standoff_pfc_does_not(t
     check_invariants(pfc)
     assert pfc.outcome is Outcome.COLLISION and pfc.contacts > 0
     assert pfc.extra["controller"] == "pfc" and pfc.extra["max_tilt_limit_deg"] is None
+
+
+# -- the paper's six flights, limited --------------------------------------------------
+PAPER = [(m, p) for m in ("paper-1", "paper-2", "paper-3") for p in ("bug2", "online-bug2")]
+# The tilt rows bound the linear prediction (every other step and the horizon's end);
+# MuJoCo's tilt after a step differs from the predicted one by the linearisation
+# error, which in these twelve flights put the peak at most 0.05 deg over the limit.
+# 1 deg is twenty times that.
+TILT_TOL_DEG = 1.0
+
+
+def check_paper_flight(r, tilt_limit_deg):
+    check_invariants(r, tilt_limit_deg, TILT_TOL_DEG)
+    assert r.outcome is Outcome.REACHED, r.message
+    assert r.contacts == 0
+    assert r.extra["final_error_m"] <= 0.01
+    assert r.extra["controller"] == "constrained"
+    assert r.extra["max_tilt_limit_deg"] == tilt_limit_deg
+
+
+@pytest.mark.long
+@pytest.mark.parametrize("map_name, planner", PAPER)
+def test_paper_flights_at_max_tilt_20(map_name, planner):
+    from quadbug_mj.mission import MissionSettings, fly_mission
+
+    r = fly_mission(map_name, MissionSettings(planner=planner, max_tilt_deg=20.0))
+    check_paper_flight(r, 20.0)
+    # 1 m/s is below the 20 deg governor cap (1.16 m/s): flown as asked
+    assert r.extra["speed_mps"] == pytest.approx(1.0) and r.extra["speed_requested_mps"] == pytest.approx(1.0)
+
+
+@pytest.mark.long
+@pytest.mark.parametrize("map_name, planner", PAPER)
+def test_paper_flights_asked_for_3_mps(map_name, planner):
+    """Asked for 3 m/s (every PFC flight collides at 2 m/s): capped by the governor
+    to the stopping speed at 30 deg within the 0.4 m range, reached, no contact,
+    within the tilt limit; result.json's speeds say so."""
+    from quadbug_mj.mission import MissionSettings, fly_mission
+
+    r = fly_mission(map_name, MissionSettings(planner=planner, speed_mps=3.0))
+    check_paper_flight(r, 30.0)
+    cap = stopping_speed_mps(0.4, 30.0, PARAMS.gravity_mps2)
+    assert r.extra["speed_requested_mps"] == 3.0
+    assert r.extra["speed_mps"] == pytest.approx(cap) and r.extra["speed_cap_mps"] == pytest.approx(cap)
+    assert cap < 1.5
+
+
+# -- the command line ------------------------------------------------------------------
+HOP = ["fly", "paper-2", "--goal", "3", "1", "5", "-q", "--no-video"]
+
+
+def run_cli(args):
+    import contextlib
+    import io
+
+    from quadbug_mj import cli
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = cli.main(args)
+    return code, out.getvalue(), err.getvalue()
+
+
+def test_cli_caps_a_speed_prints_it_and_records_it(tmp_path):
+    import json
+
+    code, out, _ = run_cli(HOP + ["--speed", "3", "--max-tilt", "25", "--out", str(tmp_path / "o")])
+    assert code == 0, out
+    cap = stopping_speed_mps(0.4, 25.0, PARAMS.gravity_mps2)
+    assert f"speed capped: asked 3.00 m/s, flying {cap:.2f} m/s" in out
+    d = json.loads((tmp_path / "o" / "result.json").read_text())
+    assert d["speed_requested_mps"] == 3.0 and d["speed_mps"] == pytest.approx(cap)
+    assert d["controller"] == "constrained" and d["max_tilt_limit_deg"] == 25.0
+    assert d["max_tilt_deg"] <= 25.0 + TILT_TOL_DEG
+    for key in ("constraint_active_steps", "qp_iterations_total", "qp_iterations_max", "qp_failures",
+                "slack_steps", "tilt_slack_max_deg", "wall_slack_max_m"):
+        assert isinstance(d[key], (int, float)), key
+    assert d["qp_failures"] == 0 and d["constraint_active_steps"] <= d["steps"]
+
+
+def test_cli_flies_the_papers_pfc_on_request(tmp_path):
+    import json
+
+    code, out, _ = run_cli(HOP + ["--controller", "pfc", "--out", str(tmp_path / "o")])
+    assert code == 0, out
+    d = json.loads((tmp_path / "o" / "result.json").read_text())
+    assert d["controller"] == "pfc" and d["max_tilt_limit_deg"] is None
+    assert d["speed_mps"] == pytest.approx(1.0) and "speed capped" not in out
+
+
+def test_cli_without_governor_flies_the_speed_asked(tmp_path):
+    import json
+
+    code, out, _ = run_cli(HOP + ["--speed", "1.3", "--max-tilt", "20", "--no-speed-governor",
+                                  "--out", str(tmp_path / "o")])
+    d = json.loads((tmp_path / "o" / "result.json").read_text())
+    assert d["speed_mps"] == pytest.approx(1.3) and d["speed_governor"] is False
+    assert "speed capped" not in out
+
+
+@pytest.mark.parametrize("extra, fragment", [
+    (["--max-tilt", "0"], "max tilt"),
+    (["--max-tilt", "75"], "max tilt"),
+    (["--max-tilt", "nan"], "max tilt"),
+    (["--max-tilt", "steep"], "--max-tilt"),
+    (["--controller", "lqr"], "--controller"),
+])
+def test_cli_refuses_bad_controller_options_before_writing(tmp_path, extra, fragment):
+    out = tmp_path / "never"
+    code, _, err = run_cli(HOP + extra + ["--out", str(out)])
+    assert code == 2 and fragment in err
+    assert not out.exists()
+
+
+def test_help_names_the_new_options():
+    code, out, _ = run_cli(["fly", "--help"])
+    assert code == 0
+    for opt in ("--controller", "--max-tilt", "--no-speed-governor", "speed_requested_mps"):
+        assert opt in out

@@ -7,21 +7,33 @@ problem ``J(dU) = dU' H dU - 2 rhs' dU`` (eq. 25-26, Q in the Hessian):
     minimise   J(dU) + sum_c (w2_c s_c^2 + w1_c s_c)            c in {tilt, wall}
     subject to -dU_max <= dU_j <= dU_max                          (increments, hard)
                0 <= M^-1 (u(k-1) + sum_{l<=j} dU_l) <= T_max      (rotor thrusts, hard)
+               |U4(k-1) + sum_{l<=j} dU4_l| <= U4_max             (yaw torque, hard)
                n_d . (phi_i, theta_i) <= a cos(pi/8) + s_tilt      (tilt, soft)
+               n_d . ((phi, theta)_p + tau (dphi, dtheta)_p) <= a cos(pi/8) + s_tilt
+                                                                  (terminal tilt, soft)
                n_h . (p_i - h) >= d - s_wall                      (walls, soft)
                s_tilt, s_wall >= 0
+
+Rows in this order: 4 m thrust, m yaw, 8 per tilt step, 8 terminal, then the
+wall rows (unused ones with infinite bounds); 158 rows for the defaults.
 
 * Rotor thrusts: ``u = M T`` is the input allocation (eq. 1-4), so a thrust is
   linear in the increments; after the control horizon u stays at u(k+m-1), so
   the m moves cover the whole prediction. The bounds are widened to contain
   dU = 0 (u(k-1) may sit a solver tolerance outside), so these rows are always
   feasible together with the increment bounds.
+* Yaw torque: at most a quarter of the largest yaw torque, so that yaw (which
+  matters least for staying upright) never takes the thrust margin roll and
+  pitch need: the priority of the PFC's mixer, as a constraint.
 * Tilt: the predicted roll phi_i and pitch theta_i are rows of the prediction
   ``Y = F x + Phi dU`` (the tilt outputs). The tilt angle arccos(cos phi cos theta)
   is at most |(phi, theta)| (tested), and the octagon of the eight directions
   n_d at 45 deg with apothem a cos(pi/8) lies inside the disc |(phi, theta)| <= a:
   a tilt of at most ``a`` in the model, whatever the direction (along an axis the
   octagon allows 0.924 a). Imposed on every ``tilt_every_steps``-th predicted step.
+  The terminal rows bound the tilt extrapolated by tau = 0.2 s of its rate at
+  the horizon's end, so that a plan cannot end on a tilt rate that the next
+  steps cannot arrest within the limit.
 * Walls: each range hit h near the vehicle gives the half-plane through h with
   inner normal n_h = (p_nom - h)/|p_nom - h|, p_nom the predicted position of
   the previous step's solution (or the vehicle's, when that lies behind h). It is
