@@ -73,7 +73,7 @@ def daqp_cold():
     return lambda *p: DaqpSolver().solve(*p).z
 
 
-def proxsuite_warm():
+def proxsuite_solver(warm: bool):
     import proxsuite
 
     state = {}
@@ -81,14 +81,17 @@ def proxsuite_warm():
     def solve(hess, f, a, bl, bu):
         n = len(f)
         lo, hi = np.maximum(bl, -1e20), np.minimum(bu, 1e20)
-        if "qp" not in state:
-            qp = proxsuite.proxqp.dense.QP(n, 0, a.shape[0], True)
-            qp.settings.eps_abs = 1e-7
-            qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-            qp.init(hess, f, None, None, a, lo[n:], hi[n:], lo[:n], hi[:n])
+        c = np.vstack([np.eye(n), a])   # bounds as rows: proxqp's box option is optional
+        if "qp" not in state or not warm:
+            qp = proxsuite.proxqp.dense.QP(n, 0, c.shape[0])
+            qp.settings.eps_abs = 1e-8
+            qp.settings.verbose = False
+            if warm:
+                qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            qp.init(hess, f, None, None, c, lo, hi)
             state["qp"] = qp
         else:
-            state["qp"].update(H=hess, g=f, C=a, l=lo[n:], u=hi[n:], l_box=lo[:n], u_box=hi[:n])
+            state["qp"].update(H=hess, g=f, C=c, l=lo, u=hi)
         state["qp"].solve()
         return np.array(state["qp"].results.x)
 
@@ -101,20 +104,26 @@ def osqp_warm():
 
     state = {}
 
+    def dense_csc(m):  # every entry stored, so the pattern never changes and update() applies
+        rows, cols = np.indices(m.shape)
+        keep = np.ones(m.shape, bool) if m.shape[0] != m.shape[1] else rows <= cols
+        return sp.csc_matrix((m[keep] + 0.0, (rows[keep], cols[keep])), shape=m.shape)
+
     def solve(hess, f, a, bl, bu):
         n = len(f)
         full = np.vstack([np.eye(n), a])
-        full[np.abs(full) < 1e-300] = 0.0
-        pm = sp.csc_matrix(np.triu(hess))
-        am = sp.csc_matrix(full)
         lo, hi = np.maximum(bl, -INF), np.minimum(bu, INF)
-        if "o" not in state or state["pattern"] != (pm.nnz, am.nnz):
+        if "o" not in state:
             o = osqp.OSQP()
+            pm, am = dense_csc(hess), dense_csc(full)
             o.setup(pm, f, am, lo, hi, verbose=False, eps_abs=1e-7, eps_rel=1e-7, polishing=True,
                     warm_starting=True)
-            state["o"], state["pattern"] = o, (pm.nnz, am.nnz)
+            state["o"], state["pm"], state["am"] = o, pm, am
         else:
-            state["o"].update(Px=pm.data, q=f, Ax=am.data, l=lo, u=hi)
+            # csc data of a fully stored matrix: column-major order of the kept entries
+            pm = state["pm"]
+            pm.data[:] = hess.T[np.tril(np.ones_like(hess, bool))]
+            state["o"].update(Px=pm.data, q=f, Ax=full.T.ravel(), l=lo, u=hi)
         return state["o"].solve().x
 
     return solve
@@ -131,7 +140,9 @@ def main() -> None:
     print(f"QP size: {n} variables, {rows} rows + {n} bounds")
     reference = [solve_reference(*p) for p in problems]
     for name, make in (("DAQP warm-started", daqp_warm), ("DAQP cold", daqp_cold),
-                       ("proxsuite warm", proxsuite_warm), ("OSQP warm, polished", osqp_warm),
+                       ("proxsuite warm", lambda: proxsuite_solver(True)),
+                       ("proxsuite cold", lambda: proxsuite_solver(False)),
+                       ("OSQP warm, polished", osqp_warm),
                        ("quadprog (cold)", lambda: solve_reference)):
         try:
             time_sequence(name, make(), problems, reference)
