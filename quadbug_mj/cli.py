@@ -92,13 +92,7 @@ def add_mission_arguments(p: argparse.ArgumentParser) -> None:
                         "the paper's look-ahead). A speed from which the vehicle cannot stop within "
                         "its sensor range under --max-tilt is capped (printed; result.json records "
                         "speed_requested_mps and speed_mps flown)")
-    p.add_argument("--controller", choices=("constrained", "pfc"), default="constrained",
-                   help="constrained: the predictive controller with rotor-thrust, tilt and "
-                        "sensed-wall constraints, a QP every step; pfc: the paper's unconstrained "
-                        "PFC, rotor commands clipped afterwards (default: %(default)s)")
-    p.add_argument("--max-tilt", type=float, metavar="DEG", dest="max_tilt_deg", default=30.0,
-                   help="tilt limit [deg] of the constrained controller and the speed governor, "
-                        "in (0, 60] (default: %(default)g)")
+    _add_controller_arguments(p)
     p.add_argument("--no-speed-governor", action="store_false", dest="speed_governor",
                    help="fly --speed as asked, even when the vehicle cannot stop within its sensor "
                         "range (the paper's behaviour)")
@@ -108,6 +102,16 @@ def add_mission_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seconds", type=float, metavar="S", dest="max_time_s",
                    help="simulated time limit [s] (default: generous, from the map's size)")
     add_mesh_arguments(p)  # --mesh FILE [--mesh-pos X Y Z] [--mesh-scale S] [--mesh-yaw DEG]
+
+
+def _add_controller_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--controller", choices=("constrained", "pfc"), default="constrained",
+                   help="constrained: the predictive controller with rotor-thrust, tilt and "
+                        "sensed-wall constraints, a QP every step; pfc: the paper's unconstrained "
+                        "PFC, rotor commands clipped afterwards (default: %(default)s)")
+    p.add_argument("--max-tilt", type=float, metavar="DEG", dest="max_tilt_deg", default=30.0,
+                   help="tilt limit [deg] of the constrained controller and the speed governor, "
+                        "in (0, 60] (default: %(default)g)")
 
 
 def mission_settings_from_args(args: argparse.Namespace, *, record_prediction: bool):
@@ -375,7 +379,8 @@ def _cmd_paper(args) -> int:
         for planner in PAPER_PLANNERS:
             ns = argparse.Namespace(map=m, planner=planner, start=None, goal=None,
                                     sensor_range_m=None, speed_mps=None, follow=None,
-                                    max_time_s=None)
+                                    max_time_s=None, controller=args.controller,
+                                    max_tilt_deg=args.max_tilt_deg, speed_governor=True)
             missions[(m, planner)] = mission_from_args(ns, record_prediction=video)
     show = _show_progress(args)
     vs = _video_settings(args, show) if video else None
@@ -495,6 +500,7 @@ def build_parser() -> argparse.ArgumentParser:
                                        "(<out>/table2.md/.csv, table3.md/.csv). Exit 0 only if all six "
                                        "reached the goal.")
     paper.add_argument("--out", metavar="DIR", help="output folder (default: renders/paper/)")
+    _add_controller_arguments(paper)
     _add_video_arguments(paper)
     paper.add_argument("--quiet", "-q", action="store_true", help="no progress bars")
     paper.set_defaults(func=_cmd_paper)

@@ -105,6 +105,31 @@ def test_qp_solutions_match_quadprog_on_random_controller_problems():
     assert active >= 20 and slack >= 3, (active, slack)
 
 
+def test_slack_is_an_exact_penalty_while_the_hard_problem_is_feasible():
+    """Where the QP with its soft rows made hard (slacks fixed at 0) is feasible,
+    the soft QP's solution is the hard one and uses no slack: the linear slack
+    weights exceed the multipliers (quadprog solves both; 1e-6 as above)."""
+    rng = np.random.default_rng(17)
+    hard_feasible = 0
+    for _ in range(30):
+        c = ConstrainedController(MODEL, PFC, ConstraintSettings(max_tilt_deg=float(rng.uniform(15, 30))))
+        stepped(c, *random_case(rng, tilt_deg=10.0))
+        hess, f, a, bl, bu = c.last_problem()
+        if not c.last_active:
+            continue
+        z_soft = solve_reference(hess, f, a, bl, bu)
+        bu_hard = bu.copy()
+        bu_hard[40:42] = 0.0
+        try:
+            z_hard = solve_reference(hess, f, a, bl, bu_hard)
+        except ValueError:   # quadprog: "constraints are inconsistent, no solution"
+            continue
+        hard_feasible += 1
+        assert z_soft[40:42].max() < 1e-6
+        assert np.abs(z_soft - z_hard).max() < 1e-6 * (1 + np.abs(z_hard).max())
+    assert hard_feasible >= 5
+
+
 def test_warm_started_solver_follows_a_sequence_of_random_dense_problems():
     """The warm start (DAQP's workspace and active set kept across updates) gives
     the same solutions as quadprog from scratch on a drifting sequence of random
@@ -219,7 +244,14 @@ def test_rows_are_the_predicted_thrusts_tilts_and_wall_distances():
                 free_part = cs.tilt_bound_rad - bu[nz + row]
                 assert az[row] + free_part == pytest.approx(d @ xs[s - 1][[PHI, THETA]], abs=1e-7)
                 row += 1
-        row += 8                     # terminal rows
+        tau = cs.terminal_tilt_time_s
+        end = xs[19]
+        for d in dirs:               # terminal rows: the tilt extrapolated by tau of its rate
+            free_part = cs.tilt_bound_rad - bu[nz + row]
+            want = d @ (end[[PHI, THETA]] + tau * end[[DPHI, DTHETA]])
+            assert az[row] + free_part == pytest.approx(want, abs=1e-7)
+            assert a[row, 40] == -1.0 and a[row, 41] == 0.0      # the tilt slack only
+            row += 1
         n_wall = 0
         while row < a.shape[0] and bl[nz + row] > -INF / 2:
             n_wall += 1
@@ -549,3 +581,13 @@ def test_help_names_the_new_options():
     assert code == 0
     for opt in ("--controller", "--max-tilt", "--no-speed-governor", "speed_requested_mps"):
         assert opt in out
+
+
+def test_paper_command_takes_the_controller_options_and_validates_them_first(tmp_path):
+    """All six missions are built from the options before any is flown: a bad
+    tilt limit ends with exit 2 and nothing written."""
+    out = tmp_path / "paper"
+    code, _, err = run_cli(["paper", "--no-video", "--max-tilt", "70", "--out", str(out)])
+    assert code == 2 and "max tilt" in err and not out.exists()
+    code, text, _ = run_cli(["paper", "--help"])
+    assert code == 0 and "--controller" in text and "--max-tilt" in text

@@ -57,7 +57,9 @@ def test_online_bug2_flies_a_shorter_path(paper_flights, map_name):
 def test_final_position_is_read_after_settling(paper_flights):
     r = paper_flights[("paper-2", "online-bug2")]
     # the last second was spent within 1 cm of the goal at under 1 cm/s (Arrival)
-    last = r.times_s > r.times_s[-1] - 1.0
+    # (the last 50 records: a time comparison at the boundary can pick up, by
+    # rounding, the record before the hold began)
+    last = slice(-int(round(1.0 / r.sample_time_s)), None)
     goal = np.array(r.extra["goal"])
     assert np.linalg.norm(r.positions[last] - goal, axis=1).max() <= 0.01
     speeds = np.linalg.norm(r.states[last][:, [9, 11, 7]], axis=1)
