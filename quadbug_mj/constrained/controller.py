@@ -68,11 +68,13 @@ class ConstraintSettings:
             ignored for it (it cannot reach them within the horizon's error).
         tilt_slack_weights, wall_slack_weights: (quadratic, linear) weights of
             the slacks, per rad^2 / rad and m^2 / m; the linear weight is the
-            exact penalty (no slack while the hard problem is feasible). Tilt
-            outranks walls by 1e3: when both cannot hold (a wall seen too late),
-            the vehicle gives up some of the 7 cm wall margin rather than tilt
-            past its limit (with equal weights, a 1.4 m/s flight of scenario 3
-            planned 87 deg of tilt slack before a wall).
+            exact penalty: no slack while the hard problem is feasible, tested
+            on random problems, where a wall weight of 1e2 or 1e3 was not
+            exact). Tilt outranks walls (1 deg of tilt costs about 5e3, 1 cm of
+            wall margin 1e2): when both cannot hold (a wall seen too late), the
+            vehicle gives up some of the 7 cm wall margin rather than tilt past
+            its limit (with equal weights (1e5, 1e3), a 1.4 m/s flight of
+            scenario 3 planned 87 deg of tilt slack before a wall).
         primal_tol, iter_limit: DAQP's feasibility tolerance and iteration cap.
     """
 
@@ -87,7 +89,7 @@ class ConstraintSettings:
     hits_per_step: int = 2
     wall_reach_m: float = 1.5
     tilt_slack_weights: tuple[float, float] = (1e7, 1e5)
-    wall_slack_weights: tuple[float, float] = (1e4, 1e2)
+    wall_slack_weights: tuple[float, float] = (1e4, 1e4)
     primal_tol: float = 1e-6
     iter_limit: int = 1000
 
