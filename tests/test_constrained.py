@@ -343,6 +343,7 @@ def test_a_solver_failure_is_counted_and_reported():
     ({"tilt_every_steps": 0}, "tilt_every_steps"),
     ({"max_increment_fraction": 0.0}, "max_increment_fraction"),
     ({"max_yaw_torque_fraction": 2.0}, "max_yaw_torque_fraction"),
+    ({"min_thrust_fraction": 0.3}, "min_thrust_fraction"),
     ({"wall_standoff_m": -0.1}, "wall_standoff_m"),
     ({"tilt_slack_weights": (1.0,)}, "tilt_slack_weights"),
     ({"terminal_tilt_time_s": float("inf")}, "terminal_tilt_time_s"),

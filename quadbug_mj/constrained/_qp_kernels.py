@@ -23,7 +23,7 @@ INF = 1e30
 @numba.njit(cache=True)
 def assemble_qp(x, x_prev, has_prev, u_prev, reference, alpha, n_vel, out_idx, q_diag, r_diag,
                 m_moves, sample_time_s, order, consts, mixer_inv, spin_sign,
-                thrust_max, du_max, yaw_max, tilt_bound_rad, tilt_steps, tilt_dirs, rate_pos, terminal_time_s,
+                thrust_min, thrust_max, du_max, yaw_max, tilt_bound_rad, tilt_steps, tilt_dirs, rate_pos, terminal_time_s,
                 hits_xy, n_hits, nominal_xy, standoff_m, wall_steps, hits_per_step, reach_m,
                 slack_quad, slack_lin, feas_tol,
                 hess_full, f_full, a_rows, b_lower, b_upper, du_unc, g_out, free_out):
@@ -69,7 +69,7 @@ def assemble_qp(x, x_prev, has_prev, u_prev, reference, alpha, n_vel, out_idx, q
     b_lower[nd + 1], b_upper[nd + 1] = 0.0, INF
     a_rows[:, :] = 0.0
     row = 0
-    # -- rotor thrusts T_j = M^-1 (u_prev + sum_{l<=j} du_l) in [0, T_max]; the
+    # -- rotor thrusts T_j = M^-1 (u_prev + sum_{l<=j} du_l) in [T_min, T_max]; the
     # bounds are widened to contain dU = 0, so the hard rows are always feasible
     for j in range(m_moves):
         for rot in range(ni):
@@ -79,7 +79,7 @@ def assemble_qp(x, x_prev, has_prev, u_prev, reference, alpha, n_vel, out_idx, q
             for l in range(j + 1):
                 for k in range(ni):
                     a_rows[row, l * ni + k] = mixer_inv[rot, k]
-            b_lower[nz + row] = min(-t_prev, 0.0)
+            b_lower[nz + row] = min(thrust_min - t_prev, 0.0)
             b_upper[nz + row] = max(thrust_max - t_prev, 0.0)
             row += 1
     # -- yaw torque |U4_j| <= yaw_max: yaw never takes the rotors' margin that

@@ -47,6 +47,12 @@ class ConstraintSettings:
             input's full range (U1: 4 T_max, U2 and U3: 2 T_max, U4: 4 T_max d/kf);
             default 0.25, so the full range takes four periods (80 ms, about a
             rotor's spin-up time).
+        min_thrust_fraction: rotor thrusts are kept in [f T_max, T_max] (default
+            f = 0.05, inside the actuators' [0, T_max]): an idle speed, as
+            multirotor ESCs keep, and it keeps the linearisation away from the
+            infinite slope of the rotor speed W = sqrt(T/kf) at T = 0, where the
+            gyroscopic term's Jacobian dominated B (seen at 1.4 m/s in a concave
+            corner of scenario 3: a tilt slack of 90 deg planned).
         max_yaw_torque_fraction: |U4| at most this fraction of the largest yaw
             torque 2 T_max d/kf (default 0.25): the yaw, which matters least for
             staying upright, never takes the thrust margin roll and pitch need
@@ -81,6 +87,7 @@ class ConstraintSettings:
     max_tilt_deg: float = 30.0
     tilt_every_steps: int = 2
     max_increment_fraction: float = 0.25
+    min_thrust_fraction: float = 0.05
     terminal_tilt_time_s: float = 0.2
     max_yaw_torque_fraction: float = 0.25
     walls: bool = True
@@ -105,6 +112,9 @@ class ConstraintSettings:
         if not (math.isfinite(self.max_increment_fraction) and 0 < self.max_increment_fraction <= 1):
             raise ValueError("ConstraintSettings: max_increment_fraction must lie in (0, 1], got "
                              f"{self.max_increment_fraction!r}")
+        if not (math.isfinite(self.min_thrust_fraction) and 0 <= self.min_thrust_fraction < 0.25):
+            raise ValueError("ConstraintSettings: min_thrust_fraction must lie in [0, 0.25) (hover needs "
+                             f"a quarter of the range), got {self.min_thrust_fraction!r}")
         if not (math.isfinite(self.max_yaw_torque_fraction) and 0 < self.max_yaw_torque_fraction <= 1):
             raise ValueError("ConstraintSettings: max_yaw_torque_fraction must lie in (0, 1], got "
                              f"{self.max_yaw_torque_fraction!r}")
@@ -264,7 +274,7 @@ class ConstrainedController(PredictiveFunctionalController):
             state, self._x_prev if has_prev else state, has_prev, self._u_prev, reference,
             self._alpha, self._n_vel, self.output_indices, self._q, self._r, self._m,
             self.settings.sample_time_s, ZOH_ORDER, model.kernel_consts, model.mixer_inv,
-            model.spin_sign, self._thrust_max, self._du_max, self._yaw_max, c.tilt_bound_rad, self._tilt_steps,
+            model.spin_sign, c.min_thrust_fraction * self._thrust_max, self._thrust_max, self._du_max, self._yaw_max, c.tilt_bound_rad, self._tilt_steps,
             self._tilt_dirs, self._rate_pos, c.terminal_tilt_time_s, self._hits, self._n_hits, self._nominal, c.wall_standoff_m,
             self._wall_steps, c.hits_per_step, c.wall_reach_m, self._slack_quad, self._slack_lin,
             c.primal_tol, self._hess, self._f, self._a, self._bl, self._bu, self._du_unc,

@@ -6,7 +6,7 @@ problem ``J(dU) = dU' H dU - 2 rhs' dU`` (eq. 25-26, Q in the Hessian):
 
     minimise   J(dU) + sum_c (w2_c s_c^2 + w1_c s_c)            c in {tilt, wall}
     subject to -dU_max <= dU_j <= dU_max                          (increments, hard)
-               0 <= M^-1 (u(k-1) + sum_{l<=j} dU_l) <= T_max      (rotor thrusts, hard)
+               T_min <= M^-1 (u(k-1) + sum_{l<=j} dU_l) <= T_max  (rotor thrusts, hard)
                |U4(k-1) + sum_{l<=j} dU4_l| <= U4_max             (yaw torque, hard)
                n_d . (phi_i, theta_i) <= a cos(pi/8) + s_tilt      (tilt, soft)
                n_d . ((phi, theta)_p + tau (dphi, dtheta)_p) <= a cos(pi/8) + s_tilt
@@ -17,7 +17,9 @@ problem ``J(dU) = dU' H dU - 2 rhs' dU`` (eq. 25-26, Q in the Hessian):
 Rows in this order: 4 m thrust, m yaw, 8 per tilt step, 8 terminal, then the
 wall rows (unused ones with infinite bounds); 158 rows for the defaults.
 
-* Rotor thrusts: ``u = M T`` is the input allocation (eq. 1-4), so a thrust is
+* Rotor thrusts: within [T_min, T_max] of the actuators' [0, T_max], T_min =
+  5 % of T_max (an idle speed; it keeps the linearised rotor speed sqrt(T/kf)
+  off its infinite slope at 0). ``u = M T`` is the input allocation (eq. 1-4), so a thrust is
   linear in the increments; after the control horizon u stays at u(k+m-1), so
   the m moves cover the whole prediction. The bounds are widened to contain
   dU = 0 (u(k-1) may sit a solver tolerance outside), so these rows are always
