@@ -68,6 +68,9 @@ def main(repeats: int = 5) -> None:
           f"(min {min(rtf):.0f}, max {max(rtf):.0f}; target >= 100)")
     core_flight("constrained")
     runs = [core_flight("constrained") for _ in range(repeats)]
+    pfc_ms = np.concatenate([r.controller_time_s for r in [core_flight() for _ in range(2)]]) * 1e3
+    print(f"  (the PFC on the same flight now: median {np.median(pfc_ms):.3f} ms, p99 "
+          f"{np.percentile(pfc_ms, 99):.3f} ms: a p99 far above the median is the machine's load)")
     ctl_ms = np.concatenate([r.controller_time_s for r in runs]) * 1e3
     act = runs[0].extra["constraint_active_steps"]
     print(f"constrained controller step, 10 deg tilt limit ({act} of {runs[0].extra['steps']} steps with an "

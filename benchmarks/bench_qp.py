@@ -42,9 +42,9 @@ def collect(max_tilt_deg: float = 20.0, speed_mps: float = 3.0):
     steps = []
 
     def timed(*a, **k):
-        t = time.perf_counter()
+        t, cpu = time.perf_counter(), time.thread_time()
         out = step(*a, **k)
-        steps.append((time.perf_counter() - t, c.last_active))
+        steps.append((time.perf_counter() - t, c.last_active, time.thread_time() - cpu))
         return out
 
     c.step = timed
@@ -148,14 +148,15 @@ def main() -> None:
             time_sequence(name, make(), problems, reference)
         except ImportError as exc:
             print(f"  {name:<22} not installed ({exc.name}); pip install -e '.[bench]'")
-    ms, active = steps[:, 0] * 1e3, steps[:, 1].astype(bool)
-    print(f"controller step, all {len(ms)} steps: median {np.median(ms):.3f} ms, p99 "
-          f"{np.percentile(ms, 99):.3f} ms (targets 0.2 / 1 ms); flight real-time factor "
-          f"{result.realtime_factor:.0f}")
-    if active.any():
-        a = ms[active]
-        print(f"  the {active.sum()} steps with an active constraint (QP solved): median {np.median(a):.3f} ms, "
-              f"p99 {np.percentile(a, 99):.3f} ms; the others: median {np.median(ms[~active]):.3f} ms")
+    active = steps[:, 1].astype(bool)
+    for label, ms in (("wall clock", steps[:, 0] * 1e3), ("thread CPU time (no preemption)", steps[:, 2] * 1e3)):
+        print(f"controller step, {label}, all {len(ms)} steps: median {np.median(ms):.3f} ms, p99 "
+              f"{np.percentile(ms, 99):.3f} ms (targets 0.2 / 1 ms)")
+        if active.any():
+            a = ms[active]
+            print(f"  the {active.sum()} steps with an active constraint (QP solved): median {np.median(a):.3f} ms, "
+                  f"p99 {np.percentile(a, 99):.3f} ms; the others: median {np.median(ms[~active]):.3f} ms")
+    print(f"flight real-time factor {result.realtime_factor:.0f}")
 
 
 if __name__ == "__main__":
