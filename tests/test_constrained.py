@@ -469,8 +469,9 @@ def test_a_reference_into_a_corner_constrained_keeps_the_standoff_pfc_does_not(t
 PAPER = [(m, p) for m in ("paper-1", "paper-2", "paper-3") for p in ("bug2", "online-bug2")]
 # The tilt rows bound the linear prediction (every other step and the horizon's end);
 # MuJoCo's tilt after a step differs from the predicted one by the linearisation
-# error, which in these twelve flights put the peak at most 0.05 deg over the limit.
-# 1 deg is twenty times that.
+# error; in these twelve flights the peak ended at most 0.01 deg over the limit
+# (README). 1 deg leaves room for a different machine's rounding and the
+# state-dependent linearisation, and is still 5 % of the tighter limit.
 TILT_TOL_DEG = 1.0
 
 
