@@ -78,11 +78,13 @@ def main(repeats: int = 5) -> None:
           f"(targets 0.2 / 1 ms); peak tilt {max(r.max_tilt_deg for r in runs):.1f} deg")
     for planner, controller in (("bug2", "pfc"), ("online-bug2", "pfc"), ("bug2", "constrained"),
                                 ("online-bug2", "constrained")):
-        vals, parts = [], None
+        vals, parts, cpu_rtf = [], None, []
         for _ in range(repeats):
             mission = prepare_mission("paper-2", MissionSettings(planner=planner, controller=controller))
             timers = _time_parts(mission)
+            cpu0 = time.process_time()
             r = mission.fly()
+            cpu_rtf.append(r.sim_time_s / (time.process_time() - cpu0))
             vals.append(r.realtime_factor)
             n = len(r.times_s)
             if parts is None or r.realtime_factor == max(vals):
@@ -90,7 +92,9 @@ def main(repeats: int = 5) -> None:
                 period_us = r.wall_time_s / n * 1e6
         target = 100 if controller == "pfc" else 50
         print(f"paper-2 {planner} {controller}: real-time factor median {statistics.median(vals):.0f}, "
-              f"best {max(vals):.0f} (sim {r.sim_time_s:.1f} s, outcome {r.outcome.value}; target >= {target})")
+              f"best {max(vals):.0f} (sim {r.sim_time_s:.1f} s, outcome {r.outcome.value}; target >= {target}); "
+              f"on the process's CPU time (what the flight gets when not preempted): median "
+              f"{statistics.median(cpu_rtf):.0f}")
         other = period_us - sum(parts.values())
         print("  a control period in the best run: " + ", ".join(f"{k} {v:.0f} us" for k, v in parts.items())
               + f", flight loop and records {other:.0f} us; total {period_us:.0f} us")
