@@ -259,6 +259,31 @@ def test_rows_are_the_predicted_thrusts_tilts_and_wall_distances():
         assert n_wall == 20  # 10 steps x 2 nearest hits, all within reach
 
 
+def test_bounds_are_the_documented_ones():
+    """Increments: a fraction of each input's range (U1 4 T_max, U2 and U3 2 T_max, U4
+    4 T_max d/kf); slacks in [0, inf); thrust rows [T_min - T_prev, T_max - T_prev]
+    with T_min a fraction of T_max; yaw rows +-fraction * 2 T_max d/kf - U4_prev.
+    Non-default fractions, so a constant in place of a setting shows."""
+    cs = ConstraintSettings(max_increment_fraction=0.3, min_thrust_fraction=0.1,
+                            max_yaw_torque_fraction=0.4)
+    c = ConstrainedController(MODEL, PFC, cs)
+    x = np.zeros(12)
+    x[Z] = 5.0
+    u_prev = HOVER + [0.2, 0.1, -0.05, 0.004]
+    stepped(c, x, x, np.tile([0.5, 0, 5.0, 0], (20, 1)), np.zeros((0, 2)), u_prev)
+    _, _, _, bl, bu = c.last_problem()
+    tmax, gear = PARAMS.thrust_max_n, PARAMS.drag_nms2 / PARAMS.kf_ns2
+    ranges = np.array([4 * tmax, 2 * tmax, 2 * tmax, 4 * tmax * gear])
+    np.testing.assert_allclose(bu[:40], np.tile(0.3 * ranges, 10), rtol=1e-12)
+    np.testing.assert_allclose(bl[:40], -np.tile(0.3 * ranges, 10), rtol=1e-12)
+    assert (bl[40:42] == 0).all() and (bu[40:42] >= INF).all()
+    t_prev = MODEL.mixer_inv @ u_prev
+    np.testing.assert_allclose(bl[42:46], 0.1 * tmax - t_prev, rtol=1e-12)
+    np.testing.assert_allclose(bu[42:46], tmax - t_prev, rtol=1e-12)
+    np.testing.assert_allclose(bu[82:92], 0.4 * 2 * tmax * gear - u_prev[3], rtol=1e-12)
+    np.testing.assert_allclose(bl[82:92], -0.4 * 2 * tmax * gear - u_prev[3], rtol=1e-12)
+
+
 def test_wall_rows_keep_the_predicted_positions_off_the_hits():
     """At the QP's solution, the literal predicted position of every constrained
     step is at least standoff - slack from the two hits nearest to it (the
