@@ -40,14 +40,14 @@ PFC = PfcSettings(output_weights=(2.0, 1.5, 3.0, 0.5), tilt_weight=0.7, velocity
 HOVER = MODEL.hover_input
 
 
-def random_case(rng, *, tilt_deg=25.0, offset_m=1.5, n_hits=6):
+def random_case(rng, *, tilt_deg=25.0, offset_m=1.5, n_hits=6, hit_min_m=0.45, speed_mps=1.5):
     """A state (tilted, moving), its predecessor, a reference and range hits."""
     x = np.zeros(12)
     x[[X, Y, Z]] = rng.uniform(-1, 1, 3) + [0, 0, 5]
     x[[PHI, THETA]] = np.radians(rng.uniform(-tilt_deg, tilt_deg, 2))
     x[PSI] = rng.uniform(-0.3, 0.3)
     x[[DPHI, DTHETA]] = rng.uniform(-1, 1, 2)
-    x[[DX, DY]] = rng.uniform(-1.5, 1.5, 2)
+    x[[DX, DY]] = rng.uniform(-speed_mps, speed_mps, 2)
     x_prev = x.copy()
     x_prev[[X, Y]] -= 0.02 * x[[DX, DY]]
     x_prev[[PHI, THETA]] -= 0.02 * x[[DPHI, DTHETA]]
@@ -55,7 +55,7 @@ def random_case(rng, *, tilt_deg=25.0, offset_m=1.5, n_hits=6):
     s = np.linspace(0.05, 1.0, 20)[:, None]
     ref = np.column_stack([x[[X, Y, Z]] + s * (target - x[[X, Y, Z]]), np.zeros(20)])
     ang = rng.uniform(0, 2 * math.pi, n_hits)
-    dist = rng.uniform(0.45, 0.78, n_hits)
+    dist = rng.uniform(hit_min_m, 0.78, n_hits)
     hits = x[[X, Y]] + dist[:, None] * np.column_stack([np.cos(ang), np.sin(ang)])
     u_prev = HOVER + rng.uniform(-0.3, 0.3, 4) * [1, 0.5, 0.5, 0.01]
     return x, x_prev, ref, hits, u_prev
@@ -291,14 +291,15 @@ def test_wall_rows_keep_the_predicted_positions_off_the_hits():
     1e-5 m: the solver's tolerance and the hold's error over the horizon."""
     rng = np.random.default_rng(21)
     cs = ConstraintSettings(max_tilt_deg=30.0)
-    checked = 0
+    checked = no_slack = 0
     for _ in range(10):
         c = ConstrainedController(MODEL, PFC, cs)
-        x, x_prev, ref, hits, u_prev = random_case(rng, tilt_deg=3.0, n_hits=8)
-        x[[DX, DY]] *= 0.2
+        x, x_prev, ref, hits, u_prev = random_case(rng, tilt_deg=3.0, n_hits=8, offset_m=0.3,
+                                                   hit_min_m=0.6, speed_mps=0.3)
         stepped(c, x, x_prev, ref, hits, u_prev)
         hess, f, a, bl, bu = c.last_problem()
         z = solve_reference(hess, f, a, bl, bu)
+        no_slack += z[-1] < 1e-6
         xs, _ = literal_prediction(x, x_prev, u_prev, z[:40].reshape(10, 4))
         for s in range(2, 21, 2):
             # the nominal positions of a first step are the vehicle's own
@@ -307,6 +308,9 @@ def test_wall_rows_keep_the_predicted_positions_off_the_hits():
                 assert np.linalg.norm(xs[s - 1][[X, Y]] - h) >= cs.wall_standoff_m - z[-1] - 1e-5
                 checked += 1
     assert checked == 200
+    # the hits lie 0.6-0.78 m out and the vehicle moves slowly: most cases need
+    # no slack (a half-plane turned the wrong way would need it in every case)
+    assert no_slack >= 6, no_slack
 
 
 def test_tilt_octagon_lies_inside_the_tilt_limit():
