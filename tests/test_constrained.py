@@ -622,3 +622,16 @@ def test_paper_command_takes_the_controller_options_and_validates_them_first(tmp
     assert code == 2 and "max tilt" in err and not out.exists()
     code, text, _ = run_cli(["paper", "--help"])
     assert code == 0 and "--controller" in text and "--max-tilt" in text
+
+
+def test_without_the_governor_a_fast_request_hits_a_wall():
+    """The governor's witness: asked for 2 m/s with the governor off, the
+    constrained controller keeps its tilt limit but cannot stop for the spiral's
+    first wall, seen 0.78 m out (measured: a collision at 0.7 s); with the
+    governor the same map is reached (test_paper_flights_asked_for_3_mps)."""
+    from quadbug_mj.mission import MissionSettings, fly_mission
+
+    r = fly_mission("paper-3", MissionSettings(speed_mps=2.0, speed_governor=False))
+    check_invariants(r, 30.0, TILT_TOL_DEG)
+    assert r.outcome is Outcome.COLLISION and r.extra["speed_mps"] == 2.0
+    assert r.extra["speed_cap_mps"] is None and r.sim_time_s < 3.0
