@@ -20,6 +20,7 @@ missions keep altitude and attitude, section 2-2).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 from dataclasses import dataclass, field, replace
@@ -30,6 +31,7 @@ import mujoco
 import numpy as np
 import shapely
 
+from .constrained import CONTROLLERS, ConstraintSettings, SpeedDecision, govern_speed, make_controller
 from .control import PfcSettings, PredictiveFunctionalController
 from .dynamics import QuadrotorModel, X, Y
 from .errors import MapError
@@ -66,7 +68,17 @@ class MissionSettings:
         max_time_s: time limit; default from the map (see :func:`default_time_limit_s`).
         physics_timestep_s: MuJoCo's timestep; divides Ts = 0.02 s.
         record_prediction: keep the controller's predicted horizon (videos).
-        pfc: controller settings.
+        pfc: controller settings (horizons, weights: the cost of both controllers).
+        controller: "constrained" (default: the QP with thrust, tilt and
+            sensed-wall constraints, :mod:`quadbug_mj.constrained`) or "pfc" (the
+            paper's unconstrained PFC, rotor commands clipped afterwards).
+        max_tilt_deg: the tilt limit [deg] of the constrained controller and of
+            the speed governor (default 30).
+        speed_governor: cap the speed at the one from which the vehicle stops
+            within its sensor range under ``max_tilt_deg``
+            (:mod:`quadbug_mj.constrained.governor`); False flies the speed asked.
+        constraints: the constrained controller's other settings (its
+            ``max_tilt_deg`` is replaced by this mission's).
     """
 
     planner: str = "bug2"
@@ -80,9 +92,14 @@ class MissionSettings:
     physics_timestep_s: float = DEFAULT_TIMESTEP_S
     record_prediction: bool = False
     pfc: PfcSettings = field(default_factory=PfcSettings)
+    controller: str = CONTROLLERS[0]
+    max_tilt_deg: float = 30.0
+    speed_governor: bool = True
+    constraints: ConstraintSettings = field(default_factory=ConstraintSettings)
 
     def __post_init__(self) -> None:
-        for name, allowed in (("planner", tuple(PLANNERS)), ("follow", (None, "left", "right"))):
+        for name, allowed in (("planner", tuple(PLANNERS)), ("follow", (None, "left", "right")),
+                              ("controller", tuple(CONTROLLERS))):
             v = getattr(self, name)
             if v not in allowed or (v is not None and not isinstance(v, str)):
                 raise ValueError(f"{_label(name)} = {v!r} is not one of "
@@ -92,6 +109,14 @@ class MissionSettings:
             if v is not None:
                 object.__setattr__(self, name, _real(name, v))
         object.__setattr__(self, "physics_timestep_s", _real("physics_timestep_s", self.physics_timestep_s))
+        if isinstance(self.max_tilt_deg, (bool, np.bool_)) or not isinstance(self.max_tilt_deg, numbers.Real):
+            raise ValueError(f"{_label('max_tilt_deg')} must be a number, got {self.max_tilt_deg!r}")
+        object.__setattr__(self, "max_tilt_deg", float(self.max_tilt_deg))  # range: ConstraintSettings
+        if not isinstance(self.speed_governor, (bool, np.bool_)):
+            raise ValueError(f"speed_governor must be True or False, got {self.speed_governor!r}")
+        if not isinstance(self.constraints, ConstraintSettings):
+            raise ValueError(f"constraints must be a ConstraintSettings, got {type(self.constraints).__name__}")
+        self.constraint_settings  # ValueError for a bad tilt limit, before any work
         for name in ("start_xyz", "goal_xyz"):
             v = getattr(self, name)
             if v is not None:
@@ -112,10 +137,16 @@ class MissionSettings:
             raise ValueError(f"max_time_s must lie between one control period ({self.pfc.sample_time_s:g} s) "
                              f"and {MAX_FLIGHT_TIME_S:g} s (24 h), got {self.max_time_s:g} (option --seconds)")
 
+    @property
+    def constraint_settings(self) -> ConstraintSettings:
+        """The constrained controller's settings with this mission's tilt limit."""
+        return dataclasses.replace(self.constraints, max_tilt_deg=self.max_tilt_deg)
+
 
 #: Command-line options of the settings' fields, so that both name the same thing.
 OPTION_OF = {"sensor_range_m": "--sensor-range", "speed_mps": "--speed", "max_time_s": "--seconds",
-             "start_xyz": "--start", "goal_xyz": "--goal", "planner": "--planner", "follow": "--follow"}
+             "start_xyz": "--start", "goal_xyz": "--goal", "planner": "--planner", "follow": "--follow",
+             "controller": "--controller", "max_tilt_deg": "--max-tilt"}
 #: Allowed flight speeds [m/s] (MissionSettings.speed_mps and --speed).
 MIN_SPEED_MPS, MAX_SPEED_MPS = 0.02, 5.0
 #: Allowed sensor ranges [m]: from 5 cm (the hit gap, range / 8, is then 6 mm)
@@ -178,9 +209,11 @@ class PlannerReference:
         self.modes: list[str] = []
         self.m_lines = np.zeros((n0, 2, 2))
         self._k = 0
+        self._scan = None
 
     def reference(self, time_s: float, state: np.ndarray) -> np.ndarray:
         scan = read_scan(self.world)
+        self._scan = scan
         plan = self.planner.step(time_s, state[[X, Y]], scan)
         k = self._k
         if k == len(self.scan_m) and k < self._max_steps:
@@ -194,6 +227,11 @@ class PlannerReference:
         self._k += 1
         self._ref[:, :2] = plan.reference_xy
         return self._ref
+
+    def obstacle_points_xy(self) -> np.ndarray:
+        """(k, 2) world xy of this period's range hits (for the constrained
+        controller's wall rows)."""
+        return np.zeros((0, 2)) if self._scan is None else self._scan.points_xy
 
     def verdict(self) -> tuple[Outcome, str] | None:
         if self.planner.mode is Mode.UNREACHABLE:
@@ -232,6 +270,7 @@ class Mission:
     planner_settings: PlannerSettings
     max_time_s: float
     meshes: tuple[MeshObstacle, ...] = ()
+    speed: SpeedDecision | None = None
     flown: bool = False
 
     def fly(self, progress: Callable[[float], None] | None = None) -> FlightResult:
@@ -256,6 +295,10 @@ class Mission:
             "goal": self.goal_xyz.tolist(),
             "sensor_range_m": self.sensor_range_m,
             "speed_mps": self.planner_settings.effective_speed_mps,
+            "speed_requested_mps": (self.speed.requested_mps if self.speed is not None
+                                    else self.planner_settings.effective_speed_mps),
+            "speed_cap_mps": None if self.speed is None else self.speed.cap_mps,
+            "speed_governor": self.settings.speed_governor,
             "follow": self.planner_settings.follow,
             "standoff_m": self.planner_settings.standoff_m,
             "final_error_m": err,
@@ -398,14 +441,21 @@ def prepare_mission(map_source: str | Path | MapSpec, settings: MissionSettings 
     plant = Plant(world.model, world.data, control_period_s=settings.pfc.sample_time_s,
                   prefix=world.vehicle_prefix, contact_probe=world.contacts,
                   probe_distance_m=world.clearance_probe_m)
-    controller = PredictiveFunctionalController(QuadrotorModel(plant.params), settings.pfc)
+    controller = make_controller(settings.controller, QuadrotorModel(plant.params), settings.pfc,
+                                 settings.constraint_settings)
+    speed = None
+    if settings.speed_governor:
+        speed = govern_speed(planner_settings.effective_speed_mps, float(rng), settings.max_tilt_deg,
+                             plant.params.gravity_mps2)
+        if speed.capped:
+            planner_settings = dataclasses.replace(planner_settings, speed_mps=speed.flown_mps)
     planner = PLANNERS[settings.planner](start[:2], goal[:2], planner_settings)
     # 3-D, on the composed world (user meshes and the convex parts of concave ones included)
     world.check_clearance([("start", start), ("goal", goal)])
     return Mission(map_spec=map_spec, settings=settings, world=world, plant=plant,
                    controller=controller, planner=planner, start_xyz=start, goal_xyz=goal,
                    sensor_range_m=float(rng), planner_settings=planner_settings, max_time_s=max_time,
-                   meshes=tuple(meshes))
+                   meshes=tuple(meshes), speed=speed)
 
 
 def fly_mission(map_source: str | Path | MapSpec, settings: MissionSettings = MissionSettings(),
