@@ -163,6 +163,17 @@
     <rangefinder name="ir31" site="ir31" cutoff="0.4"/>
   </sensor>
 
+  <!-- ==== inertial measurement unit (issue 9: the state estimator) ====
+       At the body's centre of mass, axes along the body's (site "imu" above). The
+       accelerometer reads the specific force (a - g) in the body frame [m/s^2]: +9.81
+       along z when hovering; the gyro the body angular velocity [rad/s]. MuJoCo adds
+       no noise (the `noise` attribute is metadata): quadbug_mj/disturbances seeds its
+       own. Read by name: quadbug_mj/estimation. Kept in a block of its own. -->
+  <sensor>
+    <accelerometer name="imu_accel" site="imu"/>
+    <gyro name="imu_gyro" site="imu"/>
+  </sensor>
+
   <keyframe>
     <!-- hover at 5 m (the paper's flight altitude): each rotor carries m g / 4 = 1.5941250 N -->
     <key name="hover" qpos="0 0 5 1 0 0 0" ctrl="1.594125 1.594125 1.594125 1.594125"/>
