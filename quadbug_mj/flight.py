@@ -222,7 +222,7 @@ def _jsonable(v):
 
 
 def fly(plant: Plant, controller: PredictiveFunctionalController, source,
-        settings: FlightSettings = FlightSettings(), *, progress=None) -> FlightResult:
+        settings: FlightSettings = FlightSettings(), *, progress=None, state_source=None) -> FlightResult:
     """Fly one closed loop from the plant's current state.
 
     Args:
@@ -233,6 +233,11 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
             (a planner that proved the goal unreachable).
         settings: limits; ``settings.arrival`` turns on arrival at a goal.
         progress: optional callable(sim_time_s) called every simulated second.
+        state_source: what the controller, the source and arrival see; None: MuJoCo's
+            exact state (the paper's). Else an object with ``begin(plant) -> x0`` and
+            ``state(plant, psi_prev) -> x``, called once before and once every period
+            (a state estimator, :mod:`quadbug_mj.disturbances`). The records and the
+            result are always MuJoCo's true state.
     """
     ts = controller.settings.sample_time_s
     if abs(ts - plant.control_period_s) > 1e-12:
@@ -255,7 +260,9 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
     want_pred = settings.record_prediction
 
     plant.begin_flight()
-    x = plant.state()
+    x = x_true = plant.state()
+    if state_source is not None:
+        x = state_source.begin(plant)
     controller.reset(x, controller.model.inputs_from_thrusts(plant.data.ctrl[plant.actuator_ids]))
     ref_prev = np.append(x[[X, Y, Z]], x[PSI])
     outcome, message = None, ""
@@ -263,9 +270,10 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
     k = 0
     while k < n_max:
         t = k * ts
-        x = plant.state(psi_prev=x[PSI])
+        x_true = plant.state(psi_prev=x_true[PSI])
+        x = x_true if state_source is None else state_source.state(plant, x[PSI])
         times[k] = t
-        states[k] = x
+        states[k] = x_true
         refs[k] = ref_prev
         if arrival is not None:
             dist = math.sqrt((x[X] - goal[0]) ** 2 + (x[Y] - goal[1]) ** 2 + (x[Z] - goal[2]) ** 2)
@@ -323,5 +331,5 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
         times_s=times[:k].copy(), states=states[:k].copy(), references=refs[:k].copy(),
         inputs=inputs[:k].copy(), thrusts_n=thrusts[:k].copy(), controller_time_s=ctrl_t[:k].copy(),
         saturated=sat[:k].copy(), predictions=None if preds is None else preds[:k].copy(),
-        final_state=plant.state(psi_prev=x[PSI]), wall_time_s=wall,
+        final_state=plant.state(psi_prev=x_true[PSI]), wall_time_s=wall,
         contacts=plant.contact_count, min_clearance_m=plant.min_clearance_m)

@@ -29,7 +29,8 @@ import mujoco
 import numpy as np
 
 from .control import PfcSettings, PredictiveFunctionalController
-from .dynamics import QuadrotorModel, X, Y
+from .disturbances import DisturbanceSettings, DisturbedWorld
+from .dynamics import QuadrotorModel, X, Y, Z
 from .errors import MapError
 from .flight import MAX_FLIGHT_TIME_S, Arrival, FlightResult, FlightSettings, Outcome, fly
 from .maps import MapSpec, check_endpoints, load_map
@@ -64,6 +65,8 @@ class MissionSettings:
         physics_timestep_s: MuJoCo's timestep; divides Ts = 0.02 s.
         record_prediction: keep the controller's predicted horizon (videos).
         pfc: controller settings.
+        disturbances: wind, sensor and vehicle faults and the seed
+            (:mod:`quadbug_mj.disturbances`); None: the paper's calm world.
     """
 
     planner: str = "bug2"
@@ -77,8 +80,11 @@ class MissionSettings:
     physics_timestep_s: float = DEFAULT_TIMESTEP_S
     record_prediction: bool = False
     pfc: PfcSettings = field(default_factory=PfcSettings)
+    disturbances: DisturbanceSettings | None = None
 
     def __post_init__(self) -> None:
+        if self.disturbances is not None and not isinstance(self.disturbances, DisturbanceSettings):
+            raise ValueError(f"disturbances must be DisturbanceSettings or None, got {self.disturbances!r}")
         if self.follow not in (None, "left", "right"):
             raise ValueError(f"follow must be 'left' or 'right', got {self.follow!r}")
         if self.planner not in PLANNERS:
@@ -105,8 +111,11 @@ class PlannerReference:
     m-line, for figures and videos.
     """
 
-    def __init__(self, world: World, planner, altitude_m: float, max_steps: int) -> None:
+    def __init__(self, world: World, planner, altitude_m: float, max_steps: int,
+                 scan: Callable[[World], Any] | None = None) -> None:
         self.world, self.planner, self.altitude_m = world, planner, altitude_m
+        # the ring as the planner gets it: exact (the paper's) or with its faults
+        self._read_scan = read_scan if scan is None else scan
         n = planner.settings.horizon_steps
         self._ref = np.zeros((n, 4))
         self._ref[:, 2] = altitude_m
@@ -116,7 +125,7 @@ class PlannerReference:
         self._k = 0
 
     def reference(self, time_s: float, state: np.ndarray) -> np.ndarray:
-        scan = read_scan(self.world)
+        scan = self._read_scan(self.world)
         plan = self.planner.step(time_s, state[[X, Y]], scan)
         k = self._k
         if k < len(self.scan_m):
@@ -134,6 +143,40 @@ class PlannerReference:
                     f"the planner returned to its hit point at ({ev.position_xy[0]:.2f}, "
                     f"{ev.position_xy[1]:.2f}) after following the boundary: the goal is unreachable")
         return None
+
+
+#: Arrival judged on a state estimate: within 2 cm of the goal at under 5 cm/s for
+#: 1 s. The estimate's own noise (about 5 mm and 2 cm/s with a 2 cm fix) keeps it
+#: from settling in the calm band of 1 cm and 1 cm/s.
+ESTIMATED_ARRIVAL_RADIUS_M = 0.02
+ESTIMATED_ARRIVAL_SPEED_MPS = 0.05
+
+
+def disturbance_record(settings: DisturbanceSettings | None, disturbed: DisturbedWorld | None,
+                       result: FlightResult) -> dict[str, Any]:
+    """What result.json says of the world of a flight: the seed, every effective setting,
+    the estimation error (median, max; 0 on the exact state) and the per-period
+    estimate and wind."""
+    settings = settings if settings is not None else DisturbanceSettings()
+    n = len(result.times_s)
+    out: dict[str, Any] = {"seed": settings.seed,
+                           "disturbances": (disturbed.effective() if disturbed is not None
+                                            else settings.to_dict())}
+    errors = np.zeros(n)
+    series: dict[str, Any] = {}
+    if disturbed is not None:
+        if disturbed.state_source is not None:
+            est = disturbed.estimates[:n]
+            errors = np.linalg.norm(est[:, [X, Y, Z]] - result.states[:, [X, Y, Z]], axis=1)
+            series["estimate"] = est.copy()
+            series["position_variance_m2"] = disturbed.covariances[:n, 0].copy()
+        if disturbed.wind is not None:
+            series["wind_mps"] = disturbed.wind_mps[:n].copy()
+    out["estimation_error_m"] = {"median": float(np.median(errors)) if n else 0.0,
+                                 "max": float(errors.max()) if n else 0.0}
+    out["state_source"] = "estimate" if disturbed is not None and disturbed.state_source else "truth"
+    out["disturbance_series"] = series
+    return out
 
 
 def default_time_limit_s(map_spec: MapSpec, start, goal, speed_mps: float, standoff_m: float) -> float:
@@ -162,6 +205,7 @@ class Mission:
     max_time_s: float
     meshes: tuple[MeshObstacle, ...] = ()
     flown: bool = False
+    disturbed: DisturbedWorld | None = None
 
     def fly(self, progress: Callable[[float], None] | None = None) -> FlightResult:
         """Fly the mission. A Mission flies once (the planner keeps its memory and
@@ -171,11 +215,21 @@ class Mission:
         self.flown = True
         ts = self.settings.pfc.sample_time_s
         max_steps = int(self.max_time_s / ts) + 2
-        source = PlannerReference(self.world, self.planner, float(self.goal_xyz[2]), max_steps)
-        flight = FlightSettings(max_time_s=self.max_time_s, arrival=Arrival(tuple(self.goal_xyz)),
+        dw = self.disturbed
+        source = PlannerReference(self.world, self.planner, float(self.goal_xyz[2]), max_steps,
+                                  scan=dw.scan if dw is not None and dw.faulty_scan else None)
+        estimated = dw is not None and dw.state_source is not None
+        # with an estimated state, arrival is judged on the estimate (the truth is not
+        # known on board) with a band its noise can settle in (README, "A real world")
+        arrival = (Arrival(tuple(self.goal_xyz), radius_m=ESTIMATED_ARRIVAL_RADIUS_M,
+                           speed_mps=ESTIMATED_ARRIVAL_SPEED_MPS) if estimated
+                   else Arrival(tuple(self.goal_xyz)))
+        flight = FlightSettings(max_time_s=self.max_time_s, arrival=arrival,
                                 record_prediction=self.settings.record_prediction)
-        result = fly(self.plant, self.controller, source, flight, progress=progress)
+        result = fly(self.plant, self.controller, source, flight, progress=progress,
+                     state_source=None if dw is None else dw.state_source)
         n = len(result.times_s)
+        result.extra.update(disturbance_record(self.settings.disturbances, dw, result))
         err = float(np.linalg.norm(result.final_position - self.goal_xyz))
         result.extra.update({
             "planner": self.settings.planner,
@@ -275,7 +329,10 @@ def prepare_mission(map_source: str | Path | MapSpec, settings: MissionSettings 
     planner = PLANNERS[settings.planner](start[:2], goal[:2], planner_settings)
     max_time = settings.max_time_s or default_time_limit_s(
         map_spec, start, goal, planner_settings.effective_speed_mps, planner_settings.standoff_m)
-    return Mission(map_spec=map_spec, settings=settings, world=world, plant=plant,
+    # after the controller took the nominal model: the plant's errors, wind and faults
+    disturbed = DisturbedWorld.build(settings.disturbances, world, plant, altitude_m=float(goal[2]),
+                                     max_steps=int(max_time / settings.pfc.sample_time_s) + 2)
+    return Mission(disturbed=disturbed, map_spec=map_spec, settings=settings, world=world, plant=plant,
                    controller=controller, planner=planner, start_xyz=start, goal_xyz=goal,
                    sensor_range_m=float(rng), planner_settings=planner_settings, max_time_s=max_time,
                    meshes=tuple(meshes))

@@ -6,7 +6,10 @@ holds its command). What MuJoCo does not model by itself is added here:
 
 * the rotors' gyroscopic torque Jr Omega_r (-q, p, 0) of eq. 7 (the rotors are
   not separate bodies in the model), applied as an external body torque held
-  over the period with the rotor speeds of that period.
+  over the period with the rotor speeds of that period;
+* when a flight is disturbed (:mod:`quadbug_mj.disturbances`), ``disturbance``
+  sets the wind and the rotors' delivered thrust before every physics step
+  (the gyroscopic torque keeps the commanded rotor speeds).
 
 Every period the plant checks MuJoCo's warning counters: MuJoCo resets mjData
 silently on NaN or huge accelerations (field notes), so any new warning ends the
@@ -103,6 +106,10 @@ class Plant:
         # a view of mjData's counters, made once (making it costs as much as the sum)
         self._warning_numbers = data.warning.number
         self._warnings = self._warning_count()
+        # disturbances (quadbug_mj.disturbances.DisturbedWorld): None in the paper's calm
+        # world; else called before every physics step as substep(model, thrusts, time)
+        # -> the thrusts the rotors deliver (it also sets opt.wind)
+        self.disturbance = None
         self.reset_contacts()
 
     def reset_contacts(self) -> None:
@@ -227,7 +234,8 @@ class Plant:
         if far:  # no touch is possible in this period: detect only in its last substep
             off |= self._contact_bit
         end_distance = None
-        if far and last > 0:  # no touch possible: all but the last step in one call
+        hook = self.disturbance
+        if far and last > 0 and hook is None:  # no touch possible: all but the last step in one call
             opt.disableflags = off
             mujoco.mj_step(m, d, last)
             opt.disableflags = self._flags
@@ -236,6 +244,8 @@ class Plant:
                 end_distance = self._probe(probe)
         else:
             for i in range(self.substeps):
+                if hook is not None:  # wind and the rotors' own thrust, every physics step
+                    d.ctrl[self.actuator_ids] = hook.substep(m, thrusts_n, d.time)
                 opt.disableflags = off if i < last else self._flags
                 mujoco.mj_step(m, d)
                 if probe is not None and d.ncon:

@@ -1,0 +1,216 @@
+"""A real world around the paper's flight: wind, sensor faults, vehicle faults, all seeded.
+
+One interface, :class:`DisturbedWorld`, built from :class:`DisturbanceSettings` for
+one compiled world and plant. The flight loop meets it in three places only, as
+three roles (STYLE.md: a plant with its disturbances, a sensor model with its
+faults, a state source):
+
+* ``plant.disturbance``: called before every physics step, it sets MuJoCo's
+  ``opt.wind`` (:mod:`.wind`) and returns the thrusts the rotors deliver (motor
+  lag, rotor faults: :mod:`.vehicle`);
+* ``scan(world)``: the infrared ring as the planner gets it (:mod:`.sensors`),
+  expressed about the *estimated* pose;
+* ``state_source``: the state the controller and planner fly on, the Kalman
+  estimate from the IMU and the position fix (:mod:`quadbug_mj.estimation`) or
+  None for MuJoCo's exact state.
+
+The flight is scored on MuJoCo's true state (:mod:`quadbug_mj.flight` records it).
+
+``DisturbanceSettings()`` is the paper's calm world, and :meth:`DisturbedWorld.build`
+then returns None: the flight is the plain one, bit for bit. Every draw comes
+from generators spawned from ``SeedSequence(seed)``: turbulence, infrared,
+position fix, IMU, in that order, one each, so that adding e.g. infrared noise
+does not change the turbulence a seed gives.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from ..estimation import MODEL_ACCEL_SIGMA_MPS2, EstimatorSettings, InertialKalmanFilter
+from ..dynamics import PSI, X, Y, Z
+from ..planning.scan import RangeScan
+from ..sensing import read_scan
+from .sensors import ImuNoise, InfraredFaultModel, PositionFix
+from .settings import (STATE_SOURCES, TURBULENCE_LEVELS, DisturbanceSettings, Gust, ImuSettings,
+                       InfraredFaults, PositionFixSettings, RotorFault, VehicleFaults, WindSettings,
+                       load_disturbances)
+from .vehicle import RotorActuation, apply_model_errors, check_hover_authority
+from .wind import WindField
+
+__all__ = ["DisturbanceSettings", "WindSettings", "Gust", "InfraredFaults", "PositionFixSettings",
+           "ImuSettings", "VehicleFaults", "RotorFault", "TURBULENCE_LEVELS", "STATE_SOURCES",
+           "load_disturbances", "DisturbedWorld", "IMU_ACCEL", "IMU_GYRO"]
+
+IMU_ACCEL = "imu_accel"
+IMU_GYRO = "imu_gyro"
+
+
+class _StateSource:
+    """The estimated state, read from MuJoCo's IMU and the simulated fix every period."""
+
+    def __init__(self, owner: "DisturbedWorld") -> None:
+        self.owner = owner
+        self._started = False
+
+    def begin(self, plant) -> np.ndarray:
+        return self.owner._begin_estimate(plant)
+
+    def state(self, plant, psi_prev: float | None) -> np.ndarray:
+        return self.owner._estimate(plant, psi_prev)
+
+
+class DisturbedWorld:
+    """The disturbances of one flight (module doc). Use :meth:`build`."""
+
+    def __init__(self, settings: DisturbanceSettings, world, plant, *, altitude_m: float,
+                 max_steps: int) -> None:
+        self.settings, self.world, self.plant = settings, world, plant
+        s = settings
+        check_hover_authority(s.vehicle, plant.params)
+        ts = plant.control_period_s
+        self.sample_time_s = ts
+        step = float(world.model.opt.timestep)
+        turb_rng, ir_rng, fix_rng, imu_rng = (np.random.default_rng(c)
+                                              for c in np.random.SeedSequence(s.seed).spawn(4))
+        model = world.model
+        if s.wind.drag_on:
+            model.opt.density = s.wind.air_density_kgpm3
+            model.opt.viscosity = s.wind.air_viscosity_pas
+        self.wind = (WindField(s.wind, altitude_m=altitude_m, step_s=step, rng=turb_rng)
+                     if s.wind.has_wind else None)
+        self.actuation = (RotorActuation(s.vehicle, step, plant.params.hover_thrust_n)
+                          if not s.vehicle.nominal else None)
+        apply_model_errors(model, plant.body_id, s.vehicle)
+        mujoco.mj_setConst(model, world.data)
+        self.infrared = (InfraredFaultModel(s.infrared, len(world.rangefinder_ids), ir_rng)
+                         if not s.infrared.exact else None)
+        self.state_source = None
+        self.filter = None
+        if s.estimated:
+            obj = mujoco.mjtObj.mjOBJ_SENSOR
+            ids = [mujoco.mj_name2id(model, obj, world.vehicle_prefix + n) for n in (IMU_ACCEL, IMU_GYRO)]
+            if min(ids) < 0:
+                raise ValueError(f"the vehicle model has no IMU sensors {IMU_ACCEL!r} and {IMU_GYRO!r}: "
+                                 "use models/quadrotor.xml of this version (its IMU block)")
+            self._accel_adr = int(model.sensor_adr[ids[0]])
+            self._gyro_adr = int(model.sensor_adr[ids[1]])
+            self.fix = PositionFix(s.position_fix, ts, fix_rng)
+            self.imu_noise = ImuNoise(s.imu, imu_rng)
+            sigma_a = math.hypot(s.imu.accel_noise_mps2, MODEL_ACCEL_SIGMA_MPS2)
+            self.filter = InertialKalmanFilter(EstimatorSettings(
+                sample_time_s=ts, accel_sigma_mps2=sigma_a, fix_sigma_m=s.position_fix.noise_m,
+                initial_position_sigma_m=max(s.position_fix.noise_m, 1e-3),
+                gravity_mps2=plant.params.gravity_mps2,
+                max_delay_steps=self.fix.delay_steps + 2))
+            self.state_source = _StateSource(self)
+        self.hooks_plant = self.wind is not None or self.actuation is not None
+        self.estimates = np.zeros((max_steps, 12))
+        self.covariances = np.zeros((max_steps, 6))
+        self.wind_mps = np.zeros((max_steps, 3))
+        self._k = 0
+        self._substeps = 0
+        self._first = False
+        self._psi_true = 0.0
+        if self.hooks_plant:
+            plant.disturbance = self
+
+    @classmethod
+    def build(cls, settings: DisturbanceSettings | None, world, plant, *, altitude_m: float,
+              max_steps: int) -> "DisturbedWorld | None":
+        """The disturbances of ``settings``, wired into ``plant``; None for the calm world."""
+        if settings is None or settings.calm:
+            return None
+        return cls(settings, world, plant, altitude_m=altitude_m, max_steps=max_steps)
+
+    # -- the plant's role ---------------------------------------------------------
+    def substep(self, model, command_n: np.ndarray, time_s: float) -> np.ndarray:
+        """Before a physics step at ``time_s``: the air's velocity into ``opt.wind``; the
+        thrusts the rotors deliver over the step."""
+        if self.wind is not None:
+            v = self.wind.velocity(time_s)
+            model.opt.wind[:] = v
+            if self._substeps % self.plant.substeps == 0:  # the wind at each period's start
+                k = self._substeps // self.plant.substeps
+                if k < len(self.wind_mps):
+                    self.wind_mps[k] = v
+            self._substeps += 1
+        if self.actuation is not None:
+            return self.actuation.step(command_n, time_s)
+        return command_n
+
+    # -- the sensors' role ------------------------------------------------------------
+    @property
+    def faulty_scan(self) -> bool:
+        return self.infrared is not None or self.state_source is not None
+
+    def scan(self, world) -> RangeScan:
+        """The ring as the planner gets it: MuJoCo's readings with their faults, placed
+        about the estimated pose (the beams' geometry relative to the vehicle is
+        MuJoCo's; the vehicle's position and yaw are the estimate's)."""
+        scan = read_scan(world)
+        if self.infrared is not None:
+            scan = self.infrared.apply_scan(float(world.data.time), scan)
+        if self.state_source is not None and self._k > 0:
+            est = self.estimates[min(self._k, len(self.estimates)) - 1]
+            true_xy = world.data.qpos[world.qpos_adr:world.qpos_adr + 2]
+            dpsi = est[PSI] - self._psi_true
+            c, s = math.cos(dpsi), math.sin(dpsi)
+            rot = np.array([[c, -s], [s, c]])
+            origins = (scan.origins_xy - true_xy) @ rot.T + est[[X, Y]]
+            scan = RangeScan(origins_xy=origins, directions_xy=scan.directions_xy @ rot.T,
+                             distances_m=scan.distances_m, range_m=scan.range_m)
+        return scan
+
+    # -- the state source's role ------------------------------------------------------
+    def _imu(self, plant):
+        d = plant.data.sensordata
+        return self.imu_noise.apply(d[self._accel_adr:self._accel_adr + 3],
+                                    d[self._gyro_adr:self._gyro_adr + 3])
+
+    def _record(self, plant, x: np.ndarray) -> None:
+        k = self._k
+        if k < len(self.estimates):
+            self.estimates[k] = x
+            self.covariances[k, :3] = self.filter.P[0, 0]
+            self.covariances[k, 3:] = self.filter.P[1, 1]
+        self._psi_true = plant.state()[PSI]
+        self._k += 1
+
+    def _begin_estimate(self, plant) -> np.ndarray:
+        """Start the filter at the mission's start (known: position, at rest, attitude)."""
+        mujoco.mj_forward(plant.model, plant.data)  # the IMU at the start
+        _, gyro = self._imu(plant)
+        self.filter.start(plant.qpos[:3], plant.qvel[:3], plant.qpos[3:7], gyro)
+        self._first = True
+        x = self.filter.state()
+        self._record(plant, x)
+        return x
+
+    def _estimate(self, plant, psi_prev: float | None) -> np.ndarray:
+        if self._first:  # period 0: the start estimate
+            self._first = False
+            return self.estimates[0].copy()
+        accel, gyro = self._imu(plant)
+        fix = self.fix.measure(self.filter.k + 1, plant.qpos[:3])
+        self.filter.step(accel, gyro, fix)
+        x = self.filter.state(psi_prev)
+        self._record(plant, x)
+        return x
+
+    # -- records ------------------------------------------------------------------------
+    def effective(self) -> dict[str, Any]:
+        """Every effective setting, with what the world derived from them."""
+        d = self.settings.to_dict()
+        if self.wind is not None:
+            d["wind"]["derived"] = self.wind.effective()
+        if self.state_source is not None:
+            d["position_fix"]["effective_rate_hz"] = self.fix.effective_rate_hz
+            d["position_fix"]["effective_latency_s"] = self.fix.effective_latency_s
+            d["estimator"] = {"accel_sigma_mps2": self.filter.settings.accel_sigma_mps2,
+                              "fix_sigma_m": self.filter.settings.fix_sigma_m}
+        return d

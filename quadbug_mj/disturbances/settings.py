@@ -1,0 +1,408 @@
+"""The settings of a disturbed world, validated on construction, and their TOML form.
+
+Every class is a frozen dataclass whose defaults are the paper's calm world:
+no wind, exact range readings, an exact position fix every control period,
+an exact IMU, the nominal vehicle. A bad value raises :class:`ValueError`
+naming the setting, the value and the fix, before anything is built or flown.
+
+Units are in the names (``speed_mps``, ``noise_m``, ``time_s``); angles in
+degrees at this edge only. The wind direction is the direction it blows
+*from*, clockwise from north (+y), as in a weather report: 270 is a westerly
+wind, blowing towards +x (east).
+
+TOML (``quadbug fly --disturbances FILE.toml``; ``scenarios/disturbances.toml``
+is a documented example)::
+
+    seed = 7
+    state = "auto"            # "truth", "estimate" or "auto"
+    [wind]
+    speed_mps = 4.0
+    from_deg = 270
+    turbulence = "light"
+    [[wind.gusts]]
+    start_s = 5.0
+    duration_s = 2.0
+    speed_mps = 3.0
+    [infrared]
+    noise_m = 0.01
+    dropout = 0.02
+    [position_fix]
+    noise_m = 0.02
+    [imu]
+    accel_noise_mps2 = 0.05
+    [vehicle]
+    motor_time_constant_s = 0.03
+    [[vehicle.rotor_faults]]
+    rotor = 1
+    fraction = 0.7
+    time_s = 10.0
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+__all__ = ["TURBULENCE_LEVELS", "STATE_SOURCES", "Gust", "WindSettings", "InfraredFaults",
+           "PositionFixSettings", "ImuSettings", "RotorFault", "VehicleFaults",
+           "DisturbanceSettings", "load_disturbances"]
+
+#: MIL-HDBK-1797 low-altitude intensity levels (W20, the wind speed at 20 ft, in knots).
+TURBULENCE_LEVELS = ("none", "light", "moderate", "severe")
+#: What the controller and planner fly on: the exact MuJoCo state (the paper's),
+#: the Kalman filter's estimate, or "auto": the estimate whenever the position
+#: fix or the IMU is not exact.
+STATE_SOURCES = ("auto", "truth", "estimate")
+
+
+def _number(owner: str, name: str, value, *, lo: float | None = None, hi: float | None = None,
+            lo_open: bool = False, fix: str = "") -> float:
+    """A finite number within [lo, hi] (or (lo, hi]), or a ValueError naming it."""
+    label = f"{owner}.{name}"
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{label} must be a finite number, got {value!r}{'; ' + fix if fix else ''}")
+    v = float(value)
+    if lo is not None and (v <= lo if lo_open else v < lo):
+        raise ValueError(f"{label} = {v:g} must be {'>' if lo_open else '>='} {lo:g}"
+                         f"{'; ' + fix if fix else ''}")
+    if hi is not None and v > hi:
+        raise ValueError(f"{label} = {v:g} must be <= {hi:g}{'; ' + fix if fix else ''}")
+    return v
+
+
+def _sigma(owner: str, name: str, value) -> float:
+    return _number(owner, name, value, lo=0.0, fix="a standard deviation is >= 0 (0: none)")
+
+
+def _probability(owner: str, name: str, value) -> float:
+    return _number(owner, name, value, lo=0.0, hi=1.0, fix="a probability lies in [0, 1]")
+
+
+@dataclass(frozen=True)
+class Gust:
+    """A 1-cosine gust (MIL-F-8785C discrete gust, the full-cycle form).
+
+    ``v(t) = (speed_mps / 2) (1 - cos(2 pi (t - start_s) / duration_s))`` for
+    ``start_s <= t <= start_s + duration_s``, zero otherwise, horizontal, blowing
+    from ``from_deg`` (None: the mean wind's direction).
+    """
+
+    start_s: float
+    duration_s: float
+    speed_mps: float
+    from_deg: float | None = None
+
+    def __post_init__(self) -> None:
+        _number("gust", "start_s", self.start_s, lo=0.0)
+        _number("gust", "duration_s", self.duration_s, lo=0.0, lo_open=True, fix="a gust lasts > 0 s")
+        _number("gust", "speed_mps", self.speed_mps, lo=0.0, hi=30.0,
+                fix="the peak speed of the gust, 0-30 m/s")
+        if self.from_deg is not None:
+            _number("gust", "from_deg", self.from_deg)
+
+
+@dataclass(frozen=True)
+class WindSettings:
+    """Wind through the plant: MuJoCo's fluid model with ``opt.wind``.
+
+    Attributes:
+        speed_mps: mean wind speed.
+        from_deg: the direction the wind blows from, clockwise from north (+y).
+        turbulence: Dryden intensity (MIL-HDBK-1797 low altitude): none, light,
+            moderate, severe.
+        airspeed_mps: Dryden's V, the speed at which the vehicle moves through the
+            frozen turbulence field; None: the mean wind plus 1 m/s (the paper's
+            flight speed), at least 1 m/s.
+        altitude_m: Dryden's altitude h; None: the mission's altitude.
+        gusts: 1-cosine gusts.
+        drag: aerodynamic drag on; None: on whenever there is any wind, gust or
+            turbulence (calm air: off, the paper's model).
+        air_density_kgpm3, air_viscosity_pas: the air (ISA sea level).
+    """
+
+    speed_mps: float = 0.0
+    from_deg: float = 270.0
+    turbulence: str = "none"
+    airspeed_mps: float | None = None
+    altitude_m: float | None = None
+    gusts: tuple[Gust, ...] = ()
+    drag: bool | None = None
+    air_density_kgpm3: float = 1.225
+    air_viscosity_pas: float = 1.81e-5
+
+    def __post_init__(self) -> None:
+        _number("wind", "speed_mps", self.speed_mps, lo=0.0, hi=30.0, fix="a mean wind of 0-30 m/s")
+        _number("wind", "from_deg", self.from_deg)
+        if self.turbulence not in TURBULENCE_LEVELS:
+            raise ValueError(f"wind.turbulence {self.turbulence!r} is unknown: choose one of "
+                             f"{', '.join(TURBULENCE_LEVELS)}")
+        if self.airspeed_mps is not None:
+            _number("wind", "airspeed_mps", self.airspeed_mps, lo=0.0, lo_open=True)
+        if self.altitude_m is not None:
+            _number("wind", "altitude_m", self.altitude_m, lo=0.0, lo_open=True)
+        object.__setattr__(self, "gusts", tuple(self.gusts))
+        for g in self.gusts:
+            if not isinstance(g, Gust):
+                raise ValueError(f"wind.gusts must hold Gust entries, got {g!r}")
+        if self.drag not in (None, True, False):
+            raise ValueError(f"wind.drag must be true, false or unset, got {self.drag!r}")
+        _number("wind", "air_density_kgpm3", self.air_density_kgpm3, lo=0.0, hi=2.0)
+        _number("wind", "air_viscosity_pas", self.air_viscosity_pas, lo=0.0, hi=1e-3)
+
+    @property
+    def has_wind(self) -> bool:
+        return self.speed_mps > 0 or self.turbulence != "none" or any(g.speed_mps > 0 for g in self.gusts)
+
+    @property
+    def drag_on(self) -> bool:
+        return self.has_wind if self.drag is None else self.drag
+
+
+@dataclass(frozen=True)
+class InfraredFaults:
+    """Faults of the infrared ring, applied to each planar reading.
+
+    Attributes:
+        noise_m: standard deviation of the additive Gaussian noise on a hit.
+        noise_per_m: growth of that deviation with the distance:
+            sigma = noise_m + noise_per_m * distance.
+        dropout: probability that a reading is lost in a period (reads
+            "nothing in range").
+        min_range_m: readings of obstacles nearer than this are lost (read
+            "nothing in range": an infrared sensor folds back below its minimum).
+        stuck: (sensor index 0-31, time_s) pairs: from that time the sensor
+            repeats its last reading.
+    """
+
+    noise_m: float = 0.0
+    noise_per_m: float = 0.0
+    dropout: float = 0.0
+    min_range_m: float = 0.0
+    stuck: tuple[tuple[int, float], ...] = ()
+
+    def __post_init__(self) -> None:
+        _sigma("infrared", "noise_m", self.noise_m)
+        _sigma("infrared", "noise_per_m", self.noise_per_m)
+        _probability("infrared", "dropout", self.dropout)
+        _number("infrared", "min_range_m", self.min_range_m, lo=0.0)
+        stuck = tuple((s[0], s[1]) if isinstance(s, (tuple, list)) and len(s) == 2 else s
+                      for s in self.stuck)
+        object.__setattr__(self, "stuck", stuck)
+        for s in stuck:
+            if not (isinstance(s, tuple) and isinstance(s[0], int) and not isinstance(s[0], bool)
+                    and 0 <= s[0] <= 31):
+                raise ValueError(f"infrared.stuck entry {s!r}: give [sensor index 0-31, time_s]")
+            _number("infrared", "stuck time_s", s[1], lo=0.0)
+
+    @property
+    def exact(self) -> bool:
+        return (self.noise_m == 0 and self.noise_per_m == 0 and self.dropout == 0
+                and self.min_range_m == 0 and not self.stuck)
+
+
+@dataclass(frozen=True)
+class PositionFixSettings:
+    """The position fix (the paper's GPS).
+
+    Attributes:
+        noise_m: standard deviation of the white noise on each axis.
+        bias_walk_mps05: a bias random walk on each axis, sigma growing as
+            bias_walk * sqrt(t) [m / sqrt(s)].
+        rate_hz: fixes a second (at most one a control period, 50 Hz).
+        latency_s: age of a fix when it arrives (rounded to control periods).
+    """
+
+    noise_m: float = 0.0
+    bias_walk_mps05: float = 0.0
+    rate_hz: float = 50.0
+    latency_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        _sigma("position_fix", "noise_m", self.noise_m)
+        _sigma("position_fix", "bias_walk_mps05", self.bias_walk_mps05)
+        _number("position_fix", "rate_hz", self.rate_hz, lo=0.1, hi=50.0,
+                fix="between 0.1 Hz and one fix a control period (50 Hz)")
+        _number("position_fix", "latency_s", self.latency_s, lo=0.0, hi=1.0, fix="0 to 1 s")
+
+    @property
+    def exact(self) -> bool:
+        return (self.noise_m == 0 and self.bias_walk_mps05 == 0 and self.rate_hz >= 50.0
+                and self.latency_s == 0)
+
+
+@dataclass(frozen=True)
+class ImuSettings:
+    """White noise on MuJoCo's accelerometer [m/s^2] and gyro [rad/s], per sample."""
+
+    accel_noise_mps2: float = 0.0
+    gyro_noise_radps: float = 0.0
+
+    def __post_init__(self) -> None:
+        _sigma("imu", "accel_noise_mps2", self.accel_noise_mps2)
+        _sigma("imu", "gyro_noise_radps", self.gyro_noise_radps)
+
+    @property
+    def exact(self) -> bool:
+        return self.accel_noise_mps2 == 0 and self.gyro_noise_radps == 0
+
+
+@dataclass(frozen=True)
+class RotorFault:
+    """Rotor ``rotor`` (1-4) delivers ``fraction`` of its commanded thrust from ``time_s`` on."""
+
+    rotor: int
+    fraction: float
+    time_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        if isinstance(self.rotor, bool) or not isinstance(self.rotor, int) or not 1 <= self.rotor <= 4:
+            raise ValueError(f"rotor fault: rotor {self.rotor!r} is not a rotor; the rotors are 1-4 "
+                             "(1 at -x, 2 at -y, 3 at +x, 4 at +y)")
+        _number("rotor fault", "fraction", self.fraction, lo=0.0, hi=1.0,
+                fix="the share of the thrust the rotor keeps, in [0, 1]")
+        _number("rotor fault", "time_s", self.time_s, lo=0.0)
+
+
+@dataclass(frozen=True)
+class VehicleFaults:
+    """Vehicle faults and model errors (the controller keeps the nominal model).
+
+    Attributes:
+        rotor_faults: rotors that lose thrust.
+        mass_error: the plant's mass is the nominal times (1 + mass_error).
+        inertia_error: the plant's inertia is the nominal times (1 + inertia_error).
+        motor_time_constant_s: first-order lag of each rotor's thrust behind its
+            command (0: instantaneous, the paper's).
+    """
+
+    rotor_faults: tuple[RotorFault, ...] = ()
+    mass_error: float = 0.0
+    inertia_error: float = 0.0
+    motor_time_constant_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "rotor_faults", tuple(self.rotor_faults))
+        for f in self.rotor_faults:
+            if not isinstance(f, RotorFault):
+                raise ValueError(f"vehicle.rotor_faults must hold RotorFault entries, got {f!r}")
+        rotors = [f.rotor for f in self.rotor_faults]
+        if len(set(rotors)) != len(rotors):
+            raise ValueError(f"vehicle.rotor_faults names a rotor twice ({rotors}); give one fault a rotor")
+        _number("vehicle", "mass_error", self.mass_error, lo=-0.5, hi=1.0,
+                fix="a fraction of the nominal mass, -0.5 to 1")
+        _number("vehicle", "inertia_error", self.inertia_error, lo=-0.5, hi=1.0,
+                fix="a fraction of the nominal inertia, -0.5 to 1")
+        _number("vehicle", "motor_time_constant_s", self.motor_time_constant_s, lo=0.0, hi=0.5)
+
+    @property
+    def nominal(self) -> bool:
+        return (not self.rotor_faults and self.mass_error == 0 and self.inertia_error == 0
+                and self.motor_time_constant_s == 0)
+
+
+@dataclass(frozen=True)
+class DisturbanceSettings:
+    """The whole disturbed world of one flight, and the seed of all its draws.
+
+    ``DisturbanceSettings()`` is the paper's calm world: a flight with it is bit
+    for bit the flight without it. Every random draw comes from generators spawned
+    from ``numpy.random.SeedSequence(seed)``, one per source (turbulence,
+    infrared, position fix, IMU), so the same seed flies the same flight.
+    """
+
+    seed: int = 0
+    state: str = "auto"
+    wind: WindSettings = field(default_factory=WindSettings)
+    infrared: InfraredFaults = field(default_factory=InfraredFaults)
+    position_fix: PositionFixSettings = field(default_factory=PositionFixSettings)
+    imu: ImuSettings = field(default_factory=ImuSettings)
+    vehicle: VehicleFaults = field(default_factory=VehicleFaults)
+
+    def __post_init__(self) -> None:
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"seed must be a whole number >= 0, got {self.seed!r}")
+        if self.state not in STATE_SOURCES:
+            raise ValueError(f"state {self.state!r} is unknown: choose one of {', '.join(STATE_SOURCES)}")
+
+    @property
+    def estimated(self) -> bool:
+        """True when the controller and planner fly on the Kalman estimate."""
+        if self.state == "auto":
+            return not (self.position_fix.exact and self.imu.exact)
+        return self.state == "estimate"
+
+    @property
+    def calm(self) -> bool:
+        """The paper's world: nothing to simulate beyond the plain flight."""
+        return (not self.wind.drag_on and not self.wind.has_wind and self.infrared.exact
+                and not self.estimated and self.vehicle.nominal)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON types, every setting (the effective ones: defaults included)."""
+        d = dataclasses.asdict(self)
+        d["estimated"] = self.estimated
+        d["wind"]["drag_on"] = self.wind.drag_on
+        return d
+
+    @classmethod
+    def from_mapping(cls, data: dict[str, Any], source: str = "settings") -> "DisturbanceSettings":
+        """Build from a nested mapping (a parsed TOML file); unknown keys are refused."""
+        def take(section: str, klass, table, nested: dict[str, Any] | None = None):
+            if not isinstance(table, dict):
+                raise ValueError(f"{source}: [{section}] must be a table, got {table!r}")
+            names = {f.name for f in dataclasses.fields(klass)}
+            unknown = sorted(set(table) - names)
+            if unknown:
+                raise ValueError(f"{source}: unknown key(s) {', '.join(unknown)} in [{section}]; "
+                                 f"known: {', '.join(sorted(names))}")
+            kw = dict(table)
+            for key, (sub_name, sub_klass) in (nested or {}).items():
+                if key in kw:
+                    items = kw[key]
+                    if not isinstance(items, list):
+                        raise ValueError(f"{source}: {section}.{key} must be an array of tables "
+                                         f"([[{section}.{key}]])")
+                    kw[key] = tuple(take(f"{section}.{key}", sub_klass, it) for it in items)
+            if klass is InfraredFaults and "stuck" in kw:
+                kw["stuck"] = tuple(tuple(s) if isinstance(s, list) else s for s in kw["stuck"])
+            try:
+                return klass(**kw)
+            except TypeError as exc:
+                raise ValueError(f"{source}: [{section}]: {exc}") from None
+
+        top = {"seed", "state", "wind", "infrared", "position_fix", "imu", "vehicle"}
+        unknown = sorted(set(data) - top)
+        if unknown:
+            raise ValueError(f"{source}: unknown key(s) {', '.join(unknown)}; known: {', '.join(sorted(top))}")
+        try:
+            return cls(
+                seed=data.get("seed", 0), state=data.get("state", "auto"),
+                wind=take("wind", WindSettings, data.get("wind", {}), {"gusts": ("gust", Gust)}),
+                infrared=take("infrared", InfraredFaults, data.get("infrared", {})),
+                position_fix=take("position_fix", PositionFixSettings, data.get("position_fix", {})),
+                imu=take("imu", ImuSettings, data.get("imu", {})),
+                vehicle=take("vehicle", VehicleFaults, data.get("vehicle", {}),
+                             {"rotor_faults": ("rotor_fault", RotorFault)}),
+            )
+        except ValueError as exc:
+            msg = str(exc)
+            raise ValueError(msg if msg.startswith(source) else f"{source}: {msg}") from None
+
+
+def load_disturbances(path: str | Path) -> DisturbanceSettings:
+    """Read a TOML file of disturbance settings (module doc); ValueError naming the file."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise ValueError(f"disturbance file {p} cannot be read ({exc.strerror or exc}); "
+                         "pass an existing TOML file, e.g. scenarios/disturbances.toml") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"disturbance file {p} is not valid TOML: {exc}") from None
+    return DisturbanceSettings.from_mapping(data, source=str(p))

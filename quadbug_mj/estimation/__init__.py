@@ -1,0 +1,188 @@
+"""State estimation: what the controller and planner fly on when the state is not exact.
+
+One interface, :class:`InertialKalmanFilter`: every control period Ts it takes
+MuJoCo's IMU (accelerometer, gyro; ``imu_accel`` / ``imu_gyro`` of
+``models/quadrotor.xml``) and, when one arrives, a position fix, and returns the
+paper's 12-state estimate. numpy only (no mujoco): the glue that reads MuJoCo's
+sensors is :class:`quadbug_mj.disturbances.DisturbedWorld`.
+
+The design (a loosely coupled inertial navigation filter, the usual structure of a
+small autopilot's position estimator):
+
+* Attitude: the gyro integrated, q_{k+1} = q_k (x) exp(Ts w_bar / 2) with w_bar the
+  mean of the body rates read at t_k and t_{k+1} (trapezoid; exact for a rate that
+  changes linearly over the period). Started from the known start attitude. The
+  rate states are the gyro's body rates turned into Euler rates (the one
+  conversion in :func:`quadbug_mj.dynamics.state_from_mujoco`). Why not an attitude
+  Kalman filter: without a magnetometer, and under accelerations, the
+  accelerometer does not observe roll and pitch on a multirotor (it reads the
+  thrust, not gravity), so there is nothing to correct the integrated attitude
+  with; its error grows only with the gyro's noise (sigma_g sqrt(Ts t): 0.1 deg in
+  a minute at 0.002 rad/s), and is below the resolution of the tests without it.
+* Position and velocity, per world axis, the linear Kalman filter of
+
+      p_{k+1} = p_k + Ts v_k + Ts^2 / 2 a_k,   v_{k+1} = v_k + Ts a_k,
+      a_k = R(q_{k+1}) f_k + g,                Q = sigma_a^2 G G',  G = (Ts^2 / 2, Ts)'
+
+  with f_k the accelerometer's specific force at the end of the period (MuJoCo's
+  sensor stage of the period's last physics step: the forces of that period,
+  thrust and drag included), and the fix z = p + N(0, sigma_p^2). The three axes
+  share one 2 x 2 covariance (the same model and isotropic noises).
+  sigma_a^2 = sigma_imu^2 + sigma_model^2: the accelerometer's noise plus the
+  error of holding one sample over the period (sigma_model 0.05 m/s^2, from the
+  spread of the acceleration within a period in the paper flights).
+* A fix that is D periods old updates the stored estimate of its period, and the
+  stored IMU inputs carry it forward again (exact for a linear filter).
+
+Arrival with an estimated state is judged on the estimate and scored on the truth
+(:mod:`quadbug_mj.mission`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..dynamics import state_from_mujoco
+
+__all__ = ["EstimatorSettings", "InertialKalmanFilter", "quat_multiply", "nees"]
+
+#: Spread of the acceleration within one control period that a held sample cannot follow.
+MODEL_ACCEL_SIGMA_MPS2 = 0.05
+
+
+@dataclass(frozen=True)
+class EstimatorSettings:
+    """The filter's assumed noises (matched to the simulated sensors by
+    :class:`~quadbug_mj.disturbances.DisturbedWorld`)."""
+
+    sample_time_s: float
+    accel_sigma_mps2: float        # white noise of the acceleration input, per period
+    fix_sigma_m: float             # white noise of a fix, per axis
+    initial_position_sigma_m: float = 0.01
+    initial_velocity_sigma_mps: float = 0.01
+    gravity_mps2: float = 9.81
+    max_delay_steps: int = 50
+
+    def __post_init__(self) -> None:
+        for name in ("sample_time_s", "accel_sigma_mps2", "initial_position_sigma_m",
+                     "initial_velocity_sigma_mps", "gravity_mps2"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"EstimatorSettings.{name} must be > 0, got {v!r}")
+        if not (math.isfinite(self.fix_sigma_m) and self.fix_sigma_m >= 0):
+            raise ValueError(f"EstimatorSettings.fix_sigma_m must be >= 0, got {self.fix_sigma_m!r}")
+
+
+def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product of quaternions (w, x, y, z)."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return np.array([aw * bw - ax * bx - ay * by - az * bz,
+                     aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw])
+
+
+def _rotation(q: np.ndarray) -> np.ndarray:
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+class InertialKalmanFilter:
+    """The estimator (module doc). ``start`` once, then ``step`` every period."""
+
+    def __init__(self, settings: EstimatorSettings) -> None:
+        self.settings = settings
+        ts = settings.sample_time_s
+        self._f = np.array([[1.0, ts], [0.0, 1.0]])
+        self._g = np.array([0.5 * ts * ts, ts])
+        self._q = settings.accel_sigma_mps2 ** 2 * np.outer(self._g, self._g)
+        self._r = max(settings.fix_sigma_m, 1e-6) ** 2
+        self._grav = np.array([0.0, 0.0, -settings.gravity_mps2])
+        self.k = 0
+
+    def start(self, position_m, velocity_mps, quat_wxyz, gyro_radps) -> None:
+        s = self.settings
+        self.x = np.vstack([np.asarray(position_m, float), np.asarray(velocity_mps, float)])  # (2, 3)
+        self.P = np.diag([s.initial_position_sigma_m ** 2, s.initial_velocity_sigma_mps ** 2])
+        self.q = np.asarray(quat_wxyz, float) / np.linalg.norm(quat_wxyz)
+        self.gyro = np.asarray(gyro_radps, float)
+        self.k = 0
+        # for delayed fixes: the estimate at period j and the input from j to j + 1
+        self._hist: dict[int, tuple[np.ndarray, np.ndarray]] = {0: (self.x.copy(), self.P.copy())}
+        self._inputs: dict[int, np.ndarray] = {}
+
+    def _predict(self, x, p, a):
+        return self._f @ x + np.outer(self._g, a), self._f @ p @ self._f.T + self._q
+
+    def _update(self, x, p, z):
+        s = p[0, 0] + self._r
+        gain = p[:, 0] / s
+        x = x + np.outer(gain, z - x[0])
+        p = p - np.outer(gain, p[0])
+        return x, 0.5 * (p + p.T)
+
+    def step(self, accel_mps2, gyro_radps, fix: tuple[int, np.ndarray] | None) -> None:
+        """Advance from t_k to t_{k+1} with the IMU read at t_{k+1} and an optional fix
+        (period it measures, position)."""
+        ts = self.settings.sample_time_s
+        w = 0.5 * (self.gyro + np.asarray(gyro_radps, float))
+        angle = float(np.linalg.norm(w)) * ts
+        if angle > 0:
+            axis = w / np.linalg.norm(w)
+            dq = np.concatenate([[math.cos(0.5 * angle)], math.sin(0.5 * angle) * axis])
+            self.q = quat_multiply(self.q, dq)
+            self.q /= np.linalg.norm(self.q)
+        self.gyro = np.asarray(gyro_radps, float)
+        a = _rotation(self.q) @ np.asarray(accel_mps2, float) + self._grav
+        k0 = self.k
+        self._inputs[k0] = a
+        self.x, self.P = self._predict(self.x, self.P, a)
+        self.k = k0 + 1
+        self._hist[self.k] = (self.x, self.P)
+        if fix is not None:
+            j, z = fix
+            if j not in self._hist:
+                raise ValueError(f"a fix for period {j} is older than the filter keeps "
+                                 f"({self.settings.max_delay_steps} periods)")
+            x, p = self._update(*self._hist[j], np.asarray(z, float))
+            self._hist[j] = (x, p)
+            for i in range(j, self.k):
+                x, p = self._predict(x, p, self._inputs[i])
+                self._hist[i + 1] = (x, p)
+            self.x, self.P = x, p
+        old = self.k - self.settings.max_delay_steps - 1
+        self._hist.pop(old, None)
+        self._inputs.pop(old, None)
+
+    @property
+    def position(self) -> np.ndarray:
+        return self.x[0]
+
+    @property
+    def velocity(self) -> np.ndarray:
+        return self.x[1]
+
+    def state(self, psi_prev: float | None = None) -> np.ndarray:
+        """The paper's 12-state estimate."""
+        qpos = np.concatenate([self.x[0], self.q])
+        qvel = np.concatenate([self.x[1], self.gyro])
+        return state_from_mujoco(qpos, qvel, psi_prev)
+
+    def covariance(self) -> np.ndarray:
+        """(6, 6) covariance of (x, y, z, vx, vy, vz)."""
+        c = np.zeros((6, 6))
+        for i in range(3):
+            c[np.ix_([i, 3 + i], [i, 3 + i])] = self.P
+        return c
+
+
+def nees(error_pv: np.ndarray, covariance_pv: np.ndarray) -> float:
+    """Normalised estimation error squared e' P^-1 e (Bar-Shalom, Li & Kirubarajan 2001, 5.4)."""
+    e = np.asarray(error_pv, float)
+    return float(e @ np.linalg.solve(covariance_pv, e))
