@@ -8,8 +8,8 @@ holds its command). What MuJoCo does not model by itself is added here:
   not separate bodies in the model), applied as an external body torque held
   over the period with the rotor speeds of that period;
 * when a flight is disturbed (:mod:`quadbug_mj.disturbances`), ``disturbance``
-  sets the wind and the rotors' delivered thrust before every physics step
-  (the gyroscopic torque keeps the commanded rotor speeds).
+  sets the wind once a period and the rotors' delivered thrust before every
+  physics step (the gyroscopic torque keeps the commanded rotor speeds).
 
 Every period the plant checks MuJoCo's warning counters: MuJoCo resets mjData
 silently on NaN or huge accelerations (field notes), so any new warning ends the
@@ -107,8 +107,9 @@ class Plant:
         self._warning_numbers = data.warning.number
         self._warnings = self._warning_count()
         # disturbances (quadbug_mj.disturbances.DisturbedWorld): None in the paper's calm
-        # world; else called before every physics step as substep(model, thrusts, time)
-        # -> the thrusts the rotors deliver (it also sets opt.wind)
+        # world; else before_period(model, time) sets opt.wind once a period, and when
+        # per_substep, substep(model, thrusts, time) -> the thrusts the rotors deliver
+        # over each physics step
         self.disturbance = None
         self.reset_contacts()
 
@@ -235,6 +236,10 @@ class Plant:
             off |= self._contact_bit
         end_distance = None
         hook = self.disturbance
+        if hook is not None:  # the wind of this period
+            hook.before_period(m, d.time)
+            if not hook.per_substep:
+                hook = None
         if far and last > 0 and hook is None:  # no touch possible: all but the last step in one call
             opt.disableflags = off
             mujoco.mj_step(m, d, last)
@@ -244,7 +249,7 @@ class Plant:
                 end_distance = self._probe(probe)
         else:
             for i in range(self.substeps):
-                if hook is not None:  # wind and the rotors' own thrust, every physics step
+                if hook is not None:  # the rotors' own thrust (lag, faults), every physics step
                     d.ctrl[self.actuator_ids] = hook.substep(m, thrusts_n, d.time)
                 opt.disableflags = off if i < last else self._flags
                 mujoco.mj_step(m, d)

@@ -5,9 +5,9 @@ one compiled world and plant. The flight loop meets it in three places only, as
 three roles (STYLE.md: a plant with its disturbances, a sensor model with its
 faults, a state source):
 
-* ``plant.disturbance``: called before every physics step, it sets MuJoCo's
-  ``opt.wind`` (:mod:`.wind`) and returns the thrusts the rotors deliver (motor
-  lag, rotor faults: :mod:`.vehicle`);
+* ``plant.disturbance``: called before every control period, it sets MuJoCo's
+  ``opt.wind`` (:mod:`.wind`), and before every physics step it returns the
+  thrusts the rotors deliver (motor lag, rotor faults: :mod:`.vehicle`);
 * ``scan(world)``: the infrared ring as the planner gets it (:mod:`.sensors`),
   expressed about the *estimated* pose;
 * ``state_source``: the state the controller and planner fly on, the Kalman
@@ -46,6 +46,9 @@ __all__ = ["DisturbanceSettings", "WindSettings", "Gust", "InfraredFaults", "Pos
            "ImuSettings", "VehicleFaults", "RotorFault", "TURBULENCE_LEVELS", "STATE_SOURCES",
            "load_disturbances", "DisturbedWorld", "IMU_ACCEL", "IMU_GYRO"]
 
+#: Below this yaw error the scan is only shifted to the estimated position: the turn
+#: would move a hit 0.78 m from the centre (ring 0.38 + range 0.4) by under 0.1 mm.
+SMALL_YAW_ERROR_RAD = 1e-4
 IMU_ACCEL = "imu_accel"
 IMU_GYRO = "imu_gyro"
 
@@ -81,7 +84,10 @@ class DisturbedWorld:
         if s.wind.drag_on:
             model.opt.density = s.wind.air_density_kgpm3
             model.opt.viscosity = s.wind.air_viscosity_pas
-        self.wind = (WindField(s.wind, altitude_m=altitude_m, step_s=step, rng=turb_rng)
+        # the wind changes once a control period: the Dryden filters are discretised
+        # exactly at Ts (their bandwidths, V/L <= 1.2 rad/s at 5 m, are far below
+        # the 157 rad/s Nyquist rate of Ts)
+        self.wind = (WindField(s.wind, altitude_m=altitude_m, step_s=ts, rng=turb_rng)
                      if s.wind.has_wind else None)
         self.actuation = (RotorActuation(s.vehicle, step, plant.params.hover_thrust_n)
                           if not s.vehicle.nominal else None)
@@ -109,11 +115,12 @@ class DisturbedWorld:
                 max_delay_steps=self.fix.delay_steps + 2))
             self.state_source = _StateSource(self)
         self.hooks_plant = self.wind is not None or self.actuation is not None
+        self.per_substep = self.actuation is not None
         self.estimates = np.zeros((max_steps, 12))
         self.covariances = np.zeros((max_steps, 6))
         self.wind_mps = np.zeros((max_steps, 3))
         self._k = 0
-        self._substeps = 0
+        self._periods = 0
         self._first = False
         self._psi_true = 0.0
         if self.hooks_plant:
@@ -128,20 +135,18 @@ class DisturbedWorld:
         return cls(settings, world, plant, altitude_m=altitude_m, max_steps=max_steps)
 
     # -- the plant's role ---------------------------------------------------------
-    def substep(self, model, command_n: np.ndarray, time_s: float) -> np.ndarray:
-        """Before a physics step at ``time_s``: the air's velocity into ``opt.wind``; the
-        thrusts the rotors deliver over the step."""
+    def before_period(self, model, time_s: float) -> None:
+        """The air's velocity over the coming control period into ``opt.wind``."""
         if self.wind is not None:
             v = self.wind.velocity(time_s)
             model.opt.wind[:] = v
-            if self._substeps % self.plant.substeps == 0:  # the wind at each period's start
-                k = self._substeps // self.plant.substeps
-                if k < len(self.wind_mps):
-                    self.wind_mps[k] = v
-            self._substeps += 1
-        if self.actuation is not None:
-            return self.actuation.step(command_n, time_s)
-        return command_n
+            if self._periods < len(self.wind_mps):
+                self.wind_mps[self._periods] = v
+        self._periods += 1
+
+    def substep(self, model, command_n: np.ndarray, time_s: float) -> np.ndarray:
+        """The thrusts the rotors deliver over the physics step at ``time_s``."""
+        return self.actuation.step(command_n, time_s)
 
     # -- the sensors' role ------------------------------------------------------------
     @property
@@ -159,10 +164,15 @@ class DisturbedWorld:
             est = self.estimates[min(self._k, len(self.estimates)) - 1]
             true_xy = world.data.qpos[world.qpos_adr:world.qpos_adr + 2]
             dpsi = est[PSI] - self._psi_true
-            c, s = math.cos(dpsi), math.sin(dpsi)
-            rot = np.array([[c, -s], [s, c]])
-            origins = (scan.origins_xy - true_xy) @ rot.T + est[[X, Y]]
-            scan = RangeScan(origins_xy=origins, directions_xy=scan.directions_xy @ rot.T,
+            shift = est[X:Y + 1:Y - X] - true_xy
+            if abs(dpsi) < SMALL_YAW_ERROR_RAD:  # a turn that moves a hit by < 0.1 mm: skipped
+                origins, dirs = scan.origins_xy + shift, scan.directions_xy
+            else:
+                c, s = math.cos(dpsi), math.sin(dpsi)
+                rot = np.array([[c, -s], [s, c]])
+                origins = (scan.origins_xy - true_xy) @ rot.T + est[X:Y + 1:Y - X]
+                dirs = scan.directions_xy @ rot.T
+            scan = RangeScan(origins_xy=origins, directions_xy=dirs,
                              distances_m=scan.distances_m, range_m=scan.range_m)
         return scan
 
@@ -176,9 +186,11 @@ class DisturbedWorld:
         k = self._k
         if k < len(self.estimates):
             self.estimates[k] = x
-            self.covariances[k, :3] = self.filter.P[0, 0]
-            self.covariances[k, 3:] = self.filter.P[1, 1]
-        self._psi_true = plant.state()[PSI]
+            c00, _, c11 = self.filter._cov
+            self.covariances[k, :3] = c00
+            self.covariances[k, 3:] = c11
+        w, qx, qy, qz = plant.qpos[3:7].tolist()  # the true yaw (Z-Y-X), for the scan's frame
+        self._psi_true = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
         self._k += 1
 
     def _begin_estimate(self, plant) -> np.ndarray:

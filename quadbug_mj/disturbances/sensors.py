@@ -26,12 +26,52 @@ from __future__ import annotations
 import math
 from collections import deque
 
+import numba
 import numpy as np
 
 from ..planning.scan import RangeScan
 from .settings import ImuSettings, InfraredFaults, PositionFixSettings
 
-__all__ = ["InfraredFaultModel", "PositionFix", "ImuNoise"]
+__all__ = ["InfraredFaultModel", "PositionFix", "ImuNoise", "BlockDraws"]
+
+
+class BlockDraws:
+    """Per-period draws from one generator, drawn ``block`` periods at a time (the same
+    stream as one draw a period: numpy fills an array in order); ``next()`` is a row.
+    ``kind`` "normal" or "uniform"."""
+
+    def __init__(self, rng: np.random.Generator, width: int, kind: str = "normal", block: int = 500) -> None:
+        self.rng, self.width, self.kind, self.block = rng, width, kind, block
+        self._rows = np.empty((0, width))
+        self._i = 0
+
+    def next(self) -> np.ndarray:
+        if self._i >= len(self._rows):
+            shape = (self.block, self.width)
+            self._rows = (self.rng.standard_normal(shape) if self.kind == "normal"
+                          else self.rng.random(shape))
+            self._i = 0
+        row = self._rows[self._i]
+        self._i += 1
+        return row
+
+
+@numba.njit(cache=True)
+def _ir_kernel(d, draws, noise_m, noise_per_m, min_range_m, dropout, range_m):  # pragma: no cover
+    """In place: steps 1-3 of the module doc for one period's readings ``d``;
+    ``draws`` holds n normals then n uniforms."""
+    n = d.shape[0]
+    for i in range(n):
+        v = d[i]
+        if v < min_range_m:
+            v = np.inf
+        if v < np.inf:
+            v = max(v + (noise_m + noise_per_m * v) * draws[i], 0.0)
+            if v >= range_m:
+                v = np.inf
+        if draws[n + i] < dropout:
+            v = np.inf
+        d[i] = v
 
 
 class InfraredFaultModel:
@@ -43,32 +83,30 @@ class InfraredFaultModel:
                 raise ValueError(f"infrared.stuck sensor {index} does not exist: the ring has "
                                  f"{n_sensors} sensors (0-{n_sensors - 1})")
         self.settings, self.rng, self.n = settings, rng, n_sensors
+        self._normals = BlockDraws(rng, n_sensors)
+        self._uniforms = BlockDraws(rng, n_sensors, "uniform")
+        self._draws = np.empty(2 * n_sensors)
         self._stuck = sorted(settings.stuck, key=lambda s: s[1])
         self._held = np.full(n_sensors, np.inf)
         self._stuck_mask = np.zeros(n_sensors, bool)
         self._last = np.full(n_sensors, np.inf)
+        s = settings
+        self._args = (s.noise_m, s.noise_per_m, s.min_range_m, s.dropout)
 
     def apply(self, time_s: float, distances_m: np.ndarray, range_m: float) -> np.ndarray:
         """The faulty readings (a new array) for the exact ones at ``time_s``."""
-        s = self.settings
-        noise = self.rng.standard_normal(self.n)
-        lost = self.rng.random(self.n) < s.dropout
+        n = self.n
+        self._draws[:n] = self._normals.next()
+        self._draws[n:] = self._uniforms.next()
         d = np.array(distances_m, float)
-        hit = np.isfinite(d)
-        if s.min_range_m > 0:
-            d[hit & (d < s.min_range_m)] = np.inf
-            hit = np.isfinite(d)
-        if s.noise_m > 0 or s.noise_per_m > 0:
-            sigma = s.noise_m + s.noise_per_m * np.where(hit, d, 0.0)
-            d = np.where(hit, np.maximum(d + sigma * noise, 0.0), d)
-            d[d >= range_m] = np.inf
-        d[lost] = np.inf
-        for index, t in self._stuck:
-            if time_s >= t and not self._stuck_mask[index]:
-                self._stuck_mask[index] = True
-                self._held[index] = self._last[index]
-        self._last = d.copy()
-        d[self._stuck_mask] = self._held[self._stuck_mask]
+        _ir_kernel(d, self._draws, *self._args, float(range_m))
+        if self._stuck:
+            for index, t in self._stuck:
+                if time_s >= t and not self._stuck_mask[index]:
+                    self._stuck_mask[index] = True
+                    self._held[index] = self._last[index]
+            self._last = d.copy()
+            d[self._stuck_mask] = self._held[self._stuck_mask]
         return d
 
     def apply_scan(self, time_s: float, scan: RangeScan) -> RangeScan:
@@ -91,9 +129,10 @@ class PositionFix:
         self.every = max(1, int(round(1.0 / (settings.rate_hz * sample_time_s))))
         self.delay_steps = int(round(settings.latency_s / sample_time_s))
         self.sample_time_s = sample_time_s
-        self._bias = np.zeros(3)
-        self._truth: deque[np.ndarray] = deque(maxlen=self.delay_steps + 1)
+        self._bias = [0.0, 0.0, 0.0]
+        self._truth: deque[list[float]] = deque(maxlen=self.delay_steps + 1)
         self._walk = settings.bias_walk_mps05 * math.sqrt(sample_time_s)
+        self._draws = BlockDraws(rng, 6)   # a period: noise 3, bias walk 3
 
     @property
     def effective_rate_hz(self) -> float:
@@ -103,15 +142,18 @@ class PositionFix:
     def effective_latency_s(self) -> float:
         return self.delay_steps * self.sample_time_s
 
-    def measure(self, k: int, true_xyz: np.ndarray) -> tuple[int, np.ndarray] | None:
-        s = self.settings
-        n = self.rng.standard_normal(6)       # fixed draws a period: noise 3, bias walk 3
-        self._bias += self._walk * n[3:]
-        self._truth.append(np.array(true_xyz, float))
+    def measure(self, k: int, true_xyz: np.ndarray) -> tuple[int, list[float]] | None:
+        n = self._draws.next().tolist()
+        b, w, sigma = self._bias, self._walk, self.settings.noise_m
+        b[0] += w * n[3]
+        b[1] += w * n[4]
+        b[2] += w * n[5]
+        self._truth.append(true_xyz.tolist())
         measured_k = k - self.delay_steps
         if measured_k < 0 or measured_k % self.every:
             return None
-        return measured_k, self._truth[0] + self._bias + s.noise_m * n[:3]
+        p = self._truth[0]
+        return measured_k, [p[0] + b[0] + sigma * n[0], p[1] + b[1] + sigma * n[1], p[2] + b[2] + sigma * n[2]]
 
 
 class ImuNoise:
@@ -119,9 +161,11 @@ class ImuNoise:
 
     def __init__(self, settings: ImuSettings, rng: np.random.Generator) -> None:
         self.settings, self.rng = settings, rng
+        self._draws = BlockDraws(rng, 6)
 
-    def apply(self, accel_mps2: np.ndarray, gyro_radps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        n = self.rng.standard_normal(6)
-        s = self.settings
-        return (np.asarray(accel_mps2, float) + s.accel_noise_mps2 * n[:3],
-                np.asarray(gyro_radps, float) + s.gyro_noise_radps * n[3:])
+    def apply(self, accel_mps2: np.ndarray, gyro_radps: np.ndarray) -> tuple[list[float], list[float]]:
+        n = self._draws.next().tolist()
+        sa, sg = self.settings.accel_noise_mps2, self.settings.gyro_noise_radps
+        a, g = accel_mps2.tolist(), gyro_radps.tolist()
+        return ([a[0] + sa * n[0], a[1] + sa * n[1], a[2] + sa * n[2]],
+                [g[0] + sg * n[3], g[1] + sg * n[4], g[2] + sg * n[5]])

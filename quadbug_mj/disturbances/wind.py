@@ -31,7 +31,7 @@ the speed through the frozen field, the one-sided spectra over omega [rad/s]:
     Phi_v(w) = sigma_v^2 (L_v / (pi V)) (1 + 3 (L_v w / V)^2) / (1 + (L_v w / V)^2)^2
 
 (Phi_w as Phi_v with w's scale). u lies along the mean wind, v across it, w up.
-The shaping filters are discretised *exactly* at the physics step h: u is an
+The shaping filters are discretised *exactly* at a step h (the control period): u is an
 Ornstein-Uhlenbeck process, u_{k+1} = a u_k + sigma_u sqrt(1 - a^2) n_k with
 a = exp(-h V / L_u); v and w are the two-state filter
 (1 + sqrt(3) tau s) / (1 + tau s)^2, tau = L / V, with x_{k+1} = A_d x_k + chol(Q_d) n_k,
@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from scipy.linalg import cholesky, expm, solve_continuous_lyapunov
 
@@ -136,7 +137,6 @@ class DrydenTurbulence:
         self._u = su * n[0]
         self._xv = self._stationary_chol(self._v) @ n[1:3]
         self._xw = self._stationary_chol(self._w) @ n[3:5]
-        self._spent = False
 
     @staticmethod
     def _stationary_chol(f) -> np.ndarray:
@@ -148,50 +148,32 @@ class DrydenTurbulence:
         """(u, v, w) now [m/s]."""
         return (self._u, float(self._v[2] @ self._xv), float(self._w[2] @ self._xw))
 
-    def step(self) -> tuple[float, float, float]:
-        """Advance one step and return (u, v, w) [m/s]."""
-        if self._spent:
-            raise RuntimeError("this DrydenTurbulence has been sampled already; make a new one")
-        n = self.rng.standard_normal(5)
-        self._u = self._a_u * self._u + self._b_u * n[0]
-        self._xv = self._v[0] @ self._xv + self._v[1] @ n[1:3]
-        self._xw = self._w[0] @ self._xw + self._w[1] @ n[3:5]
-        return self.current()
-
     def sample(self, n_steps: int) -> np.ndarray:
-        """(n_steps, 3): the same numbers as ``n_steps`` calls of :meth:`step`,
-        vectorised with ``scipy.signal.lfilter`` (long runs, the tests). It draws
-        the same normals but does not advance the filter states: the generator is
-        spent afterwards (a later :meth:`step` raises)."""
-        from scipy.signal import lfilter, lfiltic
-
-        if self._spent:
-            raise RuntimeError("this DrydenTurbulence has been sampled already; make a new one")
-        self._spent = True
+        """(n_steps, 3): (u, v, w) [m/s] over the next ``n_steps`` steps (the state advances;
+        compiled: a flight draws its turbulence in blocks). Each step draws 5 normals."""
         noise = self.rng.standard_normal((n_steps, 5))
         out = np.empty((n_steps, 3))
-        a = self._a_u
-        out[:, 0] = lfilter([self._b_u], [1.0, -a], noise[:, 0], zi=[a * self._u])[0]
-        for col, (ad, lq, c), x0, cols in ((1, self._v, self._xv, slice(1, 3)),
-                                           (2, self._w, self._xw, slice(3, 5))):
-            # y = C x, x_{k+1} = A x_k + L n_k: per noise channel j the transfer function
-            # z C adj(zI - A) L_j / det(zI - A), adj(zI - A) = z I - adj(A) (n_k enters the k-th output)
-            den = [1.0, -float(np.trace(ad)), float(np.linalg.det(ad))]
-            adj = np.array([[ad[1, 1], -ad[0, 1]], [-ad[1, 0], ad[0, 0]]])
-            y = np.zeros(n_steps)
-            for j in range(2):
-                b = [float(c @ lq[:, j]), -float(c @ adj @ lq[:, j])]
-                y += lfilter(b, den, noise[:, cols][:, j])
-            # the free response C A^k x0, k = 1..n (Cayley-Hamilton: same recursion)
-            y1, y2 = float(c @ ad @ x0), float(c @ ad @ ad @ x0)
-            free = np.empty(n_steps)
-            free[0] = y1
-            if n_steps > 1:
-                free[1] = y2
-            if n_steps > 2:
-                free[2:] = lfilter([1.0], den, np.zeros(n_steps - 2), zi=lfiltic([1.0], den, [y2, y1]))[0]
-            out[:, col] = y + free
+        state = np.array([self._u, *self._xv, *self._xw])
+        _dryden_block(self._a_u, self._b_u, self._v[0], self._v[1], self._v[2],
+                      self._w[0], self._w[1], self._w[2], state, noise, out)
+        self._u, self._xv, self._xw = float(state[0]), state[1:3].copy(), state[3:5].copy()
         return out
+
+
+@numba.njit(cache=True)
+def _dryden_block(au, bu, av, lv, cv, aw, lw, cw, state, noise, out):  # pragma: no cover - compiled
+    u, v0, v1, w0, w1 = state[0], state[1], state[2], state[3], state[4]
+    for k in range(noise.shape[0]):
+        n = noise[k]
+        u = au * u + bu * n[0]
+        v0, v1 = (av[0, 0] * v0 + av[0, 1] * v1 + lv[0, 0] * n[1] + lv[0, 1] * n[2],
+                  av[1, 0] * v0 + av[1, 1] * v1 + lv[1, 0] * n[1] + lv[1, 1] * n[2])
+        w0, w1 = (aw[0, 0] * w0 + aw[0, 1] * w1 + lw[0, 0] * n[3] + lw[0, 1] * n[4],
+                  aw[1, 0] * w0 + aw[1, 1] * w1 + lw[1, 0] * n[3] + lw[1, 1] * n[4])
+        out[k, 0] = u
+        out[k, 1] = cv[0] * v0 + cv[1] * v1
+        out[k, 2] = cw[0] * w0 + cw[1] * w1
+    state[0], state[1], state[2], state[3], state[4] = u, v0, v1, w0, w1
 
 
 def _discrete_lyapunov(a: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -211,8 +193,9 @@ def gust_speed(gust: Gust, time_s: float) -> float:
 class WindField:
     """The air's world velocity over time: mean + Dryden + gusts (module doc).
 
-    ``velocity(time_s)`` is called once per physics step, in order; each call
-    advances the turbulence by one step (the first call returns its start).
+    ``velocity(time_s)`` is called once per step h (the control period), in
+    order: step i at time i h. Turbulence is drawn in blocks of :attr:`BLOCK_STEPS` steps (the
+    draws, and so the wind, do not depend on the flight).
     """
 
     def __init__(self, settings: WindSettings, *, altitude_m: float, step_s: float,
@@ -235,23 +218,38 @@ class WindField:
                 (d["L_u_m"], d["L_v_m"], d["L_w_m"]), self.airspeed_mps, step_s, rng)
         self._gusts = [(g, wind_vector(1.0, settings.from_deg if g.from_deg is None else g.from_deg))
                        for g in settings.gusts]
-        self._started = False
+        self.step_s = float(step_s)
+        self._block = np.empty((0, 3))
+        self._block_start = 0
+        self._i = 0
+
+    def _fill(self, first: int) -> None:
+        """The world wind of steps first .. first + BLOCK - 1 (mean + Dryden + gusts)."""
+        n = self.BLOCK_STEPS
+        v = np.tile(self.mean_mps, (n, 1))
+        if self.turbulence is not None:
+            t = self.turbulence.sample(n)
+            v += t[:, :1] * self._along + t[:, 1:2] * self._across
+            v[:, 2] += t[:, 2]
+        times = (first + np.arange(n)) * self.step_s
+        for g, e in self._gusts:
+            s = (times - g.start_s) / g.duration_s
+            inside = (s >= 0) & (s <= 1)
+            v[inside] += (0.5 * g.speed_mps * (1.0 - np.cos(2.0 * np.pi * s[inside])))[:, None] * e
+        self._block, self._block_start = v, first
+
+    #: steps drawn at once (20 s at 20 ms)
+    BLOCK_STEPS = 1000
 
     def velocity(self, time_s: float) -> np.ndarray:
-        v = self.mean_mps.copy()
-        if self.turbulence is not None:
-            if self._started:
-                u, w_side, w_up = self.turbulence.step()
-            else:
-                u, w_side, w_up = self.turbulence.current()
-            v += u * self._along + w_side * self._across
-            v[2] += w_up
-        self._started = True
-        for g, e in self._gusts:
-            s = gust_speed(g, time_s)
-            if s:
-                v += s * e
-        return v
+        """The air's world velocity over the next step (steps are taken in order,
+        the i-th at time i h; ``time_s`` is that time, kept for the record)."""
+        i = self._i - self._block_start
+        if i >= len(self._block):
+            self._fill(self._i)
+            i = 0
+        self._i += 1
+        return self._block[i]
 
     def effective(self) -> dict[str, float]:
         """The derived figures a result records (Dryden's sigmas, scales, V, h)."""

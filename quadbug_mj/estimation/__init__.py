@@ -94,91 +94,128 @@ def _rotation(q: np.ndarray) -> np.ndarray:
 
 
 class InertialKalmanFilter:
-    """The estimator (module doc). ``start`` once, then ``step`` every period."""
+    """The estimator (module doc). ``start`` once, then ``step`` every period.
+
+    Plain-float arithmetic (two states an axis, one shared 2 x 2 covariance): a step
+    costs a few microseconds, where numpy's per-call overhead would cost tens.
+    """
 
     def __init__(self, settings: EstimatorSettings) -> None:
         self.settings = settings
         ts = settings.sample_time_s
-        self._f = np.array([[1.0, ts], [0.0, 1.0]])
-        self._g = np.array([0.5 * ts * ts, ts])
-        self._q = settings.accel_sigma_mps2 ** 2 * np.outer(self._g, self._g)
+        self._ts = ts
+        g0, g1 = 0.5 * ts * ts, ts
+        s2 = settings.accel_sigma_mps2 ** 2
+        self._q = (s2 * g0 * g0, s2 * g0 * g1, s2 * g1 * g1)   # sigma_a^2 G G'
         self._r = max(settings.fix_sigma_m, 1e-6) ** 2
-        self._grav = np.array([0.0, 0.0, -settings.gravity_mps2])
+        self._gravity = settings.gravity_mps2
         self.k = 0
 
     def start(self, position_m, velocity_mps, quat_wxyz, gyro_radps) -> None:
         s = self.settings
-        self.x = np.vstack([np.asarray(position_m, float), np.asarray(velocity_mps, float)])  # (2, 3)
-        self.P = np.diag([s.initial_position_sigma_m ** 2, s.initial_velocity_sigma_mps ** 2])
-        self.q = np.asarray(quat_wxyz, float) / np.linalg.norm(quat_wxyz)
-        self.gyro = np.asarray(gyro_radps, float)
+        self._p = tuple(float(v) for v in position_m)
+        self._v = tuple(float(v) for v in velocity_mps)
+        self._cov = (s.initial_position_sigma_m ** 2, 0.0, s.initial_velocity_sigma_mps ** 2)
+        q = [float(v) for v in quat_wxyz]
+        nq = math.sqrt(sum(c * c for c in q))
+        self.q = [c / nq for c in q]
+        self._gyro = [float(v) for v in gyro_radps]
         self.k = 0
         # for delayed fixes: the estimate at period j and the input from j to j + 1
-        self._hist: dict[int, tuple[np.ndarray, np.ndarray]] = {0: (self.x.copy(), self.P.copy())}
-        self._inputs: dict[int, np.ndarray] = {}
+        self._hist: dict[int, tuple] = {0: (self._p, self._v, self._cov)}
+        self._inputs: dict[int, tuple] = {}
 
-    def _predict(self, x, p, a):
-        return self._f @ x + np.outer(self._g, a), self._f @ p @ self._f.T + self._q
+    def _predict(self, p, v, cov, a):
+        ts = self._ts
+        h = 0.5 * ts * ts
+        px, py, pz = p
+        vx, vy, vz = v
+        ax, ay, az = a
+        c00, c01, c11 = cov
+        q00, q01, q11 = self._q
+        # x' = F x + G a, P' = F P F' + Q with F = [[1, ts], [0, 1]], G = (ts^2 / 2, ts)
+        return ((px + ts * vx + h * ax, py + ts * vy + h * ay, pz + ts * vz + h * az),
+                (vx + ts * ax, vy + ts * ay, vz + ts * az),
+                (c00 + 2 * ts * c01 + ts * ts * c11 + q00, c01 + ts * c11 + q01, c11 + q11))
 
-    def _update(self, x, p, z):
-        s = p[0, 0] + self._r
-        gain = p[:, 0] / s
-        x = x + np.outer(gain, z - x[0])
-        p = p - np.outer(gain, p[0])
-        return x, 0.5 * (p + p.T)
+    def _update(self, p, v, cov, z):
+        c00, c01, c11 = cov
+        s = c00 + self._r
+        k0, k1 = c00 / s, c01 / s
+        ix, iy, iz = z[0] - p[0], z[1] - p[1], z[2] - p[2]
+        return ((p[0] + k0 * ix, p[1] + k0 * iy, p[2] + k0 * iz),
+                (v[0] + k1 * ix, v[1] + k1 * iy, v[2] + k1 * iz),
+                (c00 - k0 * c00, c01 - k0 * c01, c11 - k1 * c01))
 
     def step(self, accel_mps2, gyro_radps, fix: tuple[int, np.ndarray] | None) -> None:
         """Advance from t_k to t_{k+1} with the IMU read at t_{k+1} and an optional fix
         (period it measures, position)."""
-        ts = self.settings.sample_time_s
-        w = 0.5 * (self.gyro + np.asarray(gyro_radps, float))
-        angle = float(np.linalg.norm(w)) * ts
-        if angle > 0:
-            axis = w / np.linalg.norm(w)
-            dq = np.concatenate([[math.cos(0.5 * angle)], math.sin(0.5 * angle) * axis])
-            self.q = quat_multiply(self.q, dq)
-            self.q /= np.linalg.norm(self.q)
-        self.gyro = np.asarray(gyro_radps, float)
-        a = _rotation(self.q) @ np.asarray(accel_mps2, float) + self._grav
+        ts = self._ts
+        g = [float(c) for c in gyro_radps]
+        g0 = self._gyro
+        wx, wy, wz = 0.5 * (g0[0] + g[0]), 0.5 * (g0[1] + g[1]), 0.5 * (g0[2] + g[2])
+        rate = math.sqrt(wx * wx + wy * wy + wz * wz)
+        qw, qx, qy, qz = self.q
+        if rate > 0:
+            half = 0.5 * rate * ts
+            c, sn = math.cos(half), math.sin(half) / rate
+            dw, dx, dy, dz = c, sn * wx, sn * wy, sn * wz
+            qw, qx, qy, qz = (qw * dw - qx * dx - qy * dy - qz * dz, qw * dx + qx * dw + qy * dz - qz * dy,
+                              qw * dy - qx * dz + qy * dw + qz * dx, qw * dz + qx * dy - qy * dx + qz * dw)
+            nq = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+            qw, qx, qy, qz = qw / nq, qx / nq, qy / nq, qz / nq
+            self.q = [qw, qx, qy, qz]
+        self._gyro = g
+        fx, fy, fz = (float(c) for c in accel_mps2)
+        a = (  # R(q) f + g
+            (1 - 2 * (qy * qy + qz * qz)) * fx + 2 * (qx * qy - qw * qz) * fy + 2 * (qx * qz + qw * qy) * fz,
+            2 * (qx * qy + qw * qz) * fx + (1 - 2 * (qx * qx + qz * qz)) * fy + 2 * (qy * qz - qw * qx) * fz,
+            2 * (qx * qz - qw * qy) * fx + 2 * (qy * qz + qw * qx) * fy + (1 - 2 * (qx * qx + qy * qy)) * fz
+            - self._gravity)
         k0 = self.k
         self._inputs[k0] = a
-        self.x, self.P = self._predict(self.x, self.P, a)
+        self._p, self._v, self._cov = self._predict(self._p, self._v, self._cov, a)
         self.k = k0 + 1
-        self._hist[self.k] = (self.x, self.P)
+        self._hist[self.k] = (self._p, self._v, self._cov)
         if fix is not None:
             j, z = fix
             if j not in self._hist:
                 raise ValueError(f"a fix for period {j} is older than the filter keeps "
                                  f"({self.settings.max_delay_steps} periods)")
-            x, p = self._update(*self._hist[j], np.asarray(z, float))
-            self._hist[j] = (x, p)
+            p, v, cov = self._update(*self._hist[j], z)
+            self._hist[j] = (p, v, cov)
             for i in range(j, self.k):
-                x, p = self._predict(x, p, self._inputs[i])
-                self._hist[i + 1] = (x, p)
-            self.x, self.P = x, p
+                p, v, cov = self._predict(p, v, cov, self._inputs[i])
+                self._hist[i + 1] = (p, v, cov)
+            self._p, self._v, self._cov = p, v, cov
         old = self.k - self.settings.max_delay_steps - 1
         self._hist.pop(old, None)
         self._inputs.pop(old, None)
 
     @property
     def position(self) -> np.ndarray:
-        return self.x[0]
+        return np.array(self._p)
 
     @property
     def velocity(self) -> np.ndarray:
-        return self.x[1]
+        return np.array(self._v)
+
+    @property
+    def P(self) -> np.ndarray:
+        """The shared 2 x 2 covariance of (position, velocity) on each axis."""
+        c00, c01, c11 = self._cov
+        return np.array([[c00, c01], [c01, c11]])
 
     def state(self, psi_prev: float | None = None) -> np.ndarray:
         """The paper's 12-state estimate."""
-        qpos = np.concatenate([self.x[0], self.q])
-        qvel = np.concatenate([self.x[1], self.gyro])
-        return state_from_mujoco(qpos, qvel, psi_prev)
+        return state_from_mujoco(np.array([*self._p, *self.q]), np.array([*self._v, *self._gyro]), psi_prev)
 
     def covariance(self) -> np.ndarray:
         """(6, 6) covariance of (x, y, z, vx, vy, vz)."""
         c = np.zeros((6, 6))
+        p = self.P
         for i in range(3):
-            c[np.ix_([i, 3 + i], [i, 3 + i])] = self.P
+            c[np.ix_([i, 3 + i], [i, 3 + i])] = p
         return c
 
 
