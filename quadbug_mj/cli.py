@@ -42,6 +42,7 @@ from typing import Any, Callable, Sequence
 from .errors import MapError, RenderError
 from .gl_backend import configure_gl_backend, import_mujoco
 from .mesh_args import add_mesh_arguments
+from .disturbance_args import DISTURBANCE_DESTS, add_disturbance_arguments, disturbance_settings_from_args
 
 __all__ = ["main", "build_parser", "add_mission_arguments", "mission_settings_from_args",
            "edit_spec_from_args", "mission_from_args", "fly_to_folder", "format_summary", "ensure_writable_dir", "EXIT_REACHED",
@@ -96,6 +97,7 @@ def add_mission_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seconds", type=float, metavar="S", dest="max_time_s",
                    help="simulated time limit [s] (default: generous, from the map's size)")
     add_mesh_arguments(p)  # --mesh FILE [--mesh-pos X Y Z] [--mesh-scale S] [--mesh-yaw DEG]
+    add_disturbance_arguments(p)  # --seed, --wind, ..., --disturbances FILE.toml
 
 
 def mission_settings_from_args(args: argparse.Namespace, *, record_prediction: bool):
@@ -111,6 +113,7 @@ def mission_settings_from_args(args: argparse.Namespace, *, record_prediction: b
         follow=args.follow,
         max_time_s=args.max_time_s,
         record_prediction=record_prediction,
+        disturbances=disturbance_settings_from_args(args),
     )
 
 
@@ -303,6 +306,10 @@ def format_summary(d: dict[str, Any], out_dir: Path) -> str:
         f"path {d['path_length_m']:.2f} m; peak tilt {d['max_tilt_deg']:.1f} deg; contacts {d['contacts']}; "
         f"controller {d['controller_ms']['median']:.3f} ms median",
     ]
+    if d.get("state_source") == "estimate":
+        e = d["estimation_error_m"]
+        lines.append(f"  flown on the Kalman estimate (seed {d['seed']}): estimation error median "
+                     f"{e['median']:.4f} m, max {e['max']:.4f} m; the final error is the truth's")
     if d.get("video"):
         v = d["video"]
         lines.append(f"  video: {v['frames']} frames {v['width']}x{v['height']} at {v['fps']:g} fps, "
@@ -353,7 +360,8 @@ def _cmd_paper(args) -> int:
         for planner in PAPER_PLANNERS:
             ns = argparse.Namespace(map=m, planner=planner, start=None, goal=None,
                                     sensor_range_m=None, speed_mps=None, follow=None,
-                                    max_time_s=None)
+                                    max_time_s=None,
+                                    **{k: getattr(args, k, None) for k in DISTURBANCE_DESTS})
             missions[(m, planner)] = mission_from_args(ns, record_prediction=video)
     show = _show_progress(args)
     vs = _video_settings(args, show) if video else None
@@ -429,6 +437,8 @@ examples:
   quadbug fly paper-2 --planner online-bug2 --no-video
   quadbug fly my_map.xml --start 1 1 5 --goal 9 9 5 --sensor-range 0.4
   quadbug paper --no-video                      all six flights of the paper and Tables 2-3
+  quadbug fly paper-2 --wind 4 --turbulence light --ir-noise 0.01 --ir-dropout 0.02 --gps-noise 0.02 --seed 3
+  quadbug fly paper-2 --disturbances scenarios/disturbances.toml --rotor-fault 1 0.7 9
 
 exit status: 0 reached (and every output written), 1 the flight ended otherwise,
 2 bad arguments / unusable map / unwritable folder / no OpenGL (nothing written),
@@ -442,6 +452,7 @@ outputs (in --out, default renders/<map>-<planner>/):
                controller's predicted horizon (magenta); not with --no-video
   path.png     top view (paper Fig. 8)    xyz.png  reference vs flown x, y, z (Fig. 9)
   angles.png   roll, pitch, yaw (Fig. 10) result.json  everything, time series included
+               (with disturbances: seed, every effective setting, estimation error)
 
 A map of your own: an MJCF file with static geoms in its worldbody and
 <custom><numeric name="start" data="x y z"/><numeric name="goal" data="x y z"/>
@@ -475,6 +486,7 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument("--out", metavar="DIR", help="output folder (default: renders/paper/)")
     _add_video_arguments(paper)
     paper.add_argument("--quiet", "-q", action="store_true", help="no progress bars")
+    add_disturbance_arguments(paper)  # the six flights in the same disturbed world
     paper.set_defaults(func=_cmd_paper)
 
     lst = sub.add_parser("list", help="the built-in maps with start, goal and sensor range",
