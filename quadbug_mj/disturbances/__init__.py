@@ -117,7 +117,7 @@ class DisturbedWorld:
         self.hooks_plant = self.wind is not None or self.actuation is not None
         self.per_substep = self.actuation is not None
         self.estimates = np.zeros((max_steps, 12))
-        self.covariances = np.zeros((max_steps, 6))
+        self.covariances = np.zeros((max_steps, 3))  # per axis: var p, cov pv, var v
         self.wind_mps = np.zeros((max_steps, 3))
         self._k = 0
         self._periods = 0
@@ -186,9 +186,7 @@ class DisturbedWorld:
         k = self._k
         if k < len(self.estimates):
             self.estimates[k] = x
-            c00, _, c11 = self.filter._cov
-            self.covariances[k, :3] = c00
-            self.covariances[k, 3:] = c11
+            self.covariances[k] = self.filter._cov
         w, qx, qy, qz = plant.qpos[3:7].tolist()  # the true yaw (Z-Y-X), for the scan's frame
         self._psi_true = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
         self._k += 1
