@@ -28,7 +28,12 @@ The overlays:
 * the 32 infrared beams, red where the beam hit something within range, green
   where it saw nothing (the recorded ``planner_series['scan_m']``);
 * the controller's predicted horizon (magenta), when the flight recorded it
-  (``MissionSettings(record_prediction=True)``).
+  (``MissionSettings(record_prediction=True)``);
+* in a disturbed world (:mod:`quadbug_mj.disturbances`): the state estimate the
+  controller flew on (a white dot beside the true vehicle, and a white sphere in the
+  chase view), and the wind as an arrow (pure blue, :data:`WIND_RGBA`) in the top
+  view's upper left corner, 0.5 m of map per m/s, from the recorded
+  ``disturbance_series``.
 
 Video frames sample the 50 Hz control periods at ``fps`` (default 30): frame i
 shows the period nearest to t = i / fps, for t below the flight's simulated
@@ -70,7 +75,7 @@ mujoco = import_mujoco()
 from .dynamics import DX, DY, PSI as _PSI, X, Y, Z, mujoco_from_state  # noqa: E402
 
 __all__ = ["M_LINE_RGBA", "PATH_RGBA", "PREDICTION_RGBA", "BEAM_HIT_RGBA", "BEAM_FREE_RGBA",
-           "HIT_POINT_RGBA", "LEAVE_POINT_RGBA", "START_RGBA", "GOAL_RGBA",
+           "HIT_POINT_RGBA", "LEAVE_POINT_RGBA", "START_RGBA", "GOAL_RGBA", "ESTIMATE_RGBA", "WIND_RGBA",
            "VideoSettings", "VideoStats", "FlightRenderer", "frame_indices", "render_video", "check_rendering",
            "write_video", "read_video_info", "simplify_polyline"]
 
@@ -84,6 +89,9 @@ HIT_POINT_RGBA = (1.0, 0.0, 0.0, 1.0)     # red sphere
 LEAVE_POINT_RGBA = (0.0, 1.0, 1.0, 1.0)   # cyan sphere
 START_RGBA = (0.45, 0.45, 0.45, 1.0)
 GOAL_RGBA = (0.0, 0.5, 0.0, 1.0)
+ESTIMATE_RGBA = (1.0, 1.0, 1.0, 1.0)      # white: the state estimate
+WIND_RGBA = (0.0, 0.0, 1.0, 1.0)          # pure blue: the wind arrow
+WIND_ARROW_M_PER_MPS = 0.5
 
 _GROUND_GRID_M = 1.0
 
@@ -307,6 +315,9 @@ class FlightRenderer:
         self._scan = None if series.get("scan_m") is None else np.asarray(series["scan_m"], float)
         self._m_line = None if series.get("m_line") is None else np.asarray(series["m_line"], float)
         self._events = [(float(e["time_s"]), e["kind"], e["position"]) for e in result.extra.get("events", [])]
+        dist = result.extra.get("disturbance_series") or {}
+        self._estimate = None if dist.get("estimate") is None else np.asarray(dist["estimate"], float)
+        self._wind = None if dist.get("wind_mps") is None else np.asarray(dist["wind_mps"], float)
         self._ir_sites = np.asarray(world.ir_site_ids)
         self._range = float(world.sensor_range_m)
         self._qadr = world.qpos_adr
@@ -503,6 +514,27 @@ class FlightRenderer:
             pred = r.predictions[k][:, :2]
             _draw_polyline(img, self._top_px(np.vstack([pos[:2], pred[3::4], pred[-1:]])),
                            PREDICTION_RGBA, 2)
+        if self._estimate is not None and k < len(self._estimate):
+            _draw_disc(img, self._top_px(self._estimate[k, [X, Y]])[0], max(0.04 * scale, 2.0), ESTIMATE_RGBA)
+        if self._wind is not None and k < len(self._wind):
+            self._draw_wind_arrow(img, self._wind[k], scale)
+
+    def _draw_wind_arrow(self, img: np.ndarray, wind_mps: np.ndarray, scale: float) -> None:
+        """The horizontal wind as an arrow from a fixed point near the top-left corner."""
+        w = np.asarray(wind_mps[:2], float) * WIND_ARROW_M_PER_MPS * scale  # px, y up
+        base = np.array([0.18 * self.half_width, 0.18 * self.height])
+        tip = base + np.array([w[0], -w[1]])
+        _draw_disc(img, base, 3.0, WIND_RGBA)
+        n = float(np.hypot(*w))
+        if n < 1.0:
+            return
+        _draw_segments(img, base, tip, WIND_RGBA, 3)
+        u = (tip - base) / n
+        side = np.array([-u[1], u[0]])
+        head = min(10.0, 0.4 * n)
+        _draw_segments(img, np.vstack([tip, tip]),
+                       np.vstack([tip - head * u + 0.5 * head * side, tip - head * u - 0.5 * head * side]),
+                       WIND_RGBA, 3)
 
     # -- overlays -------------------------------------------------------------
     def _add_overlays(self, scene, k: int) -> None:
@@ -549,6 +581,9 @@ class FlightRenderer:
             p = np.vstack([r.states[k, [X, Y, Z]], pred[3::4], pred[-1:]])
             for a, b in zip(p[:-1], p[1:]):
                 _connector(scene, line, 3.0, a, b, PREDICTION_RGBA)
+        # the state estimate the controller flew on, beside the true vehicle
+        if self._estimate is not None and k < len(self._estimate):
+            _sphere(scene, sphere, 0.04, self._estimate[k, [X, Y, Z]] + (0.0, 0.0, 0.12), ESTIMATE_RGBA)
 
     def close(self) -> None:
         """Free the GL context (also on garbage collection)."""
