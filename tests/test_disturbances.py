@@ -290,21 +290,34 @@ def test_a_delayed_fix_gives_the_estimate_of_the_fix_on_time():
 
 
 def test_filter_at_rest_converges_to_the_steady_state_riccati_solution():
-    """With a fix every period the covariance converges to the discrete algebraic
-    Riccati equation's solution (scipy), an independent computation."""
+    """With a fix every period the covariance of (p, v, b) converges to the discrete
+    algebraic Riccati equation's solution (scipy), an independent computation."""
     from scipy.linalg import solve_discrete_are
 
-    ts, sa, sp = 0.02, 0.2, 0.03
-    f = InertialKalmanFilter(EstimatorSettings(sample_time_s=ts, accel_sigma_mps2=sa, fix_sigma_m=sp))
+    ts, sa, sp, sb = 0.02, 0.2, 0.03, 0.004
+    f = InertialKalmanFilter(EstimatorSettings(sample_time_s=ts, accel_sigma_mps2=sa, fix_sigma_m=sp,
+                                               bias_sigma_mps2=sb))
     f.start([0, 0, 0], [0, 0, 0], [1, 0, 0, 0], np.zeros(3))
-    for k in range(1, 2000):
+    for k in range(1, 6000):
         f.step([0, 0, 9.81], np.zeros(3), (k, np.zeros(3)))
-    a = np.array([[1, ts], [0, 1]])
-    g = np.array([[ts * ts / 2], [ts]])
-    prior = solve_discrete_are(a.T, np.array([[1.0], [0.0]]), sa ** 2 * g @ g.T, np.array([[sp ** 2]]))
-    h = np.array([[1.0, 0.0]])
+    a = np.array([[1, ts, -ts * ts / 2], [0, 1, -ts], [0, 0, 1]])
+    g = np.array([[ts * ts / 2], [ts], [0.0]])
+    q = sa ** 2 * g @ g.T + np.diag([0, 0, sb ** 2])
+    h = np.array([[1.0, 0.0, 0.0]])
+    prior = solve_discrete_are(a.T, h.T, q, np.array([[sp ** 2]]))
     post = prior - prior @ h.T @ np.linalg.inv(h @ prior @ h.T + sp ** 2) @ h @ prior
-    np.testing.assert_allclose(f.P, post, rtol=1e-6)
+    np.testing.assert_allclose(f.P, post, rtol=1e-6, atol=1e-15)
+
+
+def test_filter_learns_a_constant_acceleration_bias():
+    """An accelerometer reading 0.03 m/s^2 too much on x (a 0.18 deg tilt error) at
+    rest: the bias state takes it up and the position stays at the fixes."""
+    f = InertialKalmanFilter(EstimatorSettings(sample_time_s=0.02, accel_sigma_mps2=0.07, fix_sigma_m=0.02))
+    f.start([1, 2, 5], [0, 0, 0], [1, 0, 0, 0], np.zeros(3))
+    for k in range(1, 3000):
+        f.step([0.03, 0, 9.81], np.zeros(3), (k, np.array([1.0, 2.0, 5.0])))
+    assert f.accel_bias[0] == pytest.approx(0.03, abs=1e-4)
+    np.testing.assert_allclose(f.position, [1, 2, 5], atol=1e-4)
 
 
 def test_gyro_integration_turns_the_attitude():

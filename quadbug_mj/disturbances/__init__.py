@@ -31,7 +31,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from ..estimation import MODEL_ACCEL_SIGMA_MPS2, EstimatorSettings, InertialKalmanFilter
+from ..estimation import (ATTITUDE_DRIFT_FLOOR_RADPS, MODEL_ACCEL_SIGMA_MPS2, EstimatorSettings,
+                          InertialKalmanFilter)
 from ..dynamics import PSI, X, Y, Z
 from ..planning.scan import RangeScan
 from ..sensing import read_scan
@@ -111,6 +112,8 @@ class DisturbedWorld:
             self.filter = InertialKalmanFilter(EstimatorSettings(
                 sample_time_s=ts, accel_sigma_mps2=sigma_a, fix_sigma_m=s.position_fix.noise_m,
                 initial_position_sigma_m=max(s.position_fix.noise_m, 1e-3),
+                bias_sigma_mps2=plant.params.gravity_mps2 * ts * math.hypot(s.imu.gyro_noise_radps,
+                                                                             ATTITUDE_DRIFT_FLOOR_RADPS),
                 gravity_mps2=plant.params.gravity_mps2,
                 max_delay_steps=self.fix.delay_steps + 2))
             self.state_source = _StateSource(self)
@@ -186,7 +189,8 @@ class DisturbedWorld:
         k = self._k
         if k < len(self.estimates):
             self.estimates[k] = x
-            self.covariances[k] = self.filter._cov
+            p = self.filter._P
+            self.covariances[k] = (p[0, 0], p[0, 1], p[1, 1])
         w, qx, qy, qz = plant.qpos[3:7].tolist()  # the true yaw (Z-Y-X), for the scan's frame
         self._psi_true = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
         self._k += 1

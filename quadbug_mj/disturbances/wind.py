@@ -5,18 +5,19 @@ documentation, Computation chapter) acts on the vehicle when ``opt.density`` and
 ``opt.viscosity`` are positive; ``opt.wind`` is the air's velocity, uniform in
 space and changed here every physics step. The body is taken as the box with its
 inertia: half-sizes r_i = sqrt(3 (I_j + I_k - I_i) / (2 m)), for Table 1
-(0.245, 0.245, 0.096) m. In the body frame, with the air velocity relative to the
+(0.173, 0.173, 0.068) m. In the body frame, with the air velocity relative to the
 body v = R' (w - v_body) (R the body's orientation), the force is
 
     f_i = 2 rho r_j r_k |v_i| v_i + 6 pi mu r_eq v_i,    r_eq = (r_x + r_y + r_z) / 3
 
 (quadratic form drag plus Stokes drag; MuJoCo adds the matching angular terms).
 That is a drag coefficient of 1 on the box's cross-section 4 r_j r_k: a drag area
-C_d A = 0.094 m^2 sideways and 0.24 m^2 vertically, within the 0.05-0.3 m^2 measured
-for quadrotors of this size (e.g. Hoffmann et al. 2007). Why MuJoCo's model rather
-than an explicit force: it follows the vehicle's attitude (a tilted vehicle shows
-more area), costs nothing in Python, and is MuJoCo's own (:func:`inertia_box_drag`
-restates it for the tests).
+C_d A = 0.047 m^2 sideways and 0.12 m^2 vertically (0.46 N at 4 m/s sideways). It is
+not fitted to a measured vehicle (README, Known limitations); a per-axis quadratic
+law, so a wind along a diagonal of the body pushes up to 29 % less than along an arm.
+Why MuJoCo's model rather than an explicit force: it follows the vehicle's attitude
+(a tilted vehicle shows more area), costs nothing in Python, and is MuJoCo's own
+(:func:`inertia_box_drag` restates it for the tests).
 
 Turbulence. Dryden's model with the MIL-HDBK-1797 (MIL-F-8785C) low-altitude
 intensities and scales, altitude h in feet:

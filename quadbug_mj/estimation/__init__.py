@@ -19,18 +19,26 @@ small autopilot's position estimator):
   thrust, not gravity), so there is nothing to correct the integrated attitude
   with; its error grows only with the gyro's noise (sigma_g sqrt(Ts t): 0.1 deg in
   a minute at 0.002 rad/s), and is below the resolution of the tests without it.
-* Position and velocity, per world axis, the linear Kalman filter of
+* Position, velocity and an acceleration bias, per world axis, the linear Kalman
+  filter of
 
-      p_{k+1} = p_k + Ts v_k + Ts^2 / 2 a_k,   v_{k+1} = v_k + Ts a_k,
-      a_k = R(q_{k+1}) f_k + g,                Q = sigma_a^2 G G',  G = (Ts^2 / 2, Ts)'
+      p_{k+1} = p_k + Ts v_k + Ts^2 / 2 (a_k - b_k),   v_{k+1} = v_k + Ts (a_k - b_k),
+      b_{k+1} = b_k + w_b,                              a_k = R(q_{k+1}) f_k + g,
+      Q = sigma_a^2 G G' + diag(0, 0, sigma_b^2),       G = (Ts^2 / 2, Ts, 0)'
 
   with f_k the accelerometer's specific force at the end of the period (MuJoCo's
   sensor stage of the period's last physics step: the forces of that period,
   thrust and drag included), and the fix z = p + N(0, sigma_p^2). The three axes
-  share one 2 x 2 covariance (the same model and isotropic noises).
+  share one 3 x 3 covariance (the same model and isotropic noises).
   sigma_a^2 = sigma_imu^2 + sigma_model^2: the accelerometer's noise plus the
   error of holding one sample over the period (sigma_model 0.05 m/s^2, from the
-  spread of the acceleration within a period in the paper flights).
+  spread of the acceleration within a period in the paper flights). The bias b
+  takes up what the integrated attitude gets wrong: a tilt error e reads as a
+  world acceleration g e. Its random walk per period, sigma_b = g Ts hypot(sigma_g,
+  0.002 rad/s), follows the gyro's noise sigma_g, with a floor for the error of
+  integrating rates sampled at 50 Hz (0.1-0.2 deg over a manoeuvre in the paper
+  flights). Without it, a gyro noise of 0.002 rad/s let the vehicle wander 2 cm
+  (median) from a hover point following the drifting estimate; with it, 0.5 cm.
 * A fix that is D periods old updates the stored estimate of its period, and the
   stored IMU inputs carry it forward again (exact for a linear filter).
 
@@ -51,6 +59,8 @@ __all__ = ["EstimatorSettings", "InertialKalmanFilter", "quat_multiply", "nees"]
 
 #: Spread of the acceleration within one control period that a held sample cannot follow.
 MODEL_ACCEL_SIGMA_MPS2 = 0.05
+#: Floor of the attitude error's growth [rad/s]: integrating 50 Hz rate samples.
+ATTITUDE_DRIFT_FLOOR_RADPS = 0.002
 
 
 @dataclass(frozen=True)
@@ -63,12 +73,15 @@ class EstimatorSettings:
     fix_sigma_m: float             # white noise of a fix, per axis
     initial_position_sigma_m: float = 0.01
     initial_velocity_sigma_mps: float = 0.01
+    bias_sigma_mps2: float = 9.81 * 0.02 * 0.002   # random walk of the bias a period
+    initial_bias_sigma_mps2: float = 0.02
     gravity_mps2: float = 9.81
     max_delay_steps: int = 50
 
     def __post_init__(self) -> None:
         for name in ("sample_time_s", "accel_sigma_mps2", "initial_position_sigma_m",
-                     "initial_velocity_sigma_mps", "gravity_mps2"):
+                     "initial_velocity_sigma_mps", "bias_sigma_mps2", "initial_bias_sigma_mps2",
+                     "gravity_mps2"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"EstimatorSettings.{name} must be > 0, got {v!r}")
@@ -96,56 +109,46 @@ def _rotation(q: np.ndarray) -> np.ndarray:
 class InertialKalmanFilter:
     """The estimator (module doc). ``start`` once, then ``step`` every period.
 
-    Plain-float arithmetic (two states an axis, one shared 2 x 2 covariance): a step
-    costs a few microseconds, where numpy's per-call overhead would cost tens.
+    The state is a (3, 3) array (rows p, v, b; columns x, y, z) and one shared
+    3 x 3 covariance: a step is a handful of 3 x 3 products.
     """
 
     def __init__(self, settings: EstimatorSettings) -> None:
         self.settings = settings
         ts = settings.sample_time_s
         self._ts = ts
-        g0, g1 = 0.5 * ts * ts, ts
-        s2 = settings.accel_sigma_mps2 ** 2
-        self._q = (s2 * g0 * g0, s2 * g0 * g1, s2 * g1 * g1)   # sigma_a^2 G G'
+        self._f = np.array([[1.0, ts, -0.5 * ts * ts], [0.0, 1.0, -ts], [0.0, 0.0, 1.0]])
+        self._gin = np.array([0.5 * ts * ts, ts, 0.0])   # how a enters
+        self._q = settings.accel_sigma_mps2 ** 2 * np.outer(self._gin, self._gin)
+        self._q[2, 2] += settings.bias_sigma_mps2 ** 2
         self._r = max(settings.fix_sigma_m, 1e-6) ** 2
         self._gravity = settings.gravity_mps2
         self.k = 0
 
     def start(self, position_m, velocity_mps, quat_wxyz, gyro_radps) -> None:
         s = self.settings
-        self._p = tuple(float(v) for v in position_m)
-        self._v = tuple(float(v) for v in velocity_mps)
-        self._cov = (s.initial_position_sigma_m ** 2, 0.0, s.initial_velocity_sigma_mps ** 2)
+        self._x = np.vstack([np.asarray(position_m, float), np.asarray(velocity_mps, float), np.zeros(3)])
+        self._P = np.diag([s.initial_position_sigma_m ** 2, s.initial_velocity_sigma_mps ** 2,
+                           s.initial_bias_sigma_mps2 ** 2])
         q = [float(v) for v in quat_wxyz]
         nq = math.sqrt(sum(c * c for c in q))
         self.q = [c / nq for c in q]
         self._gyro = [float(v) for v in gyro_radps]
         self.k = 0
         # for delayed fixes: the estimate at period j and the input from j to j + 1
-        self._hist: dict[int, tuple] = {0: (self._p, self._v, self._cov)}
-        self._inputs: dict[int, tuple] = {}
+        self._hist: dict[int, tuple] = {0: (self._x, self._P)}
+        self._inputs: dict[int, np.ndarray] = {}
 
-    def _predict(self, p, v, cov, a):
-        ts = self._ts
-        h = 0.5 * ts * ts
-        px, py, pz = p
-        vx, vy, vz = v
-        ax, ay, az = a
-        c00, c01, c11 = cov
-        q00, q01, q11 = self._q
-        # x' = F x + G a, P' = F P F' + Q with F = [[1, ts], [0, 1]], G = (ts^2 / 2, ts)
-        return ((px + ts * vx + h * ax, py + ts * vy + h * ay, pz + ts * vz + h * az),
-                (vx + ts * ax, vy + ts * ay, vz + ts * az),
-                (c00 + 2 * ts * c01 + ts * ts * c11 + q00, c01 + ts * c11 + q01, c11 + q11))
+    def _predict(self, x, p, a):
+        f = self._f
+        return f @ x + np.outer(self._gin, a), f @ p @ f.T + self._q
 
-    def _update(self, p, v, cov, z):
-        c00, c01, c11 = cov
-        s = c00 + self._r
-        k0, k1 = c00 / s, c01 / s
-        ix, iy, iz = z[0] - p[0], z[1] - p[1], z[2] - p[2]
-        return ((p[0] + k0 * ix, p[1] + k0 * iy, p[2] + k0 * iz),
-                (v[0] + k1 * ix, v[1] + k1 * iy, v[2] + k1 * iz),
-                (c00 - k0 * c00, c01 - k0 * c01, c11 - k1 * c01))
+    def _update(self, x, p, z):
+        s = p[0, 0] + self._r
+        gain = p[:, 0] / s
+        x = x + np.outer(gain, np.asarray(z) - x[0])
+        p = p - np.outer(gain, p[0])
+        return x, 0.5 * (p + p.T)
 
     def step(self, accel_mps2, gyro_radps, fix: tuple[int, np.ndarray] | None) -> None:
         """Advance from t_k to t_{k+1} with the IMU read at t_{k+1} and an optional fix
@@ -173,49 +176,53 @@ class InertialKalmanFilter:
             2 * (qx * qz - qw * qy) * fx + 2 * (qy * qz + qw * qx) * fy + (1 - 2 * (qx * qx + qy * qy)) * fz
             - self._gravity)
         k0 = self.k
+        a = np.array(a)
         self._inputs[k0] = a
-        self._p, self._v, self._cov = self._predict(self._p, self._v, self._cov, a)
+        self._x, self._P = self._predict(self._x, self._P, a)
         self.k = k0 + 1
-        self._hist[self.k] = (self._p, self._v, self._cov)
+        self._hist[self.k] = (self._x, self._P)
         if fix is not None:
             j, z = fix
             if j not in self._hist:
                 raise ValueError(f"a fix for period {j} is older than the filter keeps "
                                  f"({self.settings.max_delay_steps} periods)")
-            p, v, cov = self._update(*self._hist[j], z)
-            self._hist[j] = (p, v, cov)
+            x, p = self._update(*self._hist[j], z)
+            self._hist[j] = (x, p)
             for i in range(j, self.k):
-                p, v, cov = self._predict(p, v, cov, self._inputs[i])
-                self._hist[i + 1] = (p, v, cov)
-            self._p, self._v, self._cov = p, v, cov
+                x, p = self._predict(x, p, self._inputs[i])
+                self._hist[i + 1] = (x, p)
+            self._x, self._P = x, p
         old = self.k - self.settings.max_delay_steps - 1
         self._hist.pop(old, None)
         self._inputs.pop(old, None)
 
     @property
     def position(self) -> np.ndarray:
-        return np.array(self._p)
+        return self._x[0].copy()
 
     @property
     def velocity(self) -> np.ndarray:
-        return np.array(self._v)
+        return self._x[1].copy()
+
+    @property
+    def accel_bias(self) -> np.ndarray:
+        return self._x[2].copy()
 
     @property
     def P(self) -> np.ndarray:
-        """The shared 2 x 2 covariance of (position, velocity) on each axis."""
-        c00, c01, c11 = self._cov
-        return np.array([[c00, c01], [c01, c11]])
+        """The shared 3 x 3 covariance of (position, velocity, bias) on each axis."""
+        return self._P.copy()
 
     def state(self, psi_prev: float | None = None) -> np.ndarray:
         """The paper's 12-state estimate."""
-        return state_from_mujoco(np.array([*self._p, *self.q]), np.array([*self._v, *self._gyro]), psi_prev)
+        return state_from_mujoco(np.concatenate([self._x[0], self.q]),
+                                 np.concatenate([self._x[1], self._gyro]), psi_prev)
 
     def covariance(self) -> np.ndarray:
         """(6, 6) covariance of (x, y, z, vx, vy, vz)."""
         c = np.zeros((6, 6))
-        p = self.P
         for i in range(3):
-            c[np.ix_([i, 3 + i], [i, 3 + i])] = p
+            c[np.ix_([i, 3 + i], [i, 3 + i])] = self._P[:2, :2]
         return c
 
 
