@@ -189,8 +189,8 @@ class DisturbedWorld:
         k = self._k
         if k < len(self.estimates):
             self.estimates[k] = x
-            p = self.filter._P
-            self.covariances[k] = (p[0, 0], p[0, 1], p[1, 1])
+            p = self.filter._P  # (a b c / d e / f): var p, cov pv, var v
+            self.covariances[k] = (p[0], p[1], p[3])
         w, qx, qy, qz = plant.qpos[3:7].tolist()  # the true yaw (Z-Y-X), for the scan's frame
         self._psi_true = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
         self._k += 1

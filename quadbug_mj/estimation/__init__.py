@@ -109,27 +109,29 @@ def _rotation(q: np.ndarray) -> np.ndarray:
 class InertialKalmanFilter:
     """The estimator (module doc). ``start`` once, then ``step`` every period.
 
-    The state is a (3, 3) array (rows p, v, b; columns x, y, z) and one shared
-    3 x 3 covariance: a step is a handful of 3 x 3 products.
+    Plain floats: per axis (p, v, b), and one shared 3 x 3 covariance kept as its
+    six numbers; a step costs a few microseconds where numpy's per-call overhead on
+    3 x 3 products cost tens.
     """
 
     def __init__(self, settings: EstimatorSettings) -> None:
         self.settings = settings
         ts = settings.sample_time_s
         self._ts = ts
-        self._f = np.array([[1.0, ts, -0.5 * ts * ts], [0.0, 1.0, -ts], [0.0, 0.0, 1.0]])
-        self._gin = np.array([0.5 * ts * ts, ts, 0.0])   # how a enters
-        self._q = settings.accel_sigma_mps2 ** 2 * np.outer(self._gin, self._gin)
-        self._q[2, 2] += settings.bias_sigma_mps2 ** 2
+        h = 0.5 * ts * ts
+        s2 = settings.accel_sigma_mps2 ** 2
+        # Q = sigma_a^2 G G' + diag(0, 0, sigma_b^2), G = (Ts^2 / 2, Ts, 0)
+        self._q = (s2 * h * h, s2 * h * ts, s2 * ts * ts, settings.bias_sigma_mps2 ** 2)
         self._r = max(settings.fix_sigma_m, 1e-6) ** 2
         self._gravity = settings.gravity_mps2
         self.k = 0
 
     def start(self, position_m, velocity_mps, quat_wxyz, gyro_radps) -> None:
         s = self.settings
-        self._x = np.vstack([np.asarray(position_m, float), np.asarray(velocity_mps, float), np.zeros(3)])
-        self._P = np.diag([s.initial_position_sigma_m ** 2, s.initial_velocity_sigma_mps ** 2,
-                           s.initial_bias_sigma_mps2 ** 2])
+        # per axis (p, v, b); the covariance as its six numbers (a b c / d e / f)
+        self._x = tuple((float(p), float(v), 0.0) for p, v in zip(position_m, velocity_mps))
+        self._P = (s.initial_position_sigma_m ** 2, 0.0, 0.0, s.initial_velocity_sigma_mps ** 2, 0.0,
+                   s.initial_bias_sigma_mps2 ** 2)
         q = [float(v) for v in quat_wxyz]
         nq = math.sqrt(sum(c * c for c in q))
         self.q = [c / nq for c in q]
@@ -137,18 +139,30 @@ class InertialKalmanFilter:
         self.k = 0
         # for delayed fixes: the estimate at period j and the input from j to j + 1
         self._hist: dict[int, tuple] = {0: (self._x, self._P)}
-        self._inputs: dict[int, np.ndarray] = {}
+        self._inputs: dict[int, tuple] = {}
 
-    def _predict(self, x, p, a):
-        f = self._f
-        return f @ x + np.outer(self._gin, a), f @ p @ f.T + self._q
+    def _predict(self, x, cov, acc):
+        """x' = F x + G a, P' = F P F' + Q, F = [[1, Ts, -Ts^2/2], [0, 1, -Ts], [0, 0, 1]]."""
+        ts = self._ts
+        h = 0.5 * ts * ts
+        x = tuple((p + ts * v - h * b + h * ai, v - ts * b + ts * ai, b) for (p, v, b), ai in zip(x, acc))
+        a, b, c, d, e, f = cov
+        r00, r01, r02 = a + ts * b - h * c, b + ts * d - h * e, c + ts * e - h * f
+        r11, r12 = d - ts * e, e - ts * f
+        q00, q01, q11, q22 = self._q
+        return x, (r00 + ts * r01 - h * r02 + q00, r01 - ts * r02 + q01, r02,
+                   r11 - ts * r12 + q11, r12, f + q22)
 
-    def _update(self, x, p, z):
-        s = p[0, 0] + self._r
-        gain = p[:, 0] / s
-        x = x + np.outer(gain, np.asarray(z) - x[0])
-        p = p - np.outer(gain, p[0])
-        return x, 0.5 * (p + p.T)
+    def _update(self, x, cov, z):
+        """A fix z of the position: K = P H' / (H P H' + r), H = (1, 0, 0)."""
+        a, b, c, d, e, f = cov
+        s = a + self._r
+        k0, k1, k2 = a / s, b / s, c / s
+        out = []
+        for (p, v, bias), zi in zip(x, z):
+            innov = zi - p
+            out.append((p + k0 * innov, v + k1 * innov, bias + k2 * innov))
+        return tuple(out), (a - k0 * a, b - k0 * b, c - k0 * c, d - k1 * b, e - k1 * c, f - k2 * c)
 
     def step(self, accel_mps2, gyro_radps, fix: tuple[int, np.ndarray] | None) -> None:
         """Advance from t_k to t_{k+1} with the IMU read at t_{k+1} and an optional fix
@@ -176,7 +190,6 @@ class InertialKalmanFilter:
             2 * (qx * qz - qw * qy) * fx + 2 * (qy * qz + qw * qx) * fy + (1 - 2 * (qx * qx + qy * qy)) * fz
             - self._gravity)
         k0 = self.k
-        a = np.array(a)
         self._inputs[k0] = a
         self._x, self._P = self._predict(self._x, self._P, a)
         self.k = k0 + 1
@@ -198,31 +211,34 @@ class InertialKalmanFilter:
 
     @property
     def position(self) -> np.ndarray:
-        return self._x[0].copy()
+        return np.array([x[0] for x in self._x])
 
     @property
     def velocity(self) -> np.ndarray:
-        return self._x[1].copy()
+        return np.array([x[1] for x in self._x])
 
     @property
     def accel_bias(self) -> np.ndarray:
-        return self._x[2].copy()
+        return np.array([x[2] for x in self._x])
 
     @property
     def P(self) -> np.ndarray:
         """The shared 3 x 3 covariance of (position, velocity, bias) on each axis."""
-        return self._P.copy()
+        a, b, c, d, e, f = self._P
+        return np.array([[a, b, c], [b, d, e], [c, e, f]])
 
     def state(self, psi_prev: float | None = None) -> np.ndarray:
         """The paper's 12-state estimate."""
-        return state_from_mujoco(np.concatenate([self._x[0], self.q]),
-                                 np.concatenate([self._x[1], self._gyro]), psi_prev)
+        x = self._x
+        return state_from_mujoco(np.array([x[0][0], x[1][0], x[2][0], *self.q]),
+                                 np.array([x[0][1], x[1][1], x[2][1], *self._gyro]), psi_prev)
 
     def covariance(self) -> np.ndarray:
         """(6, 6) covariance of (x, y, z, vx, vy, vz)."""
         c = np.zeros((6, 6))
+        p = self.P
         for i in range(3):
-            c[np.ix_([i, 3 + i], [i, 3 + i])] = self._P[:2, :2]
+            c[np.ix_([i, 3 + i], [i, 3 + i])] = p[:2, :2]
         return c
 
 
