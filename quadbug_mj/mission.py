@@ -169,7 +169,8 @@ def disturbance_record(settings: DisturbanceSettings | None, disturbed: Disturbe
             est = disturbed.estimates[:n]
             errors = np.linalg.norm(est[:, [X, Y, Z]] - result.states[:, [X, Y, Z]], axis=1)
             series["estimate"] = est.copy()
-            series["covariance_pv"] = disturbed.covariances[:n].copy()  # per axis: var p, cov pv, var v
+            # (horizontal, vertical) x (var p, cov pv, var v)
+            series["covariance_pv"] = disturbed.covariances[:n].copy()
         if disturbed.wind is not None:
             series["wind_mps"] = disturbed.wind_mps[:n].copy()
     out["estimation_error_m"] = {"median": float(np.median(errors)) if n else 0.0,

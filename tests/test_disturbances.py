@@ -287,6 +287,7 @@ def test_a_delayed_fix_gives_the_estimate_of_the_fix_on_time():
     np.testing.assert_allclose(late.position, on_time.position, atol=1e-12)
     np.testing.assert_allclose(late.velocity, on_time.velocity, atol=1e-12)
     np.testing.assert_allclose(late.P, on_time.P, atol=1e-15)
+    np.testing.assert_allclose(late.P_vertical, on_time.P_vertical, atol=1e-15)
 
 
 def test_filter_at_rest_converges_to_the_steady_state_riccati_solution():
@@ -296,7 +297,7 @@ def test_filter_at_rest_converges_to_the_steady_state_riccati_solution():
 
     ts, sa, sp, sb = 0.02, 0.2, 0.03, 0.004
     f = InertialKalmanFilter(EstimatorSettings(sample_time_s=ts, accel_sigma_mps2=sa, fix_sigma_m=sp,
-                                               bias_sigma_mps2=sb))
+                                               bias_sigma_mps2=sb, vertical_bias_sigma_mps2=sb / 4))
     f.start([0, 0, 0], [0, 0, 0], [1, 0, 0, 0], np.zeros(3))
     for k in range(1, 6000):
         f.step([0, 0, 9.81], np.zeros(3), (k, np.zeros(3)))
@@ -307,6 +308,10 @@ def test_filter_at_rest_converges_to_the_steady_state_riccati_solution():
     prior = solve_discrete_are(a.T, h.T, q, np.array([[sp ** 2]]))
     post = prior - prior @ h.T @ np.linalg.inv(h @ prior @ h.T + sp ** 2) @ h @ prior
     np.testing.assert_allclose(f.P, post, rtol=1e-6, atol=1e-15)
+    q[2, 2] = (sb / 4) ** 2
+    prior = solve_discrete_are(a.T, h.T, q, np.array([[sp ** 2]]))
+    post = prior - prior @ h.T @ np.linalg.inv(h @ prior @ h.T + sp ** 2) @ h @ prior
+    np.testing.assert_allclose(f.P_vertical, post, rtol=1e-6, atol=1e-15)
 
 
 def test_filter_learns_a_constant_acceleration_bias():

@@ -142,10 +142,10 @@ def test_estimator_error_is_consistent_with_its_covariance():
         s = r.extra["disturbance_series"]
         est, cov = s["estimate"], s["covariance_pv"]
         for k in range(50, len(r.times_s), 50):
-            p = np.array([[cov[k, 0], cov[k, 1]], [cov[k, 1], cov[k, 2]]])
-            pinv = np.linalg.inv(p)
             e = 0.0
-            for i, di in ((X, DX), (Y, DY), (Z, DZ)):
+            for g, (i, di) in ((0, (X, DX)), (0, (Y, DY)), (1, (Z, DZ))):
+                c = cov[k, g]  # horizontal or vertical: var p, cov pv, var v
+                pinv = np.linalg.inv(np.array([[c[0], c[1]], [c[1], c[2]]]))
                 v = np.array([est[k, i] - r.states[k, i], est[k, di] - r.states[k, di]])
                 e += v @ pinv @ v
             nees.append(e)

@@ -31,7 +31,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from ..estimation import (ATTITUDE_DRIFT_FLOOR_RADPS, MODEL_ACCEL_SIGMA_MPS2, EstimatorSettings,
+from ..estimation import (ATTITUDE_DRIFT_FLOOR_RADPS, MODEL_ACCEL_SIGMA_MPS2, VERTICAL_ACCEL_FLOOR_MPS2,
+                          EstimatorSettings,
                           InertialKalmanFilter)
 from ..dynamics import PSI, X, Y, Z
 from ..planning.scan import RangeScan
@@ -111,16 +112,19 @@ class DisturbedWorld:
             sigma_a = math.hypot(s.imu.accel_noise_mps2, MODEL_ACCEL_SIGMA_MPS2)
             self.filter = InertialKalmanFilter(EstimatorSettings(
                 sample_time_s=ts, accel_sigma_mps2=sigma_a, fix_sigma_m=s.position_fix.noise_m,
+                vertical_accel_sigma_mps2=math.hypot(s.imu.accel_noise_mps2, VERTICAL_ACCEL_FLOOR_MPS2),
                 initial_position_sigma_m=max(s.position_fix.noise_m, 1e-3),
                 bias_sigma_mps2=plant.params.gravity_mps2 * ts * math.hypot(s.imu.gyro_noise_radps,
                                                                              ATTITUDE_DRIFT_FLOOR_RADPS),
+                vertical_bias_sigma_mps2=plant.params.gravity_mps2 * ts * ATTITUDE_DRIFT_FLOOR_RADPS,
                 gravity_mps2=plant.params.gravity_mps2,
                 max_delay_steps=self.fix.delay_steps + 2))
             self.state_source = _StateSource(self)
         self.hooks_plant = self.wind is not None or self.actuation is not None
         self.per_substep = self.actuation is not None
         self.estimates = np.zeros((max_steps, 12))
-        self.covariances = np.zeros((max_steps, 3))  # per axis: var p, cov pv, var v
+        # (horizontal, vertical) x (var p, cov pv, var v)
+        self.covariances = np.zeros((max_steps, 2, 3))
         self.wind_mps = np.zeros((max_steps, 3))
         self._k = 0
         self._periods = 0
@@ -189,8 +193,8 @@ class DisturbedWorld:
         k = self._k
         if k < len(self.estimates):
             self.estimates[k] = x
-            p = self.filter._P  # (a b c / d e / f): var p, cov pv, var v
-            self.covariances[k] = (p[0], p[1], p[3])
+            for g, p in enumerate(self.filter._P):  # (a b c / d e / f): var p, cov pv, var v
+                self.covariances[k, g] = (p[0], p[1], p[3])
         w, qx, qy, qz = plant.qpos[3:7].tolist()  # the true yaw (Z-Y-X), for the scan's frame
         self._psi_true = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
         self._k += 1

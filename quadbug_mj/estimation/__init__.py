@@ -29,15 +29,18 @@ small autopilot's position estimator):
   with f_k the accelerometer's specific force at the end of the period (MuJoCo's
   sensor stage of the period's last physics step: the forces of that period,
   thrust and drag included), and the fix z = p + N(0, sigma_p^2). The three axes
-  share one 3 x 3 covariance (the same model and isotropic noises).
+  share the model; x and y share one 3 x 3 covariance, z has its own (its bias
+  walks slower: a tilt error moves z's acceleration only to second order).
   sigma_a^2 = sigma_imu^2 + sigma_model^2: the accelerometer's noise plus the
-  error of holding one sample over the period (sigma_model 0.05 m/s^2, from the
-  spread of the acceleration within a period in the paper flights). The bias b
+  error of holding one sample over the period, on x and y (sigma_model 0.03 m/s^2:
+  the thrust turns within a period while the vehicle tilts); on z the accelerometer's
+  noise with a floor of 0.01 m/s^2. These were tuned so that the normalised
+  estimation error (NEES) of the paper's scenario 2 matches its dimension
+  (tests/test_disturbed_flights.py). The bias b
   takes up what the integrated attitude gets wrong: a tilt error e reads as a
-  world acceleration g e. Its random walk per period, sigma_b = g Ts hypot(sigma_g,
-  0.002 rad/s), follows the gyro's noise sigma_g, with a floor for the error of
-  integrating rates sampled at 50 Hz (0.1-0.2 deg over a manoeuvre in the paper
-  flights). Without it, a gyro noise of 0.002 rad/s let the vehicle wander 2 cm
+  world acceleration g e. Its random walk per period on x and y, sigma_b = g Ts
+  hypot(sigma_g, 0.0005 rad/s), follows the gyro's noise sigma_g, with a floor for the
+  error of integrating rates sampled at 50 Hz; on z, g Ts 0.0005 rad/s. Without it, a gyro noise of 0.002 rad/s let the vehicle wander 2 cm
   (median) from a hover point following the drifting estimate; with it, 0.5 cm.
 * A fix that is D periods old updates the stored estimate of its period, and the
   stored IMU inputs carry it forward again (exact for a linear filter).
@@ -58,9 +61,11 @@ from ..dynamics import state_from_mujoco
 __all__ = ["EstimatorSettings", "InertialKalmanFilter", "quat_multiply", "nees"]
 
 #: Spread of the acceleration within one control period that a held sample cannot follow.
-MODEL_ACCEL_SIGMA_MPS2 = 0.05
+MODEL_ACCEL_SIGMA_MPS2 = 0.03
+#: Floor of the vertical acceleration input's noise.
+VERTICAL_ACCEL_FLOOR_MPS2 = 0.01
 #: Floor of the attitude error's growth [rad/s]: integrating 50 Hz rate samples.
-ATTITUDE_DRIFT_FLOOR_RADPS = 0.002
+ATTITUDE_DRIFT_FLOOR_RADPS = 0.0005
 
 
 @dataclass(frozen=True)
@@ -69,18 +74,21 @@ class EstimatorSettings:
     :class:`~quadbug_mj.disturbances.DisturbedWorld`)."""
 
     sample_time_s: float
-    accel_sigma_mps2: float        # white noise of the acceleration input, per period
+    accel_sigma_mps2: float        # white noise of the acceleration input, per period (x, y)
     fix_sigma_m: float             # white noise of a fix, per axis
     initial_position_sigma_m: float = 0.01
     initial_velocity_sigma_mps: float = 0.01
-    bias_sigma_mps2: float = 9.81 * 0.02 * 0.002   # random walk of the bias a period
+    vertical_accel_sigma_mps2: float | None = None  # the same on z; None: as on x, y
+    bias_sigma_mps2: float = 9.81 * 0.02 * 0.002   # random walk of the bias a period (x, y)
+    vertical_bias_sigma_mps2: float = 9.81 * 0.02 * 0.0005   # the same on z
     initial_bias_sigma_mps2: float = 0.02
     gravity_mps2: float = 9.81
     max_delay_steps: int = 50
 
     def __post_init__(self) -> None:
         for name in ("sample_time_s", "accel_sigma_mps2", "initial_position_sigma_m",
-                     "initial_velocity_sigma_mps", "bias_sigma_mps2", "initial_bias_sigma_mps2",
+                     "initial_velocity_sigma_mps", "bias_sigma_mps2", "vertical_bias_sigma_mps2",
+                     "initial_bias_sigma_mps2",
                      "gravity_mps2"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
@@ -119,9 +127,13 @@ class InertialKalmanFilter:
         ts = settings.sample_time_s
         self._ts = ts
         h = 0.5 * ts * ts
-        s2 = settings.accel_sigma_mps2 ** 2
+        sz = settings.vertical_accel_sigma_mps2
+        sz = settings.accel_sigma_mps2 if sz is None else sz
         # Q = sigma_a^2 G G' + diag(0, 0, sigma_b^2), G = (Ts^2 / 2, Ts, 0)
-        self._q = (s2 * h * h, s2 * h * ts, s2 * ts * ts, settings.bias_sigma_mps2 ** 2)
+        # one for the horizontal axes, one for z (a tilt error does not reach z to first order)
+        self._q = tuple((sa * sa * h * h, sa * sa * h * ts, sa * sa * ts * ts, sb ** 2)
+                        for sa, sb in ((settings.accel_sigma_mps2, settings.bias_sigma_mps2),
+                                       (sz, settings.vertical_bias_sigma_mps2)))
         self._r = max(settings.fix_sigma_m, 1e-6) ** 2
         self._gravity = settings.gravity_mps2
         self.k = 0
@@ -130,8 +142,9 @@ class InertialKalmanFilter:
         s = self.settings
         # per axis (p, v, b); the covariance as its six numbers (a b c / d e / f)
         self._x = tuple((float(p), float(v), 0.0) for p, v in zip(position_m, velocity_mps))
-        self._P = (s.initial_position_sigma_m ** 2, 0.0, 0.0, s.initial_velocity_sigma_mps ** 2, 0.0,
-                   s.initial_bias_sigma_mps2 ** 2)
+        p0 = (s.initial_position_sigma_m ** 2, 0.0, 0.0, s.initial_velocity_sigma_mps ** 2, 0.0,
+              s.initial_bias_sigma_mps2 ** 2)
+        self._P = (p0, p0)  # horizontal (x, y), vertical (z)
         q = [float(v) for v in quat_wxyz]
         nq = math.sqrt(sum(c * c for c in q))
         self.q = [c / nq for c in q]
@@ -146,23 +159,30 @@ class InertialKalmanFilter:
         ts = self._ts
         h = 0.5 * ts * ts
         x = tuple((p + ts * v - h * b + h * ai, v - ts * b + ts * ai, b) for (p, v, b), ai in zip(x, acc))
+        return x, tuple(self._cov_predict(c, q) for c, q in zip(cov, self._q))
+
+    def _cov_predict(self, cov, q):
+        ts = self._ts
+        h = 0.5 * ts * ts
         a, b, c, d, e, f = cov
         r00, r01, r02 = a + ts * b - h * c, b + ts * d - h * e, c + ts * e - h * f
         r11, r12 = d - ts * e, e - ts * f
-        q00, q01, q11, q22 = self._q
-        return x, (r00 + ts * r01 - h * r02 + q00, r01 - ts * r02 + q01, r02,
-                   r11 - ts * r12 + q11, r12, f + q22)
+        q00, q01, q11, q22 = q
+        return (r00 + ts * r01 - h * r02 + q00, r01 - ts * r02 + q01, r02,
+                r11 - ts * r12 + q11, r12, f + q22)
 
     def _update(self, x, cov, z):
-        """A fix z of the position: K = P H' / (H P H' + r), H = (1, 0, 0)."""
-        a, b, c, d, e, f = cov
-        s = a + self._r
-        k0, k1, k2 = a / s, b / s, c / s
-        out = []
-        for (p, v, bias), zi in zip(x, z):
+        """A fix z of the position: K = P H' / (H P H' + r), H = (1, 0, 0), per group."""
+        out, new = [], []
+        for a, b, c, d, e, f in cov:
+            s = a + self._r
+            new.append(((a / s, b / s, c / s),
+                        (a - a * a / s, b - a * b / s, c - a * c / s, d - b * b / s, e - b * c / s, f - c * c / s)))
+        for i, ((p, v, bias), zi) in enumerate(zip(x, z)):
+            k0, k1, k2 = new[0 if i < 2 else 1][0]
             innov = zi - p
             out.append((p + k0 * innov, v + k1 * innov, bias + k2 * innov))
-        return tuple(out), (a - k0 * a, b - k0 * b, c - k0 * c, d - k1 * b, e - k1 * c, f - k2 * c)
+        return tuple(out), (new[0][1], new[1][1])
 
     def step(self, accel_mps2, gyro_radps, fix: tuple[int, np.ndarray] | None) -> None:
         """Advance from t_k to t_{k+1} with the IMU read at t_{k+1} and an optional fix
@@ -223,9 +243,13 @@ class InertialKalmanFilter:
 
     @property
     def P(self) -> np.ndarray:
-        """The shared 3 x 3 covariance of (position, velocity, bias) on each axis."""
-        a, b, c, d, e, f = self._P
-        return np.array([[a, b, c], [b, d, e], [c, e, f]])
+        """The 3 x 3 covariance of (position, velocity, bias) on each horizontal axis."""
+        return _sym(self._P[0])
+
+    @property
+    def P_vertical(self) -> np.ndarray:
+        """The same on z."""
+        return _sym(self._P[1])
 
     def state(self, psi_prev: float | None = None) -> np.ndarray:
         """The paper's 12-state estimate."""
@@ -236,10 +260,14 @@ class InertialKalmanFilter:
     def covariance(self) -> np.ndarray:
         """(6, 6) covariance of (x, y, z, vx, vy, vz)."""
         c = np.zeros((6, 6))
-        p = self.P
         for i in range(3):
-            c[np.ix_([i, 3 + i], [i, 3 + i])] = p[:2, :2]
+            c[np.ix_([i, 3 + i], [i, 3 + i])] = (self.P if i < 2 else self.P_vertical)[:2, :2]
         return c
+
+
+def _sym(c) -> np.ndarray:
+    a, b, cc, d, e, f = c
+    return np.array([[a, b, cc], [b, d, e], [cc, e, f]])
 
 
 def nees(error_pv: np.ndarray, covariance_pv: np.ndarray) -> float:
