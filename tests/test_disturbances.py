@@ -271,9 +271,9 @@ def test_a_delayed_fix_gives_the_estimate_of_the_fix_on_time():
     gyro = np.zeros(3)
     fixes = rng.normal(0, 0.02, (60, 3))
 
-    def make():
+    def make(max_delay=delay + 2):
         f = InertialKalmanFilter(EstimatorSettings(sample_time_s=ts, accel_sigma_mps2=0.3, fix_sigma_m=0.02,
-                                                   max_delay_steps=delay + 2))
+                                                   max_delay_steps=max_delay))
         f.start([0, 0, 5], [0, 0, 0], [1, 0, 0, 0], gyro)
         return f
 
@@ -288,6 +288,14 @@ def test_a_delayed_fix_gives_the_estimate_of_the_fix_on_time():
     np.testing.assert_allclose(late.velocity, on_time.velocity, atol=1e-12)
     np.testing.assert_allclose(late.P, on_time.P, atol=1e-15)
     np.testing.assert_allclose(late.P_vertical, on_time.P_vertical, atol=1e-15)
+    # the filter that keeps no history (fixes on time) is the same filter
+    direct = make(0)
+    for k in range(1, k_end + 1):
+        direct.step(acc[k], gyro, (k, fixes[k]) if k <= k_end - delay else None)
+    np.testing.assert_allclose(direct.position, on_time.position, atol=1e-12)
+    np.testing.assert_allclose(direct.P, on_time.P, atol=1e-15)
+    with pytest.raises(ValueError, match="arrived at period"):
+        direct.step(acc[0], gyro, (3, fixes[3]))
 
 
 def test_filter_at_rest_converges_to_the_steady_state_riccati_solution():

@@ -118,7 +118,7 @@ class DisturbedWorld:
                                                                              ATTITUDE_DRIFT_FLOOR_RADPS),
                 vertical_bias_sigma_mps2=plant.params.gravity_mps2 * ts * ATTITUDE_DRIFT_FLOOR_RADPS,
                 gravity_mps2=plant.params.gravity_mps2,
-                max_delay_steps=self.fix.delay_steps + 2))
+                max_delay_steps=self.fix.delay_steps))
             self.state_source = _StateSource(self)
         self.hooks_plant = self.wind is not None or self.actuation is not None
         self.per_substep = self.actuation is not None
@@ -165,22 +165,21 @@ class DisturbedWorld:
         about the estimated pose (the beams' geometry relative to the vehicle is
         MuJoCo's; the vehicle's position and yaw are the estimate's)."""
         scan = read_scan(world)
+        distances, origins, dirs = scan.distances_m, scan.origins_xy, scan.directions_xy
         if self.infrared is not None:
-            scan = self.infrared.apply_scan(float(world.data.time), scan)
+            distances = self.infrared.apply(float(world.data.time), distances, scan.range_m)
         if self.state_source is not None and self._k > 0:
             est = self.estimates[min(self._k, len(self.estimates)) - 1]
             true_xy = world.data.qpos[world.qpos_adr:world.qpos_adr + 2]
             dpsi = est[PSI] - self._psi_true
-            shift = est[X:Y + 1:Y - X] - true_xy
             if abs(dpsi) < SMALL_YAW_ERROR_RAD:  # a turn that moves a hit by < 0.1 mm: skipped
-                origins, dirs = scan.origins_xy + shift, scan.directions_xy
+                origins = origins + (est[X:Y + 1:Y - X] - true_xy)
             else:
                 c, s = math.cos(dpsi), math.sin(dpsi)
                 rot = np.array([[c, -s], [s, c]])
-                origins = (scan.origins_xy - true_xy) @ rot.T + est[X:Y + 1:Y - X]
-                dirs = scan.directions_xy @ rot.T
-            scan = RangeScan(origins_xy=origins, directions_xy=dirs,
-                             distances_m=scan.distances_m, range_m=scan.range_m)
+                origins = (origins - true_xy) @ rot.T + est[X:Y + 1:Y - X]
+                dirs = dirs @ rot.T
+        scan = RangeScan(origins_xy=origins, directions_xy=dirs, distances_m=distances, range_m=scan.range_m)
         return scan
 
     # -- the state source's role ------------------------------------------------------
@@ -195,7 +194,7 @@ class DisturbedWorld:
             self.estimates[k] = x
             for g, p in enumerate(self.filter._P):  # (a b c / d e / f): var p, cov pv, var v
                 self.covariances[k, g] = (p[0], p[1], p[3])
-        w, qx, qy, qz = plant.qpos[3:7].tolist()  # the true yaw (Z-Y-X), for the scan's frame
+        w, qx, qy, qz = plant.data.qpos[plant.qpos_adr + 3:plant.qpos_adr + 7].tolist()  # true yaw (Z-Y-X)
         self._psi_true = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
         self._k += 1
 

@@ -93,6 +93,9 @@ class EstimatorSettings:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"EstimatorSettings.{name} must be > 0, got {v!r}")
+        if not (isinstance(self.max_delay_steps, int) and self.max_delay_steps >= 0):
+            raise ValueError(f"EstimatorSettings.max_delay_steps must be a whole number >= 0, "
+                             f"got {self.max_delay_steps!r}")
         if not (math.isfinite(self.fix_sigma_m) and self.fix_sigma_m >= 0):
             raise ValueError(f"EstimatorSettings.fix_sigma_m must be >= 0, got {self.fix_sigma_m!r}")
 
@@ -188,7 +191,7 @@ class InertialKalmanFilter:
         """Advance from t_k to t_{k+1} with the IMU read at t_{k+1} and an optional fix
         (period it measures, position)."""
         ts = self._ts
-        g = [float(c) for c in gyro_radps]
+        g = gyro_radps if isinstance(gyro_radps, list) else [float(c) for c in gyro_radps]
         g0 = self._gyro
         wx, wy, wz = 0.5 * (g0[0] + g[0]), 0.5 * (g0[1] + g[1]), 0.5 * (g0[2] + g[2])
         rate = math.sqrt(wx * wx + wy * wy + wz * wz)
@@ -203,16 +206,23 @@ class InertialKalmanFilter:
             qw, qx, qy, qz = qw / nq, qx / nq, qy / nq, qz / nq
             self.q = [qw, qx, qy, qz]
         self._gyro = g
-        fx, fy, fz = (float(c) for c in accel_mps2)
+        fx, fy, fz = accel_mps2 if isinstance(accel_mps2, list) else (float(c) for c in accel_mps2)
         a = (  # R(q) f + g
             (1 - 2 * (qy * qy + qz * qz)) * fx + 2 * (qx * qy - qw * qz) * fy + 2 * (qx * qz + qw * qy) * fz,
             2 * (qx * qy + qw * qz) * fx + (1 - 2 * (qx * qx + qz * qz)) * fy + 2 * (qy * qz - qw * qx) * fz,
             2 * (qx * qz - qw * qy) * fx + 2 * (qy * qz + qw * qx) * fy + (1 - 2 * (qx * qx + qy * qy)) * fz
             - self._gravity)
         k0 = self.k
-        self._inputs[k0] = a
         self._x, self._P = self._predict(self._x, self._P, a)
         self.k = k0 + 1
+        if self.settings.max_delay_steps == 0:  # fixes arrive on time: no history to keep
+            if fix is not None:
+                if fix[0] != self.k:
+                    raise ValueError(f"a fix for period {fix[0]} arrived at period {self.k}: "
+                                     "give max_delay_steps for late fixes")
+                self._x, self._P = self._update(self._x, self._P, fix[1])
+            return
+        self._inputs[k0] = a
         self._hist[self.k] = (self._x, self._P)
         if fix is not None:
             j, z = fix
