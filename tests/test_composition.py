@@ -39,11 +39,14 @@ def test_same_readings_and_dynamics_as_dm_control(name, where):
     physics = dm_control_world(builtin_maps()[name], start, 0.4)
     mujoco.mj_forward(ours.model, ours.data)
     physics.forward()
+    # the rangefinders of dm_control's model (the vehicle also has an IMU block)
+    rf = [i for i in range(physics.model.nsensor)
+          if physics.model.sensor_type[i] == mujoco.mjtSensor.mjSENS_RANGEFINDER]
+    theirs = physics.data.sensordata[physics.model.sensor_adr[rf]]
     if where == "near a wall":  # beams do hit there: the comparison is not of misses only
-        assert np.any(np.abs(physics.data.sensordata) < 0.4)
+        assert np.any(np.abs(theirs) < 0.4)
     # the same rangefinder readings, to round-off
-    np.testing.assert_allclose(ours.data.sensordata[ours.rangefinder_adr], physics.data.sensordata,
-                               atol=1e-12)
+    np.testing.assert_allclose(ours.data.sensordata[ours.rangefinder_adr], theirs, atol=1e-12)
     # the same vehicle mass, and the same accelerations under hover thrust
     assert ours.model.body_subtreemass[ours.vehicle_body_id] == pytest.approx(
         physics.model.body_subtreemass[-1], rel=1e-12)
