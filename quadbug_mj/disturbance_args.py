@@ -20,10 +20,6 @@ DISTURBANCE_DESTS = ("disturbances_file", "seed", "wind_mps", "wind_from_deg", "
                      "ir_noise_m", "ir_dropout", "gps_noise_m", "rotor_faults")
 
 
-def _rotor_fault(values):
-    return values
-
-
 def add_disturbance_arguments(p: argparse.ArgumentParser) -> None:
     """Add the disturbance options to a parser (one block; module doc)."""
     g = p.add_argument_group(
@@ -59,8 +55,7 @@ def add_disturbance_arguments(p: argparse.ArgumentParser) -> None:
 def disturbance_settings_from_args(args: argparse.Namespace):
     """The :class:`~quadbug_mj.disturbances.DisturbanceSettings` of the parsed options,
     or None when none was given (ValueError naming a bad value)."""
-    from .disturbances.settings import (DisturbanceSettings, InfraredFaults, PositionFixSettings,
-                                        RotorFault, VehicleFaults, WindSettings, load_disturbances)
+    from .disturbances.settings import DisturbanceSettings, RotorFault, load_disturbances
 
     get = lambda name: getattr(args, name, None)  # noqa: E731 (other commands lack the options)
     if all(get(n) is None for n in DISTURBANCE_DESTS):

@@ -103,6 +103,26 @@ def test_hover_in_a_steady_4mps_wind_holds_position_tilted_by_the_drag(tmp_path)
     assert math.degrees(math.hypot(phi, theta)) > 3.0  # a real tilt into the wind (3.3 deg here)
 
 
+def test_model_errors_and_motor_lag_are_in_the_plant_not_the_controller(tmp_path):
+    """A plant 20 % heavier with 10 % less inertia and 30 ms motors: the controller keeps
+    Table 1's model, and its integral action settles the hover at the plant's weight:
+    the mean total thrust of the last 4 s is 1.2 m g to 0.5 % (the position creeping
+    back at under 1 mm/s needs no force worth that), the position back within 1 cm."""
+    world, plant = _empty_world(tmp_path)
+    p = plant.params
+    ctl = PredictiveFunctionalController(QuadrotorModel(p), PfcSettings())
+    faults = VehicleFaults(mass_error=0.2, inertia_error=-0.1, motor_time_constant_s=0.03)
+    DisturbedWorld(DisturbanceSettings(vehicle=faults), world, plant, altitude_m=5.0, max_steps=1000)
+    assert world.model.body_mass[plant.body_id] == pytest.approx(1.2 * p.mass_kg)
+    np.testing.assert_allclose(world.model.body_inertia[plant.body_id], 0.9 * np.array(p.inertia_kgm2))
+    assert ctl.model.mass == p.mass_kg
+    r = fly(plant, ctl, references.hold((5.0, 5.0, 5.0)), FlightSettings(max_time_s=12.0))
+    last = r.times_s >= 8.0
+    assert r.thrusts_n[last].sum(axis=1).mean() == pytest.approx(1.2 * p.mass_kg * p.gravity_mps2, rel=0.005)
+    assert np.linalg.norm(r.positions[last] - [5.0, 5.0, 5.0], axis=1).max() < 0.01
+    assert np.linalg.norm(r.positions - [5.0, 5.0, 5.0], axis=1).max() < 0.5  # it sank, and came back
+
+
 # -- the calm world, bit for bit ---------------------------------------------------------
 def test_calm_settings_and_an_inert_layer_fly_the_plain_flight_bit_for_bit():
     """No settings, the calm settings with another seed, and an active disturbance

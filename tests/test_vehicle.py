@@ -83,7 +83,8 @@ def test_collision_geometry_covers_arms_and_rotor_discs(model):
 
 
 def test_ir_sensors_ring(model):
-    assert model.nsensor == 32
+    rangefinders = [i for i in range(model.nsensor) if model.sensor_type[i] == mujoco.mjtSensor.mjSENS_RANGEFINDER]
+    assert rangefinders == list(range(32))  # the ring first; the IMU block follows (issue 9)
     for i, name in enumerate(IR_NAMES):
         s = model.site(name)
         assert np.hypot(*s.pos[:2]) == pytest.approx(0.38, abs=1e-6)

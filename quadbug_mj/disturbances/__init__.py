@@ -34,7 +34,7 @@ import numpy as np
 from ..estimation import (ATTITUDE_DRIFT_FLOOR_RADPS, MODEL_ACCEL_SIGMA_MPS2, VERTICAL_ACCEL_FLOOR_MPS2,
                           EstimatorSettings,
                           InertialKalmanFilter)
-from ..dynamics import PSI, X, Y, Z
+from ..dynamics import PSI, X, Y
 from ..planning.scan import RangeScan
 from ..sensing import read_scan
 from .sensors import ImuNoise, InfraredFaultModel, PositionFix
