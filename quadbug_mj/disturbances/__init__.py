@@ -60,7 +60,6 @@ class _StateSource:
 
     def __init__(self, owner: "DisturbedWorld") -> None:
         self.owner = owner
-        self._started = False
 
     def begin(self, plant) -> np.ndarray:
         return self.owner._begin_estimate(plant)
