@@ -108,6 +108,10 @@ class DisturbedWorld:
             self._gyro_adr = int(model.sensor_adr[ids[1]])
             self.fix = PositionFix(s.position_fix, ts, fix_rng)
             self.imu_noise = ImuNoise(s.imu, imu_rng)
+            self._imu_exact = s.imu.exact
+            sd = world.data.sensordata  # views into mjData, made once
+            self._accel_view = sd[self._accel_adr:self._accel_adr + 3]
+            self._gyro_view = sd[self._gyro_adr:self._gyro_adr + 3]
             sigma_a = math.hypot(s.imu.accel_noise_mps2, MODEL_ACCEL_SIGMA_MPS2)
             self.filter = InertialKalmanFilter(EstimatorSettings(
                 sample_time_s=ts, accel_sigma_mps2=sigma_a, fix_sigma_m=s.position_fix.noise_m,
@@ -119,6 +123,7 @@ class DisturbedWorld:
                 gravity_mps2=plant.params.gravity_mps2,
                 max_delay_steps=self.fix.delay_steps))
             self.state_source = _StateSource(self)
+        self._qpos = world.data.qpos[world.qpos_adr:world.qpos_adr + 7]  # a view, made once
         self.hooks_plant = self.wind is not None or self.actuation is not None
         self.per_substep = self.actuation is not None
         self.estimates = np.zeros((max_steps, 12))
@@ -169,7 +174,7 @@ class DisturbedWorld:
             distances = self.infrared.apply(float(world.data.time), distances, scan.range_m)
         if self.state_source is not None and self._k > 0:
             est = self.estimates[min(self._k, len(self.estimates)) - 1]
-            true_xy = world.data.qpos[world.qpos_adr:world.qpos_adr + 2]
+            true_xy = self._qpos[:2]
             dpsi = est[PSI] - self._psi_true
             if abs(dpsi) < SMALL_YAW_ERROR_RAD:  # a turn that moves a hit by < 0.1 mm: skipped
                 origins = origins + (est[X:Y + 1:Y - X] - true_xy)
@@ -183,17 +188,17 @@ class DisturbedWorld:
 
     # -- the state source's role ------------------------------------------------------
     def _imu(self, plant):
-        d = plant.data.sensordata
-        return self.imu_noise.apply(d[self._accel_adr:self._accel_adr + 3],
-                                    d[self._gyro_adr:self._gyro_adr + 3])
+        if self._imu_exact:  # no noise to add: MuJoCo's readings (no draws needed)
+            return self._accel_view, self._gyro_view
+        return self.imu_noise.apply(self._accel_view, self._gyro_view)
 
     def _record(self, plant, x: np.ndarray) -> None:
         k = self._k
         if k < len(self.estimates):
             self.estimates[k] = x
-            for g, p in enumerate(self.filter._P):  # (a b c / d e / f): var p, cov pv, var v
-                self.covariances[k, g] = (p[0], p[1], p[3])
-        w, qx, qy, qz = plant.data.qpos[plant.qpos_adr + 3:plant.qpos_adr + 7].tolist()  # true yaw (Z-Y-X)
+            c = self.filter.covariance_groups  # (pp, pv, pb, vv, vb, bb) a group
+            self.covariances[k] = c[:, [0, 1, 3]]
+        w, qx, qy, qz = self._qpos[3:7].tolist()  # the true yaw (Z-Y-X)
         self._psi_true = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
         self._k += 1
 
@@ -201,7 +206,7 @@ class DisturbedWorld:
         """Start the filter at the mission's start (known: position, at rest, attitude)."""
         mujoco.mj_forward(plant.model, plant.data)  # the IMU at the start
         _, gyro = self._imu(plant)
-        self.filter.start(plant.qpos[:3], plant.qvel[:3], plant.qpos[3:7], gyro)
+        self.filter.start(self._qpos[:3], plant.qvel[:3], self._qpos[3:7], gyro)
         self._first = True
         x = self.filter.state()
         self._record(plant, x)
@@ -212,9 +217,8 @@ class DisturbedWorld:
             self._first = False
             return self.estimates[0].copy()
         accel, gyro = self._imu(plant)
-        fix = self.fix.measure(self.filter.k + 1, plant.qpos[:3])
-        self.filter.step(accel, gyro, fix)
-        x = self.filter.state(psi_prev)
+        fix = self.fix.measure(self.filter.k + 1, self._qpos[:3])
+        x = self.filter.step_state(accel, gyro, fix, psi_prev)
         self._record(plant, x)
         return x
 

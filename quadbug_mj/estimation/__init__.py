@@ -54,8 +54,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
+from .._kernels import state_kernel
 from ..dynamics import state_from_mujoco
 
 __all__ = ["EstimatorSettings", "InertialKalmanFilter", "quat_multiply", "nees"]
@@ -117,6 +119,75 @@ def _rotation(q: np.ndarray) -> np.ndarray:
                      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
 
 
+@numba.njit(cache=True)
+def _on_time_step(x, cov, q, gyro_prev, accel, gyro, has_fix, z, ts, gravity, r, qn, psi_prev,
+                  has_psi, qpos, qvel, out):  # pragma: no cover - compiled
+    """One period of the filter with a fix (if any) of this very period, in place:
+    the same arithmetic as :meth:`InertialKalmanFilter.step` (tested equal), and the
+    12-state estimate into ``out``. x (3 axes, 3); cov (2 groups, 6); qn (2, 4)."""
+    wx = 0.5 * (gyro_prev[0] + gyro[0])
+    wy = 0.5 * (gyro_prev[1] + gyro[1])
+    wz = 0.5 * (gyro_prev[2] + gyro[2])
+    rate = math.sqrt(wx * wx + wy * wy + wz * wz)
+    qw, qx, qy, qz = q[0], q[1], q[2], q[3]
+    if rate > 0:
+        half = 0.5 * rate * ts
+        c = math.cos(half)
+        sn = math.sin(half) / rate
+        dw, dx, dy, dz = c, sn * wx, sn * wy, sn * wz
+        qw, qx, qy, qz = (qw * dw - qx * dx - qy * dy - qz * dz, qw * dx + qx * dw + qy * dz - qz * dy,
+                          qw * dy - qx * dz + qy * dw + qz * dx, qw * dz + qx * dy - qy * dx + qz * dw)
+        nq = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+        qw, qx, qy, qz = qw / nq, qx / nq, qy / nq, qz / nq
+        q[0], q[1], q[2], q[3] = qw, qx, qy, qz
+    for i in range(3):
+        gyro_prev[i] = gyro[i]
+    fx, fy, fz = accel[0], accel[1], accel[2]
+    a0 = (1 - 2 * (qy * qy + qz * qz)) * fx + 2 * (qx * qy - qw * qz) * fy + 2 * (qx * qz + qw * qy) * fz
+    a1 = 2 * (qx * qy + qw * qz) * fx + (1 - 2 * (qx * qx + qz * qz)) * fy + 2 * (qy * qz - qw * qx) * fz
+    a2 = (2 * (qx * qz - qw * qy) * fx + 2 * (qy * qz + qw * qx) * fy + (1 - 2 * (qx * qx + qy * qy)) * fz
+          - gravity)
+    acc = (a0, a1, a2)
+    h = 0.5 * ts * ts
+    for i in range(3):
+        p, v, b = x[i, 0], x[i, 1], x[i, 2]
+        x[i, 0] = p + ts * v - h * b + h * acc[i]
+        x[i, 1] = v - ts * b + ts * acc[i]
+    for g in range(2):
+        a, b, c, d, e, f = cov[g, 0], cov[g, 1], cov[g, 2], cov[g, 3], cov[g, 4], cov[g, 5]
+        r00, r01, r02 = a + ts * b - h * c, b + ts * d - h * e, c + ts * e - h * f
+        r11, r12 = d - ts * e, e - ts * f
+        cov[g, 0] = r00 + ts * r01 - h * r02 + qn[g, 0]
+        cov[g, 1] = r01 - ts * r02 + qn[g, 1]
+        cov[g, 2] = r02
+        cov[g, 3] = r11 - ts * r12 + qn[g, 2]
+        cov[g, 4] = r12
+        cov[g, 5] = f + qn[g, 3]
+    if has_fix:
+        for i in range(3):
+            g = 0 if i < 2 else 1
+            s = cov[g, 0] + r
+            innov = z[i] - x[i, 0]
+            x[i, 0] += cov[g, 0] / s * innov
+            x[i, 1] += cov[g, 1] / s * innov
+            x[i, 2] += cov[g, 2] / s * innov
+        for g in range(2):
+            a, b, c, d, e, f = cov[g, 0], cov[g, 1], cov[g, 2], cov[g, 3], cov[g, 4], cov[g, 5]
+            s = a + r
+            cov[g, 0] = a - a * a / s
+            cov[g, 1] = b - a * b / s
+            cov[g, 2] = c - a * c / s
+            cov[g, 3] = d - b * b / s
+            cov[g, 4] = e - b * c / s
+            cov[g, 5] = f - c * c / s
+    for i in range(3):
+        qpos[i] = x[i, 0]
+        qvel[i] = x[i, 1]
+        qvel[3 + i] = gyro[i]
+    qpos[3], qpos[4], qpos[5], qpos[6] = qw, qx, qy, qz
+    state_kernel(qpos, qvel, psi_prev, has_psi, out)
+
+
 class InertialKalmanFilter:
     """The estimator (module doc). ``start`` once, then ``step`` every period.
 
@@ -156,6 +227,15 @@ class InertialKalmanFilter:
         # for delayed fixes: the estimate at period j and the input from j to j + 1
         self._hist: dict[int, tuple] = {0: (self._x, self._P)}
         self._inputs: dict[int, tuple] = {}
+        self._compiled = self.settings.max_delay_steps == 0
+        if self._compiled:  # fixes on time: arrays for the compiled step
+            self._xa = np.array(self._x, float)
+            self._cova = np.array(self._P, float)
+            self._qa = np.array(self.q, float)
+            self._ga = np.array(self._gyro, float)
+            self._qn = np.array(self._q, float)
+            self._buf = (np.empty(3), np.empty(3), np.empty(3), np.empty(7), np.empty(6))
+            self._out = np.empty(12)
 
     def _predict(self, x, cov, acc):
         """x' = F x + G a, P' = F P F' + Q, F = [[1, Ts, -Ts^2/2], [0, 1, -Ts], [0, 0, 1]]."""
@@ -187,9 +267,31 @@ class InertialKalmanFilter:
             out.append((p + k0 * innov, v + k1 * innov, bias + k2 * innov))
         return tuple(out), (new[0][1], new[1][1])
 
+    def step_state(self, accel_mps2, gyro_radps, fix, psi_prev: float | None = None) -> np.ndarray:
+        """:meth:`step`, then :meth:`state` (one compiled call when fixes are on time)."""
+        if not self._compiled:
+            self.step(accel_mps2, gyro_radps, fix)
+            return self.state(psi_prev)
+        acc, gyr, z, qpos, qvel = self._buf
+        acc[:] = accel_mps2
+        gyr[:] = gyro_radps
+        if fix is not None:
+            if fix[0] != self.k + 1:
+                raise ValueError(f"a fix for period {fix[0]} arrived at period {self.k + 1}: "
+                                 "give max_delay_steps for late fixes")
+            z[:] = fix[1]
+        _on_time_step(self._xa, self._cova, self._qa, self._ga, acc, gyr, fix is not None, z, self._ts,
+                      self._gravity, self._r, self._qn, 0.0 if psi_prev is None else float(psi_prev),
+                      psi_prev is not None, qpos, qvel, self._out)
+        self.k += 1
+        return self._out.copy()
+
     def step(self, accel_mps2, gyro_radps, fix: tuple[int, np.ndarray] | None) -> None:
         """Advance from t_k to t_{k+1} with the IMU read at t_{k+1} and an optional fix
         (period it measures, position)."""
+        if self._compiled:
+            self.step_state(accel_mps2, gyro_radps, fix)
+            return
         ts = self._ts
         g = gyro_radps if isinstance(gyro_radps, list) else [float(c) for c in gyro_radps]
         g0 = self._gyro
@@ -215,13 +317,6 @@ class InertialKalmanFilter:
         k0 = self.k
         self._x, self._P = self._predict(self._x, self._P, a)
         self.k = k0 + 1
-        if self.settings.max_delay_steps == 0:  # fixes arrive on time: no history to keep
-            if fix is not None:
-                if fix[0] != self.k:
-                    raise ValueError(f"a fix for period {fix[0]} arrived at period {self.k}: "
-                                     "give max_delay_steps for late fixes")
-                self._x, self._P = self._update(self._x, self._P, fix[1])
-            return
         self._inputs[k0] = a
         self._hist[self.k] = (self._x, self._P)
         if fix is not None:
@@ -241,28 +336,40 @@ class InertialKalmanFilter:
 
     @property
     def position(self) -> np.ndarray:
-        return np.array([x[0] for x in self._x])
+        return self._xa[:, 0].copy() if self._compiled else np.array([x[0] for x in self._x])
 
     @property
     def velocity(self) -> np.ndarray:
-        return np.array([x[1] for x in self._x])
+        return self._xa[:, 1].copy() if self._compiled else np.array([x[1] for x in self._x])
 
     @property
     def accel_bias(self) -> np.ndarray:
-        return np.array([x[2] for x in self._x])
+        return self._xa[:, 2].copy() if self._compiled else np.array([x[2] for x in self._x])
+
+    @property
+    def covariance_groups(self) -> np.ndarray:
+        """(2, 6): the horizontal and vertical covariances as (pp, pv, pb, vv, vb, bb)."""
+        return self._cova.copy() if self._compiled else np.array(self._P, float)
+
+    @property
+    def attitude_wxyz(self) -> np.ndarray:
+        return self._qa.copy() if self._compiled else np.array(self.q)
 
     @property
     def P(self) -> np.ndarray:
         """The 3 x 3 covariance of (position, velocity, bias) on each horizontal axis."""
-        return _sym(self._P[0])
+        return _sym(self.covariance_groups[0])
 
     @property
     def P_vertical(self) -> np.ndarray:
         """The same on z."""
-        return _sym(self._P[1])
+        return _sym(self.covariance_groups[1])
 
     def state(self, psi_prev: float | None = None) -> np.ndarray:
         """The paper's 12-state estimate."""
+        if self._compiled:
+            x, g = self._xa, self._ga
+            return state_from_mujoco(np.concatenate([x[:, 0], self._qa]), np.concatenate([x[:, 1], g]), psi_prev)
         x = self._x
         return state_from_mujoco(np.array([x[0][0], x[1][0], x[2][0], *self.q]),
                                  np.array([x[0][1], x[1][1], x[2][1], *self._gyro]), psi_prev)
