@@ -83,9 +83,8 @@ class InfraredFaultModel:
                 raise ValueError(f"infrared.stuck sensor {index} does not exist: the ring has "
                                  f"{n_sensors} sensors (0-{n_sensors - 1})")
         self.settings, self.rng, self.n = settings, rng, n_sensors
-        self._normals = BlockDraws(rng, n_sensors)
-        self._uniforms = BlockDraws(rng, n_sensors, "uniform")
-        self._draws = np.empty(2 * n_sensors)
+        self._block = np.empty((0, 2 * n_sensors))
+        self._row = 0
         self._stuck = sorted(settings.stuck, key=lambda s: s[1])
         self._held = np.full(n_sensors, np.inf)
         self._stuck_mask = np.zeros(n_sensors, bool)
@@ -96,10 +95,13 @@ class InfraredFaultModel:
     def apply(self, time_s: float, distances_m: np.ndarray, range_m: float) -> np.ndarray:
         """The faulty readings (a new array) for the exact ones at ``time_s``."""
         n = self.n
-        self._draws[:n] = self._normals.next()
-        self._draws[n:] = self._uniforms.next()
+        if self._row >= len(self._block):  # 500 periods of draws: normals, then uniforms
+            self._block = np.hstack([self.rng.standard_normal((500, n)), self.rng.random((500, n))])
+            self._row = 0
+        draws = self._block[self._row]
+        self._row += 1
         d = np.array(distances_m, float)
-        _ir_kernel(d, self._draws, *self._args, float(range_m))
+        _ir_kernel(d, draws, *self._args, float(range_m))
         if self._stuck:
             for index, t in self._stuck:
                 if time_s >= t and not self._stuck_mask[index]:
@@ -148,11 +150,12 @@ class PositionFix:
         b[0] += w * n[3]
         b[1] += w * n[4]
         b[2] += w * n[5]
-        self._truth.append(true_xyz.tolist())
         measured_k = k - self.delay_steps
+        if self.delay_steps:
+            self._truth.append(true_xyz.tolist())
         if measured_k < 0 or measured_k % self.every:
             return None
-        p = self._truth[0]
+        p = self._truth[0] if self.delay_steps else true_xyz.tolist()
         return measured_k, [p[0] + b[0] + sigma * n[0], p[1] + b[1] + sigma * n[1], p[2] + b[2] + sigma * n[2]]
 
 
