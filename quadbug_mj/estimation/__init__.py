@@ -191,9 +191,10 @@ def _on_time_step(x, cov, q, gyro_prev, accel, gyro, has_fix, z, ts, gravity, r,
 class InertialKalmanFilter:
     """The estimator (module doc). ``start`` once, then ``step`` every period.
 
-    Plain floats: per axis (p, v, b), and one shared 3 x 3 covariance kept as its
-    six numbers; a step costs a few microseconds where numpy's per-call overhead on
-    3 x 3 products cost tens.
+    Per axis (p, v, b); the covariances of x, y (shared) and z kept as their six
+    numbers. With fixes on time (``max_delay_steps = 0``, the flights' case) a step
+    is one compiled call (:func:`_on_time_step`); with late fixes it runs in Python
+    over the stored history. ``tests/test_disturbances.py`` holds the two equal.
     """
 
     def __init__(self, settings: EstimatorSettings) -> None:
