@@ -1,0 +1,236 @@
+"""A real world around the paper's flight: wind, sensor faults, vehicle faults, all seeded.
+
+One interface, :class:`DisturbedWorld`, built from :class:`DisturbanceSettings` for
+one compiled world and plant. The flight loop meets it in three places only, as
+three roles (STYLE.md: a plant with its disturbances, a sensor model with its
+faults, a state source):
+
+* ``plant.disturbance``: called before every control period, it sets MuJoCo's
+  ``opt.wind`` (:mod:`.wind`), and before every physics step it returns the
+  thrusts the rotors deliver (motor lag, rotor faults: :mod:`.vehicle`);
+* ``scan(world)``: the infrared ring as the planner gets it (:mod:`.sensors`),
+  expressed about the *estimated* pose;
+* ``state_source``: the state the controller and planner fly on, the Kalman
+  estimate from the IMU and the position fix (:mod:`quadbug_mj.estimation`) or
+  None for MuJoCo's exact state.
+
+The flight is scored on MuJoCo's true state (:mod:`quadbug_mj.flight` records it).
+
+``DisturbanceSettings()`` is the paper's calm world, and :meth:`DisturbedWorld.build`
+then returns None: the flight is the plain one, bit for bit. Every draw comes
+from generators spawned from ``SeedSequence(seed)``: turbulence, infrared,
+position fix, IMU, in that order, one each, so that adding e.g. infrared noise
+does not change the turbulence a seed gives.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from ..estimation import (ATTITUDE_DRIFT_FLOOR_RADPS, MODEL_ACCEL_SIGMA_MPS2, VERTICAL_ACCEL_FLOOR_MPS2,
+                          EstimatorSettings,
+                          InertialKalmanFilter)
+from ..dynamics import PSI, X, Y
+from ..planning.scan import RangeScan
+from ..sensing import read_scan
+from .sensors import ImuNoise, InfraredFaultModel, PositionFix
+from .settings import (STATE_SOURCES, TURBULENCE_LEVELS, DisturbanceSettings, Gust, ImuSettings,
+                       InfraredFaults, PositionFixSettings, RotorFault, VehicleFaults, WindSettings,
+                       load_disturbances)
+from .vehicle import RotorActuation, apply_model_errors, check_hover_authority
+from .wind import WindField
+
+__all__ = ["DisturbanceSettings", "WindSettings", "Gust", "InfraredFaults", "PositionFixSettings",
+           "ImuSettings", "VehicleFaults", "RotorFault", "TURBULENCE_LEVELS", "STATE_SOURCES",
+           "load_disturbances", "DisturbedWorld", "IMU_ACCEL", "IMU_GYRO"]
+
+#: Below this yaw error the scan is only shifted to the estimated position: the turn
+#: would move a hit 0.78 m from the centre (ring 0.38 + range 0.4) by under 0.1 mm.
+SMALL_YAW_ERROR_RAD = 1e-4
+IMU_ACCEL = "imu_accel"
+IMU_GYRO = "imu_gyro"
+
+
+class _StateSource:
+    """The estimated state, read from MuJoCo's IMU and the simulated fix every period."""
+
+    def __init__(self, owner: "DisturbedWorld") -> None:
+        self.owner = owner
+
+    def begin(self, plant) -> np.ndarray:
+        return self.owner._begin_estimate(plant)
+
+    def state(self, plant, psi_prev: float | None) -> np.ndarray:
+        return self.owner._estimate(plant, psi_prev)
+
+
+class DisturbedWorld:
+    """The disturbances of one flight (module doc). Use :meth:`build`."""
+
+    def __init__(self, settings: DisturbanceSettings, world, plant, *, altitude_m: float,
+                 max_steps: int) -> None:
+        self.settings, self.world, self.plant = settings, world, plant
+        s = settings
+        check_hover_authority(s.vehicle, plant.params)
+        ts = plant.control_period_s
+        self.sample_time_s = ts
+        step = float(world.model.opt.timestep)
+        turb_rng, ir_rng, fix_rng, imu_rng = (np.random.default_rng(c)
+                                              for c in np.random.SeedSequence(s.seed).spawn(4))
+        model = world.model
+        if s.wind.drag_on:
+            model.opt.density = s.wind.air_density_kgpm3
+            model.opt.viscosity = s.wind.air_viscosity_pas
+        # the wind changes once a control period: the Dryden filters are discretised
+        # exactly at Ts (their bandwidths, V/L <= 1.2 rad/s at 5 m, are far below
+        # the 157 rad/s Nyquist rate of Ts)
+        self.wind = (WindField(s.wind, altitude_m=altitude_m, step_s=ts, rng=turb_rng)
+                     if s.wind.has_wind else None)
+        self.actuation = (RotorActuation(s.vehicle, step, plant.params.hover_thrust_n)
+                          if not s.vehicle.nominal else None)
+        apply_model_errors(model, plant.body_id, s.vehicle)
+        mujoco.mj_setConst(model, world.data)
+        self.infrared = (InfraredFaultModel(s.infrared, len(world.rangefinder_ids), ir_rng)
+                         if not s.infrared.exact else None)
+        self.state_source = None
+        self.filter = None
+        if s.estimated:
+            obj = mujoco.mjtObj.mjOBJ_SENSOR
+            ids = [mujoco.mj_name2id(model, obj, world.vehicle_prefix + n) for n in (IMU_ACCEL, IMU_GYRO)]
+            if min(ids) < 0:
+                raise ValueError(f"the vehicle model has no IMU sensors {IMU_ACCEL!r} and {IMU_GYRO!r}: "
+                                 "use models/quadrotor.xml of this version (its IMU block)")
+            self._accel_adr = int(model.sensor_adr[ids[0]])
+            self._gyro_adr = int(model.sensor_adr[ids[1]])
+            self.fix = PositionFix(s.position_fix, ts, fix_rng)
+            self.imu_noise = ImuNoise(s.imu, imu_rng)
+            self._imu_exact = s.imu.exact
+            sd = world.data.sensordata  # views into mjData, made once
+            self._accel_view = sd[self._accel_adr:self._accel_adr + 3]
+            self._gyro_view = sd[self._gyro_adr:self._gyro_adr + 3]
+            sigma_a = math.hypot(s.imu.accel_noise_mps2, MODEL_ACCEL_SIGMA_MPS2)
+            self.filter = InertialKalmanFilter(EstimatorSettings(
+                sample_time_s=ts, accel_sigma_mps2=sigma_a, fix_sigma_m=s.position_fix.noise_m,
+                vertical_accel_sigma_mps2=math.hypot(s.imu.accel_noise_mps2, VERTICAL_ACCEL_FLOOR_MPS2),
+                initial_position_sigma_m=max(s.position_fix.noise_m, 1e-3),
+                bias_sigma_mps2=plant.params.gravity_mps2 * ts * math.hypot(s.imu.gyro_noise_radps,
+                                                                             ATTITUDE_DRIFT_FLOOR_RADPS),
+                vertical_bias_sigma_mps2=plant.params.gravity_mps2 * ts * ATTITUDE_DRIFT_FLOOR_RADPS,
+                gravity_mps2=plant.params.gravity_mps2,
+                max_delay_steps=self.fix.delay_steps))
+            self.state_source = _StateSource(self)
+        self._qpos = world.data.qpos[world.qpos_adr:world.qpos_adr + 7]  # a view, made once
+        self.hooks_plant = self.wind is not None or self.actuation is not None
+        self.per_substep = self.actuation is not None
+        self.estimates = np.zeros((max_steps, 12))
+        # (horizontal, vertical) x (var p, cov pv, var v)
+        self.covariances = np.zeros((max_steps, 2, 3))
+        self.wind_mps = np.zeros((max_steps, 3))
+        self._k = 0
+        self._periods = 0
+        self._first = False
+        self._psi_true = 0.0
+        if self.hooks_plant:
+            plant.disturbance = self
+
+    @classmethod
+    def build(cls, settings: DisturbanceSettings | None, world, plant, *, altitude_m: float,
+              max_steps: int) -> "DisturbedWorld | None":
+        """The disturbances of ``settings``, wired into ``plant``; None for the calm world."""
+        if settings is None or settings.calm:
+            return None
+        return cls(settings, world, plant, altitude_m=altitude_m, max_steps=max_steps)
+
+    # -- the plant's role ---------------------------------------------------------
+    def before_period(self, model, time_s: float) -> None:
+        """The air's velocity over the coming control period into ``opt.wind``."""
+        if self.wind is not None:
+            v = self.wind.velocity(time_s)
+            model.opt.wind[:] = v
+            if self._periods < len(self.wind_mps):
+                self.wind_mps[self._periods] = v
+        self._periods += 1
+
+    def substep(self, model, command_n: np.ndarray, time_s: float) -> np.ndarray:
+        """The thrusts the rotors deliver over the physics step at ``time_s``."""
+        return self.actuation.step(command_n, time_s)
+
+    # -- the sensors' role ------------------------------------------------------------
+    @property
+    def faulty_scan(self) -> bool:
+        return self.infrared is not None or self.state_source is not None
+
+    def scan(self, world) -> RangeScan:
+        """The ring as the planner gets it: MuJoCo's readings with their faults, placed
+        about the estimated pose (the beams' geometry relative to the vehicle is
+        MuJoCo's; the vehicle's position and yaw are the estimate's)."""
+        scan = read_scan(world)
+        distances, origins, dirs = scan.distances_m, scan.origins_xy, scan.directions_xy
+        if self.infrared is not None:
+            distances = self.infrared.apply(float(world.data.time), distances, scan.range_m)
+        if self.state_source is not None and self._k > 0:
+            est = self.estimates[min(self._k, len(self.estimates)) - 1]
+            true_xy = self._qpos[:2]
+            dpsi = est[PSI] - self._psi_true
+            if abs(dpsi) < SMALL_YAW_ERROR_RAD:  # a turn that moves a hit by < 0.1 mm: skipped
+                origins = origins + (est[X:Y + 1:Y - X] - true_xy)
+            else:
+                c, s = math.cos(dpsi), math.sin(dpsi)
+                rot = np.array([[c, -s], [s, c]])
+                origins = (origins - true_xy) @ rot.T + est[X:Y + 1:Y - X]
+                dirs = dirs @ rot.T
+        scan = RangeScan(origins_xy=origins, directions_xy=dirs, distances_m=distances, range_m=scan.range_m)
+        return scan
+
+    # -- the state source's role ------------------------------------------------------
+    def _imu(self, plant):
+        if self._imu_exact:  # no noise to add: MuJoCo's readings (no draws needed)
+            return self._accel_view, self._gyro_view
+        return self.imu_noise.apply(self._accel_view, self._gyro_view)
+
+    def _record(self, plant, x: np.ndarray) -> None:
+        k = self._k
+        if k < len(self.estimates):
+            self.estimates[k] = x
+            c = self.filter.covariance_groups  # (pp, pv, pb, vv, vb, bb) a group
+            self.covariances[k] = c[:, [0, 1, 3]]
+        w, qx, qy, qz = self._qpos[3:7].tolist()  # the true yaw (Z-Y-X)
+        self._psi_true = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        self._k += 1
+
+    def _begin_estimate(self, plant) -> np.ndarray:
+        """Start the filter at the mission's start (known: position, at rest, attitude)."""
+        mujoco.mj_forward(plant.model, plant.data)  # the IMU at the start
+        _, gyro = self._imu(plant)
+        self.filter.start(self._qpos[:3], plant.qvel[:3], self._qpos[3:7], gyro)
+        self._first = True
+        x = self.filter.state()
+        self._record(plant, x)
+        return x
+
+    def _estimate(self, plant, psi_prev: float | None) -> np.ndarray:
+        if self._first:  # period 0: the start estimate
+            self._first = False
+            return self.estimates[0].copy()
+        accel, gyro = self._imu(plant)
+        fix = self.fix.measure(self.filter.k + 1, self._qpos[:3])
+        x = self.filter.step_state(accel, gyro, fix, psi_prev)
+        self._record(plant, x)
+        return x
+
+    # -- records ------------------------------------------------------------------------
+    def effective(self) -> dict[str, Any]:
+        """Every effective setting, with what the world derived from them."""
+        d = self.settings.to_dict()
+        if self.wind is not None:
+            d["wind"]["derived"] = self.wind.effective()
+        if self.state_source is not None:
+            d["position_fix"]["effective_rate_hz"] = self.fix.effective_rate_hz
+            d["position_fix"]["effective_latency_s"] = self.fix.effective_latency_s
+            d["estimator"] = {"accel_sigma_mps2": self.filter.settings.accel_sigma_mps2,
+                              "fix_sigma_m": self.filter.settings.fix_sigma_m}
+        return d

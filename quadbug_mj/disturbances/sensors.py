@@ -1,0 +1,174 @@
+"""Sensor faults: the infrared ring, the position fix, the IMU's noise.
+
+Infrared (:class:`InfraredFaultModel`), applied to each planar reading d of a
+:class:`~quadbug_mj.planning.scan.RangeScan` every control period, in this order:
+
+1. a reading whose obstacle is nearer than ``min_range_m`` is lost;
+2. a hit gets Gaussian noise, sigma = noise_m + noise_per_m * d (a reading is
+   never below 0; one pushed beyond the range reads "nothing in range");
+3. with probability ``dropout`` a reading is lost;
+4. a stuck sensor repeats, from its time on, the reading it gave last before it.
+
+A lost reading reads "nothing in range" (``inf``), the dangerous failure: the
+planner then believes the way is free. Each period draws 32 normals and 32
+uniforms whatever the readings are, so the stream of draws never depends on the
+map.
+
+Position fix (:class:`PositionFix`): every ``round(50 Hz / rate_hz)`` periods, the
+true position ``latency`` periods ago plus white noise N(0, noise_m^2) and a bias
+b_{k+1} = b_k + bias_walk sqrt(Ts) N(0, 1) on each axis.
+
+IMU (:class:`ImuNoise`): white noise added to MuJoCo's accelerometer and gyro.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numba
+import numpy as np
+
+from ..planning.scan import RangeScan
+from .settings import ImuSettings, InfraredFaults, PositionFixSettings
+
+__all__ = ["InfraredFaultModel", "PositionFix", "ImuNoise", "BlockDraws"]
+
+
+class BlockDraws:
+    """Per-period draws from one generator, drawn ``block`` periods at a time (the same
+    stream as one draw a period: numpy fills an array in order); ``next()`` is a row.
+    ``kind`` "normal" or "uniform"."""
+
+    def __init__(self, rng: np.random.Generator, width: int, kind: str = "normal", block: int = 500) -> None:
+        self.rng, self.width, self.kind, self.block = rng, width, kind, block
+        self._rows = np.empty((0, width))
+        self._i = 0
+
+    def next(self) -> np.ndarray:
+        if self._i >= len(self._rows):
+            shape = (self.block, self.width)
+            self._rows = (self.rng.standard_normal(shape) if self.kind == "normal"
+                          else self.rng.random(shape))
+            self._i = 0
+        row = self._rows[self._i]
+        self._i += 1
+        return row
+
+
+@numba.njit(cache=True)
+def _ir_kernel(d, draws, noise_m, noise_per_m, min_range_m, dropout, range_m):  # pragma: no cover
+    """In place: steps 1-3 of the module doc for one period's readings ``d``;
+    ``draws`` holds n normals then n uniforms."""
+    n = d.shape[0]
+    for i in range(n):
+        v = d[i]
+        if v < min_range_m:
+            v = np.inf
+        if v < np.inf:
+            v = max(v + (noise_m + noise_per_m * v) * draws[i], 0.0)
+            if v >= range_m:
+                v = np.inf
+        if draws[n + i] < dropout:
+            v = np.inf
+        d[i] = v
+
+
+class InfraredFaultModel:
+    """The infrared faults of one flight (module doc)."""
+
+    def __init__(self, settings: InfraredFaults, n_sensors: int, rng: np.random.Generator) -> None:
+        for index, _ in settings.stuck:
+            if index >= n_sensors:
+                raise ValueError(f"infrared.stuck sensor {index} does not exist: the ring has "
+                                 f"{n_sensors} sensors (0-{n_sensors - 1})")
+        self.settings, self.rng, self.n = settings, rng, n_sensors
+        self._block = np.empty((0, 2 * n_sensors))
+        self._row = 0
+        self._stuck = sorted(settings.stuck, key=lambda s: s[1])
+        self._held = np.full(n_sensors, np.inf)
+        self._stuck_mask = np.zeros(n_sensors, bool)
+        self._last = np.full(n_sensors, np.inf)
+        s = settings
+        self._args = (s.noise_m, s.noise_per_m, s.min_range_m, s.dropout)
+
+    def apply(self, time_s: float, distances_m: np.ndarray, range_m: float) -> np.ndarray:
+        """The faulty readings (a new array) for the exact ones at ``time_s``."""
+        n = self.n
+        if self._row >= len(self._block):  # 500 periods of draws: normals, then uniforms
+            self._block = np.hstack([self.rng.standard_normal((500, n)), self.rng.random((500, n))])
+            self._row = 0
+        draws = self._block[self._row]
+        self._row += 1
+        d = np.array(distances_m, float)
+        _ir_kernel(d, draws, *self._args, float(range_m))
+        if self._stuck:
+            for index, t in self._stuck:
+                if time_s >= t and not self._stuck_mask[index]:
+                    self._stuck_mask[index] = True
+                    self._held[index] = self._last[index]
+            self._last = d.copy()
+            d[self._stuck_mask] = self._held[self._stuck_mask]
+        return d
+
+    def apply_scan(self, time_s: float, scan: RangeScan) -> RangeScan:
+        return RangeScan(origins_xy=scan.origins_xy, directions_xy=scan.directions_xy,
+                         distances_m=self.apply(time_s, scan.distances_m, scan.range_m),
+                         range_m=scan.range_m)
+
+
+class PositionFix:
+    """The position fix of one flight (module doc).
+
+    ``measure(k, true_xyz)`` is called every control period k with the true position
+    then; it returns the fix that arrives now (a position, with the period it
+    measures) or None.
+    """
+
+    def __init__(self, settings: PositionFixSettings, sample_time_s: float,
+                 rng: np.random.Generator) -> None:
+        self.settings, self.rng = settings, rng
+        self.every = max(1, int(round(1.0 / (settings.rate_hz * sample_time_s))))
+        self.delay_steps = int(round(settings.latency_s / sample_time_s))
+        self.sample_time_s = sample_time_s
+        self._bias = [0.0, 0.0, 0.0]
+        self._truth: deque[list[float]] = deque(maxlen=self.delay_steps + 1)
+        self._walk = settings.bias_walk_mps05 * math.sqrt(sample_time_s)
+        self._draws = BlockDraws(rng, 6)   # a period: noise 3, bias walk 3
+
+    @property
+    def effective_rate_hz(self) -> float:
+        return 1.0 / (self.every * self.sample_time_s)
+
+    @property
+    def effective_latency_s(self) -> float:
+        return self.delay_steps * self.sample_time_s
+
+    def measure(self, k: int, true_xyz: np.ndarray) -> tuple[int, list[float]] | None:
+        n = self._draws.next().tolist()
+        b, w, sigma = self._bias, self._walk, self.settings.noise_m
+        b[0] += w * n[3]
+        b[1] += w * n[4]
+        b[2] += w * n[5]
+        measured_k = k - self.delay_steps
+        if self.delay_steps:
+            self._truth.append(true_xyz.tolist())
+        if measured_k < 0 or measured_k % self.every:
+            return None
+        p = self._truth[0] if self.delay_steps else true_xyz.tolist()
+        return measured_k, [p[0] + b[0] + sigma * n[0], p[1] + b[1] + sigma * n[1], p[2] + b[2] + sigma * n[2]]
+
+
+class ImuNoise:
+    """White noise on the accelerometer and gyro readings (module doc)."""
+
+    def __init__(self, settings: ImuSettings, rng: np.random.Generator) -> None:
+        self.settings, self.rng = settings, rng
+        self._draws = BlockDraws(rng, 6)
+
+    def apply(self, accel_mps2: np.ndarray, gyro_radps: np.ndarray) -> tuple[list[float], list[float]]:
+        n = self._draws.next().tolist()
+        sa, sg = self.settings.accel_noise_mps2, self.settings.gyro_noise_radps
+        a, g = accel_mps2.tolist(), gyro_radps.tolist()
+        return ([a[0] + sa * n[0], a[1] + sa * n[1], a[2] + sa * n[2]],
+                [g[0] + sg * n[3], g[1] + sg * n[4], g[2] + sg * n[5]])
