@@ -429,6 +429,9 @@ examples:
   quadbug fly paper-2 --planner online-bug2 --no-video
   quadbug fly my_map.xml --start 1 1 5 --goal 9 9 5 --sensor-range 0.4
   quadbug paper --no-video                      all six flights of the paper and Tables 2-3
+  quadbug generate city --seed 3 --out city3.xml  a generated map, and whether its goal is reachable
+  quadbug sweep --maps gen:boxes gen:city --seeds 0-99 --sensor-range 0.3 0.4 --out renders/sweep
+                                                a campaign: runs.csv, summary.md, plots (see 'sweep --help')
 
 exit status: 0 reached (and every output written), 1 the flight ended otherwise,
 2 bad arguments / unusable map / unwritable folder / no OpenGL (nothing written),
@@ -480,6 +483,9 @@ def build_parser() -> argparse.ArgumentParser:
     lst = sub.add_parser("list", help="the built-in maps with start, goal and sensor range",
                          description="List the built-in maps (models/maps/).")
     lst.set_defaults(func=_cmd_list, no_video=True)
+
+    from .cli_campaigns import add_campaign_commands  # generate, truth, sweep
+    add_campaign_commands(sub, _Parser)
     return parser
 
 

@@ -15,7 +15,7 @@ itself stays the same).
 * ``city``: a street grid (the paper's delivery setting): 2-3 x 2-3 blocks
   separated by streets 0.8-1.8 m wide, each block one or two buildings of
   random size set back from the street, some blocks left empty (squares); start
-  and goal at street crossings on opposite sides. Streets under 0.96 m (twice
+  and goal at street crossings on opposite sides, on different east-west streets. Streets under 0.96 m (twice
   the vehicle radius + minimum clearance) are impassable: some maps are
   unreachable or need a detour.
 * ``rooms``: a walled floor of 2-3 x 2-3 rooms with 0.15 m walls; each inner wall
@@ -148,7 +148,8 @@ def _city(rng: np.random.Generator):
     # crossings: street i's centre line; start on the west street, goal on the east
     cx = [float(x0[0] - sx[0] / 2)] + [float(x0[i] + bx[i] + sx[i + 1] / 2) for i in range(nx)]
     cy = [float(y0[0] - sy[0] / 2)] + [float(y0[j] + by[j] + sy[j + 1] / 2) for j in range(ny)]
-    js, jg = int(rng.integers(ny + 1)), int(rng.integers(ny + 1))
+    js = int(rng.integers(ny + 1))  # the goal on another east-west street: the way crosses the grid
+    jg = (js + 1 + int(rng.integers(ny))) % (ny + 1)
     return [cx[0], cy[js]], [cx[-1], cy[jg]], obs
 
 

@@ -1,0 +1,401 @@
+"""Flying a campaign: the map phase, the flights, and where they run.
+
+:func:`run_campaign` makes every map first (generated ones written to
+``DIR/maps/``; the truth of each map computed once, :func:`make_map`), then
+flies every flight not yet in ``DIR/runs.csv`` (:func:`fly_flight`), on
+
+* :class:`LocalPool`: a ``ProcessPoolExecutor`` of ``workers`` spawned
+  processes (each imports the flight stack once, at start). A worker that dies
+  (a crash, the OOM killer, ``os._exit``) breaks the pool: the flights that were
+  in progress then (each worker marks its flight in ``DIR/.inflight/``) are flown
+  again one at a time in a fresh pool, the others in a fresh pool as before; a
+  flight whose worker dies again becomes an "error" row.
+* :class:`DaskCluster`: a Dask distributed scheduler; Dask itself re-runs the
+  tasks of a lost worker elsewhere (its ``allowed-failures``, 3 by default); a
+  task that still cannot finish becomes an "error" row.
+
+A flight that raises becomes an "error" row with the exception's message
+(:func:`fly_flight` catches it in the worker), and the campaign goes on. Rows are
+written as they arrive, so Ctrl-C keeps every finished one, and running the same
+command again flies only what is missing.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+from .grid import CampaignSpec, FlightSpec
+from .store import MAP_COLUMNS, CsvStore, check_runs_file, run_columns
+
+__all__ = ["MapJob", "make_map", "fly_flight", "error_row", "LocalPool", "DaskCluster", "CampaignResult",
+           "run_campaign", "map_jobs", "flight_specs"]
+
+#: A flight whose worker process died this many times becomes an error row.
+MAX_WORKER_LOSSES = 2
+
+
+@dataclass(frozen=True)
+class MapJob:
+    """One map to make: ``family`` "" for a fixed map (``source`` its name or
+    file), else a generator family and ``seed``; ``map_file`` where it lives."""
+
+    label: str
+    family: str
+    seed: int
+    source: str
+    map_file: str
+
+    @property
+    def job_id(self) -> str:
+        return self.label
+
+
+def make_map(job: MapJob) -> dict[str, Any]:
+    """Write (if generated) and load the map, compute its truth: a maps.csv row.
+    Never raises: a failure is the row's ``error``."""
+    from ..generators import generate_map, map_truth
+    from ..maps import load_map
+
+    row = {"map": job.label, "family": job.family or "file", "seed": job.seed, "map_file": job.map_file,
+           "reachable": None, "shortest_path_m": None, "straight_m": None, "error": ""}
+    try:
+        if job.family:
+            _, truth = generate_map(job.family, job.seed, job.map_file)
+        else:
+            truth = map_truth(load_map(job.source))
+        row.update(reachable=truth.reachable, shortest_path_m=truth.shortest_path_m,
+                   straight_m=truth.straight_m)
+    except Exception as exc:  # a map that cannot be made: its flights become error rows
+        row["error"] = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+    return row
+
+
+def error_row(spec: FlightSpec, message: str, wall_time_s: float = 0.0) -> dict[str, Any]:
+    """The runs.csv row of a flight that ended in an error (no flight figures)."""
+    return _base_row(spec) | {
+        "outcome": "error", "path_length_m": None, "path_ratio": None, "final_error_m": None,
+        "contacts": None, "min_clearance_m": None, "max_tilt_deg": None, "sim_time_s": None,
+        "wall_time_s": wall_time_s, "message": message}
+
+
+def _base_row(spec: FlightSpec) -> dict[str, Any]:
+    return {"run_id": spec.run_id, "map": spec.map_label, "family": spec.family, "planner": spec.planner,
+            "seed": spec.seed, **dict(spec.params), "reachable": spec.reachable,
+            "shortest_path_m": spec.shortest_path_m, "map_file": spec.map_file}
+
+
+def fly_flight(spec: FlightSpec) -> dict[str, Any]:
+    """Fly one campaign flight and return its runs.csv row (no video, no files).
+
+    Scored on MuJoCo's true state (:class:`~quadbug_mj.flight.FlightResult`);
+    ``path_ratio`` = path length / the map's shortest path, for reached flights
+    on reachable maps. Never raises an Exception: it becomes an "error" row.
+    """
+    t0 = time.perf_counter()
+    if spec.map_error:
+        return error_row(spec, f"map not made: {spec.map_error}")
+    try:
+        from ..mission import fly_mission
+
+        result = fly_mission(spec.map_file, spec.mission_settings())
+        d = result.extra
+        reached = result.outcome.value == "reached"
+        ratio = None
+        if reached and spec.shortest_path_m and math.isfinite(spec.shortest_path_m):
+            ratio = result.path_length_m / spec.shortest_path_m
+        row = _base_row(spec) | {
+            "outcome": result.outcome.value, "path_length_m": result.path_length_m, "path_ratio": ratio,
+            "final_error_m": float(d["final_error_m"]), "contacts": int(result.contacts),
+            "min_clearance_m": result.min_clearance_m, "max_tilt_deg": result.max_tilt_deg,
+            "sim_time_s": result.sim_time_s, "message": result.message}
+    except Exception as exc:
+        return error_row(spec, f"{type(exc).__name__}: {' '.join(str(exc).split())}",
+                         time.perf_counter() - t0)
+    row["wall_time_s"] = time.perf_counter() - t0
+    return row
+
+
+# -- where the work runs ------------------------------------------------------------
+def _warm_worker() -> None:
+    """Import the flight stack once per worker process (not once per flight)."""
+    from .. import mission  # noqa: F401  (mujoco, numba kernels, planners)
+    from .. import generators  # noqa: F401
+
+
+def _tracked(fn: Callable, job, marker_dir: str):
+    """Run ``fn(job)`` with a marker file naming the job while it runs: what a
+    dead worker leaves behind says which flight it was flying."""
+    marker = Path(marker_dir) / f"{job.job_id}.{os.getpid()}"
+    marker.write_text(str(os.getpid()))
+    try:
+        return fn(job)
+    finally:
+        try:
+            marker.unlink()
+        except OSError:
+            pass
+
+
+class LocalPool:
+    """Processes on this machine (module doc). ``workers`` default: all cores."""
+
+    def __init__(self, workers: int | None = None) -> None:
+        n = (os.cpu_count() or 1) if workers is None else workers
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise ValueError(f"workers must be a positive whole number, got {workers!r}")
+        self.workers = n
+
+    def describe(self) -> str:
+        return f"a local pool of {self.workers} process{'es' if self.workers > 1 else ''}"
+
+    def run(self, fn: Callable, jobs: Sequence, on_result: Callable, on_lost: Callable, work_dir: Path) -> None:
+        """Call ``on_result(job, fn(job))`` for every job as it finishes, or
+        ``on_lost(job, message)`` for one whose worker died MAX_WORKER_LOSSES times."""
+        marker_dir = Path(work_dir) / ".inflight"
+        marker_dir.mkdir(parents=True, exist_ok=True)
+        for m in marker_dir.iterdir():
+            m.unlink()
+        pending = {j.job_id: j for j in jobs}
+        losses: dict[str, int] = {}
+        ctx = multiprocessing.get_context("spawn")
+        while pending:  # bounded: every round finishes a job or adds a loss to one
+            suspects = [j for j in pending.values() if losses.get(j.job_id, 0) > 0]
+            batch, n = (suspects[:1], 1) if suspects else (list(pending.values()), self.workers)
+            pool = ProcessPoolExecutor(max_workers=min(n, len(batch)), mp_context=ctx,
+                                       initializer=_warm_worker)
+            broken = False
+            try:
+                futures = {pool.submit(_tracked, fn, j, str(marker_dir)): j for j in batch}
+                for f in as_completed(futures):
+                    j = futures[f]
+                    try:
+                        result = f.result()
+                    except BrokenProcessPool:
+                        broken = True
+                        continue
+                    pending.pop(j.job_id, None)
+                    on_result(j, result)
+            except BaseException:
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
+            pool.shutdown(wait=True, cancel_futures=True)
+            if not broken:
+                continue
+            dead = {m.name.rsplit(".", 1)[0] for m in marker_dir.iterdir()}
+            for m in marker_dir.iterdir():
+                m.unlink()
+            if not dead and not suspects:  # the pool broke before any flight began
+                raise RuntimeError("the local process pool broke before flying anything "
+                                   "(out of memory?); try fewer --workers")
+            for jid in (dead or {batch[0].job_id}):
+                if jid not in pending:
+                    continue
+                losses[jid] = losses.get(jid, 0) + 1
+                if losses[jid] >= MAX_WORKER_LOSSES:
+                    on_lost(pending.pop(jid), f"the worker process died {losses[jid]} times while flying "
+                                               f"this flight (a crash in MuJoCo, or out of memory)")
+
+
+class DaskCluster:
+    """A Dask distributed scheduler at ``address`` (``tcp://host:port``, or a
+    scheduler file ``.json``); ``client`` instead to reuse an open Client."""
+
+    def __init__(self, address: str | None = None, client=None) -> None:
+        try:
+            import distributed  # noqa: F401
+        except ImportError as exc:
+            raise ValueError("--scheduler needs Dask distributed: pip install 'quadbug_mj[cluster]' "
+                             "(or 'dask[distributed]')") from exc
+        if (address is None) == (client is None):
+            raise ValueError("give a scheduler address or a client")
+        self.address, self._client, self._own = address, client, False
+
+    def describe(self) -> str:
+        return f"the Dask scheduler at {self.address or self._client.scheduler.address}"
+
+    def open(self) -> "DaskCluster":
+        """Connect now (ValueError naming the address and the fix if nothing answers)."""
+        from distributed import Client
+        if self._client is not None:
+            return self
+        try:
+            if str(self.address).endswith(".json"):
+                self._client = Client(scheduler_file=self.address, timeout="20s")
+            else:
+                self._client = Client(self.address, timeout="20s")
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise ValueError(f"--scheduler {self.address}: cannot connect to a Dask scheduler there "
+                             f"({' '.join(str(exc).split())}); start one with 'dask scheduler' and "
+                             f"give its address (tcp://HOST:8786)") from exc
+        self._own = True
+        return self
+
+    def close(self) -> None:
+        if self._own and self._client is not None:
+            self._client.close()
+            self._client, self._own = None, False
+
+    def run(self, fn: Callable, jobs: Sequence, on_result: Callable, on_lost: Callable, work_dir: Path) -> None:
+        from distributed import as_completed as dask_completed
+
+        client = self.open()._client
+        futures = {}
+        try:
+            for j in jobs:
+                f = client.submit(fn, j, key=f"quadbug-{type(j).__name__}-{j.job_id}-{os.getpid()}",
+                                  pure=False)
+                futures[f] = j
+            for f in dask_completed(list(futures)):
+                j = futures[f]
+                try:
+                    result = f.result()
+                except Exception as exc:  # KilledWorker after Dask's retries, or a lost connection
+                    on_lost(j, f"Dask could not finish this flight: {type(exc).__name__}: "
+                               f"{' '.join(str(exc).split())}")
+                    continue
+                on_result(j, result)
+        except BaseException:
+            client.cancel(list(futures))
+            raise
+        finally:
+            for f in futures:
+                f.release()
+
+
+# -- the campaign -------------------------------------------------------------------
+def map_jobs(campaign: CampaignSpec, out_dir: Path) -> list[MapJob]:
+    """The maps a campaign needs: one per generated (family, seed), one per fixed map.
+
+    Raises:
+        ValueError: two fixed maps with the same name (their rows could not be told apart).
+    """
+    from ..maps import resolve_map_path
+
+    jobs, labels = [], {}
+    for m in campaign.maps:
+        if m.generated:
+            for s in campaign.seeds:
+                label = f"{m.family}-{s:04d}"
+                jobs.append(MapJob(label, m.family, s, m.source, str(Path(out_dir) / "maps" / f"{label}.xml")))
+        else:
+            label, path = resolve_map_path(m.source)
+            if label in labels and labels[label] != path:
+                raise ValueError(f"two maps are both named {label!r} ({labels[label]} and {path}); rename one")
+            labels[label] = path
+            jobs.append(MapJob(label, "", 0, m.source, str(path)))
+    return list({j.label: j for j in jobs}.values())
+
+
+def flight_specs(campaign: CampaignSpec, maps: dict[str, dict[str, Any]]) -> list[FlightSpec]:
+    """Every flight of the campaign, with its map's truth (``maps``: maps.csv rows by label)."""
+    specs = []
+    for m in campaign.maps:
+        for seed in campaign.seeds:
+            label = f"{m.family}-{seed:04d}" if m.generated else _fixed_label(m.source)
+            e = maps[label]
+            for planner in campaign.planners:
+                for combo in campaign.conditions():
+                    specs.append(FlightSpec(map_label=label, family=e["family"], map_file=e["map_file"],
+                                            seed=seed, planner=planner, params=combo,
+                                            reachable=e["reachable"], shortest_path_m=e["shortest_path_m"],
+                                            map_error=e["error"] or ""))
+    return list({s.run_id: s for s in specs}.values())
+
+
+def _fixed_label(source: str) -> str:
+    from ..maps import resolve_map_path
+    return resolve_map_path(source)[0]
+
+
+@dataclass
+class CampaignResult:
+    """What :func:`run_campaign` did: the rows of runs.csv (all of them, old and
+    new), how many were flown now, how many were already there."""
+
+    rows: list[dict[str, Any]]
+    flown_now: int
+    resumed: int
+    columns: tuple[str, ...]
+
+    @property
+    def errors(self) -> int:
+        return sum(r["outcome"] == "error" for r in self.rows)
+
+
+def run_campaign(campaign: CampaignSpec, out_dir: str | Path, *, executor=None,
+                 flight_fn: Callable[[FlightSpec], dict] = fly_flight,
+                 progress: Callable[[dict[str, Any]], None] | None = None,
+                 on_start: Callable[[int, int], None] | None = None) -> CampaignResult:
+    """Make the maps, fly every flight not yet in ``out_dir/runs.csv``, append rows.
+
+    Args:
+        campaign: what to fly (:class:`~quadbug_mj.campaigns.grid.CampaignSpec`).
+        out_dir: the campaign folder (created; resumable).
+        executor: :class:`LocalPool` (default, all cores) or :class:`DaskCluster`.
+        flight_fn: flies one FlightSpec into a row (a picklable function; tests
+            inject faults through it).
+        progress: called with every new row, in the parent process.
+        on_start: called with (flights to fly now, flights already done).
+
+    Raises:
+        ValueError: the folder holds another campaign's runs.csv.
+    """
+    out = Path(out_dir)
+    columns = run_columns(campaign.axis_names)
+    check_runs_file(out / "runs.csv", columns)  # another campaign's folder: refused before any work
+    (out / "maps").mkdir(parents=True, exist_ok=True)
+    executor = executor or LocalPool()
+    jobs = map_jobs(campaign, out)
+    with CsvStore(out / "maps.csv", MAP_COLUMNS, key="map") as maps:
+        todo = [j for j in jobs if j.label not in maps or not Path(maps.rows[j.label]["map_file"]).is_file()
+                or maps.rows[j.label]["error"]]
+        if todo:
+            def map_lost(job, message):
+                maps.append({"map": job.label, "family": job.family or "file", "seed": job.seed,
+                             "map_file": job.map_file, "reachable": None, "shortest_path_m": None,
+                             "straight_m": None, "error": message})
+            executor.run(make_map, todo, lambda job, row: maps.append(row), map_lost, out)
+        entries = dict(maps.rows)
+    specs = flight_specs(campaign, entries)
+    with CsvStore(out / "runs.csv", columns, key="run_id") as runs:
+        todo = [s for s in specs if s.run_id not in runs]
+        resumed = len(specs) - len(todo)
+        if on_start is not None:
+            on_start(len(todo), resumed)
+
+        def done(spec, row):
+            runs.append(row)
+            if progress is not None:
+                progress(row)
+
+        def lost(spec, message):
+            done(spec, error_row(spec, message))
+
+        # FlightSpec has no job_id: wrap it so both executors can track it by run_id
+        executor.run(_FlightJob.run, [_FlightJob(s, flight_fn) for s in todo],
+                     lambda j, row: done(j.spec, row), lambda j, msg: lost(j.spec, msg), out)
+        wanted = {s.run_id for s in specs}
+        rows = [r for k, r in runs.rows.items() if k in wanted]
+    return CampaignResult(rows=rows, flown_now=len(todo), resumed=resumed, columns=columns)
+
+
+@dataclass(frozen=True)
+class _FlightJob:
+    spec: FlightSpec
+    fn: Callable
+
+    @property
+    def job_id(self) -> str:
+        return self.spec.run_id
+
+    @staticmethod
+    def run(job: "_FlightJob") -> dict[str, Any]:
+        return job.fn(job.spec)

@@ -1,0 +1,290 @@
+"""What a campaign flies: maps x seeds x planners x every swept option.
+
+A campaign is the Cartesian product of
+
+* maps: built-in names, MJCF files, and ``gen:FAMILY`` (one generated map per
+  seed, :mod:`quadbug_mj.generators`);
+* seeds: ``0-99``, ``1,4,7`` or both (``0-9,20``);
+* planners;
+* every :data:`AXES` entry given several values: each axis is one option of
+  ``quadbug fly`` and one field of :class:`~quadbug_mj.mission.MissionSettings`.
+
+New options join the grid by adding an :class:`Axis` (its field on
+MissionSettings, its flag, its type): nothing else in the campaign code names an
+option (the disturbance options plug in this way).
+
+A fixed map (built-in or file) is flown once per seed: the seed is the flight's
+seed (recorded in every row, and the seed of every random draw a flight makes).
+Today's flights draw nothing, so repeats of a fixed map are identical; give one
+seed for fixed maps until they do.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import math
+import tomllib
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any, Sequence
+
+__all__ = ["Axis", "AXES", "MapSource", "CampaignSpec", "FlightSpec", "parse_seeds", "parse_map_source",
+           "load_campaign_file", "MAX_SEEDS"]
+
+MAX_SEEDS = 100_000  # a bound on a seed list: a typo like 0-1e9 is refused, not expanded
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One sweepable option: ``name`` (the runs.csv column), ``flag`` (the CLI
+    option, shared with ``quadbug fly``), ``field`` (of MissionSettings),
+    ``kind`` (float or str), ``choices`` (str axes)."""
+
+    name: str
+    flag: str
+    field: str
+    kind: type = float
+    help: str = ""
+    choices: tuple[str, ...] = ()
+
+    def convert(self, value: Any, where: str) -> Any:
+        if self.kind is float:
+            if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+                raise ValueError(f"{where}: {self.name} takes numbers, got {value!r}")
+            try:
+                v = float(value)
+            except ValueError:
+                raise ValueError(f"{where}: {self.name} takes numbers, got {value!r}") from None
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{where}: {self.name} values must be positive numbers, got {value!r}")
+            return v
+        v = str(value)
+        if self.choices and v not in self.choices:
+            raise ValueError(f"{where}: {self.name} must be one of {', '.join(self.choices)}, got {value!r}")
+        return v
+
+
+AXES: dict[str, Axis] = {a.name: a for a in (
+    Axis("sensor_range_m", "--sensor-range", "sensor_range_m", float,
+         "infrared sensor ranges [m] (default: each map's)"),
+    Axis("speed_mps", "--speed", "speed_mps", float,
+         "flight speeds [m/s] (default: range / prediction-horizon time)"),
+    Axis("follow", "--follow", "follow", str, "boundary-following directions (default: each map's)",
+         ("left", "right")),
+    Axis("clearance_m", "--clearance", "clearance_m", float,
+         "standoff beyond the vehicle's circle while following [m] (default: half the range)"),
+    Axis("max_time_s", "--seconds", "max_time_s", float,
+         "simulated time limits [s] (default: generous, from each map)"),
+)}
+
+
+def parse_seeds(text: str | int | Sequence[int]) -> tuple[int, ...]:
+    """``"0-99"``, ``"1,4,7"``, ``"0-9,20"`` (or ints) -> sorted unique seeds.
+
+    Raises:
+        ValueError: naming the bad piece and the accepted forms.
+    """
+    if isinstance(text, bool):
+        raise ValueError(f"seeds: expected e.g. '0-99' or '1,4,7', got {text!r}")
+    if isinstance(text, int):
+        items = [str(text)]
+    elif isinstance(text, str):
+        items = [t.strip() for t in text.split(",")]
+    else:
+        items = [str(t) for t in text]
+    seeds: set[int] = set()
+    for t in items:
+        try:
+            if "-" in t:
+                a, b = (int(x) for x in t.split("-"))
+                if a > b or b - a + 1 > MAX_SEEDS:
+                    raise ValueError
+                seeds.update(range(a, b + 1))
+            else:
+                seeds.add(int(t))
+        except ValueError:
+            raise ValueError(f"seeds: {t!r} is not a seed or a range; write e.g. '0-99', '1,4,7' or "
+                             f"'0-9,20' (non-negative, at most {MAX_SEEDS} seeds)") from None
+    if not seeds or min(seeds) < 0 or len(seeds) > MAX_SEEDS:
+        raise ValueError(f"seeds: {text!r} gives no usable seeds; write e.g. '0-99' or '1,4,7'")
+    return tuple(sorted(seeds))
+
+
+@dataclass(frozen=True)
+class MapSource:
+    """A campaign's map entry: ``family`` is a generator family (``gen:FAMILY``)
+    or "" for a fixed map, whose ``source`` is a built-in name or a file."""
+
+    source: str
+    family: str = ""
+
+    @property
+    def generated(self) -> bool:
+        return bool(self.family)
+
+
+def parse_map_source(text: str) -> MapSource:
+    """``gen:FAMILY`` | built-in name | file; MapError/ValueError when unusable
+    (a fixed map is loaded and checked here, before anything is flown)."""
+    from ..generators import FAMILIES
+    from ..maps import load_map, resolve_map_path
+
+    if text.startswith("gen:"):
+        fam = text[4:]
+        if fam not in FAMILIES:
+            raise ValueError(f"map {text!r}: unknown generator family {fam!r}; use gen:" +
+                             ", gen:".join(FAMILIES))
+        return MapSource(text, fam)
+    _, path = resolve_map_path(text)
+    load_map(path)  # MapError with the file and the fix
+    return MapSource(str(path) if not _is_builtin(text) else text)
+
+
+def _is_builtin(text: str) -> bool:
+    from ..maps import builtin_maps
+    return text in builtin_maps()
+
+
+@dataclass(frozen=True)
+class FlightSpec:
+    """One flight of a campaign (all plain data: it travels to worker processes).
+
+    ``params`` holds the swept axes as (name, value) pairs in :data:`AXES` order;
+    ``reachable`` / ``shortest_path_m`` are the map's truth, filled in once the map
+    exists; ``map_error`` is set when the map could not be made.
+    """
+
+    map_label: str
+    family: str
+    map_file: str
+    seed: int
+    planner: str
+    params: tuple[tuple[str, Any], ...] = ()
+    reachable: bool | None = None
+    shortest_path_m: float | None = None
+    map_error: str = ""
+
+    @property
+    def run_id(self) -> str:
+        """Stable across runs and machines: what resume matches finished rows by."""
+        text = "|".join([self.map_label, self.planner, str(self.seed)]
+                        + [f"{k}={v!r}" for k, v in self.params])
+        return hashlib.sha1(text.encode()).hexdigest()[:16]
+
+    def mission_settings(self):
+        from ..mission import MissionSettings
+        return MissionSettings(planner=self.planner, **{AXES[k].field: v for k, v in self.params})
+
+
+@dataclass(frozen=True)
+class CampaignSpec:
+    """A validated campaign (see module doc).
+
+    Attributes:
+        maps: the map entries.
+        planners: planner names (:data:`quadbug_mj.mission.PLANNERS`).
+        seeds: the seeds.
+        axes: (axis name, values) for each swept option, in :data:`AXES` order.
+    """
+
+    maps: tuple[MapSource, ...]
+    planners: tuple[str, ...] = ("bug2", "online-bug2")
+    seeds: tuple[int, ...] = (0,)
+    axes: tuple[tuple[str, tuple[Any, ...]], ...] = ()
+
+    def __post_init__(self) -> None:
+        from ..mission import PLANNERS, MissionSettings
+
+        if not self.maps:
+            raise ValueError("a campaign needs at least one map (--maps paper-2 gen:city ...)")
+        if not self.planners:
+            raise ValueError("a campaign needs at least one planner (--planners bug2 online-bug2)")
+        for p in self.planners:
+            if p not in PLANNERS:
+                raise ValueError(f"unknown planner {p!r}: choose from {', '.join(PLANNERS)}")
+        names = [n for n, _ in self.axes]
+        for n in names:
+            if n not in AXES:
+                raise ValueError(f"unknown swept option {n!r}: choose from {', '.join(AXES)}")
+        if names != [n for n in AXES if n in names]:
+            raise ValueError(f"axes must be in AXES order, unique: {names}")
+        for n, values in self.axes:
+            if not values:
+                raise ValueError(f"option {n} needs at least one value")
+        for combo in self.conditions():  # every combination makes valid settings
+            for p in self.planners:
+                try:
+                    MissionSettings(planner=p, **{AXES[k].field: v for k, v in combo})
+                except ValueError as exc:
+                    raise ValueError(f"the combination {dict(combo)} is not a valid flight: {exc}") from exc
+
+    @property
+    def axis_names(self) -> tuple[str, ...]:
+        return tuple(n for n, _ in self.axes)
+
+    def conditions(self) -> list[tuple[tuple[str, Any], ...]]:
+        """Every combination of the swept values, as (name, value) pairs."""
+        names = self.axis_names
+        return [tuple(zip(names, combo)) for combo in itertools.product(*(v for _, v in self.axes))]
+
+    @property
+    def size(self) -> int:
+        return len(self.maps) * len(self.seeds) * len(self.planners) * len(self.conditions())
+
+
+_TOML_KEYS = {"maps", "planners", "seeds", "out", "workers", "scheduler"} | set(AXES)
+
+
+def load_campaign_file(path: str | Path) -> dict[str, Any]:
+    """Read a TOML campaign file: keys ``maps``, ``planners``, ``seeds``, ``out``,
+    ``workers``, ``scheduler`` and any :data:`AXES` name (a value or a list).
+    Relative map paths and ``out`` are relative to the file.
+
+    Raises:
+        ValueError: unreadable file, bad TOML, unknown key (named, with the known ones).
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise ValueError(f"campaign file {path}: cannot be read ({exc.strerror or exc}); give an existing "
+                         f"TOML file") from exc
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"campaign file {path}: not valid TOML ({exc}); fix the line it names") from exc
+    unknown = sorted(set(data) - _TOML_KEYS)
+    if unknown:
+        raise ValueError(f"campaign file {path}: unknown keys {unknown}; the keys are "
+                         f"{', '.join(sorted(_TOML_KEYS))}")
+    base = path.resolve().parent
+    if "maps" in data:
+        maps = data["maps"] if isinstance(data["maps"], list) else [data["maps"]]
+        fixed = []
+        for m in maps:
+            m = str(m)
+            if not m.startswith("gen:") and not _is_builtin(m) and not Path(m).is_absolute():
+                m = str(base / m)
+            fixed.append(m)
+        data["maps"] = fixed
+    if "out" in data and not Path(str(data["out"])).is_absolute():
+        data["out"] = str(base / str(data["out"]))
+    return data
+
+
+def campaign_from_options(*, maps: Sequence[str], planners: Sequence[str], seeds,
+                          axes: dict[str, Sequence[Any]] | None = None, where: str = "sweep") -> CampaignSpec:
+    """A CampaignSpec from plain values (CLI or TOML), each checked and converted."""
+    values = []
+    for name, axis in AXES.items():
+        v = (axes or {}).get(name)
+        if v is None:
+            continue
+        v = v if isinstance(v, (list, tuple)) else [v]
+        conv = tuple(dict.fromkeys(axis.convert(x, f"{where} {axis.flag}") for x in v))
+        values.append((name, conv))
+    return CampaignSpec(maps=tuple(parse_map_source(str(m)) for m in maps),
+                        planners=tuple(dict.fromkeys(str(p) for p in planners)),
+                        seeds=parse_seeds(seeds), axes=tuple(values))
+
+
+__all__ += ["campaign_from_options"]

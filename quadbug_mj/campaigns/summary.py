@@ -1,0 +1,154 @@
+"""summary.md and the plots of a campaign, derived from runs.csv alone.
+
+Per planner and condition (family and every swept value), over the rows that
+did not end in "error":
+
+* success rate among reachable maps: reached / reachable, with the Wilson score
+  95 % interval ``(p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n)``,
+  z = 1.959964 (Wilson 1927; it stays inside [0, 1] and is sound for small n);
+* false "unreachable": the planner said unreachable on a reachable map;
+* missed "unreachable": the map is unreachable and the planner did not say so
+  (it timed out, collided, or reached the goal through a gap narrower than the
+  minimum clearance);
+* contact rate: flights with at least one contact / flights;
+* path ratio (path length / shortest path, reached flights on reachable maps):
+  median and 90th percentile (linear interpolation, numpy's default).
+
+Plots: success rate and median path ratio against each swept option with more
+than one value, and against the map family, one line per planner.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+__all__ = ["Z95", "wilson_interval", "group_stats", "write_summary", "write_plots", "SUMMARY_COLUMNS"]
+
+Z95 = 1.959963984540054  # the standard normal's 97.5 % quantile
+SUMMARY_COLUMNS = ("flights", "reachable", "reached", "success", "ci95_low", "ci95_high",
+                   "false_unreachable", "missed_unreachable", "contact_rate", "path_ratio_median",
+                   "path_ratio_p90", "errors")
+
+
+def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion; (nan, nan) when n = 0."""
+    if n == 0:
+        return math.nan, math.nan
+    p = successes / n
+    centre = p + z * z / (2 * n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    d = 1 + z * z / n
+    return max(0.0, (centre - half) / d), min(1.0, (centre + half) / d)
+
+
+def group_stats(rows: Sequence[dict[str, Any]]) -> dict[str, float]:
+    """The summary figures of one group of runs.csv rows (module doc)."""
+    ok = [r for r in rows if r["outcome"] != "error"]
+    reach = [r for r in ok if r["reachable"] is True]
+    reached = sum(r["outcome"] == "reached" for r in reach)
+    lo, hi = wilson_interval(reached, len(reach))
+    ratios = np.array([r["path_ratio"] for r in reach if r["outcome"] == "reached" and r["path_ratio"] is not None])
+    return {
+        "flights": len(ok), "reachable": len(reach), "reached": reached,
+        "success": reached / len(reach) if reach else math.nan, "ci95_low": lo, "ci95_high": hi,
+        "false_unreachable": sum(r["outcome"] == "unreachable" for r in reach),
+        "missed_unreachable": sum(r["reachable"] is False and r["outcome"] != "unreachable" for r in ok),
+        "contact_rate": sum((r["contacts"] or 0) > 0 for r in ok) / len(ok) if ok else math.nan,
+        "path_ratio_median": float(np.median(ratios)) if len(ratios) else math.nan,
+        "path_ratio_p90": float(np.percentile(ratios, 90)) if len(ratios) else math.nan,
+        "errors": len(rows) - len(ok),
+    }
+
+
+def _groups(rows, keys):
+    g = defaultdict(list)
+    for r in rows:
+        g[tuple(r[k] for k in keys)].append(r)
+    return dict(sorted(g.items(), key=lambda kv: tuple(str(x) for x in kv[0])))
+
+
+def _cell(column: str, v) -> str:
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "-"
+        return f"{v:.3f}"
+    return str(v)
+
+
+def _table(rows, keys) -> list[str]:
+    head = list(keys) + list(SUMMARY_COLUMNS)
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for k, group in _groups(rows, keys).items():
+        st = group_stats(group)
+        out.append("| " + " | ".join([str(x) for x in k] + [_cell(c, st[c]) for c in SUMMARY_COLUMNS]) + " |")
+    return out
+
+
+def write_summary(rows: Sequence[dict[str, Any]], axis_names: Sequence[str], path: Path, *,
+                  title: str = "Campaign summary", note: str = "") -> Path:
+    """Write summary.md: one table per planner x condition (by family), one pooled
+    over families; columns :data:`SUMMARY_COLUMNS` (module doc)."""
+    n_err = sum(r["outcome"] == "error" for r in rows)
+    lines = [f"# {title}", "",
+             f"{len(rows)} flights ({n_err} ended in error), {len({r['map'] for r in rows})} maps. "
+             "success = reached / reachable maps, with its Wilson 95 % interval (ci95_low..ci95_high); "
+             "false_unreachable: 'unreachable' said on a reachable map; missed_unreachable: an "
+             "unreachable map not called so; contact_rate: flights with a contact; path ratio: path "
+             "length / shortest path over reached flights on reachable maps (median, 90th percentile). "
+             "Error rows are counted only under errors.", ""]
+    if note:
+        lines += [note, ""]
+    lines += ["## By planner and condition", ""] + _table(rows, ["planner", *axis_names])
+    lines += ["", "## By planner, condition and map family", ""] + _table(rows, ["planner", *axis_names, "family"])
+    lines.append("")
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.partial")
+    tmp.write_text("\n".join(lines))
+    tmp.replace(path)
+    return path
+
+
+def write_plots(rows: Sequence[dict[str, Any]], axis_names: Sequence[str], out_dir: Path) -> list[Path]:
+    """success_vs_<X>.png and path_ratio_vs_<X>.png for every swept option X with
+    several values, and for X = family; one line (with the 95 % interval on the
+    success rate) per planner."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = []
+    for x in [a for a in axis_names if len({r[a] for r in rows}) > 1] + ["family"]:
+        xs = sorted({r[x] for r in rows}, key=lambda v: (isinstance(v, str), v))
+        for what in ("success", "path_ratio"):
+            fig, ax = plt.subplots(figsize=(6, 4))
+            for planner, group in _groups(rows, ["planner"]).items():
+                stats = [group_stats([r for r in group if r[x] == v]) for v in xs]
+                pos = np.arange(len(xs)) if x == "family" else np.array(xs, float)
+                if what == "success":
+                    y = np.array([s["success"] for s in stats])
+                    lo = np.array([s["ci95_low"] for s in stats])
+                    hi = np.array([s["ci95_high"] for s in stats])
+                    ax.errorbar(pos, y, yerr=[y - lo, hi - y], marker="o", capsize=3, label=planner[0])
+                else:
+                    ax.plot(pos, [s["path_ratio_median"] for s in stats], marker="o", label=f"{planner[0]} median")
+                    ax.plot(pos, [s["path_ratio_p90"] for s in stats], ls="--", marker=".",
+                            label=f"{planner[0]} p90")
+            if x == "family":
+                ax.set_xticks(np.arange(len(xs)), [str(v) for v in xs])
+            ax.set_xlabel(x)
+            ax.set_ylabel("success rate (reachable maps)" if what == "success" else "path / shortest path")
+            if what == "success":
+                ax.set_ylim(-0.02, 1.02)
+            ax.grid(alpha=0.3)
+            ax.legend()
+            fig.tight_layout()
+            p = Path(out_dir) / f"{what}_vs_{x}.png"
+            fig.savefig(p, dpi=100)
+            plt.close(fig)
+            out.append(p)
+    return out
