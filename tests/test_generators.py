@@ -1,0 +1,185 @@
+"""Map generators and the geometric truth (quadbug_mj.generators).
+
+The truth is checked against hand-built maps with answers worked out by hand
+(a square obstacle's tangent-arc-tangent path, a room whose door is just wider
+or just narrower than the vehicle's disc), and against an independent brute-force
+shortest path (every vertex, every visible pair, scipy's Dijkstra) on generated maps.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+from shapely.geometry import LineString, Point
+
+from quadbug_mj.generators import (ENDPOINT_CLEARANCE_M, FAMILIES, MIN_CLEARANCE_M, generate_map, map_text,
+                                   map_truth)
+from quadbug_mj.generators.truth import _GROW, free_space
+from quadbug_mj.maps import DEFAULT_VEHICLE_RADIUS_M, load_map
+
+RHO = DEFAULT_VEHICLE_RADIUS_M + MIN_CLEARANCE_M  # 0.48 m, the disc of the truth
+
+
+def _map(tmp_path, geoms: str, start=(2, 5, 5), goal=(8, 5, 5), name="m") -> "object":
+    p = tmp_path / f"{name}.xml"
+    p.write_text(f"""<mujoco><compiler angle="degree"/><custom>
+      <numeric name="start" data="{start[0]} {start[1]} {start[2]}"/>
+      <numeric name="goal" data="{goal[0]} {goal[1]} {goal[2]}"/>
+      <numeric name="sensor_range" data="0.4"/></custom>
+      <worldbody><geom type="plane" size="20 20 0.1"/>{geoms}</worldbody></mujoco>""")
+    return load_map(p)
+
+
+# -- generators ------------------------------------------------------------------------
+@pytest.mark.parametrize("family", sorted(FAMILIES))
+def test_same_seed_same_file_and_seeds_differ(family, tmp_path):
+    a, b = tmp_path / "a.xml", tmp_path / "b.xml"
+    generate_map(family, 7, a)
+    generate_map(family, 7, b)
+    assert a.read_bytes() == b.read_bytes()
+    assert map_text(family, 7) == a.read_text()
+    assert map_text(family, 8) != map_text(family, 7)
+
+
+@pytest.mark.parametrize("family", sorted(FAMILIES))
+def test_start_and_goal_are_clear_on_every_seed(family, tmp_path):
+    """load_map validates the file; every footprint keeps ENDPOINT_CLEARANCE_M from
+    both ends (so the truth's disc of 0.48 m fits at both), on 12 seeds."""
+    for seed in range(12):
+        spec, truth = generate_map(family, seed, tmp_path / f"{family}-{seed}.xml")
+        assert spec.footprints, f"{family} seed {seed} has no obstacles"
+        for end in (spec.start_xyz, spec.goal_xyz):
+            d = min(fp.distance(Point(end[:2])) for fp in spec.footprints)
+            assert d >= ENDPOINT_CLEARANCE_M - 1e-3, (family, seed, end, d)  # 1 mm: file rounding
+            assert 0 <= end[0] <= 10 and 0 <= end[1] <= 10 and end[2] == 5.0
+        assert spec.sensor_range_m == 0.4
+        assert math.dist(spec.start_xyz[:2], spec.goal_xyz[:2]) >= 6.0  # across the map
+        if truth.reachable:
+            assert truth.straight_m - 1e-9 <= truth.shortest_path_m < 3 * truth.straight_m
+
+
+def test_families_give_both_verdicts_somewhere(tmp_path):
+    """rooms have closed walls and narrow doors: some seeds are unreachable; the
+    other families are mostly reachable. A generator that always walled the goal
+    in (or never) would fail this."""
+    verdicts = {f: [generate_map(f, s, tmp_path / f"{f}{s}.xml")[1].reachable for s in range(12)]
+                for f in FAMILIES}
+    assert 0 < sum(verdicts["rooms"]) < 12
+    for f in ("boxes", "forest", "city"):
+        assert sum(verdicts[f]) >= 8, (f, verdicts[f])
+
+
+def test_forest_has_thin_poles_and_city_a_grid(tmp_path):
+    radii = []
+    for s in range(5):
+        spec = load_map(generate_map("forest", s, tmp_path / f"f{s}.xml")[0].path)
+        radii += [math.sqrt(fp.area / math.pi) for fp in spec.footprints]
+    assert min(radii) < 0.045 and max(radii) > 0.2  # thin (2-4 cm) and thick poles
+    spec, _ = generate_map("city", 1, tmp_path / "c.xml")
+    for fp in spec.footprints:  # axis-aligned buildings: each footprint is its bounding box
+        assert fp.area == pytest.approx(shapely.box(*fp.bounds).area, rel=1e-6)
+
+
+@pytest.mark.parametrize("bad, fragment", [(("hills", 0), "unknown map family"),
+                                           (("boxes", -1), "non-negative integer"),
+                                           (("boxes", 1.5), "non-negative integer")])
+def test_bad_family_or_seed(bad, fragment):
+    with pytest.raises(ValueError, match=fragment):
+        map_text(*bad)
+
+
+# -- truth on hand-built maps -------------------------------------------------------------
+def _square_detour(a: float, sx: float, rho: float) -> float:
+    """Shortest way from (5 - sx, 5) to (5 + sx, 5) around the square [5-a, 5+a]^2 grown
+    by rho: tangent to the corner circle at (5-a, 5+a), arc to the top, the top edge
+    (2a), and the mirror image. The tangent from S at distance d has length
+    sqrt(d^2 - rho^2); it touches the circle at the angle of S seen from the corner
+    plus acos(rho / d); the arc runs from there to 90 deg."""
+    c = np.array([5 - a, 5 + a])
+    s = np.array([5 - sx, 5.0])
+    d = np.linalg.norm(s - c)
+    theta_s = math.atan2(s[1] - c[1], s[0] - c[0]) % (2 * math.pi)
+    touch = theta_s - math.acos(rho / d)  # the upper tangent point (between 90 and 180 deg)
+    arc = touch - math.pi / 2
+    assert 0 < arc < math.pi / 2
+    return 2 * (math.sqrt(d * d - rho * rho) + rho * arc) + 2 * a
+
+
+def test_shortest_path_around_a_square_matches_the_tangent_arc_construction(tmp_path):
+    spec = _map(tmp_path, '<geom type="box" pos="5 5 5" size="1 1 5"/>')
+    t = map_truth(spec)
+    exact = _square_detour(1.0, 3.0, RHO)
+    assert t.reachable and t.straight_m == pytest.approx(6.0)
+    # the polygonal free space lies inside the true one: never shorter, at most the
+    # circumscription factor longer (module doc of truth.py)
+    assert exact - 1e-9 <= t.shortest_path_m <= exact * _GROW
+    assert t.shortest_path_m == pytest.approx(exact, rel=2e-3)
+    # another clearance, another answer (a missing clearance term would fail here)
+    t2 = map_truth(spec, clearance_m=0.3)
+    assert t2.radius_m == pytest.approx(0.68)
+    assert t2.shortest_path_m == pytest.approx(_square_detour(1.0, 3.0, 0.68), rel=2e-3)
+
+
+def _room(tmp_path, door_m: float):
+    """A 4 x 4 m room (walls 0.1 m thick) round the start (5, 5), its only door in the
+    east wall, centred on y = 5; the goal outside at (10, 5)."""
+    h = 0.05
+    lo = 5 - door_m / 2
+    hi = 5 + door_m / 2
+    geoms = (f'<geom type="box" pos="5 3 5" size="2 {h} 5"/><geom type="box" pos="5 7 5" size="2 {h} 5"/>'
+             f'<geom type="box" pos="3 5 5" size="{h} 2 5"/>'
+             f'<geom type="box" pos="7 {(3 + lo) / 2} 5" size="{h} {(lo - 3) / 2} 5"/>'
+             f'<geom type="box" pos="7 {(hi + 7) / 2} 5" size="{h} {(7 - hi) / 2} 5"/>')
+    return _map(tmp_path, geoms, start=(5, 5, 5), goal=(10, 5, 5), name=f"room{door_m}")
+
+
+def test_door_just_wider_than_the_disc_is_passable_and_just_narrower_is_not(tmp_path):
+    # the disc needs 2 rho = 0.96 m; the circumscribed polygons need 2 rho _GROW = 0.9646 m
+    wide = map_truth(_room(tmp_path, 1.0))
+    assert wide.reachable
+    assert wide.shortest_path_m == pytest.approx(5.0, abs=1e-9)  # straight through the door's centre
+    assert not map_truth(_room(tmp_path, 0.94)).reachable
+    assert math.isinf(map_truth(_room(tmp_path, 0.94)).shortest_path_m)
+    # a smaller clearance lets the 0.94 m door through (2 (0.38 + 0.05) = 0.86 m)
+    assert map_truth(_room(tmp_path, 0.94), clearance_m=0.05).reachable
+
+
+def test_no_obstacles_and_an_end_too_close(tmp_path):
+    empty = _map(tmp_path, "", name="empty")
+    t = map_truth(empty)
+    assert t.reachable and t.shortest_path_m == pytest.approx(6.0)
+    # start 0.43 m from a box: clear of the vehicle (0.38 m, load_map accepts it) but not of the disc
+    near = _map(tmp_path, '<geom type="box" pos="2 5.93 5" size="0.5 0.5 5"/>', name="near")
+    assert not map_truth(near).reachable
+    with pytest.raises(ValueError, match="clearance_m"):
+        map_truth(empty, clearance_m=-0.1)
+
+
+def _brute_force_shortest(spec, rho: float) -> float:
+    """Every vertex of the grown obstacles, every pair whose segment lies in the free
+    space, scipy's Dijkstra: no tangent filter, no A*, no reflex test."""
+    _, free = free_space(spec.footprints, rho, [spec.start_xyz[:2], spec.goal_xyz[:2]])
+    comp = next(c for c in getattr(free, "geoms", [free]) if c.covers(Point(spec.start_xyz[:2])))
+    rings = [comp.exterior, *comp.interiors]
+    pts = np.vstack([spec.start_xyz[:2], spec.goal_xyz[:2]] + [np.asarray(r.coords)[:-1] for r in rings])
+    n = len(pts)
+    i, j = np.triu_indices(n, 1)
+    shapely.prepare(comp)
+    vis = shapely.covers(comp, shapely.linestrings(np.stack([pts[i], pts[j]], axis=1)))
+    w = np.linalg.norm(pts[i] - pts[j], axis=1)
+    g = csr_matrix((w[vis], (i[vis], j[vis])), shape=(n, n))
+    return float(dijkstra(g, directed=False, indices=0)[1])
+
+
+@pytest.mark.parametrize("family, seed", [("boxes", 0), ("boxes", 4), ("rooms", 1), ("city", 2)])
+def test_shortest_path_equals_a_brute_force_visibility_graph(family, seed, tmp_path):
+    spec, t = generate_map(family, seed, tmp_path / "m.xml")
+    assert t.reachable
+    assert t.shortest_path_m == pytest.approx(_brute_force_shortest(spec, RHO), rel=1e-9)
+    # and the path is no shorter than the straight line
+    assert t.shortest_path_m >= LineString([spec.start_xyz[:2], spec.goal_xyz[:2]]).length - 1e-9
