@@ -181,6 +181,10 @@ class LocalPool:
                     except BrokenProcessPool:
                         broken = True
                         continue
+                    except Exception as exc:  # the job or its result could not travel (pickling)
+                        pending.pop(j.job_id, None)
+                        on_lost(j, f"{type(exc).__name__}: {' '.join(str(exc).split())}")
+                        continue
                     pending.pop(j.job_id, None)
                     on_result(j, result)
             except BaseException:
@@ -398,4 +402,10 @@ class _FlightJob:
 
     @staticmethod
     def run(job: "_FlightJob") -> dict[str, Any]:
-        return job.fn(job.spec)
+        """The flight's row; an exception in any flight function becomes an error row."""
+        t0 = time.perf_counter()
+        try:
+            return job.fn(job.spec)
+        except Exception as exc:
+            return error_row(job.spec, f"{type(exc).__name__}: {' '.join(str(exc).split())}",
+                             time.perf_counter() - t0)

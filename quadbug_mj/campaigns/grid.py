@@ -72,8 +72,6 @@ AXES: dict[str, Axis] = {a.name: a for a in (
          "flight speeds [m/s] (default: range / prediction-horizon time)"),
     Axis("follow", "--follow", "follow", str, "boundary-following directions (default: each map's)",
          ("left", "right")),
-    Axis("clearance_m", "--clearance", "clearance_m", float,
-         "standoff beyond the vehicle's circle while following [m] (default: half the range)"),
     Axis("max_time_s", "--seconds", "max_time_s", float,
          "simulated time limits [s] (default: generous, from each map)"),
 )}

@@ -51,9 +51,10 @@ def parse_value(column: str, text: str) -> Any:
         return None
     if text in ("true", "false"):
         return text == "true"
-    if column in _INTS:
-        return int(text)
-    return float(text)
+    try:
+        return int(text) if column in _INTS else float(text)
+    except ValueError:  # a text column this module does not know (a future axis)
+        return text
 
 
 def read_rows(path: Path, columns: Sequence[str] | None = None) -> list[dict[str, Any]]:

@@ -1,0 +1,54 @@
+"""Fault-injecting flight functions for tests/test_campaigns.py.
+
+They run in worker processes (spawned local workers, Dask workers), so they live
+in a module of their own, importable there, and keep their state in files: a
+worker process cannot share memory with the test.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from quadbug_mj.campaigns import fly_flight
+
+
+def _mark(marker_dir: str, spec) -> Path:
+    return Path(marker_dir) / f"{spec.run_id}.flown"
+
+
+def counting(spec, *, marker_dir: str):
+    """Fly, and leave a file per flight (the test counts what was flown)."""
+    p = _mark(marker_dir, spec)
+    p.write_text(str(int(p.read_text()) + 1) if p.exists() else "1")
+    return fly_flight(spec)
+
+
+def refuse(spec):
+    """A resumed campaign that has nothing to fly must not call this."""
+    raise AssertionError(f"flew {spec.run_id} again")
+
+
+def raise_on(spec, *, planner: str, sensor_range_m: float):
+    """Raise inside the flight for one planner and range (an injected failing flight)."""
+    if spec.planner == planner and dict(spec.params).get("sensor_range_m") == sensor_range_m:
+        raise RuntimeError(f"injected failure in {spec.planner} at {sensor_range_m} m")
+    return fly_flight(spec)
+
+
+def die_once(spec, *, marker_dir: str, planner: str, sensor_range_m: float):
+    """Kill the worker process (no exception, no cleanup) the first time the chosen
+    flight is flown; fly it normally afterwards."""
+    if spec.planner == planner and dict(spec.params).get("sensor_range_m") == sensor_range_m:
+        p = Path(marker_dir) / f"{spec.run_id}.died"
+        if not p.exists():
+            p.write_text("died")
+            os._exit(17)
+    return fly_flight(spec)
+
+
+def die_always(spec, *, planner: str, sensor_range_m: float):
+    """Kill the worker every time the chosen flight is flown."""
+    if spec.planner == planner and dict(spec.params).get("sensor_range_m") == sensor_range_m:
+        os._exit(17)
+    return fly_flight(spec)

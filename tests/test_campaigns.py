@@ -1,0 +1,425 @@
+"""Campaigns (quadbug_mj.campaigns, quadbug sweep): the grid, the store, resuming,
+errors and lost workers, local pool against a Dask cluster, and summary.md
+recomputed from runs.csv with scipy's own Wilson interval.
+
+The flights are short (a 3.5 m hop past one box) so that a campaign of a few
+flights costs seconds; every row of every campaign flown here is checked
+against the invariants in :func:`_check_row`.
+"""
+
+from __future__ import annotations
+
+import csv
+import functools
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.stats import binomtest
+
+import campaign_hooks as hooks
+from quadbug_mj import cli
+from quadbug_mj.campaigns import (AXES, LocalPool, campaign_from_options, parse_seeds, read_rows,
+                                  run_campaign, write_summary)
+from quadbug_mj.campaigns.grid import CampaignSpec, load_campaign_file
+from quadbug_mj.campaigns.store import CsvStore, run_columns
+from quadbug_mj.generators.truth import _GROW
+
+OUTCOMES = {"reached", "unreachable", "collision", "timeout", "diverged", "error"}
+TINY = """<mujoco><custom>
+  <numeric name="start" data="1 1 5"/><numeric name="goal" data="4.5 1 5"/>
+  <numeric name="sensor_range" data="0.4"/></custom>
+  <worldbody><geom type="plane" size="10 10 0.1"/>
+  <geom name="post" type="box" pos="2.75 1.1 5" size="0.3 0.3 5"/></worldbody></mujoco>"""
+
+
+@pytest.fixture(scope="module")
+def tiny_map(tmp_path_factory) -> Path:
+    p = tmp_path_factory.mktemp("maps") / "tiny.xml"
+    p.write_text(TINY)
+    return p
+
+
+def _campaign(tiny_map, ranges=(0.3, 0.4)):
+    return campaign_from_options(maps=[str(tiny_map)], planners=["bug2", "online-bug2"], seeds="0",
+                                 axes={"sensor_range_m": list(ranges)})
+
+
+def _check_row(r: dict) -> None:
+    """What every flown row must satisfy (runs.csv columns, truth, figures)."""
+    assert r["outcome"] in OUTCOMES
+    if r["outcome"] == "error":
+        assert r["message"]
+        return
+    assert r["reachable"] in (True, False) and r["sim_time_s"] > 0 and r["contacts"] >= 0
+    if r["outcome"] == "reached":
+        assert r["final_error_m"] <= 0.01  # Arrival: within 1 cm, read at the end of the hold
+        # the truth's polygons over-state the true shortest path by at most _GROW: a flown
+        # path can be shorter than the truth by at most that factor, never more
+        assert r["path_ratio"] >= 1 / _GROW - 1e-9
+        assert r["path_ratio"] == pytest.approx(r["path_length_m"] / r["shortest_path_m"])
+        assert r["contacts"] == 0
+
+
+def _rows(d: Path) -> dict[str, dict]:
+    return {r["run_id"]: r for r in read_rows(d / "runs.csv")}
+
+
+@pytest.fixture(scope="module")
+def pool_run(tiny_map, tmp_path_factory):
+    """The small campaign flown once on a local pool of 2 (shared by several tests)."""
+    out = tmp_path_factory.mktemp("pool")
+    res = run_campaign(_campaign(tiny_map), out, executor=LocalPool(2))
+    return out, res
+
+
+# -- the grid ------------------------------------------------------------------------
+@pytest.mark.parametrize("text, seeds", [("0-3", (0, 1, 2, 3)), ("1,4,7", (1, 4, 7)), ("0-2,9", (0, 1, 2, 9)),
+                                         ("5", (5,)), (3, (3,)), ("2,2,1", (1, 2))])
+def test_seed_lists(text, seeds):
+    assert parse_seeds(text) == seeds
+
+
+@pytest.mark.parametrize("text", ["", "a", "3-1", "-2", "1-", "0-99999999", True])
+def test_bad_seed_lists(text):
+    with pytest.raises(ValueError, match="seeds"):
+        parse_seeds(text)
+
+
+def test_grid_is_the_product_and_run_ids_are_unique(tiny_map):
+    c = campaign_from_options(maps=[str(tiny_map), "gen:boxes"], planners=["bug2", "online-bug2"],
+                              seeds="0-2", axes={"sensor_range_m": [0.3, 0.4], "speed_mps": ["0.5", 1]})
+    assert c.size == 2 * 3 * 2 * 2 * 2
+    assert c.axis_names == ("sensor_range_m", "speed_mps")
+    assert c.conditions()[1] == (("sensor_range_m", 0.3), ("speed_mps", 1.0))
+    from quadbug_mj.campaigns.execute import flight_specs, map_jobs
+    jobs = map_jobs(c, Path("/nonexistent"))
+    assert [j.label for j in jobs] == ["tiny", "boxes-0000", "boxes-0001", "boxes-0002"]
+    entries = {j.label: {"family": j.family or "file", "map_file": j.map_file, "reachable": True,
+                         "shortest_path_m": 1.0, "error": ""} for j in jobs}
+    specs = flight_specs(c, entries)
+    assert len(specs) == c.size == len({s.run_id for s in specs})
+    s = next(s for s in specs if s.planner == "online-bug2" and s.params[1][1] == 0.5)
+    m = s.mission_settings()  # every axis reaches its MissionSettings field
+    assert (m.planner, m.sensor_range_m, m.speed_mps) == ("online-bug2", s.params[0][1], 0.5)
+
+
+def test_every_axis_is_a_mission_settings_field_and_a_fly_option():
+    from dataclasses import fields
+    from quadbug_mj.mission import MissionSettings
+    names = {f.name for f in fields(MissionSettings)}
+    fly = cli.build_parser()._subparsers._group_actions[0].choices["fly"]
+    flags = {o for a in fly._actions for o in a.option_strings}
+    for a in AXES.values():
+        assert a.field in names and a.flag in flags
+
+
+@pytest.mark.parametrize("kwargs, fragment", [
+    (dict(maps=["nowhere.xml"]), "no such file"),
+    (dict(maps=["gen:hills"]), "unknown generator family"),
+    (dict(maps=["paper-2"], planners=["bug3"]), "unknown planner"),
+    (dict(maps=["paper-2"], axes={"speed_mps": [0]}), "positive"),
+    (dict(maps=["paper-2"], axes={"follow": ["up"]}), "must be one of"),
+    (dict(maps=["paper-2"], axes={"max_time_s": [1e9]}), "not a valid flight"),
+    (dict(maps=[]), "at least one map"),
+])
+def test_bad_campaigns_are_refused(kwargs, fragment):
+    kw = dict(planners=["bug2"], seeds="0") | kwargs
+    with pytest.raises(ValueError, match=fragment):
+        campaign_from_options(**kw)
+
+
+# -- the store -------------------------------------------------------------------------
+def test_store_round_trips_and_drops_a_torn_line(tmp_path):
+    cols = ("k", "x", "reachable", "message")
+    with CsvStore(tmp_path / "s.csv", cols, key="k") as s:
+        s.append({"k": "a", "x": 0.1 + 0.2, "reachable": True, "message": "two\nlines"})
+        s.append({"k": "b", "x": math.inf, "reachable": None, "message": ""})
+    with open(tmp_path / "s.csv", "a") as f:
+        f.write("c,1.5")  # a process killed while writing
+    s = CsvStore(tmp_path / "s.csv", cols, key="k")
+    s.close()
+    assert set(s.rows) == {"a", "b"}
+    assert s.rows["a"]["x"] == 0.1 + 0.2 and s.rows["a"]["reachable"] is True  # exact float round trip
+    assert s.rows["a"]["message"] == "two lines" and s.rows["b"]["x"] == math.inf
+    assert s.rows["b"]["reachable"] is None
+    with pytest.raises(ValueError, match="another campaign"):
+        CsvStore(tmp_path / "s.csv", ("k", "y"), key="k")
+
+
+# -- flying ------------------------------------------------------------------------------
+def test_small_sweep_rows(pool_run, tiny_map):
+    out, res = pool_run
+    rows = _rows(out)
+    assert res.flown_now == 4 and res.resumed == 0 and len(rows) == 4
+    for r in rows.values():
+        _check_row(r)
+        assert r["map"] == "tiny" and r["family"] == "file" and r["reachable"] is True
+        assert Path(r["map_file"]) == tiny_map.resolve()
+    assert {r["outcome"] for r in rows.values()} == {"reached"}
+    header = next(csv.reader(open(out / "runs.csv")))
+    assert tuple(header) == run_columns(("sensor_range_m",))
+    # the two ranges fly differently (the option reached the flight)
+    by = {(r["planner"], r["sensor_range_m"]): r["path_length_m"] for r in rows.values()}
+    assert by[("bug2", 0.3)] != by[("bug2", 0.4)]
+
+
+def test_resumed_sweep_flies_nothing_twice(pool_run, tiny_map, tmp_path):
+    out, _ = pool_run
+    before = _rows(out)
+    res = run_campaign(_campaign(tiny_map), out, executor=LocalPool(2), flight_fn=hooks.refuse)
+    assert res.flown_now == 0 and res.resumed == 4 and _rows(out) == before
+    # drop two rows: exactly those two are flown again, once each
+    keep = list(before)[:2]
+    with CsvStore(out / "runs.csv", run_columns(("sensor_range_m",)), key="run_id") as s:
+        pass
+    lines = open(out / "runs.csv").read().splitlines()
+    (out / "runs.csv").write_text("\n".join([lines[0]] + [l for l in lines[1:] if l.split(",")[0] in keep]) + "\n")
+    fn = functools.partial(hooks.counting, marker_dir=str(tmp_path))
+    res = run_campaign(_campaign(tiny_map), out, executor=LocalPool(2), flight_fn=fn)
+    flown = {p.name.split(".")[0]: int(p.read_text()) for p in tmp_path.glob("*.flown")}
+    assert res.flown_now == 2 and set(flown) == set(before) - set(keep) and set(flown.values()) == {1}
+    after = _rows(out)
+    assert set(after) == set(before)
+    for k in after:  # the same deterministic flights
+        assert after[k]["path_length_m"] == before[k]["path_length_m"]
+
+
+def test_local_pool_and_dask_give_the_same_rows(pool_run, tiny_map, tmp_path):
+    distributed = pytest.importorskip("distributed", reason="the 'cluster' extra (dask[distributed])")
+    from quadbug_mj.campaigns import DaskCluster
+
+    out, _ = pool_run
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        res = run_campaign(_campaign(tiny_map), tmp_path, executor=DaskCluster(client=client))
+    assert res.flown_now == 4
+    a, b = _rows(out), _rows(tmp_path)
+    assert set(a) == set(b)
+    for k in a:
+        _check_row(b[k])
+        ra = {c: v for c, v in a[k].items() if c != "wall_time_s"}
+        rb = {c: v for c, v in b[k].items() if c != "wall_time_s"}
+        assert ra == rb  # MuJoCo is deterministic: the same flight gives the same row, bit for bit
+
+
+def test_a_failing_flight_becomes_an_error_row_and_the_campaign_goes_on(tiny_map, tmp_path):
+    fn = functools.partial(hooks.raise_on, planner="online-bug2", sensor_range_m=0.4)
+    res = run_campaign(_campaign(tiny_map), tmp_path, executor=LocalPool(2), flight_fn=fn)
+    rows = list(_rows(tmp_path).values())
+    assert len(rows) == 4 and res.errors == 1
+    err = [r for r in rows if r["outcome"] == "error"]
+    assert err[0]["planner"] == "online-bug2" and err[0]["sensor_range_m"] == 0.4
+    assert "RuntimeError: injected failure" in err[0]["message"]
+    for r in rows:
+        _check_row(r)
+    # the CLI reports it: exit 1 (resuming: nothing flown, the error row is there)
+    code = cli.main(["sweep", "--maps", str(tiny_map), "--sensor-range", "0.3", "0.4", "--seeds", "0",
+                     "--out", str(tmp_path), "--quiet", "--workers", "1"])
+    assert code == 1
+
+
+def test_a_worker_killed_mid_campaign_leaves_no_row_missing(tiny_map, tmp_path):
+    fn = functools.partial(hooks.die_once, marker_dir=str(tmp_path), planner="bug2", sensor_range_m=0.4)
+    res = run_campaign(_campaign(tiny_map), tmp_path / "out", executor=LocalPool(2), flight_fn=fn)
+    rows = _rows(tmp_path / "out")
+    assert list(tmp_path.glob("*.died"))  # the worker did die
+    assert len(rows) == 4 and res.errors == 0  # and its flight was flown again elsewhere
+    for r in rows.values():
+        _check_row(r)
+
+
+def test_a_flight_that_always_kills_its_worker_becomes_an_error_row(tiny_map, tmp_path):
+    fn = functools.partial(hooks.die_always, planner="online-bug2", sensor_range_m=0.3)
+    res = run_campaign(_campaign(tiny_map), tmp_path, executor=LocalPool(2), flight_fn=fn)
+    rows = list(_rows(tmp_path).values())
+    assert len(rows) == 4
+    err = [r for r in rows if r["outcome"] == "error"]
+    assert len(err) == 1 and (err[0]["planner"], err[0]["sensor_range_m"]) == ("online-bug2", 0.3)
+    assert "worker process died 2 times" in err[0]["message"]
+
+
+def test_dask_reruns_the_flight_of_a_lost_worker(tiny_map, tmp_path):
+    distributed = pytest.importorskip("distributed", reason="the 'cluster' extra (dask[distributed])")
+    import cloudpickle
+    from quadbug_mj.campaigns import DaskCluster
+
+    cloudpickle.register_pickle_by_value(hooks)  # the workers need not import tests/
+    fn = functools.partial(hooks.die_once, marker_dir=str(tmp_path), planner="online-bug2", sensor_range_m=0.4)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        res = run_campaign(_campaign(tiny_map), tmp_path / "out", executor=DaskCluster(client=client),
+                           flight_fn=fn)
+    assert list(tmp_path.glob("*.died"))
+    rows = _rows(tmp_path / "out")
+    assert len(rows) == 4 and res.errors == 0
+    for r in rows.values():
+        _check_row(r)
+
+
+def test_interrupt_keeps_finished_rows_and_resume_completes(tiny_map, tmp_path):
+    seen = []
+
+    def stop_after_two(row):
+        seen.append(row["run_id"])
+        if len(seen) == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_campaign(_campaign(tiny_map), tmp_path, executor=LocalPool(1), progress=stop_after_two)
+    kept = _rows(tmp_path)
+    assert set(seen) <= set(kept) and len(kept) >= 2
+    fn = functools.partial(hooks.counting, marker_dir=str(tmp_path))
+    res = run_campaign(_campaign(tiny_map), tmp_path, executor=LocalPool(2), flight_fn=fn)
+    assert res.resumed == len(kept) and res.flown_now == 4 - len(kept) and len(_rows(tmp_path)) == 4
+    assert not set(p.name.split(".")[0] for p in tmp_path.glob("*.flown")) & set(kept)
+
+
+# -- summary.md against runs.csv ----------------------------------------------------------
+def _parse_tables(text: str) -> list[list[dict[str, str]]]:
+    tables, cur, head = [], None, None
+    for line in text.splitlines():
+        if line.startswith("|") and not line.startswith("|---"):
+            cells = [c.strip() for c in line.strip("|").split("|")]
+            if cur is None:
+                cur, head = [], cells
+            else:
+                cur.append(dict(zip(head, cells)))
+        elif cur is not None and not line.startswith("|---"):
+            tables.append(cur)
+            cur = None
+    if cur is not None:
+        tables.append(cur)
+    return tables
+
+
+def _expected(rows: list[dict]) -> dict[str, float]:
+    """The summary figures, recomputed independently: scipy's Wilson interval,
+    numpy percentiles, plain counting."""
+    ok = [r for r in rows if r["outcome"] != "error"]
+    reach = [r for r in ok if r["reachable"]]
+    k = sum(r["outcome"] == "reached" for r in reach)
+    ci = binomtest(k, len(reach)).proportion_ci(0.95, method="wilson") if reach else None
+    ratios = [r["path_ratio"] for r in reach if r["outcome"] == "reached"]
+    return {"flights": len(ok), "reachable": len(reach), "reached": k,
+            "success": k / len(reach) if reach else math.nan,
+            "ci95_low": ci.low if ci else math.nan, "ci95_high": ci.high if ci else math.nan,
+            "false_unreachable": sum(r["outcome"] == "unreachable" for r in reach),
+            "missed_unreachable": sum((not r["reachable"]) and r["outcome"] != "unreachable" for r in ok),
+            "contact_rate": np.mean([r["contacts"] > 0 for r in ok]) if ok else math.nan,
+            "path_ratio_median": np.median(ratios) if ratios else math.nan,
+            "path_ratio_p90": np.percentile(ratios, 90) if ratios else math.nan,
+            "errors": len(rows) - len(ok)}
+
+
+def _synthetic_rows(n: int = 60, seed: int = 5) -> list[dict]:
+    """Rows with every case: unreachable maps called or missed, false unreachable,
+    contacts, errors, two planners, two ranges, two families."""
+    rng = np.random.default_rng(seed)
+    rows = []
+    for i in range(n):
+        reachable = bool(rng.random() < 0.7)
+        outcome = rng.choice(["reached", "unreachable", "collision", "timeout", "error"],
+                             p=[0.55, 0.2, 0.1, 0.1, 0.05])
+        ratio = float(rng.uniform(1.0, 2.0)) if outcome == "reached" and reachable else None
+        rows.append({"run_id": f"r{i}", "map": f"m{i % 7}", "family": ["boxes", "city"][i % 2],
+                     "planner": ["bug2", "online-bug2"][(i // 2) % 2], "seed": i,
+                     "sensor_range_m": [0.3, 0.4][(i // 4) % 2], "outcome": str(outcome),
+                     "reachable": reachable, "path_ratio": ratio,
+                     "contacts": None if outcome == "error" else int(rng.random() < 0.2)})
+    return rows
+
+
+@pytest.mark.parametrize("source", ["flown", "synthetic"])
+def test_summary_numbers_agree_with_runs_csv(source, pool_run, tmp_path):
+    if source == "flown":
+        out, _ = pool_run
+        rows = read_rows(out / "runs.csv")
+    else:
+        rows = _synthetic_rows()
+    path = write_summary(rows, ["sensor_range_m"], tmp_path / "summary.md")
+    tables = _parse_tables(path.read_text())
+    assert len(tables) == 2
+    n_checked = 0
+    for table, keys in zip(tables, (["planner", "sensor_range_m"], ["planner", "sensor_range_m", "family"])):
+        groups = {tuple(str(r[k]) for k in keys) for r in rows}
+        assert len(table) == len(groups)
+        for line in table:
+            group = [r for r in rows if tuple(str(r[k]) for k in keys) == tuple(line[k] for k in keys)]
+            want = _expected(group)
+            for col, v in want.items():
+                got = line[col]
+                if isinstance(v, float) and math.isnan(v):
+                    assert got == "-", (col, line)
+                elif col in ("flights", "reachable", "reached", "false_unreachable", "missed_unreachable",
+                             "errors"):
+                    assert int(got) == v, (col, line)
+                else:
+                    # printed to 3 decimals: half the last digit, and a hair for the float of a tie (0.0625)
+                    assert float(got) == pytest.approx(v, abs=5e-4 + 1e-9), (col, line)
+                n_checked += 1
+    assert n_checked > 50
+    if source == "synthetic":  # the synthetic rows exercise every counter
+        b = _expected(rows)
+        assert b["false_unreachable"] and b["missed_unreachable"] and b["errors"] and b["contact_rate"] > 0
+
+
+# -- the command line -------------------------------------------------------------------
+def test_sweep_command_writes_every_output(tiny_map, tmp_path):
+    toml = tmp_path / "c.toml"
+    toml.write_text(f'maps = ["{tiny_map}"]\nplanners = ["bug2"]\nseeds = "0"\nsensor_range_m = [0.3, 0.4]\n'
+                    f'out = "run"\nworkers = 1\n')
+    assert cli.main(["sweep", "--campaign", str(toml), "--quiet"]) == 0
+    out = tmp_path / "run"
+    for name in ("runs.csv", "maps.csv", "summary.md", "success_vs_sensor_range_m.png",
+                 "path_ratio_vs_sensor_range_m.png", "success_vs_family.png"):
+        assert (out / name).is_file() and (out / name).stat().st_size > 0, name
+    rows = read_rows(out / "runs.csv")
+    assert len(rows) == 2 and {r["sensor_range_m"] for r in rows} == {0.3, 0.4}
+    for r in rows:
+        _check_row(r)
+    m = read_rows(out / "maps.csv")
+    assert m[0]["map"] == "tiny" and m[0]["reachable"] is True and m[0]["shortest_path_m"] > 3.5
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["sweep"], "give the maps"),
+    (["sweep", "--maps", "nowhere.xml"], "no such file"),
+    (["sweep", "--maps", "gen:hills"], "unknown generator family"),
+    (["sweep", "--maps", "paper-2", "--seeds", "9-1"], "seeds"),
+    (["sweep", "--maps", "paper-2", "--speed", "fast"], "takes numbers"),
+    (["sweep", "--maps", "paper-2", "--workers", "0"], "workers"),
+    (["sweep", "--campaign", "/nonexistent.toml"], "cannot be read"),
+    (["generate", "hills"], "invalid choice"),
+])
+def test_bad_sweep_arguments_exit_2_before_any_work(argv, fragment, tmp_path, capsys):
+    out = tmp_path / "never"
+    argv = argv + (["--out", str(out)] if argv[0] == "sweep" else [])
+    assert cli.main(argv) == cli.EXIT_USAGE
+    assert fragment in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_bad_campaign_file_and_foreign_folder(tmp_path, capsys, tiny_map):
+    toml = tmp_path / "c.toml"
+    toml.write_text('maps = ["paper-2"]\nsensor_rang = 0.3\n')
+    assert cli.main(["sweep", "--campaign", str(toml)]) == 2
+    assert "unknown keys ['sensor_rang']" in capsys.readouterr().err
+    (tmp_path / "runs.csv").write_text("a,b\n1,2\n")
+    assert cli.main(["sweep", "--maps", str(tiny_map), "--out", str(tmp_path)]) == 2
+    assert "another campaign" in capsys.readouterr().err
+    assert not (tmp_path / "maps.csv").exists()  # refused before any work
+
+
+def test_generate_and_truth_commands(tmp_path, capsys):
+    out = tmp_path / "c.xml"
+    assert cli.main(["generate", "city", "--seed", "3", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert out.is_file() and "reachable, shortest path" in text
+    assert cli.main(["truth", str(out)]) == 0
+    got = re.search(r"shortest path ([0-9.]+) m", capsys.readouterr().out).group(1)
+    assert got in text
+    assert cli.main(["truth", str(out), "--clearance", "5"]) == 0  # a huge disc cannot pass
+    assert "NOT reachable" in capsys.readouterr().out
