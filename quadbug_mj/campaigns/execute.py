@@ -152,9 +152,20 @@ class LocalPool:
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise ValueError(f"workers must be a positive whole number, got {workers!r}")
         self.workers = n
+        self._pool: ProcessPoolExecutor | None = None  # kept across run() calls (the map phase, the flights)
 
     def describe(self) -> str:
         return f"a local pool of {self.workers} process{'es' if self.workers > 1 else ''}"
+
+    def _new_pool(self, n: int) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=_warm_worker)
+
+    def close(self) -> None:
+        """Stop the worker processes (a later run() starts new ones)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
 
     def run(self, fn: Callable, jobs: Sequence, on_result: Callable, on_lost: Callable, work_dir: Path) -> None:
         """Call ``on_result(job, fn(job))`` for every job as it finishes, or
@@ -165,12 +176,15 @@ class LocalPool:
             m.unlink()
         pending = {j.job_id: j for j in jobs}
         losses: dict[str, int] = {}
-        ctx = multiprocessing.get_context("spawn")
         while pending:  # bounded: every round finishes a job or adds a loss to one
             suspects = [j for j in pending.values() if losses.get(j.job_id, 0) > 0]
-            batch, n = (suspects[:1], 1) if suspects else (list(pending.values()), self.workers)
-            pool = ProcessPoolExecutor(max_workers=min(n, len(batch)), mp_context=ctx,
-                                       initializer=_warm_worker)
+            if suspects:  # one at a time in a pool of its own: a death then names its flight
+                batch, pool = suspects[:1], self._new_pool(1)
+            else:
+                batch = list(pending.values())
+                if self._pool is None:
+                    self._pool = self._new_pool(self.workers)
+                pool = self._pool
             broken = False
             try:
                 futures = {pool.submit(_tracked, fn, j, str(marker_dir)): j for j in batch}
@@ -189,8 +203,13 @@ class LocalPool:
                     on_result(j, result)
             except BaseException:
                 pool.shutdown(wait=False, cancel_futures=True)
+                if pool is self._pool:
+                    self._pool = None
                 raise
-            pool.shutdown(wait=True, cancel_futures=True)
+            if broken or pool is not self._pool:
+                pool.shutdown(wait=True, cancel_futures=True)
+                if pool is self._pool:
+                    self._pool = None
             if not broken:
                 continue
             dead = {m.name.rsplit(".", 1)[0] for m in marker_dir.iterdir()}
@@ -352,11 +371,17 @@ def run_campaign(campaign: CampaignSpec, out_dir: str | Path, *, executor=None,
     Raises:
         ValueError: the folder holds another campaign's runs.csv.
     """
-    out = Path(out_dir)
+    executor = executor or LocalPool()
+    try:
+        return _run_campaign(campaign, Path(out_dir), executor, flight_fn, progress, on_start)
+    finally:
+        executor.close()  # a LocalPool's processes; a Dask client only if the executor opened it
+
+
+def _run_campaign(campaign, out, executor, flight_fn, progress, on_start) -> CampaignResult:
     columns = run_columns(campaign.axis_names)
     check_runs_file(out / "runs.csv", columns)  # another campaign's folder: refused before any work
     (out / "maps").mkdir(parents=True, exist_ok=True)
-    executor = executor or LocalPool()
     jobs = map_jobs(campaign, out)
     with CsvStore(out / "maps.csv", MAP_COLUMNS, key="map") as maps:
         todo = [j for j in jobs if j.label not in maps or not Path(maps.rows[j.label]["map_file"]).is_file()
