@@ -2,13 +2,12 @@
 
 Prints:
 * a paper-2 flight (Bug2) flown in this process: the reference time t_f;
-* the campaign's fixed cost (spawning the pool, each worker importing the
-  flight stack, the map phase, opening the CSV): a campaign of one flight minus
-  that flight;
-* the per-flight overhead of a campaign of N paper-2 flights on one worker: its
-  wall time, minus the fixed cost, minus the flights' own wall time (measured
-  inside the worker), over N: pickling a spec and a row, the CSV row, the
-  progress callback. Target: (fixed / N + per-flight) < 10 % of t_f;
+* the sweep's own cost, measured with flights that do nothing (a row made at
+  once): campaigns of N1 and N2 such flights on one worker give the cost per
+  flight (the slope: pickling a spec and a row, the CSV row, the progress
+  callback) and the fixed cost of a campaign (the intercept: spawning the pool,
+  each worker importing the flight stack, the map phase). Target: fixed / N +
+  per flight < 10 % of t_f, from the N it prints on;
 * the same N flights on 1 and on 2 workers: the speed-up. Target: >= 1.7x on
   two cores.
 
@@ -16,12 +15,13 @@ The machine is shared: run it when it is otherwise idle, and read the load
 average it prints. The flights are the same paper-2 flight under N seeds (the
 flights draw nothing from their seed yet), so each flight costs the same.
 
-    OPENBLAS_NUM_THREADS=1 python benchmarks/bench_campaign.py [--flights 16]
+    OPENBLAS_NUM_THREADS=1 python benchmarks/bench_campaign.py [--flights 16] [--repeats 3]
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import statistics
 import tempfile
@@ -30,9 +30,18 @@ import time
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 
+def no_flight(spec):
+    """A flight that flies nothing: its row at once (the sweep's own cost alone)."""
+    from quadbug_mj.campaigns.execute import _base_row
+    return _base_row(spec) | {"outcome": "reached", "path_length_m": 1.0, "path_ratio": 1.0,
+                              "final_error_m": 0.0, "contacts": 0, "min_clearance_m": 0.1,
+                              "max_tilt_deg": 0.0, "sim_time_s": 1.0, "wall_time_s": 0.0, "message": ""}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--flights", type=int, default=16, help="flights in the timed campaigns (default 16)")
+    ap.add_argument("--repeats", type=int, default=3, help="1-vs-2-worker pairs to time (default 3)")
     args = ap.parse_args()
     from quadbug_mj.campaigns import LocalPool, campaign_from_options, fly_flight, run_campaign
     from quadbug_mj.campaigns.execute import flight_specs, make_map, map_jobs
@@ -51,28 +60,34 @@ def main() -> None:
     t_f = statistics.median(walls)
     print(f"paper-2 flight in process: {t_f:.3f} s (median of 3; {min(walls):.3f}-{max(walls):.3f})")
 
-    def campaign(n: int, workers: int) -> tuple[float, float]:
+    def campaign(n: int, workers: int, fn=fly_flight) -> tuple[float, float]:
         c = campaign_from_options(maps=["paper-2"], planners=["bug2"], seeds=f"0-{n - 1}")
         with tempfile.TemporaryDirectory() as d:
             t = time.perf_counter()
-            res = run_campaign(c, d, executor=LocalPool(workers))
+            res = run_campaign(c, d, executor=LocalPool(workers), flight_fn=fn)
             wall = time.perf_counter() - t
         assert res.flown_now == n and not res.errors
         return wall, sum(r["wall_time_s"] for r in res.rows)
 
-    wall1, fl1 = campaign(1, 1)
-    fixed = wall1 - fl1
-    print(f"fixed cost of a campaign (pool, imports, maps): {fixed:.2f} s")
+    n1, n2 = 20, 400
+    t1, _ = campaign(n1, 1, no_flight)
+    t2, _ = campaign(n2, 1, no_flight)
+    per = (t2 - t1) / (n2 - n1)
+    fixed = t1 - n1 * per
+    print(f"sweep cost per flight {per * 1e3:.2f} ms ({per / t_f:.2%} of t_f); fixed cost of a campaign "
+          f"{fixed:.2f} s (from {n1} and {n2} empty flights)")
+    for n in (20, 100, 400):
+        print(f"  overhead with {n} flights: {(fixed / n + per) / t_f:.1%} of a paper-2 flight (target < 10 %)")
+    print(f"  below 10 % from N = {math.ceil(fixed / max(1e-9, 0.1 * t_f - per))} flights")
     n = args.flights
-    wall, fl = campaign(n, 1)
-    per = (wall - fixed - fl) / n
-    frac = (fixed / n + per) / t_f
-    print(f"{n} flights on 1 worker: {wall:.2f} s, flights {fl:.2f} s; overhead per flight {per * 1e3:.1f} ms "
-          f"({per / t_f:.1%} of t_f), with the fixed cost spread over {n}: {frac:.1%} "
-          f"(below 10 % from N = {max(1, round(fixed / max(1e-9, 0.1 * t_f - per)))} flights; target < 10 %)")
-    wall2, _ = campaign(n, 2)
-    print(f"{n} flights on 2 workers: {wall2:.2f} s; speed-up {wall / wall2:.2f}x (target >= 1.7x); "
-          f"without the fixed cost {(wall - fixed) / max(1e-9, wall2 - fixed):.2f}x")
+    ratios = []
+    for rep in range(args.repeats):  # alternate 1 and 2 workers: a drift in the machine's load hits both
+        wall, fl = campaign(n, 1)
+        wall2, _ = campaign(n, 2)
+        ratios.append(wall / wall2)
+        print(f"{n} paper-2 flights: 1 worker {wall:.2f} s (the flights themselves {fl:.2f} s), "
+              f"2 workers {wall2:.2f} s: speed-up {wall / wall2:.2f}x")
+    print(f"speed-up, median of {len(ratios)}: {statistics.median(ratios):.2f}x (target >= 1.7x on two idle cores)")
     print(f"load average {os.getloadavg()[0]:.1f} at the end")
 
 

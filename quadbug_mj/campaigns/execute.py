@@ -225,6 +225,10 @@ class LocalPool:
                 if losses[jid] >= MAX_WORKER_LOSSES:
                     on_lost(pending.pop(jid), f"the worker process died {losses[jid]} times while flying "
                                                f"this flight (a crash in MuJoCo, or out of memory)")
+        try:
+            marker_dir.rmdir()  # empty once every job has ended
+        except OSError:
+            pass
 
 
 class DaskCluster:
