@@ -126,17 +126,19 @@ def write_plots(rows: Sequence[dict[str, Any]], axis_names: Sequence[str], out_d
         xs = sorted({r[x] for r in rows}, key=lambda v: (isinstance(v, str), v))
         for what in ("success", "path_ratio"):
             fig, ax = plt.subplots(figsize=(6, 4))
-            for planner, group in _groups(rows, ["planner"]).items():
+            for k, (planner, group) in enumerate(_groups(rows, ["planner"]).items()):
+                colour = f"C{k}"  # one colour a planner: its median and p90 lines alike
                 stats = [group_stats([r for r in group if r[x] == v]) for v in xs]
                 pos = np.arange(len(xs)) if x == "family" else np.array(xs, float)
                 if what == "success":
                     y = np.array([s["success"] for s in stats])
                     lo = np.array([s["ci95_low"] for s in stats])
                     hi = np.array([s["ci95_high"] for s in stats])
-                    ax.errorbar(pos, y, yerr=[y - lo, hi - y], marker="o", capsize=3, label=planner[0])
+                    ax.errorbar(pos, y, yerr=[y - lo, hi - y], marker="o", capsize=3, label=planner[0], color=colour)
                 else:
-                    ax.plot(pos, [s["path_ratio_median"] for s in stats], marker="o", label=f"{planner[0]} median")
-                    ax.plot(pos, [s["path_ratio_p90"] for s in stats], ls="--", marker=".",
+                    ax.plot(pos, [s["path_ratio_median"] for s in stats], marker="o", color=colour,
+                            label=f"{planner[0]} median")
+                    ax.plot(pos, [s["path_ratio_p90"] for s in stats], ls="--", marker=".", color=colour,
                             label=f"{planner[0]} p90")
             if x == "family":
                 ax.set_xticks(np.arange(len(xs)), [str(v) for v in xs])
