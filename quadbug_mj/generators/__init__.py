@@ -15,7 +15,6 @@ import os
 import tempfile
 from pathlib import Path
 
-from ..maps import MapSpec, load_map
 from .families import ENDPOINT_CLEARANCE_M, FAMILIES, Layout, Obstacle, layout, to_mjcf
 from .truth import MIN_CLEARANCE_M, Truth, map_truth
 
@@ -28,7 +27,7 @@ def map_text(family: str, seed: int) -> str:
     return to_mjcf(layout(family, seed))
 
 
-def generate_map(family: str, seed: int, path: str | Path) -> tuple[MapSpec, Truth]:
+def generate_map(family: str, seed: int, path: str | Path) -> tuple["MapSpec", Truth]:
     """Write the map of ``family`` for ``seed`` to ``path`` (atomically: a reader
     never sees half a file, and two processes writing the same map agree), load it
     back and compute its truth from the file's geometry.
@@ -48,5 +47,6 @@ def generate_map(family: str, seed: int, path: str | Path) -> tuple[MapSpec, Tru
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+    from ..maps import load_map  # here: maps imports mujoco (the CLI sets its GL backend first)
     spec = load_map(path)
     return spec, map_truth(spec)

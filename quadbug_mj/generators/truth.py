@@ -37,14 +37,15 @@ from __future__ import annotations
 import heapq
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 import shapely
 from shapely.geometry import LineString, Point, Polygon, box
 from shapely.ops import unary_union
 
-from ..maps import DEFAULT_VEHICLE_RADIUS_M, MapSpec
+if TYPE_CHECKING:  # maps imports mujoco: not at import time (the CLI picks MuJoCo's GL backend first)
+    from ..maps import MapSpec
 
 __all__ = ["MIN_CLEARANCE_M", "Truth", "map_truth", "free_space"]
 
@@ -173,20 +174,23 @@ def _shortest_path(component: Polygon, start: np.ndarray, goal: np.ndarray) -> f
     return math.inf
 
 
-def map_truth(map_spec: MapSpec, start_xyz: Sequence[float] | None = None,
+def map_truth(map_spec: "MapSpec", start_xyz: Sequence[float] | None = None,
               goal_xyz: Sequence[float] | None = None, *,
-              vehicle_radius_m: float = DEFAULT_VEHICLE_RADIUS_M,
+              vehicle_radius_m: float | None = None,
               clearance_m: float = MIN_CLEARANCE_M) -> Truth:
     """``reachable`` and ``shortest_path_m`` of a map (module doc).
 
     Args:
         map_spec: a loaded map (:func:`quadbug_mj.maps.load_map`).
         start_xyz, goal_xyz: default the map's own; only x, y are used.
-        vehicle_radius_m, clearance_m: the disc is their sum.
+        vehicle_radius_m, clearance_m: the disc is their sum; the vehicle radius
+            defaults to :data:`quadbug_mj.maps.DEFAULT_VEHICLE_RADIUS_M` (0.38 m).
 
     Raises:
         ValueError: no start or goal, or a radius that is not positive.
     """
+    if vehicle_radius_m is None:
+        from ..maps import DEFAULT_VEHICLE_RADIUS_M as vehicle_radius_m
     start_xyz = map_spec.start_xyz if start_xyz is None else start_xyz
     goal_xyz = map_spec.goal_xyz if goal_xyz is None else goal_xyz
     if start_xyz is None or goal_xyz is None:
