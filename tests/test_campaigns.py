@@ -108,12 +108,55 @@ def test_grid_is_the_product_and_run_ids_are_unique(tiny_map):
 
 def test_every_axis_is_a_mission_settings_field_and_a_fly_option():
     from dataclasses import fields
+    from quadbug_mj.disturbance_args import DISTURBANCE_DESTS
     from quadbug_mj.mission import MissionSettings
     names = {f.name for f in fields(MissionSettings)}
     fly = cli.build_parser()._subparsers._group_actions[0].choices["fly"]
-    flags = {o for a in fly._actions for o in a.option_strings}
+    flags = {o: a.dest for a in fly._actions for o in a.option_strings}
     for a in AXES.values():
-        assert a.field in names and a.flag in flags
+        assert a.flag in flags and flags[a.flag] == a.field  # the same name as fly's parsed option
+        assert (a.field in DISTURBANCE_DESTS) if a.disturbance else (a.field in names)
+
+
+def test_disturbance_axes_build_the_fly_options_settings_seeded_from_the_row():
+    """A swept disturbance is what `quadbug fly --seed N --wind ... ` would fly: the
+    same builder, the row's seed; without one the flight is the paper's calm world."""
+    from quadbug_mj.campaigns.grid import FlightSpec
+    params = (("controller", "pfc"), ("max_tilt_deg", 25.0), ("wind_mps", 3.5),
+              ("turbulence", "light"), ("ir_dropout", 0.03), ("gps_noise_m", 0.02))
+    ms = FlightSpec("m", "file", "m.xml", 7, "bug2", params).mission_settings()
+    d = ms.disturbances
+    assert (ms.controller, ms.max_tilt_deg) == ("pfc", 25.0)
+    assert (d.seed, d.wind.speed_mps, d.wind.turbulence) == (7, 3.5, "light")
+    assert (d.infrared.dropout, d.position_fix.noise_m) == (0.03, 0.02)
+    assert FlightSpec("m", "file", "m.xml", 7, "bug2", (("speed_mps", 0.8),)).mission_settings().disturbances is None
+    # 0 is a value of a disturbance axis (calm against windy), not of a mission one
+    campaign_from_options(maps=["paper-2"], planners=["bug2"], seeds="0", axes={"wind_mps": [0, 4]})
+    with pytest.raises(ValueError, match="positive"):
+        campaign_from_options(maps=["paper-2"], planners=["bug2"], seeds="0", axes={"max_tilt_deg": [0]})
+    with pytest.raises(ValueError, match="must be one of"):
+        campaign_from_options(maps=["paper-2"], planners=["bug2"], seeds="0", axes={"turbulence": ["gale"]})
+    with pytest.raises(ValueError, match="not a valid flight"):  # DisturbanceSettings refuses p > 1
+        campaign_from_options(maps=["paper-2"], planners=["bug2"], seeds="0", axes={"ir_dropout": [1.5]})
+
+
+def test_a_turbulent_sweep_draws_per_seed_and_replays_per_seed(tiny_map, tmp_path):
+    """Seeds 0 and 1 in light turbulence fly different flights; flown again, each
+    seed gives its row bit for bit (wall time aside)."""
+    def camp():
+        return campaign_from_options(maps=[str(tiny_map)], planners=["bug2"], seeds="0,1",
+                                     axes={"wind_mps": [3.0], "turbulence": ["light"]})
+    run_campaign(camp(), tmp_path / "a", executor=LocalPool(1))
+    run_campaign(camp(), tmp_path / "b", executor=LocalPool(1))
+    a, b = _rows(tmp_path / "a"), _rows(tmp_path / "b")
+    assert len(a) == 2 and set(a) == set(b)
+    for k in a:
+        _check_row(a[k])
+        assert a[k]["outcome"] == "reached" and a[k]["turbulence"] == "light" and a[k]["wind_mps"] == 3.0
+        assert {c: v for c, v in a[k].items() if c != "wall_time_s"} == \
+            {c: v for c, v in b[k].items() if c != "wall_time_s"}
+    s0, s1 = sorted(a.values(), key=lambda r: r["seed"])
+    assert (s0["path_length_m"], s0["sim_time_s"]) != (s1["path_length_m"], s1["sim_time_s"])
 
 
 @pytest.mark.parametrize("kwargs, fragment", [

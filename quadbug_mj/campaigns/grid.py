@@ -38,8 +38,10 @@ MAX_SEEDS = 100_000  # a bound on a seed list: a typo like 0-1e9 is refused, not
 @dataclass(frozen=True)
 class Axis:
     """One sweepable option: ``name`` (the runs.csv column), ``flag`` (the CLI
-    option, shared with ``quadbug fly``), ``field`` (of MissionSettings),
-    ``kind`` (float or str), ``choices`` (str axes)."""
+    option, shared with ``quadbug fly``), ``field`` (of MissionSettings, or,
+    with ``disturbance``, the parsed name of a disturbance option of
+    :mod:`quadbug_mj.disturbance_args`), ``kind`` (float or str), ``choices``
+    (str axes), ``zero_ok`` (0 is a value: no wind, no noise)."""
 
     name: str
     flag: str
@@ -47,6 +49,8 @@ class Axis:
     kind: type = float
     help: str = ""
     choices: tuple[str, ...] = ()
+    disturbance: bool = False
+    zero_ok: bool = False
 
     def convert(self, value: Any, where: str) -> Any:
         if self.kind is float:
@@ -56,8 +60,9 @@ class Axis:
                 v = float(value)
             except ValueError:
                 raise ValueError(f"{where}: {self.name} takes numbers, got {value!r}") from None
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"{where}: {self.name} values must be positive numbers, got {value!r}")
+            if not (math.isfinite(v) and (v >= 0 if self.zero_ok else v > 0)):
+                kind = "non-negative" if self.zero_ok else "positive"
+                raise ValueError(f"{where}: {self.name} values must be {kind} numbers, got {value!r}")
             return v
         v = str(value)
         if self.choices and v not in self.choices:
@@ -74,6 +79,23 @@ AXES: dict[str, Axis] = {a.name: a for a in (
          ("left", "right")),
     Axis("max_time_s", "--seconds", "max_time_s", float,
          "simulated time limits [s] (default: generous, from each map)"),
+    Axis("controller", "--controller", "controller", str,
+         "controllers: constrained (default) or pfc (the paper's)", ("constrained", "pfc")),
+    Axis("max_tilt_deg", "--max-tilt", "max_tilt_deg", float, "tilt limits [deg] (default 30)"),
+    # the real world (issue 9): each flight's disturbances are seeded from its seed
+    Axis("wind_mps", "--wind", "wind_mps", float, "mean wind speeds [m/s] (default 0)",
+         disturbance=True, zero_ok=True),
+    Axis("wind_from_deg", "--wind-dir", "wind_from_deg", float,
+         "directions the wind blows from [deg, clockwise from north] (default 270)",
+         disturbance=True, zero_ok=True),
+    Axis("turbulence", "--turbulence", "turbulence", str, "Dryden turbulence levels (default none)",
+         ("none", "light", "moderate", "severe"), disturbance=True),
+    Axis("ir_noise_m", "--ir-noise", "ir_noise_m", float, "infrared noise sigmas [m] (default 0)",
+         disturbance=True, zero_ok=True),
+    Axis("ir_dropout", "--ir-dropout", "ir_dropout", float, "infrared dropout probabilities (default 0)",
+         disturbance=True, zero_ok=True),
+    Axis("gps_noise_m", "--gps-noise", "gps_noise_m", float,
+         "position-fix noise sigmas [m] (default 0: the exact state)", disturbance=True, zero_ok=True),
 )}
 
 
@@ -144,6 +166,22 @@ def _is_builtin(text: str) -> bool:
     return text in builtin_maps()
 
 
+def mission_settings_of(planner: str, params, seed: int):
+    """MissionSettings of one flight: the swept mission fields, and, when a
+    disturbance axis is swept, its DisturbanceSettings seeded from ``seed`` (the
+    same builder as ``quadbug fly``'s options, so a row flies again with them)."""
+    import argparse
+
+    from ..disturbance_args import disturbance_settings_from_args
+    from ..mission import MissionSettings
+
+    fields = {AXES[k].field: v for k, v in params if not AXES[k].disturbance}
+    world = {AXES[k].field: v for k, v in params if AXES[k].disturbance}
+    disturbances = (disturbance_settings_from_args(argparse.Namespace(seed=int(seed), **world))
+                    if world else None)
+    return MissionSettings(planner=planner, disturbances=disturbances, **fields)
+
+
 @dataclass(frozen=True)
 class FlightSpec:
     """One flight of a campaign (all plain data: it travels to worker processes).
@@ -171,8 +209,7 @@ class FlightSpec:
         return hashlib.sha1(text.encode()).hexdigest()[:16]
 
     def mission_settings(self):
-        from ..mission import MissionSettings
-        return MissionSettings(planner=self.planner, **{AXES[k].field: v for k, v in self.params})
+        return mission_settings_of(self.planner, self.params, self.seed)
 
 
 @dataclass(frozen=True)
@@ -213,7 +250,7 @@ class CampaignSpec:
         for combo in self.conditions():  # every combination makes valid settings
             for p in self.planners:
                 try:
-                    MissionSettings(planner=p, **{AXES[k].field: v for k, v in combo})
+                    mission_settings_of(p, combo, 0)
                 except ValueError as exc:
                     raise ValueError(f"the combination {dict(combo)} is not a valid flight: {exc}") from exc
 
