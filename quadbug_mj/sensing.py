@@ -1,4 +1,12 @@
-"""Sensing: the ring of 32 infrared rangefinders, read into a planar RangeScan.
+"""Sensing: the ring of 32 infrared sensors, read into a planar RangeScan.
+
+Cones. Each sensor is a cone (``quadbug_mj.ir_ring``: half-angle and rays per
+cone are numerics of the vehicle MJCF) sampled by several MuJoCo rays from the
+sensor's point; with the cones in the world (``build_world(sensor_cones=True)``,
+every mission's default) a sensor reports its cone's nearest hit: the planar
+distance of the closest ray that hit within its reach, and that ray's direction,
+so ``origin + distance * direction`` is still the true hit point. Without them
+(the paper's ring) a sensor is its axis ray alone.
 
 The paper's distance sensors (section 2-4) are MuJoCo rangefinders on the sites
 ``ir00..ir31`` of ``models/quadrotor.xml``, on a ring of radius 0.38 m (the
@@ -24,6 +32,9 @@ Units: metres. Frame: world, z up.
 
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
 
 from . import _kernels
@@ -45,6 +56,10 @@ def read_scan(world: World) -> RangeScan:
     origins, dirs, distances = np.empty((n, 2)), np.empty((n, 2)), np.empty(n)
     _kernels.scan_kernel(d.sensordata[adr], d.site_xpos[sites], d.site_xmat[sites],
                          world.sensor_range_m, origins, dirs, distances)
+    ring = world.ir_ring
+    if ring.has_cones:
+        cone_kernel(d.sensordata[world.cone_rangefinder_adr], d.site_xmat[world.cone_site_ids],
+                    world.cone_cutoff_m, ring.cone_owner, dirs, distances)
     return RangeScan(origins_xy=origins, directions_xy=dirs, distances_m=distances,
                      range_m=world.sensor_range_m)
 
@@ -57,3 +72,24 @@ def hit_points_world(world: World) -> np.ndarray:
     ids = world.ir_site_ids[hit]
     zaxis = d.site_xmat[ids][:, [2, 5, 8]]
     return d.site_xpos[ids] + raw[hit, None] * zaxis
+
+
+@numba.njit(cache=True)
+def cone_kernel(raw, site_xmat, cutoff, owner, dirs, dist):
+    """Fold the cones' extra rays into the axis scan: sensor ``owner[j]`` keeps
+    ray ``j``'s planar distance and direction when that ray hit within its
+    cutoff (``0 < reading < cutoff``) nearer than what the sensor has. The rays
+    of a cone share the axis ray's origin, so the origins stay."""
+    for j in range(raw.shape[0]):
+        r = raw[j]
+        if r <= 0.0 or r >= cutoff[j]:
+            continue
+        zx, zy = site_xmat[j, 2], site_xmat[j, 5]
+        norm = math.sqrt(zx * zx + zy * zy)
+        if norm <= 1e-9:
+            continue
+        planar = r * norm
+        s = owner[j]
+        if planar < dist[s]:
+            dist[s] = planar
+            dirs[s, 0], dirs[s, 1] = zx / norm, zy / norm

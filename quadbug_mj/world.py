@@ -57,6 +57,7 @@ from .maps import DEFAULT_VEHICLE_RADIUS_M, MapSpec, check_endpoints, load_map
 from .plant import substeps_per_period
 from .vehicle import ACTUATOR_NAMES, FREE_JOINT, IR_NAMES, VEHICLE_BODY, VEHICLE_XML
 from .meshes import treat_map_meshes
+from .ir_ring import IrRing, default_sensor_range_m, ray_reach_m
 
 __all__ = ["VEHICLE_XML", "VEHICLE_PREFIX", "IR_NAMES", "ACTUATOR_NAMES", "GRAVITY_MPS2",
            "CONTROL_PERIOD_S", "World", "build_world"]
@@ -111,14 +112,17 @@ class World:
         self.qpos_adr = int(model.jnt_qposadr[jnt])
         self.qvel_adr = int(model.jnt_dofadr[jnt])
         self.actuator_ids = np.array([self._id(obj.mjOBJ_ACTUATOR, n) for n in ACTUATOR_NAMES], np.intp)
-        # every rangefinder of the vehicle, in the order of the file (ir00, ir01, ...)
-        self.rangefinder_ids = np.array(
-            [i for i in range(model.nsensor)
-             if model.sensor_type[i] == mujoco.mjtSensor.mjSENS_RANGEFINDER
-             and model.sensor(i).name.startswith(vehicle_prefix)], np.intp)
-        if len(self.rangefinder_ids) == 0:
+        # the ring (quadbug_mj.ir_ring): rangefinder_ids are the sensors' axis rays
+        # (ir00, ir01, ...: the paper's single rays), cone_* the cones' other rays
+        if not any(model.sensor_type[i] == mujoco.mjtSensor.mjSENS_RANGEFINDER
+                   and model.sensor(i).name.startswith(vehicle_prefix) for i in range(model.nsensor)):
             raise ValueError(f"the composed model has no rangefinder named {vehicle_prefix}*: "
                              f"is {VEHICLE_XML.name} the vehicle?")
+        self.ir_ring = IrRing.from_model(model, vehicle_prefix)
+        self.rangefinder_ids = self.ir_ring.axis_sensor_ids
+        self.cone_rangefinder_adr = np.asarray(model.sensor_adr[self.ir_ring.cone_sensor_ids], np.intp)
+        self.cone_site_ids = np.asarray(model.sensor_objid[self.ir_ring.cone_sensor_ids], np.intp)
+        self.cone_cutoff_m = np.asarray(model.sensor_cutoff[self.ir_ring.cone_sensor_ids], float)
         self.rangefinder_adr = np.asarray(model.sensor_adr[self.rangefinder_ids], np.intp)
         self.ir_site_ids = np.asarray(model.sensor_objid[self.rangefinder_ids], np.intp)
         # the same ids as slices when they are consecutive (views, no copies: read_scan)
@@ -206,18 +210,39 @@ class World:
         return out
 
 
+def _ring_radius(vehicle: mujoco.MjSpec) -> float:
+    for num in vehicle.numerics:
+        if num.name == "ir_ring_radius":
+            return float(num.data[0])
+    raise ValueError("the vehicle model has no numeric 'ir_ring_radius' (see models/quadrotor.xml)")
+
+
+def _site_axis(site) -> np.ndarray:
+    """A vehicle site's z axis (the rangefinder direction) in the body frame."""
+    mat = np.zeros(9)
+    quat = np.asarray(site.quat, float)
+    if site.alt.type == mujoco.mjtOrientation.mjORIENTATION_ZAXIS:
+        z = np.asarray(site.alt.zaxis, float)
+        return z / np.linalg.norm(z)
+    mujoco.mju_quat2Mat(mat, quat / np.linalg.norm(quat))
+    return mat.reshape(3, 3)[:, 2]
+
+
 def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | None = None,
                 sensor_range_m: float | None = None, physics_timestep_s: float = 0.002,
                 clearance_probe_m: float = 0.25, control_period_s: float = CONTROL_PERIOD_S,
                 vehicle_radius_m: float = DEFAULT_VEHICLE_RADIUS_M,
                 edit_spec: Callable[[mujoco.MjSpec], None] | None = None,
-                vehicle_xml: str | Path = VEHICLE_XML) -> World:
+                vehicle_xml: str | Path = VEHICLE_XML, sensor_cones: bool = False) -> World:
     """Compose a map with the vehicle at ``start_xyz`` and compile it.
 
     Args:
         map_spec: a :class:`MapSpec` (or anything :func:`load_map` accepts).
         start_xyz: the vehicle's start [m]; default the map's ``start``.
-        sensor_range_m: rangefinder cutoff [m]; default the map's ``sensor_range``.
+        sensor_range_m: the sensors' range beyond the ring [m]; default the map's
+            ``sensor_range``, else the vehicle model's ``ir_range`` (0.4 m, the
+            paper's). Each ray's cutoff is its reach to that circle
+            (:func:`quadbug_mj.ir_ring.ray_reach_m`).
         physics_timestep_s: MuJoCo timestep; must divide ``control_period_s``.
         clearance_probe_m: the vehicle geoms' contact ``gap``: near misses closer
             than this are reported by :meth:`World.contacts` (module doc) [m].
@@ -232,6 +257,9 @@ def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | 
             (e.g. to add user meshes). Its geoms are obstacles for
             :meth:`World.contacts`, but not in ``map_spec.footprints``.
         vehicle_xml: the vehicle file.
+        sensor_cones: keep every ray of each sensor's cone (the MJCF's
+            ``irNN_rK``); False (the paper's ring): the cones' extra rangefinders
+            are removed before compiling, so only the 32 axis rays are cast.
 
     Raises:
         ValueError: a timestep that does not divide the period, a missing start or
@@ -247,8 +275,8 @@ def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | 
     start = np.asarray(start, float)
     check_endpoints(map_spec, start, None, vehicle_radius_m)
     rng = sensor_range_m if sensor_range_m is not None else map_spec.sensor_range_m
-    if rng is None:
-        raise ValueError(f"map {map_spec.path} has no 'sensor_range' numeric: pass sensor_range_m")
+    if rng is None:  # the range belongs to the vehicle: its model's default
+        rng = default_sensor_range_m(vehicle_xml)
     if not (math.isfinite(rng) and rng > 0):
         raise ValueError(f"sensor_range_m must be > 0, got {rng}")
     if not (math.isfinite(clearance_probe_m) and clearance_probe_m > 0):
@@ -261,6 +289,12 @@ def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | 
     vehicle = mujoco.MjSpec.from_file(str(vehicle_xml))
     for key in list(vehicle.keys):
         vehicle.delete(key)  # its qpos is at the origin, not at the start
+    if not sensor_cones:  # the paper's ring: axis rays only
+        for sensor in list(vehicle.sensors):
+            if sensor.type == mujoco.mjtSensor.mjSENS_RANGEFINDER and "_r" in sensor.name:
+                vehicle.delete(sensor)
+    ring_radius = _ring_radius(vehicle)
+    zaxis = {site.name: _site_axis(site) for site in vehicle.sites}
     frame = spec.worldbody.add_frame(name="vehicle_start", pos=start.tolist())
     body = frame.attach_body(vehicle.body(VEHICLE_BODY), VEHICLE_PREFIX, "")
     for geom in body.geoms:
@@ -269,7 +303,12 @@ def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | 
             geom.gap = clearance_probe_m  # report near misses up to the probe
     for sensor in spec.sensors:
         if sensor.type == mujoco.mjtSensor.mjSENS_RANGEFINDER and sensor.name.startswith(VEHICLE_PREFIX):
-            sensor.cutoff = float(rng)
+            name = sensor.name[len(VEHICLE_PREFIX):]
+            axis_name = name.split("_r")[0]
+            a, b = zaxis.get(name), zaxis.get(axis_name)
+            delta = 0.0 if a is None or b is None else math.atan2(b[0] * a[1] - b[1] * a[0],
+                                                                  b[0] * a[0] + b[1] * a[1])
+            sensor.cutoff = float(ray_reach_m(ring_radius, float(rng), delta))
     spec.option.timestep = physics_timestep_s
     spec.option.gravity = [0.0, 0.0, -GRAVITY_MPS2]
     spec.option.density = 0.0

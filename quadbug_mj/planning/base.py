@@ -196,6 +196,22 @@ class PlannerSettings:
         memory_size: number of remembered obstacle points (ring buffer); bounds
             the work per step. At least 16 points (half a scan of the 32 beams;
             a wall followed at the standoff shows on about half of them).
+        min_clearance_m: c_min, the least gap the adaptive planner keeps between
+            the vehicle circle and a seen obstacle point: 0.05 m, a bit more
+            than the tracker's cross-track error at the lowered tight speed
+            (the property and doorway tests fly it). The verdict
+            "unreachable" is then claimed only when a disc of radius
+            ``R + c_min`` cannot get from start to goal. At most 0.1 m and
+            below the clearance.
+        adaptive_standoff: True (default): where the standoff ``R + c`` does
+            not fit, the planner flies at the minimum standoff ``R + c_min``
+            and ``tight_speed_mps`` (a second boundary lap after a lap at the
+            standoff closed without a leave; a final approach to a goal nearer
+            a wall than the standoff; the way out of a passage). False: the
+            paper's planner, one fixed standoff (its verdicts hold for a disc
+            of radius ``R + c``).
+        tight_speed_mps: flight speed at the minimum standoff; ``None``: half
+            the flight speed.
         speed_ramp_s: on the m-line after the start and after every leave, the
             reference speed ramps up over this time, from the part of the
             previous heading that lies along the new m-line (0 at the start):
@@ -220,6 +236,9 @@ class PlannerSettings:
     max_lateral_accel_mps2: float = 4.0
     memory_size: int = 160
     speed_ramp_s: float = 0.5
+    min_clearance_m: float = 0.05
+    adaptive_standoff: bool = True
+    tight_speed_mps: float | None = None
 
     def __post_init__(self) -> None:
         _positive("sample_time_s", self.sample_time_s, "the paper uses 0.02")
@@ -266,6 +285,15 @@ class PlannerSettings:
         if not (isinstance(self.speed_ramp_s, (int, float)) and math.isfinite(self.speed_ramp_s)
                 and self.speed_ramp_s >= 0):
             raise ValueError(f"PlannerSettings.speed_ramp_s must be >= 0 s, got {self.speed_ramp_s!r}")
+        _positive("min_clearance_m", self.min_clearance_m, "0.05 m is the default")
+        if not (self.min_clearance_m <= 0.1 and self.min_clearance_m < self.effective_clearance_m):
+            raise ValueError(
+                f"PlannerSettings.min_clearance_m={self.min_clearance_m!r} must be at most 0.1 m and below "
+                f"the clearance ({self.effective_clearance_m:g} m); the default is 0.05 m")
+        if not isinstance(self.adaptive_standoff, bool):
+            raise ValueError(f"PlannerSettings.adaptive_standoff must be True or False, got {self.adaptive_standoff!r}")
+        if self.tight_speed_mps is not None:
+            _positive("tight_speed_mps", self.tight_speed_mps, "or pass None for half the flight speed")
         if not (isinstance(self.memory_size, int) and self.memory_size >= 16):
             raise ValueError(
                 f"PlannerSettings.memory_size must be an int >= 16 (half a scan), got {self.memory_size!r}")
@@ -276,6 +304,18 @@ class PlannerSettings:
         if self.speed_mps is not None:
             return float(self.speed_mps)
         return self.sensor_range_m / (self.horizon_steps * self.sample_time_s)
+
+    @property
+    def min_standoff_m(self) -> float:
+        """The least kept distance from the vehicle centre: R + c_min [m]."""
+        return self.vehicle_radius_m + self.min_clearance_m
+
+    @property
+    def effective_tight_speed_mps(self) -> float:
+        """Speed at the minimum standoff: ``tight_speed_mps`` or half the flight speed [m/s]."""
+        if self.tight_speed_mps is not None:
+            return min(float(self.tight_speed_mps), self.effective_speed_mps)
+        return 0.5 * self.effective_speed_mps
 
     @property
     def effective_clearance_m(self) -> float:
@@ -463,42 +503,23 @@ class BugPlannerBase:
         s = settings
         self._goal_c = complex(self.goal_xy[0], self.goal_xy[1])
         self._n = s.horizon_steps
-        self._v = s.effective_speed_mps
-        self._rho = s.standoff_m
-        self._rho2 = self._rho ** 2
-        clearance = s.effective_clearance_m
-        self._corridor2 = (self._rho - 0.25 * clearance) ** 2
         self._hit_gap = s.effective_hit_gap_m
         self._leave_free = s.effective_leave_free_m
         self._turn = 1.0 if s.follow == "left" else -1.0
-        self._look_m = self._v * self._n * s.sample_time_s
-        self._steps_m = np.arange(1, self._n + 1) * (self._v * s.sample_time_s)
-        self._steps_c = self._steps_m.astype(complex)
         # speed ramp on the m-line (settings.speed_ramp_s): phase in control steps
         self._ramp_steps = s.speed_ramp_s / s.sample_time_s
         self._ramp_phase = 0.0  # the start: from rest
         self._step_index = np.arange(1, self._n + 1, dtype=float)
-        # Fan of arcs in the arc frame (x along the tangent, y to the left of
-        # it); the obstacle is on the right when following "left".
-        kappa = np.asarray(_FAN_CURVATURE_TIMES_STANDOFF) / self._rho
-        speed = np.minimum(self._v, np.sqrt(s.max_lateral_accel_mps2 / np.maximum(np.abs(kappa), 1e-12)))
-        arc_s = speed[:, None] * np.arange(0, self._n + 1)[None, :] * s.sample_time_s  # (K, N+1)
-        ks = kappa[:, None] * arc_s
-        along = arc_s * np.sinc(ks / np.pi)
-        toward = 0.5 * kappa[:, None] * arc_s ** 2 * np.sinc(ks / (2 * np.pi)) ** 2
-        side = -self._turn  # +1: obstacle to the left of the tangent
-        arcs = along + 1j * side * toward
-        self._fan = arcs[:, 1:].copy()  # (K, N) reference points, s > 0
-        half_width = self._look_m + self._rho + _FOLLOW_EXTRA_M + 0.05
-        key = tuple(tuple(complex(round(z.real, 12), round(z.imag, 12)) for z in row) for row in self._fan)
-        self._table = _fan_table(key, round(half_width, 9), _CELL_M, self._rho,
-                                 self._rho - 0.25 * clearance)
-        self._cells = int(round(2 * half_width / _CELL_M)) + 1
-        self._grid_offset = half_width / _CELL_M + 0.5
-        self._fan_count = kappa.size
-        self._leave_blocked = _leave_table(round(half_width, 9), _CELL_M, self._rho,
-                                           self._rho - 0.25 * clearance, self._leave_free)
-        self._follow_r = self._rho + _FOLLOW_EXTRA_M
+        # Two geometries: the standoff at the flight speed, and (adaptive) the
+        # minimum standoff at the tight speed; one is in force at a time.
+        self._nominal = self._geometry(s.standoff_m, s.effective_clearance_m, s.effective_speed_mps)
+        self._tight_geometry = (self._geometry(s.min_standoff_m, s.min_clearance_m, s.effective_tight_speed_mps)
+                                if s.adaptive_standoff else None)
+        self._tight = False
+        self._tight_go = False  # GO_TO_GOAL may stay at the minimum standoff (out of a passage)
+        self._passage_seen = False  # this lap passed an opening only the minimum standoff fits
+        self._use(self._nominal)
+        self._reach_m = self._look_m + self._rho
         # Perception memory: ring buffer of complex points x + iy.
         self._mem = np.full(s.memory_size, complex(_FAR_M, _FAR_M))
         self._mem_head = 0
@@ -516,6 +537,53 @@ class BugPlannerBase:
         self._side_points = False
         self._dist = np.full(s.memory_size, math.inf)
         self._clear_radius_m = -1.0
+
+    def _geometry(self, standoff_m: float, clearance_m: float, speed_mps: float) -> dict:
+        """Everything that depends on the standoff and the speed (fan, tables)."""
+        s = self.settings
+        rho = standoff_m
+        look_m = speed_mps * self._n * s.sample_time_s
+        steps_m = np.arange(1, self._n + 1) * (speed_mps * s.sample_time_s)
+        # Fan of arcs in the arc frame (x along the tangent, y to the left of
+        # it); the obstacle is on the right when following "left".
+        kappa = np.asarray(_FAN_CURVATURE_TIMES_STANDOFF) / rho
+        speed = np.minimum(speed_mps, np.sqrt(s.max_lateral_accel_mps2 / np.maximum(np.abs(kappa), 1e-12)))
+        arc_s = speed[:, None] * np.arange(0, self._n + 1)[None, :] * s.sample_time_s  # (K, N+1)
+        ks = kappa[:, None] * arc_s
+        along = arc_s * np.sinc(ks / np.pi)
+        toward = 0.5 * kappa[:, None] * arc_s ** 2 * np.sinc(ks / (2 * np.pi)) ** 2
+        side = -self._turn  # +1: obstacle to the left of the tangent
+        fan = (along + 1j * side * toward)[:, 1:].copy()  # (K, N) reference points, s > 0
+        half_width = look_m + rho + _FOLLOW_EXTRA_M + 0.05
+        key = tuple(tuple(complex(round(z.real, 12), round(z.imag, 12)) for z in row) for row in fan)
+        return {
+            "_v": speed_mps, "_rho": rho, "_rho2": rho ** 2,
+            "_corridor2": (rho - 0.25 * clearance_m) ** 2,
+            "_look_m": look_m, "_steps_m": steps_m, "_steps_c": steps_m.astype(complex),
+            "_fan": fan,
+            "_table": _fan_table(key, round(half_width, 9), _CELL_M, rho, rho - 0.25 * clearance_m),
+            "_cells": int(round(2 * half_width / _CELL_M)) + 1,
+            "_grid_offset": half_width / _CELL_M + 0.5,
+            "_fan_count": kappa.size,
+            "_leave_blocked": _leave_table(round(half_width, 9), _CELL_M, rho, rho - 0.25 * clearance_m,
+                                           self._leave_free),
+            "_follow_r": rho + _FOLLOW_EXTRA_M,
+        }
+
+    def _use(self, geometry: dict) -> None:
+        """Put a geometry in force (its fields become the planner's)."""
+        self.__dict__.update(geometry)
+
+    def _go_tight(self, tight: bool) -> None:
+        if tight != self._tight:
+            self._tight = tight
+            self._use(self._tight_geometry if tight else self._nominal)
+            self._clear_radius_m = -1.0  # the cached "way is clear" was for the other standoff
+
+    @property
+    def tight(self) -> bool:
+        """True while the planner flies at the minimum standoff (adaptive only)."""
+        return self._tight
 
     # ----------------------------------------------------------------- public
     @property
@@ -562,7 +630,7 @@ class BugPlannerBase:
             self._hold_xy = self.goal_xy.copy()
             return self._hold(pos)
 
-        reach = self._look_m + self._rho
+        reach = self._reach_m  # the nominal geometry's (the larger): valid for both
         if (self.mode is _GO and not added
                 and abs(pos - self._clear_at) < self._clear_radius_m):
             # Nothing new seen and the memory was farther than look-ahead +
@@ -582,7 +650,7 @@ class BugPlannerBase:
         ref = None
         if self.mode is _GO:
             base, u, remaining, m_line = self._m_line(pos)
-            free = math.inf if clear_way else self._free_run(rel, u)
+            free = self._go_free_run(rel, u, remaining, clear_way)
             if free <= self._hit_gap and free < remaining:
                 self._start_episode(time_s, pos, d_goal)
             else:
@@ -591,9 +659,19 @@ class BugPlannerBase:
                     ref = self._keep_clear(ref, pos)
         if self.mode is _FOLLOW:
             ref, heading = self._boundary_reference(pos, rel, i_near, d_near)
+            if self._tight_geometry is not None and not self._tight and not self._passage_seen:
+                self._passage_seen = self._passage_across(rel, i_near, d_near)
             if self._new_episode:
                 self._hit_heading = heading
                 self._new_episode = False
+            elif self._returned(pos, heading) and self._passage_seen and not self._tight:
+                # A lap at the standoff closed without a leave: the standoff does
+                # not fit somewhere. One more lap at the minimum standoff, from
+                # here; only if that one closes too is the goal unreachable.
+                self._go_tight(True)
+                self._hit_c = pos
+                self._departed = False
+                self._new_episode = True
             elif self._returned(pos, heading):
                 self._event(time_s, "unreachable", pos, d_goal)
                 self.mode = _UNREACHABLE
@@ -612,6 +690,7 @@ class BugPlannerBase:
                     free = self._free_run(rel, u)
                 if free >= min(self._leave_free, remaining):
                     self._event(time_s, "leave", pos, d_goal)
+                    self._tight_go = self._tight  # out of a tight lap: GO stays tight while needed
                     self._leave_below_m = d_goal - self.settings.progress_margin_m
                     self.mode = _GO
                     # ramp from the speed already along the new m-line
@@ -655,6 +734,7 @@ class BugPlannerBase:
         self._hit_c = pos
         self._departed = False
         self._new_episode = True
+        self._passage_seen = False
         # Leave only closer than H and than the previous leave point, by delta:
         # the leave distances then strictly decrease by >= delta (termination).
         self._leave_below_m = min(self._leave_below_m, d_goal - self.settings.progress_margin_m)
@@ -693,6 +773,55 @@ class BugPlannerBase:
             self._mem[:end - cap] = pts[cap - head:]
         self._mem_head = end % cap
         return k
+
+    def _passage_across(self, rel: np.ndarray, i_near: int, d_near: float) -> bool:
+        """Is there, across the vehicle from the followed point ``q``, an
+        obstacle point at a distance ``w`` from ``q`` with
+        ``2 (R + c_min) <= w < 2 (R + c)``? Such an opening is too narrow for the
+        standoff and wide enough for the minimum standoff: if this lap closes,
+        a lap at the minimum standoff is owed before the verdict.
+        "Across": within 60 deg of the normal from ``q`` through the vehicle."""
+        if d_near <= 1e-9:
+            return False
+        q_rel = rel[i_near]
+        w = rel - q_rel
+        width = np.abs(w)
+        along = (w * (-q_rel / d_near).conjugate()).real  # along the normal q -> vehicle
+        lo, hi = 2.0 * self._tight_geometry["_rho"], 2.0 * self._rho
+        across = along > 0.5 * width
+        if not across.any():
+            return False
+        narrowest = float(width[across].min())
+        return lo <= narrowest < hi
+
+    def _go_free_run(self, rel, u: complex, remaining: float, clear_way: bool) -> float:
+        """Free run along the m-line, choosing the standoff (adaptive).
+
+        At the standoff first. When that is blocked short of the goal, the
+        minimum standoff is put in force if its free run reaches the goal (the
+        final approach to a goal nearer a wall than the standoff) or, just out
+        of a tight lap, still allows progress (the way out of a passage).
+        Sets the geometry in force and ``self._side_points``.
+        """
+        if clear_way:
+            self._go_tight(False)
+            self._tight_go = False
+            return math.inf
+        self._go_tight(False)
+        free = self._free_run(rel, u)
+        if free > self._hit_gap or free >= remaining or self._tight_geometry is None:
+            self._tight_go = False
+            return free
+        self._go_tight(True)
+        free_t = self._free_run(rel, u)
+        # final approach: the goal is near (within look-ahead + standoff) and
+        # the minimum standoff reaches it; far goals keep the standoff (a hit)
+        if (free_t >= remaining and remaining <= self._reach_m) or (self._tight_go and free_t > self._hit_gap):
+            return free_t
+        if self._tight_go:
+            return free_t  # blocked at the minimum standoff too: the hit is a tight one
+        self._go_tight(False)
+        return self._free_run(rel, u)  # (restores _side_points of the standoff)
 
     def _free_run_near_bound(self, q_rel: complex, u: complex) -> float:
         """Upper bound of the free run along ``u`` from the nearest point alone
