@@ -85,8 +85,18 @@ def add_mission_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--goal", nargs=3, type=float, metavar=("X", "Y", "Z"),
                    help="goal position [m] (default: the map's 'goal' numeric)")
     p.add_argument("--sensor-range", type=float, metavar="M", dest="sensor_range_m",
-                   help="range of the 32 infrared sensors [m] (default: the map's "
-                        "'sensor_range' numeric; the paper uses 0.4)")
+                   help="range of the 32 infrared sensors beyond the vehicle [m] (default: the "
+                        "map's 'sensor_range' numeric, else the vehicle model's ir_range, 0.4 as in "
+                        "the paper)")
+    p.add_argument("--sensors", choices=("cones", "rays"), default="cones",
+                   help="cones: each infrared sensor is a cone of rays (models/quadrotor.xml: "
+                        "half-angle, rays per cone) reporting its nearest hit, so thin poles are "
+                        "seen; rays: the paper's single ray per sensor (default: %(default)s)")
+    p.add_argument("--standoff", choices=("adaptive", "fixed"), default="adaptive",
+                   help="adaptive: where the standoff does not fit (doorways, goals near walls) "
+                        "fly at the minimum standoff R + c_min at half speed, so 'unreachable' "
+                        "holds for the real vehicle; fixed: the paper's one standoff "
+                        "(default: %(default)s)")
     p.add_argument("--speed", type=float, metavar="MPS", dest="speed_mps",
                    help="flight speed [m/s] (default: sensor range / prediction horizon time, "
                         "the paper's look-ahead)")
@@ -111,6 +121,8 @@ def mission_settings_from_args(args: argparse.Namespace, *, record_prediction: b
         follow=args.follow,
         max_time_s=args.max_time_s,
         record_prediction=record_prediction,
+        sensor_cones=getattr(args, "sensors", "cones") == "cones",
+        adaptive_standoff=getattr(args, "standoff", "adaptive") == "adaptive",
     )
 
 
@@ -443,9 +455,11 @@ outputs (in --out, default renders/<map>-<planner>/):
   path.png     top view (paper Fig. 8)    xyz.png  reference vs flown x, y, z (Fig. 9)
   angles.png   roll, pitch, yaw (Fig. 10) result.json  everything, time series included
 
-A map of your own: an MJCF file with static geoms in its worldbody and
-<custom><numeric name="start" data="x y z"/><numeric name="goal" data="x y z"/>
-<numeric name="sensor_range" data="0.4"/></custom>; see scenarios/README.md.
+A map of your own: an MJCF file with static geoms in its worldbody; give
+--start X Y Z --goal X Y Z, or put <custom><numeric name="start" data="x y z"/>
+<numeric name="goal" data="x y z"/></custom> in it. The sensor range is the
+vehicle's (0.4 m, models/quadrotor.xml) unless the map has a 'sensor_range'
+numeric or --sensor-range is given; see scenarios/README.md.
 """
 
 

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from . import _kernels
 from .control import PredictiveFunctionalController
 from .dynamics import PHI, THETA, X, Y, Z, DX, DY, DZ, PSI
 from .plant import Plant, PlantDiverged
@@ -256,7 +257,19 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
 
     plant.begin_flight()
     x = plant.state()
-    controller.reset(x, controller.model.inputs_from_thrusts(plant.data.ctrl[plant.actuator_ids]))
+    u0 = controller.model.inputs_from_thrusts(plant.data.ctrl[plant.actuator_ids])
+    # Compile (or load from numba's cache) every kernel before the clock starts,
+    # so the real-time factor is the flight's own: one controller step on the
+    # hover reference, then a fresh reset; the source reads its sensors once.
+    controller.reset(x, u0)
+    controller.step(x, np.tile(np.append(x[[X, Y, Z]], x[PSI]), (p, 1)))
+    warm_up = getattr(source, "warm_up", None)
+    if warm_up is not None:
+        warm_up()
+    # the contact kernel: mjData.contact's fields are strided views (numba layout 'A')
+    _kernels.contacts_kernel(np.zeros((1, 4), np.int32)[:, :2], np.zeros(2)[::2], 0,
+                             np.zeros(1, np.int8))
+    controller.reset(x, u0)
     ref_prev = np.append(x[[X, Y, Z]], x[PSI])
     outcome, message = None, ""
     t0 = time.perf_counter()

@@ -36,6 +36,7 @@ from .maps import MapSpec, check_endpoints, load_map
 from .meshes import MeshObstacle, add_mesh_footprints, mesh_edit_spec, validate_mesh
 from .planning import Bug2Planner, Mode, OnlineBug2Planner, PlannerSettings
 from .plant import DEFAULT_TIMESTEP_S, Plant
+from .ir_ring import default_sensor_range_m
 from .sensing import read_scan
 from .world import World, build_world
 
@@ -64,6 +65,11 @@ class MissionSettings:
         physics_timestep_s: MuJoCo's timestep; divides Ts = 0.02 s.
         record_prediction: keep the controller's predicted horizon (videos).
         pfc: controller settings.
+        sensor_cones: True (default): each infrared sensor is its MJCF cone of
+            rays reporting the nearest hit; False: the paper's single ray.
+        adaptive_standoff: True (default): the planner flies at the minimum
+            standoff R + c_min where the standoff does not fit
+            (:class:`PlannerSettings`); False: the paper's fixed standoff.
     """
 
     planner: str = "bug2"
@@ -77,8 +83,13 @@ class MissionSettings:
     physics_timestep_s: float = DEFAULT_TIMESTEP_S
     record_prediction: bool = False
     pfc: PfcSettings = field(default_factory=PfcSettings)
+    sensor_cones: bool = True
+    adaptive_standoff: bool = True
 
     def __post_init__(self) -> None:
+        for name in ("sensor_cones", "adaptive_standoff"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
         if self.follow not in (None, "left", "right"):
             raise ValueError(f"follow must be 'left' or 'right', got {self.follow!r}")
         if self.planner not in PLANNERS:
@@ -126,6 +137,11 @@ class PlannerReference:
         self._k += 1
         self._ref[:, :2] = plan.reference_xy
         return self._ref
+
+    def warm_up(self) -> None:
+        """Read the sensors once (no planning): loads the compiled scan kernels
+        before the flight's clock starts."""
+        read_scan(self.world)
 
     def verdict(self) -> tuple[Outcome, str] | None:
         if self.planner.mode is Mode.UNREACHABLE:
@@ -187,6 +203,10 @@ class Mission:
             "speed_mps": self.planner_settings.effective_speed_mps,
             "follow": self.planner_settings.follow,
             "standoff_m": self.planner_settings.standoff_m,
+            "min_standoff_m": self.planner_settings.min_standoff_m,
+            "adaptive_standoff": self.planner_settings.adaptive_standoff,
+            "sensor_cones": self.world.ir_ring.has_cones,
+            "rays_per_period": self.world.ir_ring.ray_count,
             "final_error_m": err,
             "events": [{"time_s": e.time_s, "kind": e.kind,
                         "position": [float(e.position_xy[0]), float(e.position_xy[1])],
@@ -236,9 +256,8 @@ def prepare_mission(map_source: str | Path | MapSpec, settings: MissionSettings 
                        "<numeric name=\"goal\" data=\"x y z\"/> to its <custom> or pass a goal")
     start, goal = np.asarray(start, float), np.asarray(goal, float)
     rng = settings.sensor_range_m if settings.sensor_range_m is not None else map_spec.sensor_range_m
-    if rng is None:
-        raise MapError(f"{map_spec.path}: the map has no 'sensor_range' numeric; add "
-                       "<numeric name=\"sensor_range\" data=\"0.4\"/> or pass a sensor range")
+    if rng is None:  # the range belongs to the vehicle: its model's ir_range (the paper's 0.4 m)
+        rng = default_sensor_range_m()
     if np.linalg.norm(goal[:2] - start[:2]) < 1e-6:
         raise ValueError(f"start {start.tolist()} and goal {goal.tolist()} are the same point in the plane")
     if map_spec.area_xy is not None:
@@ -257,7 +276,7 @@ def prepare_mission(map_source: str | Path | MapSpec, settings: MissionSettings 
     planner_settings = PlannerSettings(
         sample_time_s=settings.pfc.sample_time_s, horizon_steps=settings.pfc.prediction_horizon,
         sensor_range_m=float(rng), speed_mps=settings.speed_mps, follow=follow,
-        clearance_m=settings.clearance_m)
+        clearance_m=settings.clearance_m, adaptive_standoff=settings.adaptive_standoff)
     if meshes:  # every check passed: now the (cached) convex decomposition
         mesh_edit, user_edit = mesh_edit_spec(meshes), edit_spec
 
@@ -267,7 +286,8 @@ def prepare_mission(map_source: str | Path | MapSpec, settings: MissionSettings 
                 user_edit(spec)
     world = build_world(map_spec, start_xyz=start, sensor_range_m=float(rng),
                         physics_timestep_s=settings.physics_timestep_s,
-                        control_period_s=settings.pfc.sample_time_s, edit_spec=edit_spec)
+                        control_period_s=settings.pfc.sample_time_s, edit_spec=edit_spec,
+                        sensor_cones=settings.sensor_cones)
     plant = Plant(world.model, world.data, control_period_s=settings.pfc.sample_time_s,
                   prefix=world.vehicle_prefix, contact_probe=world.contacts,
                   probe_distance_m=world.clearance_probe_m)

@@ -130,15 +130,25 @@ def path_figure(result, map_spec, path: str | Path) -> Path:
 
 
 def _m_lines(result) -> list[np.ndarray]:
-    """The distinct m-lines the planner used (online-Bug2 draws a new one at each
-    leave point); the start-goal line when the flight did not record them."""
+    """The m-lines the planner flew: the first one, and the one in force at each
+    change of mode (a hit or a leave), distinct ones only. Online-Bug2 redraws
+    its m-line every period; drawing every one would cover the map, so only
+    those at its start, hits and leaves are drawn. The start-goal line when the
+    flight did not record them."""
     series = result.extra.get("planner_series") or {}
     ml = series.get("m_line")
     if ml is not None and len(ml):
         ml = np.asarray(ml, float)
-        keep = np.ones(len(ml), bool)
-        keep[1:] = np.any(np.abs(np.diff(ml.reshape(len(ml), 4), axis=0)) > 1e-9, axis=1)
-        return list(ml[keep])
+        modes = list(series.get("mode") or [])[:len(ml)]
+        keep = np.zeros(len(ml), bool)
+        keep[0] = True
+        if len(modes) > 1:
+            changed = np.array([a != b for a, b in zip(modes[:-1], modes[1:])])
+            keep[1:len(modes)] = changed
+        picked = ml[keep]
+        distinct = np.ones(len(picked), bool)
+        distinct[1:] = np.any(np.abs(np.diff(picked.reshape(len(picked), 4), axis=0)) > 1e-9, axis=1)
+        return list(picked[distinct])
     s, g = result.extra.get("start"), result.extra.get("goal")
     return [np.array([s[:2], g[:2]], float)] if s is not None and g is not None else []
 
