@@ -308,7 +308,8 @@ def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | 
             a, b = zaxis.get(name), zaxis.get(axis_name)
             delta = 0.0 if a is None or b is None else math.atan2(b[0] * a[1] - b[1] * a[0],
                                                                   b[0] * a[0] + b[1] * a[1])
-            sensor.cutoff = float(ray_reach_m(ring_radius, float(rng), delta))
+            # an axis ray's reach is the range itself (exactly, not through the formula)
+            sensor.cutoff = float(rng) if delta == 0.0 else float(ray_reach_m(ring_radius, float(rng), delta))
     spec.option.timestep = physics_timestep_s
     spec.option.gravity = [0.0, 0.0, -GRAVITY_MPS2]
     spec.option.density = 0.0

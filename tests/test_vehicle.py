@@ -83,7 +83,12 @@ def test_collision_geometry_covers_arms_and_rotor_discs(model):
 
 
 def test_ir_sensors_ring(model):
-    assert model.nsensor == 32
+    # the 32 axis rays come first; the cones' other rays follow (tests/test_sensing_cones.py)
+    ring_numeric = int(model.numeric_data[model.numeric_adr[model.numeric("ir_sensor_count").id]])
+    rays = int(model.numeric_data[model.numeric_adr[model.numeric("ir_rays_per_cone").id]])
+    assert ring_numeric == len(IR_NAMES) == 32
+    assert model.nsensor == 32 * rays
+    assert [model.sensor(i).name for i in range(32)] == list(IR_NAMES)
     for i, name in enumerate(IR_NAMES):
         s = model.site(name)
         assert np.hypot(*s.pos[:2]) == pytest.approx(0.38, abs=1e-6)

@@ -211,9 +211,11 @@ def test_bad_builds(kwargs, exc, fragment):
     assert fragment in str(info.value)
 
 
-def test_missing_start_and_range_are_asked_for(tmp_path):
+def test_missing_start_is_asked_for_and_the_range_is_the_vehicles(tmp_path):
     spec = load_map(wall_map(tmp_path, 2.0))
     with pytest.raises(ValueError, match="start_xyz"):
         build_world(spec, sensor_range_m=0.4)
-    with pytest.raises(ValueError, match="sensor_range_m"):
-        build_world(spec, start_xyz=(0, 0, 5))
+    # no sensor_range in the map: the vehicle model's ir_range (the paper's 0.4 m)
+    world = build_world(spec, start_xyz=(0, 0, 5))
+    assert world.sensor_range_m == 0.4
+    assert np.all(world.model.sensor_cutoff[world.rangefinder_ids] == 0.4)

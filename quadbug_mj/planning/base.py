@@ -139,6 +139,14 @@ _CELL_M = 0.01
 _FOLLOW_EXTRA_M = 0.02
 _KEEP_CLEAR_PASSES = 3
 _FAR_M = 1.0e9  # sentinel position of empty memory slots
+# Passage detection (BugPlannerBase._passage_across): openings up to 2 (R + c)
+# plus this count (the standoff's follower needs its 2 cm offset and a table
+# cell each side, and tracks with some lag); the wall must go on 0.12 m beyond
+# the opening's edge, seen within 5 cm of that point (memory points lie every
+# few cm along a followed wall; a corner's other leg lies >= 7.6 cm off it).
+_PASSAGE_MARGIN_M = 0.1
+_PASSAGE_PROBE_M = 0.12
+_PASSAGE_NEAR_M = 0.05
 
 
 def _positive(name: str, value: float, fix: str) -> None:
@@ -775,24 +783,33 @@ class BugPlannerBase:
         return k
 
     def _passage_across(self, rel: np.ndarray, i_near: int, d_near: float) -> bool:
-        """Is there, across the vehicle from the followed point ``q``, an
-        obstacle point at a distance ``w`` from ``q`` with
-        ``2 (R + c_min) <= w < 2 (R + c)``? Such an opening is too narrow for the
-        standoff and wide enough for the minimum standoff: if this lap closes,
-        a lap at the minimum standoff is owed before the verdict.
-        "Across": within 60 deg of the normal from ``q`` through the vehicle."""
-        if d_near <= 1e-9:
-            return False
+        """Is there an opening next to the followed point ``q`` that only the
+        minimum standoff fits? A remembered point ``m`` with
+        ``2 (R + c_min) <= |m - q| < 2 (R + c) + 0.1 m`` whose midpoint with ``q`` is at
+        least ``R + c_min`` from every remembered point: a disc of the minimum
+        standoff fits between them (a doorway), the standoff's does not. If
+        this lap closes, a lap at the minimum standoff is owed before the
+        verdict. Pairs on one straight wall have their midpoint on the wall;
+        across a corner the wall does not go on beyond ``q`` along ``q - m``
+        (that way lies inside the wall), which the last test rejects: neither
+        counts. A false "passage" costs a lap, never a verdict."""
+        # hi: 2 (R + c) and the follow-curve offset and a table cell each side,
+        # the narrowest opening the standoff's follower is sure to pass
+        lo, hi = 2.0 * self._tight_geometry["_rho"], 2.0 * self._rho + _PASSAGE_MARGIN_M
         q_rel = rel[i_near]
-        w = rel - q_rel
-        width = np.abs(w)
-        along = (w * (-q_rel / d_near).conjugate()).real  # along the normal q -> vehicle
-        lo, hi = 2.0 * self._tight_geometry["_rho"], 2.0 * self._rho
-        across = along > 0.5 * width
-        if not across.any():
+        width = np.abs(rel - q_rel)
+        cand = np.flatnonzero((width >= lo) & (width < hi))
+        if cand.size == 0:
             return False
-        narrowest = float(width[across].min())
-        return lo <= narrowest < hi
+        mid = 0.5 * (rel[cand] + q_rel)  # (k,) relative to the vehicle
+        near = np.abs(mid[:, None] - rel[None, :]).min(axis=1)
+        ok = near >= 0.5 * lo
+        if not ok.any():
+            return False
+        # the wall goes on beyond q, away from m (a doorway in a wall, not a corner)
+        away = (q_rel - rel[cand[ok]]) / width[cand[ok]]
+        beyond = q_rel + _PASSAGE_PROBE_M * away
+        return bool((np.abs(beyond[:, None] - rel[None, :]).min(axis=1) < _PASSAGE_NEAR_M).any())
 
     def _go_free_run(self, rel, u: complex, remaining: float, clear_way: bool) -> float:
         """Free run along the m-line, choosing the standoff (adaptive).
@@ -810,8 +827,14 @@ class BugPlannerBase:
         self._go_tight(False)
         free = self._free_run(rel, u)
         if free > self._hit_gap or free >= remaining or self._tight_geometry is None:
-            self._tight_go = False
-            return free
+            if not (self._tight_go and self._side_points):
+                self._tight_go = False
+                return free
+            # out of a tight lap and still between walls closer than the
+            # standoff: stay at the minimum standoff until clear of them (a hit
+            # in here must start a lap its follower can close)
+            self._go_tight(True)
+            return self._free_run(rel, u)
         self._go_tight(True)
         free_t = self._free_run(rel, u)
         # final approach: the goal is near (within look-ahead + standoff) and
