@@ -33,9 +33,10 @@
          (real IR and time-of-flight rangers have a few to 25 deg) sampled by
          ir_rays_per_cone MuJoCo rays from the sensor's point, its axis ray first;
          a sensor reports its cone's nearest hit. 32 x 9 rays at 12 deg: the largest
-         gap between neighbouring rays is 2.1 cm from 0.2 m to 0.4 m beyond the ring
+         gap between neighbouring rays is 2.1 cm from 0.25 m to 0.4 m beyond the ring
          and 4.1 cm from 0.15 m (32 single rays: 9-15 cm), so a pole of 2 cm radius
-         is seen from 0.15 m to the range. -->
+         is seen from 0.15 m to the range; nearer the ring the sensors' points, 7.5 cm
+         apart, leave up to 6 cm. -->
     <numeric name="ir_sensor_count" data="32"/>
     <numeric name="ir_ring_radius" data="0.38"/>
     <numeric name="ir_cone_half_angle" data="12"/>

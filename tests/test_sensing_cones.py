@@ -1,0 +1,188 @@
+"""The cone sensors (issue 8): layout from the MJCF, reach, nearest hit, thin poles.
+
+Independent references: trigonometry of the ring (each ray's angle, origin and
+its reach to the circle ``R + range``), the exact distance along a ray to a
+plane wall, and a pole placed where the paper's single rays cannot see it.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from quadbug_mj.ir_ring import IrRing, default_sensor_range_m, ray_reach_m
+from quadbug_mj.maps import load_map
+from quadbug_mj.sensing import read_scan
+from quadbug_mj.vehicle import VEHICLE_XML
+from quadbug_mj.world import build_world
+
+# closed-form ray-plane / ray-cylinder intersections in double precision; the
+# site positions are written with 9 significant digits in quadrotor.xml
+RAY_TOL_M = 1e-6
+
+
+@pytest.fixture(scope="module")
+def model():
+    return mujoco.MjModel.from_xml_path(str(VEHICLE_XML))
+
+
+def test_ring_numerics_and_rays_agree(model):
+    ring = IrRing.from_model(model)
+    n, k, h = ring.sensor_count, ring.rays_per_cone, ring.half_angle_deg
+    assert (n, k, h, ring.default_range_m) == (32, 9, 12.0, 0.4)
+    assert len(ring.cone_sensor_ids) == n * (k - 1) and model.nsensor == n * k
+    want = np.linspace(-h, h, k)
+    want = want[np.abs(want) > 1e-9]
+    for i in range(n):
+        axis_site = model.sensor_objid[ring.axis_sensor_ids[i]]
+        a = 2 * math.pi * i / n
+        np.testing.assert_allclose(model.site_pos[axis_site][:2], 0.38 * np.array([math.cos(a), math.sin(a)]),
+                                   atol=RAY_TOL_M)
+        mine = ring.cone_owner == i
+        sites = model.sensor_objid[ring.cone_sensor_ids[mine]]
+        # every ray of the cone leaves the axis site's point
+        np.testing.assert_allclose(model.site_pos[sites], np.repeat(model.site_pos[axis_site][None], k - 1, 0),
+                                   atol=1e-12)
+        np.testing.assert_allclose(np.sort(np.degrees(ring.cone_delta_rad[mine])), want, atol=1e-7)
+
+
+@pytest.mark.parametrize("range_m", [0.4, 0.25])
+def test_every_ray_reaches_the_range_circle(tmp_path, range_m):
+    world = build_world("paper-2", sensor_range_m=range_m, sensor_cones=True)
+    m, d = world.model, world.data
+    centre = d.xpos[world.vehicle_body_id][:2]
+    ids = np.concatenate([world.rangefinder_ids, world.ir_ring.cone_sensor_ids])
+    sites = m.sensor_objid[ids]
+    ends = d.site_xpos[sites][:, :2] + m.sensor_cutoff[ids][:, None] * d.site_xmat[sites][:, [2, 5]]
+    np.testing.assert_allclose(np.linalg.norm(ends - centre, axis=1), 0.38 + range_m, atol=RAY_TOL_M)
+    assert np.all(m.sensor_cutoff[world.rangefinder_ids] == range_m)  # the axis: the range itself
+    assert ray_reach_m(0.38, range_m, 0.0) == pytest.approx(range_m, abs=1e-15)
+
+
+def wall_map(tmp_path: Path, face_x_m: float) -> Path:
+    path = tmp_path / "wall.xml"
+    path.write_text(f"""<mujoco><worldbody>
+      <geom name="ground" type="plane" size="10 10 0.1"/>
+      <geom name="wall" type="box" pos="{face_x_m + 0.5} 0 5" size="0.5 3 5"/>
+    </worldbody></mujoco>""")
+    return path
+
+
+def test_a_cone_reports_its_nearest_hit(tmp_path):
+    """Wall x = 0.5: the ray of sensor i at angle b = a_i + delta meets it at
+    (0.5 - 0.38 cos a_i) / cos b from its origin; the sensor reports the least
+    of those within each ray's reach, and that ray's direction."""
+    face = 0.5
+    world = build_world(load_map(wall_map(tmp_path, face)), start_xyz=(0, 0, 5), sensor_cones=True)
+    scan = read_scan(world)
+    ring = world.ir_ring
+    deltas = np.radians(np.linspace(-12.0, 12.0, 9))
+    seen = 0
+    for i in range(32):
+        a = 2 * math.pi * i / 32
+        b = a + deltas
+        with np.errstate(divide="ignore"):
+            t = (face - 0.38 * math.cos(a)) / np.cos(b)
+        ok = (np.cos(b) > 0) & (t > 0) & (t < ray_reach_m(0.38, 0.4, deltas))
+        if ok.any():
+            seen += 1
+            j = int(np.argmin(np.where(ok, t, np.inf)))
+            assert scan.distances_m[i] == pytest.approx(t[j], abs=RAY_TOL_M)
+            np.testing.assert_allclose(scan.directions_xy[i], [math.cos(b[j]), math.sin(b[j])], atol=RAY_TOL_M)
+            assert scan.points_xy[list(np.flatnonzero(scan.hit)).index(i)][0] == pytest.approx(face, abs=RAY_TOL_M)
+        else:
+            assert scan.distances_m[i] == math.inf
+    assert seen == scan.hit.sum() and ring.has_cones
+    # single rays: cos a > 0.5 / 0.78, sensors within 50.1 deg of +x (0..4, 28..31);
+    # the cones' 12-deg edges see the wall from one sensor more on each side
+    paper = read_scan(build_world(load_map(wall_map(tmp_path, face)), start_xyz=(0, 0, 5)))
+    assert paper.hit.sum() == 9 and seen == 11
+
+
+def pole_map(tmp_path: Path, xy, radius_m: float) -> Path:
+    path = tmp_path / "pole.xml"
+    path.write_text(f"""<mujoco><worldbody>
+      <geom name="ground" type="plane" size="10 10 0.1"/>
+      <geom name="pole" type="cylinder" pos="{xy[0]} {xy[1]} 5" size="{radius_m} 5"/>
+    </worldbody></mujoco>""")
+    return path
+
+
+@pytest.mark.parametrize("radius_m", [0.02, 0.01])
+def test_pole_midway_between_two_axes_near_the_edge_of_the_range_is_seen(tmp_path, radius_m):
+    """A pole at 5.625 deg (midway between the axes of ir00 and ir01), its near
+    side 0.37 m beyond the ring (the range is 0.4 m). The paper's single rays,
+    7.5 cm apart there, miss it; the cones see it, and the hit lies on it."""
+    ang = math.radians(360 / 64)
+    centre = (0.38 + 0.37 + radius_m) * np.array([math.cos(ang), math.sin(ang)])
+    path = pole_map(tmp_path, centre, radius_m)
+    rays = read_scan(build_world(load_map(path), start_xyz=(0, 0, 5)))
+    assert not rays.hit.any()
+    scan = read_scan(build_world(load_map(path), start_xyz=(0, 0, 5), sensor_cones=True))
+    assert scan.hit.any()
+    for p in scan.points_xy:
+        assert np.linalg.norm(p - centre) == pytest.approx(radius_m, abs=RAY_TOL_M)
+
+
+def gap_between_rays_m(world, radius_m: float) -> float:
+    """Largest gap between neighbouring rays where they cross the circle of
+    ``radius_m`` about the vehicle centre (rays that reach it)."""
+    m, d = world.model, world.data
+    ids = np.concatenate([world.rangefinder_ids, world.ir_ring.cone_sensor_ids])
+    sites = m.sensor_objid[ids]
+    o = d.site_xpos[sites][:, :2] - d.xpos[world.vehicle_body_id][:2]
+    u = d.site_xmat[sites][:, [2, 5]]
+    b = (o * u).sum(1)
+    t = -b + np.sqrt(b * b - (o * o).sum(1) + radius_m ** 2)
+    p = o + t[:, None] * u
+    ang = np.sort(np.arctan2(p[:, 1], p[:, 0]))
+    return float((np.diff(np.append(ang, ang[0] + 2 * math.pi)) * radius_m).max())
+
+
+def test_gaps_between_rays_are_as_documented():
+    """The MJCF's comment: <= 2.1 cm from 0.25 m to the range beyond the ring,
+    <= 4.1 cm from 0.15 m (so a pole of 2 cm radius is seen there); single
+    rays leave 9-15 cm."""
+    cones = build_world("paper-2", sensor_cones=True)
+    rays = build_world("paper-2")
+    for beyond in np.linspace(0.25, 0.4, 7):
+        assert gap_between_rays_m(cones, 0.38 + beyond) <= 0.0215
+    for beyond in np.linspace(0.15, 0.4, 11):
+        assert gap_between_rays_m(cones, 0.38 + beyond) <= 0.0415
+    assert gap_between_rays_m(rays, 0.38 + 0.15) > 0.09
+
+
+def test_plain_map_takes_the_vehicles_range(tmp_path):
+    assert default_sensor_range_m() == 0.4
+    spec = load_map(wall_map(tmp_path, 3.0))
+    assert spec.sensor_range_m is None
+    assert build_world(spec, start_xyz=(0, 0, 5)).sensor_range_m == 0.4
+    assert build_world(spec, start_xyz=(0, 0, 5), sensor_range_m=0.3).sensor_range_m == 0.3
+
+
+def test_plain_map_flies_from_the_command_line(tmp_path):
+    """A map with static geoms and no custom elements, --start and --goal: it
+    flies on the paper's defaults and reaches (README, "A plain map")."""
+    path = tmp_path / "plain.xml"
+    path.write_text("""<mujoco model="plain"><worldbody>
+      <geom name="floor" type="plane" size="6 6 0.1"/>
+      <geom name="block" type="box" pos="3 3 5" size="0.6 0.6 5"/>
+    </worldbody></mujoco>""")
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "quadbug_mj", "fly", str(path), "--start", "1", "1", "5",
+                           "--goal", "5", "5", "5", "--no-video", "--out", str(out)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    import json
+
+    d = json.loads((out / "result.json").read_text())
+    assert d["outcome"] == "reached" and d["contacts"] == 0
+    assert d["sensor_range_m"] == 0.4 and d["sensor_cones"] is True and d["rays_per_period"] == 288
+    assert d["final_error_m"] < 0.01
