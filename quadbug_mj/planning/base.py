@@ -97,6 +97,26 @@ side points near the m-line). So, except where the free space is narrower than
 ``2 rho``, no reference point is closer than the standoff to any seen obstacle
 point.
 
+Adaptive standoff (tight places)
+--------------------------------
+Two geometries (fan, tables, speed) are built: the standoff ``rho = R + c``
+at the flight speed and, with ``adaptive_standoff``, the minimum standoff
+``rho_min = R + c_min`` at ``tight_speed_mps`` (half the flight speed). One is
+in force at a time:
+
+* GO_TO_GOAL runs at ``rho``; when that free run is blocked short of the goal,
+  ``rho_min`` is put in force if its free run reaches a goal within look-ahead
+  + standoff (a *final approach* to a goal nearer a wall than ``rho``).
+* FOLLOW_BOUNDARY runs at ``rho`` and watches for an opening in the followed
+  wall with ``2 rho_min <= width < 2 rho + 0.1 m`` (two remembered points that
+  far apart, a disc of ``rho_min`` fitting at their midpoint, the wall going on
+  beyond). If the lap closes and such an opening was seen, a second lap is
+  flown at ``rho_min`` from there (its own return test); only its closing is
+  "unreachable". So the verdict holds for a disc of ``rho_min``.
+* After a leave from a lap at ``rho_min``, GO_TO_GOAL keeps ``rho_min`` while
+  obstacle points lie within ``rho`` beside the line or block it at ``rho``, so
+  a hit inside a passage starts a lap its follower can close.
+
 Speed
 -----
 About 30-45 us a step on the project machine (benchmarks/bench_planner.py):

@@ -26,7 +26,11 @@ one finite boundary in one direction, so within one lap (one perimeter of the
 grown obstacle) it either meets a leave point or comes back to H. Each
 GO_TO_GOAL segment ends at the goal or at a hit after at most the distance to
 the goal. Hence finitely many episodes of finite length: the planner ends at
-AT_GOAL or UNREACHABLE.
+AT_GOAL or UNREACHABLE. With the adaptive standoff (the default) an episode
+may fly a second lap at the minimum standoff ``R + c_min`` when its first lap
+closed after an opening only that standoff fits was seen
+(:mod:`quadbug_mj.planning.base`): still one finite boundary, one direction,
+so at most two laps; the thresholds ``T_k`` are untouched.
 
 Unreachability: if the vehicle comes back to H, no point of that boundary had a
 free way toward the goal while being closer than ``T_k``. For a goal outside the
