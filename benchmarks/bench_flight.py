@@ -60,10 +60,12 @@ def main(repeats: int = 5) -> None:
           f"({len(ctl_ms)} steps; target median <= 0.2 ms)")
     print(f"20 s flight without video: real-time factor median {statistics.median(rtf):.0f} "
           f"(min {min(rtf):.0f}, max {max(rtf):.0f}; target >= 100)")
-    for planner in ("bug2", "online-bug2"):
+    for planner, paper_style in (("bug2", False), ("online-bug2", False), ("bug2", True), ("online-bug2", True)):
         vals, parts = [], None
+        # paper_style: the paper's 32 single rays and fixed standoff (issue 8's defaults off)
+        extra = dict(sensor_cones=False, adaptive_standoff=False) if paper_style else {}
         for _ in range(repeats):
-            mission = prepare_mission("paper-2", MissionSettings(planner=planner))
+            mission = prepare_mission("paper-2", MissionSettings(planner=planner, **extra))
             timers = _time_parts(mission)
             r = mission.fly()
             vals.append(r.realtime_factor)
@@ -71,7 +73,8 @@ def main(repeats: int = 5) -> None:
             if parts is None or r.realtime_factor == max(vals):
                 parts = {k: v / n * 1e6 for k, v in timers.items()}
                 period_us = r.wall_time_s / n * 1e6
-        print(f"paper-2 {planner}: real-time factor median {statistics.median(vals):.0f}, best {max(vals):.0f} "
+        tag = " (paper-style: single rays, fixed standoff)" if paper_style else ""
+        print(f"paper-2 {planner}{tag}: real-time factor median {statistics.median(vals):.0f}, best {max(vals):.0f} "
               f"(sim {r.sim_time_s:.1f} s, outcome {r.outcome.value}; target >= 100)")
         other = period_us - sum(parts.values())
         print("  a control period in the best run: " + ", ".join(f"{k} {v:.0f} us" for k, v in parts.items())

@@ -65,7 +65,8 @@ def read_scan(world: World) -> RangeScan:
 
 
 def hit_points_world(world: World) -> np.ndarray:
-    """(k, 3) world positions of the beams' hits within range (for overlays)."""
+    """(k, 3) world positions of the axis rays' hits within range (for overlays; the
+    cones' nearest hits are in :func:`read_scan`)."""
     d = world.data
     raw = d.sensordata[world.rangefinder_adr]
     hit = (raw > 0.0) & (raw < world.sensor_range_m)

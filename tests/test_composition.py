@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from dm_control import mjcf
 
+from quadbug_mj.ir_ring import ray_reach_m
 from quadbug_mj.maps import builtin_maps, load_map
 from quadbug_mj.vehicle import VEHICLE_XML
 from quadbug_mj.world import build_world
@@ -19,8 +20,13 @@ def dm_control_world(map_path, start, sensor_range_m):
     vehicle.compiler.angle = "degree"  # the vehicle uses no angles; maps say degree
     for key in vehicle.keyframe.all_children():
         key.remove()
+    # every ray reaches the circle R + range (quadbug_mj.ir_ring): the cone's
+    # rays irNN_rK (K = 1..8) sit at linspace(-12, 12, 9) deg without the axis
+    offsets = [d for d in np.linspace(-12.0, 12.0, 9) if abs(d) > 1e-9]
     for sensor in vehicle.sensor.all_children():
-        sensor.cutoff = sensor_range_m
+        k = int(sensor.name.split("_r")[1]) if "_r" in sensor.name else 0
+        delta = 0.0 if k == 0 else np.radians(offsets[k - 1])
+        sensor.cutoff = sensor_range_m if k == 0 else float(ray_reach_m(0.38, sensor_range_m, delta))
     frame = arena.attach(vehicle)
     frame.pos = start
     frame.add("freejoint")
@@ -35,15 +41,19 @@ NEAR_A_WALL = {"paper-1": (2.0, 2.4, 5.0), "paper-2": (3.0, 4.2, 5.0), "paper-3"
 def test_same_readings_and_dynamics_as_dm_control(name, where):
     spec = load_map(name)
     start = list({"start": spec.start_xyz, "goal": spec.goal_xyz, "near a wall": NEAR_A_WALL[name]}[where])
-    ours = build_world(name, start_xyz=start, sensor_range_m=0.4)
+    ours = build_world(name, start_xyz=start, sensor_range_m=0.4, sensor_cones=True)
     physics = dm_control_world(builtin_maps()[name], start, 0.4)
+    paper_ring = build_world(name, start_xyz=start, sensor_range_m=0.4)  # the axis rays only
     mujoco.mj_forward(ours.model, ours.data)
     physics.forward()
     if where == "near a wall":  # beams do hit there: the comparison is not of misses only
         assert np.any(np.abs(physics.data.sensordata) < 0.4)
-    # the same rangefinder readings, to round-off
-    np.testing.assert_allclose(ours.data.sensordata[ours.rangefinder_adr], physics.data.sensordata,
-                               atol=1e-12)
+    # the same rangefinder readings, to round-off: all 288 rays (axis rays first)
+    assert ours.model.nsensor == physics.model.nsensor == 288
+    np.testing.assert_allclose(ours.data.sensordata, physics.data.sensordata, atol=1e-12)
+    mujoco.mj_forward(paper_ring.model, paper_ring.data)
+    np.testing.assert_allclose(paper_ring.data.sensordata[paper_ring.rangefinder_adr],
+                               physics.data.sensordata[:32], atol=1e-12)
     # the same vehicle mass, and the same accelerations under hover thrust
     assert ours.model.body_subtreemass[ours.vehicle_body_id] == pytest.approx(
         physics.model.body_subtreemass[-1], rel=1e-12)
