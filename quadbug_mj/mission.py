@@ -37,7 +37,7 @@ from .meshes import MeshObstacle, add_mesh_footprints, mesh_edit_spec, validate_
 from .planning import Bug2Planner, Mode, OnlineBug2Planner, PlannerSettings
 from .plant import DEFAULT_TIMESTEP_S, Plant
 from .ir_ring import default_sensor_range_m
-from .sensing import read_scan
+from .sensing import rays_needed, read_scan
 from .world import World, build_world
 
 __all__ = ["PLANNERS", "MissionSettings", "Mission", "PlannerReference", "prepare_mission",
@@ -141,6 +141,8 @@ class PlannerReference:
     def warm_up(self) -> None:
         """Read the sensors once (no planning): loads the compiled scan kernels
         before the flight's clock starts."""
+        rays_needed(self.world)
+        self.world.rays_skipped = False
         read_scan(self.world)
 
     def verdict(self) -> tuple[Outcome, str] | None:
@@ -291,6 +293,7 @@ def prepare_mission(map_source: str | Path | MapSpec, settings: MissionSettings 
     plant = Plant(world.model, world.data, control_period_s=settings.pfc.sample_time_s,
                   prefix=world.vehicle_prefix, contact_probe=world.contacts,
                   probe_distance_m=world.clearance_probe_m)
+    plant.sensor_gate = lambda: rays_needed(world)  # cast the ring only when it can hit something
     controller = PredictiveFunctionalController(QuadrotorModel(plant.params), settings.pfc)
     planner = PLANNERS[settings.planner](start[:2], goal[:2], planner_settings)
     max_time = settings.max_time_s or default_time_limit_s(

@@ -89,6 +89,10 @@ class Plant:
         self.actuator_ids = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, prefix + n)
                                       for n in ACTUATOR_NAMES])
         self.contact_probe = contact_probe
+        # optional: called at the start of each period; False = no ray can hit
+        # anything, so the sensor stage is skipped in the last substep too
+        # (quadbug_mj.sensing.rays_needed)
+        self.sensor_gate: Callable[[], bool] | None = None
         # rangefinders are read once per control period: compute them only in the
         # last physics substep (they are a third of a bare step's cost)
         self._sensor_bit = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
@@ -227,21 +231,25 @@ class Plant:
         if far:  # no touch is possible in this period: detect only in its last substep
             off |= self._contact_bit
         end_distance = None
+        gate = self.sensor_gate
+        final = self._flags if gate is None or gate() else self._flags | self._sensor_bit
         if far and last > 0:  # no touch possible: all but the last step in one call
             opt.disableflags = off
             mujoco.mj_step(m, d, last)
-            opt.disableflags = self._flags
+            opt.disableflags = final
             mujoco.mj_step(m, d)
+            opt.disableflags = self._flags
             if probe is not None and d.ncon:
                 end_distance = self._probe(probe)
         else:
             for i in range(self.substeps):
-                opt.disableflags = off if i < last else self._flags
+                opt.disableflags = off if i < last else final
                 mujoco.mj_step(m, d)
                 if probe is not None and d.ncon:
                     dist = self._probe(probe)
                     if i == last:
                         end_distance = dist
+            opt.disableflags = self._flags
         self._far = self._provably_far(end_distance)
         count = self._warning_count()
         if count != self._warnings or not math.isfinite(d.qpos[self.qpos_adr + 2]):

@@ -41,7 +41,12 @@ from . import _kernels
 from .planning.scan import RangeScan
 from .world import World
 
-__all__ = ["read_scan", "hit_points_world"]
+__all__ = ["read_scan", "hit_points_world", "rays_needed", "RAY_GATE_MARGIN_M"]
+
+#: Added to the rays' reach by :func:`rays_needed`: more than the vehicle moves
+#: in a control period (0.03 m at 1.5 m/s), so the test made at the start of a
+#: period holds at its end, when the rays would be cast.
+RAY_GATE_MARGIN_M = 0.25
 
 
 def read_scan(world: World) -> RangeScan:
@@ -57,7 +62,10 @@ def read_scan(world: World) -> RangeScan:
     _kernels.scan_kernel(d.sensordata[adr], d.site_xpos[sites], d.site_xmat[sites],
                          world.sensor_range_m, origins, dirs, distances)
     ring = world.ir_ring
-    if ring.has_cones:
+    if world.rays_skipped and abs(d.time - world.rays_skipped_time_s) < 1e-9:
+        # nothing within reach this period: the rays were not cast (rays_needed)
+        distances[:] = np.inf
+    elif ring.has_cones:
         cone_kernel(d.sensordata[world.cone_rangefinder_adr], d.site_xmat[world.cone_site_ids],
                     world.cone_cutoff_m, ring.cone_owner, dirs, distances)
     return RangeScan(origins_xy=origins, directions_xy=dirs, distances_m=distances,
@@ -94,3 +102,46 @@ def cone_kernel(raw, site_xmat, cutoff, owner, dirs, dist):
         if planar < dist[s]:
             dist[s] = planar
             dirs[s, 0], dirs[s, 1] = zx / norm, zy / norm
+
+
+def rays_needed(world: World) -> bool:
+    """Can any ray of the ring hit anything in the coming control period?
+
+    Every ray starts on the ring and ends within ``R + range`` of the vehicle
+    centre, so an obstacle (any non-vehicle geom, ground included) whose
+    bounding box (MuJoCo's ``geom_aabb`` in the geom's frame) lies farther than
+    ``R + range + RAY_GATE_MARGIN_M`` from the centre cannot be hit. When none
+    is nearer, the plant skips casting (MuJoCo's sensor stage) in that period
+    and :func:`read_scan` reports nothing in range: exactly what the rays
+    would have read. Sets ``world.rays_skipped`` (and the time the skipped
+    reading would have had: a reading at any other time is never taken as skipped). (Compiled: about a
+    microsecond for the paper's maps.)
+    """
+    d = world.data
+    reach = world.ir_ring.ring_radius_m + world.sensor_range_m + RAY_GATE_MARGIN_M
+    needed = reach_kernel(d.xpos[world.vehicle_body_id], world.gate_geom_ids, d.geom_xpos,
+                          d.geom_xmat, world.model.geom_aabb, reach)
+    world.rays_skipped = not needed
+    world.rays_skipped_time_s = d.time + world.control_period_s  # when the rays would have been cast
+    return needed
+
+
+@numba.njit(cache=True)
+def reach_kernel(centre, geom_ids, geom_xpos, geom_xmat, geom_aabb, reach):
+    """True when the box ``geom_aabb`` of some geom in ``geom_ids`` (centre and
+    half-sizes in the geom's frame) lies within ``reach`` of ``centre``."""
+    r2 = reach * reach
+    for k in range(geom_ids.shape[0]):
+        g = geom_ids[k]
+        dx = centre[0] - geom_xpos[g, 0]
+        dy = centre[1] - geom_xpos[g, 1]
+        dz = centre[2] - geom_xpos[g, 2]
+        s = 0.0
+        for a in range(3):  # local coordinate a = column a of the geom's rotation
+            loc = geom_xmat[g, a] * dx + geom_xmat[g, 3 + a] * dy + geom_xmat[g, 6 + a] * dz
+            out = abs(loc - geom_aabb[g, a]) - geom_aabb[g, 3 + a]
+            if out > 0.0:
+                s += out * out
+        if s < r2:
+            return True
+    return False

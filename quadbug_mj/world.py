@@ -139,6 +139,11 @@ class World:
         others = [g for g in range(model.ngeom) if not lo <= g < hi]
         self.ground_geom_ids = frozenset(g for g in others if int(model.geom_type[g]) in ground)
         self.obstacle_geom_ids = frozenset(others) - self.ground_geom_ids
+        # geoms the rays could hit (quadbug_mj.sensing.rays_needed); False until a
+        # period is stepped without casting them
+        self.gate_geom_ids = np.array(sorted(self.obstacle_geom_ids | self.ground_geom_ids), np.intp)
+        self.rays_skipped = False
+        self.rays_skipped_time_s = -1.0
         mass = float(model.body_subtreemass[self.vehicle_body_id])
         self.hover_thrust_n = mass * -float(model.opt.gravity[2]) / 4.0
 
@@ -174,6 +179,7 @@ class World:
         self.qpos[:] = (*xyz, 1.0, 0.0, 0.0, 0.0)
         self.qvel[:] = 0.0
         d.ctrl[self.actuator_ids] = self.hover_thrust_n
+        self.rays_skipped = False
         mujoco.mj_forward(m, d)
 
     def contacts(self) -> tuple[bool, float | None]:

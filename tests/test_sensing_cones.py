@@ -186,3 +186,32 @@ def test_plain_map_flies_from_the_command_line(tmp_path):
     assert d["outcome"] == "reached" and d["contacts"] == 0
     assert d["sensor_range_m"] == 0.4 and d["sensor_cones"] is True and d["rays_per_period"] == 288
     assert d["final_error_m"] < 0.01
+
+
+@pytest.mark.parametrize("cones", [False, True])
+def test_skipped_rays_would_have_seen_nothing(tmp_path, cones):
+    """The plant skips casting when rays_needed proves nothing within reach:
+    along a line toward a wall (and past it, tilted), wherever the gate says
+    "not needed", the rays cast anyway (mj_forward) hit nothing; and the gate
+    does let them be cast before the wall comes into range."""
+    from quadbug_mj.sensing import RAY_GATE_MARGIN_M, rays_needed
+
+    face = 2.0
+    world = build_world(load_map(wall_map(tmp_path, face)), start_xyz=(0, 0, 5), sensor_cones=cones)
+    skipped = needed = 0
+    for x in np.linspace(0.0, 1.5, 61):
+        for tilt in (0.0, 0.3):
+            world.qpos[:3] = (x, 0.2, 5.0)
+            world.qpos[3:7] = (math.cos(tilt / 2), math.sin(tilt / 2), 0.0, 0.0)
+            mujoco.mj_forward(world.model, world.data)
+            gate = rays_needed(world)
+            world.rays_skipped = False  # read what the rays see
+            hits = read_scan(world).hit.any()
+            if not gate:
+                skipped += 1
+                assert not hits, (x, tilt)
+            else:
+                needed += 1
+            # the gate's reach: ring + range + margin from the centre to the wall face
+            assert gate == (face - x < 0.38 + 0.4 + RAY_GATE_MARGIN_M + 1e-9)
+    assert skipped > 20 and needed > 20
