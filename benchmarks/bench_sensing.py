@@ -19,7 +19,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import mujoco  # noqa: E402
 
-from quadbug_mj.sensing import read_scan  # noqa: E402
+from quadbug_mj.sensing import rays_needed, read_scan  # noqa: E402
 from quadbug_mj.world import build_world  # noqa: E402
 
 
@@ -34,21 +34,21 @@ def per_call_us(f, n: int = 3000, repeats: int = 5) -> float:
 
 
 def main() -> None:
-    for place, start in (("open", (1.0, 1.0, 5.0)), ("near a wall", None)):
+    # "near a wall": 0.22 m from a wall of paper-2 (tests/test_composition.py's pose)
+    for place, start in (("open", (1.0, 1.0, 5.0)), ("near a wall", (3.0, 4.2, 5.0))):
         for cones in (False, True):
             world = build_world("paper-2", start_xyz=start, sensor_cones=cones)
             m, d = world.model, world.data
-            if start is None:  # next to the first obstacle of the map: many hits
-                xy = world.map_spec.footprints[0].exterior.coords[0]
-                world.reset((xy[0] - 0.6, xy[1] - 0.6, 5.0))
             mujoco.mj_forward(m, d)
             cast = per_call_us(lambda: mujoco.mj_sensorPos(m, d))
             fold = per_call_us(lambda: read_scan(world))
             rays = world.ir_ring.ray_count
             hits = int(read_scan(world).hit.sum())
             label = "cones" if cones else "rays "
+            gate = per_call_us(lambda: rays_needed(world))
             print(f"{place:12s} {label}: {rays:3d} rays, {hits:2d} sensors hit: cast {cast:5.1f} us, "
-                  f"read_scan {fold:4.1f} us, per control period {cast + fold:5.1f} us")
+                  f"read_scan {fold:4.1f} us, gate {gate:3.1f} us; per control period {cast + fold + gate:5.1f} us "
+                  "(cast only where the gate lets it)")
 
 
 if __name__ == "__main__":

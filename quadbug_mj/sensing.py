@@ -56,18 +56,22 @@ def read_scan(world: World) -> RangeScan:
     ``mj_forward``), as MuJoCo leaves it. (Compiled: a few microseconds.)
     """
     d = world.data
-    sites, adr = world.ir_site_index, world.rangefinder_index
+    ring = world.ir_ring
     n = len(world.ir_site_ids)
     origins, dirs, distances = np.empty((n, 2)), np.empty((n, 2)), np.empty(n)
+    if ring.has_cones:  # one compiled call, indexing mjData's arrays inside (no copies)
+        skipped = world.rays_skipped and abs(d.time - world.rays_skipped_time_s) < 1e-9
+        ring_kernel(d.sensordata, world.rangefinder_adr, world.ir_site_ids, world.cone_rangefinder_adr,
+                    world.cone_site_ids, world.cone_cutoff_m, ring.cone_owner, d.site_xpos, d.site_xmat,
+                    world.sensor_range_m, skipped, origins, dirs, distances)
+        return RangeScan(origins_xy=origins, directions_xy=dirs, distances_m=distances,
+                         range_m=world.sensor_range_m)
+    sites, adr = world.ir_site_index, world.rangefinder_index
     _kernels.scan_kernel(d.sensordata[adr], d.site_xpos[sites], d.site_xmat[sites],
                          world.sensor_range_m, origins, dirs, distances)
-    ring = world.ir_ring
     if world.rays_skipped and abs(d.time - world.rays_skipped_time_s) < 1e-9:
         # nothing within reach this period: the rays were not cast (rays_needed)
         distances[:] = np.inf
-    elif ring.has_cones:
-        cone_kernel(d.sensordata[world.cone_rangefinder_adr], d.site_xmat[world.cone_site_ids],
-                    world.cone_cutoff_m, ring.cone_owner, dirs, distances)
     return RangeScan(origins_xy=origins, directions_xy=dirs, distances_m=distances,
                      range_m=world.sensor_range_m)
 
@@ -81,6 +85,44 @@ def hit_points_world(world: World) -> np.ndarray:
     ids = world.ir_site_ids[hit]
     zaxis = d.site_xmat[ids][:, [2, 5, 8]]
     return d.site_xpos[ids] + raw[hit, None] * zaxis
+
+
+@numba.njit(cache=True)
+def ring_kernel(sensordata, axis_adr, axis_sites, cone_adr, cone_sites, cone_cutoff, owner,
+                site_xpos, site_xmat, cutoff, skipped, origins, dirs, dist):
+    """The whole ring with its cones: each sensor's axis ray as
+    :func:`quadbug_mj._kernels.scan_kernel`, then its cone's other rays folded
+    in by nearest hit (:func:`cone_kernel`); ``skipped``: nothing was cast,
+    every distance inf."""
+    n = axis_adr.shape[0]
+    for i in range(n):
+        s = axis_sites[i]
+        origins[i, 0] = site_xpos[s, 0]
+        origins[i, 1] = site_xpos[s, 1]
+        zx, zy = site_xmat[s, 2], site_xmat[s, 5]
+        norm = math.sqrt(zx * zx + zy * zy)
+        if norm > 1e-9:
+            dirs[i, 0], dirs[i, 1] = zx / norm, zy / norm
+        else:
+            dirs[i, 0], dirs[i, 1] = 1.0, 0.0
+        r = sensordata[axis_adr[i]]
+        dist[i] = r * norm if (not skipped and r > 0.0 and r < cutoff and norm > 1e-9) else np.inf
+    if skipped:
+        return
+    for j in range(cone_adr.shape[0]):
+        r = sensordata[cone_adr[j]]
+        if r <= 0.0 or r >= cone_cutoff[j]:
+            continue
+        s = cone_sites[j]
+        zx, zy = site_xmat[s, 2], site_xmat[s, 5]
+        norm = math.sqrt(zx * zx + zy * zy)
+        if norm <= 1e-9:
+            continue
+        planar = r * norm
+        o = owner[j]
+        if planar < dist[o]:
+            dist[o] = planar
+            dirs[o, 0], dirs[o, 1] = zx / norm, zy / norm
 
 
 @numba.njit(cache=True)
