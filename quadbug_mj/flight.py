@@ -266,9 +266,11 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
     warm_up = getattr(source, "warm_up", None)
     if warm_up is not None:
         warm_up()
-    # the contact kernel: mjData.contact's fields are strided views (numba layout 'A')
-    _kernels.contacts_kernel(np.zeros((1, 4), np.int32)[:, :2], np.zeros(2)[::2], 0,
-                             np.zeros(1, np.int8))
+    # the contact kernel: mjData.contact's fields are strided views (numba layout
+    # 'A'), or contiguous ones ('C') when there is a single contact: both
+    table = np.zeros(1, np.int8)
+    _kernels.contacts_kernel(np.zeros((2, 4), np.int32)[:, :2], np.zeros(4)[::2], 0, table)
+    _kernels.contacts_kernel(np.zeros((1, 2), np.int32), np.zeros(1), 0, table)
     controller.reset(x, u0)
     ref_prev = np.append(x[[X, Y, Z]], x[PSI])
     outcome, message = None, ""
