@@ -81,15 +81,21 @@ def test_slit_narrower_than_the_vehicle_is_unreachable_after_about_one_lap(cls):
     assert 0.8 < laps_after_hit(result, room.length) < 1.2
 
 
+@pytest.mark.parametrize("extra_m", [0.1, 0.04])
 @pytest.mark.parametrize("cls", PLANNERS)
-def test_goal_near_a_wall_is_reached_by_a_final_approach(cls):
-    gap = R + C_MIN + 0.1  # the goal: R + c_min + 0.1 m from the wall (< standoff 0.58)
+def test_goal_near_a_wall_is_reached_by_a_final_approach(cls, extra_m):
+    gap = R + C_MIN + extra_m  # the goal: R + c_min + 0.1 m from the wall (< standoff 0.58)
     polys = [rect(3.0, -2.0, 3.2, 2.0)]
     goal = (3.0 - gap, 0.3)
     result = fly(cls, polys, (0.0, 0.0), goal)
     assert result.outcome is Outcome.REACHED, result.outcome
     assert result.min_clearance_m > 0.0
-    assert gap < DEFAULT.standoff_m  # the standoff alone would not let it get there
+    assert gap < DEFAULT.standoff_m
+    if extra_m < 0.05:
+        # 0.47 m: beyond what the standoff's hit gap (0.05 m) forgives, the paper's
+        # fixed standoff calls it unreachable (at 0.53 m it still gets there)
+        paper = fly(cls, polys, (0.0, 0.0), goal, PlannerSettings(adaptive_standoff=False), max_time_s=60.0)
+        assert paper.outcome is Outcome.UNREACHABLE
 
 
 def test_minimum_clearance_is_validated():
