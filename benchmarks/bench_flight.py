@@ -76,11 +76,15 @@ def main(repeats: int = 5) -> None:
     print(f"constrained controller step, 10 deg tilt limit ({act} of {runs[0].extra['steps']} steps with an "
           f"active constraint): median {np.median(ctl_ms):.3f} ms, p99 {np.percentile(ctl_ms, 99):.3f} ms "
           f"(targets 0.2 / 1 ms); peak tilt {max(r.max_tilt_deg for r in runs):.1f} deg")
-    for planner, controller in (("bug2", "pfc"), ("online-bug2", "pfc"), ("bug2", "constrained"),
-                                ("online-bug2", "constrained")):
+    # the paper's method (its PFC, single rays, fixed standoff), then this round's defaults
+    # one at a time: cones and adaptive standoff with the PFC, then the constrained controller
+    for planner, controller, paper_style in (
+            ("bug2", "pfc", True), ("online-bug2", "pfc", True), ("bug2", "pfc", False),
+            ("online-bug2", "pfc", False), ("bug2", "constrained", False), ("online-bug2", "constrained", False)):
         vals, parts, cpu_rtf = [], None, []
+        extra = dict(sensor_cones=False, adaptive_standoff=False) if paper_style else {}
         for _ in range(repeats):
-            mission = prepare_mission("paper-2", MissionSettings(planner=planner, controller=controller))
+            mission = prepare_mission("paper-2", MissionSettings(planner=planner, controller=controller, **extra))
             timers = _time_parts(mission)
             cpu0 = time.process_time()
             r = mission.fly()
@@ -91,7 +95,8 @@ def main(repeats: int = 5) -> None:
                 parts = {k: v / n * 1e6 for k, v in timers.items()}
                 period_us = r.wall_time_s / n * 1e6
         target = 100 if controller == "pfc" else 50
-        print(f"paper-2 {planner} {controller}: real-time factor median {statistics.median(vals):.0f}, "
+        tag = " (paper-style: single rays, fixed standoff)" if paper_style else " (cones, adaptive standoff)"
+        print(f"paper-2 {planner} {controller}{tag}: real-time factor median {statistics.median(vals):.0f}, "
               f"best {max(vals):.0f} (sim {r.sim_time_s:.1f} s, outcome {r.outcome.value}; target >= {target}); "
               f"on the process's CPU time (what the flight gets when not preempted): median "
               f"{statistics.median(cpu_rtf):.0f}")

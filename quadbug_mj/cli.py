@@ -88,8 +88,18 @@ def add_mission_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--goal", nargs=3, type=float, metavar=("X", "Y", "Z"),
                    help="goal position [m] (default: the map's 'goal' numeric)")
     p.add_argument("--sensor-range", type=float, metavar="M", dest="sensor_range_m",
-                   help="range of the 32 infrared sensors [m], 0.05 to 1.5 (default: the map's "
-                        "'sensor_range' numeric; the paper uses 0.4)")
+                   help="range of the 32 infrared sensors beyond the vehicle [m], 0.05 to 1.5 (default: the "
+                        "map's 'sensor_range' numeric, else the vehicle model's ir_range, 0.4 as in "
+                        "the paper)")
+    p.add_argument("--sensors", choices=("cones", "rays"), default="cones",
+                   help="cones: each infrared sensor is a cone of rays (models/quadrotor.xml: "
+                        "half-angle, rays per cone) reporting its nearest hit, so thin poles are "
+                        "seen; rays: the paper's single ray per sensor (default: %(default)s)")
+    p.add_argument("--standoff", choices=("adaptive", "fixed"), default="adaptive",
+                   help="adaptive: where the standoff does not fit (doorways, goals near walls) "
+                        "fly at the minimum standoff R + c_min at half speed, so 'unreachable' "
+                        "holds for the real vehicle; fixed: the paper's one standoff "
+                        "(default: %(default)s)")
     p.add_argument("--speed", type=float, metavar="MPS", dest="speed_mps",
                    help="flight speed [m/s], 0.02 to 5 (default: sensor range / prediction horizon time, "
                         "the paper's look-ahead). A speed from which the vehicle cannot stop within "
@@ -136,6 +146,8 @@ def mission_settings_from_args(args: argparse.Namespace, *, record_prediction: b
         max_tilt_deg=args.max_tilt_deg,
         speed_governor=args.speed_governor,
         disturbances=disturbance_settings_from_args(args),
+        sensor_cones=getattr(args, "sensors", "cones") == "cones",
+        adaptive_standoff=getattr(args, "standoff", "adaptive") == "adaptive",
     )
 
 
@@ -654,9 +666,11 @@ outputs (in --out, default renders/<map>-<planner>/):
   angles.png   roll, pitch, yaw (Fig. 10) result.json  everything, time series included
                (with disturbances: seed, every effective setting, estimation error)
 
-A map of your own: an MJCF file with static geoms in its worldbody and
-<custom><numeric name="start" data="x y z"/><numeric name="goal" data="x y z"/>
-<numeric name="sensor_range" data="0.4"/></custom>; see scenarios/README.md.
+A map of your own: an MJCF file with static geoms in its worldbody; give
+--start X Y Z --goal X Y Z, or put <custom><numeric name="start" data="x y z"/>
+<numeric name="goal" data="x y z"/></custom> in it. The sensor range is the
+vehicle's (0.4 m, models/quadrotor.xml) unless the map has a 'sensor_range'
+numeric or --sensor-range is given; see scenarios/README.md.
 Start and goal are judged in 3-D at the altitude flown: each needs a free sphere of
 the vehicle radius (0.38 m), so a start under a bridge flies with 0.38 m of headroom.
 The map's physics options that would change what a flight means (<flag>, gravity,

@@ -42,7 +42,8 @@ from .meshes import (MeshObstacle, add_mesh_footprints, footprint, footprint_pol
                      validate_mesh)
 from .planning import Bug2Planner, Mode, OnlineBug2Planner, PlannerSettings
 from .plant import DEFAULT_TIMESTEP_S, Plant
-from .sensing import read_scan
+from .ir_ring import default_sensor_range_m
+from .sensing import rays_needed, read_scan
 from .world import World, build_world
 
 __all__ = ["PLANNERS", "MissionSettings", "Mission", "PlannerReference", "prepare_mission",
@@ -82,6 +83,11 @@ class MissionSettings:
             ``max_tilt_deg`` is replaced by this mission's).
         disturbances: wind, sensor and vehicle faults and the seed
             (:mod:`quadbug_mj.disturbances`); None: the paper's calm world.
+        sensor_cones: True (default): each infrared sensor is its MJCF cone of
+            rays reporting the nearest hit; False: the paper's single ray.
+        adaptive_standoff: True (default): the planner flies at the minimum
+            standoff R + c_min where the standoff does not fit
+            (:class:`PlannerSettings`); False: the paper's fixed standoff.
     """
 
     planner: str = "bug2"
@@ -101,8 +107,13 @@ class MissionSettings:
     constraints: ConstraintSettings = field(default_factory=ConstraintSettings)
 
     disturbances: DisturbanceSettings | None = None
+    sensor_cones: bool = True
+    adaptive_standoff: bool = True
 
     def __post_init__(self) -> None:
+        for name in ("sensor_cones", "adaptive_standoff"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
         if self.disturbances is not None and not isinstance(self.disturbances, DisturbanceSettings):
             raise ValueError(f"disturbances must be DisturbanceSettings or None, got {self.disturbances!r}")
         for name, allowed in (("planner", tuple(PLANNERS)), ("follow", (None, "left", "right")),
@@ -243,6 +254,13 @@ class PlannerReference:
         controller's wall rows)."""
         return np.zeros((0, 2)) if self._scan is None else self._scan.points_xy
 
+    def warm_up(self) -> None:
+        """Read the sensors once (no planning): loads the compiled scan kernels
+        before the flight's clock starts."""
+        rays_needed(self.world)
+        self.world.rays_skipped = False
+        read_scan(self.world)
+
     def verdict(self) -> tuple[Outcome, str] | None:
         if self.planner.mode is Mode.UNREACHABLE:
             ev = self.planner.events[-1]
@@ -357,6 +375,10 @@ class Mission:
             "speed_governor": self.settings.speed_governor,
             "follow": self.planner_settings.follow,
             "standoff_m": self.planner_settings.standoff_m,
+            "min_standoff_m": self.planner_settings.min_standoff_m,
+            "adaptive_standoff": self.planner_settings.adaptive_standoff,
+            "sensor_cones": self.world.ir_ring.has_cones,
+            "rays_per_period": self.world.ir_ring.ray_count,
             "final_error_m": err,
             "events": [{"time_s": e.time_s, "kind": e.kind,
                         "position": [float(e.position_xy[0]), float(e.position_xy[1])],
@@ -430,10 +452,9 @@ def prepare_mission(map_source: str | Path | MapSpec, settings: MissionSettings 
                        "<numeric name=\"goal\" data=\"x y z\"/> to its <custom> or pass a goal (--goal)")
     start, goal = np.asarray(start, float), np.asarray(goal, float)
     rng = settings.sensor_range_m if settings.sensor_range_m is not None else map_spec.sensor_range_m
-    if rng is None:
-        raise MapError(f"{map_spec.path}: the map has no 'sensor_range' numeric; add "
-                       "<numeric name=\"sensor_range\" data=\"0.4\"/> or pass a sensor range (--sensor-range)")
-    if settings.sensor_range_m is None:
+    if rng is None:  # the range belongs to the vehicle: its model's ir_range (the paper's 0.4 m)
+        rng = default_sensor_range_m()
+    elif settings.sensor_range_m is None:
         try:
             check_sensor_range(float(rng), f"map {map_spec.path}: its numeric sensor_range")
         except ValueError as exc:
@@ -468,7 +489,7 @@ def prepare_mission(map_source: str | Path | MapSpec, settings: MissionSettings 
         planner_settings = PlannerSettings(
             sample_time_s=settings.pfc.sample_time_s, horizon_steps=settings.pfc.prediction_horizon,
             sensor_range_m=float(rng), speed_mps=settings.speed_mps, follow=follow,
-            clearance_m=settings.clearance_m)
+            clearance_m=settings.clearance_m, adaptive_standoff=settings.adaptive_standoff)
     except ValueError as exc:
         raise ValueError(f"the planner cannot use these settings (sensor range {float(rng):g} m, "
                          f"clearance {settings.clearance_m}): {exc}") from None
@@ -493,10 +514,11 @@ def prepare_mission(map_source: str | Path | MapSpec, settings: MissionSettings 
     world = build_world(map_spec, start_xyz=start, sensor_range_m=float(rng),
                         physics_timestep_s=settings.physics_timestep_s,
                         control_period_s=settings.pfc.sample_time_s, edit_spec=edit_spec,
-                        start_checked=True)
+                        start_checked=True, sensor_cones=settings.sensor_cones)
     plant = Plant(world.model, world.data, control_period_s=settings.pfc.sample_time_s,
                   prefix=world.vehicle_prefix, contact_probe=world.contacts,
                   probe_distance_m=world.clearance_probe_m)
+    plant.sensor_gate = lambda: rays_needed(world)  # cast the ring only when it can hit something
     controller = make_controller(settings.controller, QuadrotorModel(plant.params), settings.pfc,
                                  settings.constraint_settings)
     speed = None
@@ -514,6 +536,10 @@ def prepare_mission(map_source: str | Path | MapSpec, settings: MissionSettings 
     # after the controller took the nominal model: the plant's errors, wind and faults
     disturbed = DisturbedWorld.build(settings.disturbances, world, plant, altitude_m=float(goal[2]),
                                      max_steps=int(max_time / settings.pfc.sample_time_s) + 2)
+    if disturbed is not None and disturbed.state_source is not None:
+        # the estimator reads MuJoCo's IMU every period: sensors stay on (the gate skips
+        # every sensor, not only the rays)
+        plant.sensor_gate = None
     return Mission(disturbed=disturbed, map_spec=map_spec, settings=settings, world=world, plant=plant,
                    controller=controller, planner=planner, start_xyz=start, goal_xyz=goal,
                    sensor_range_m=float(rng), planner_settings=planner_settings, max_time_s=max_time,

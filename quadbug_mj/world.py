@@ -63,6 +63,7 @@ from .physics import enforce_project_physics
 from .plant import substeps_per_period
 from .vehicle import ACTUATOR_NAMES, FREE_JOINT, IR_NAMES, VEHICLE_BODY, VEHICLE_XML
 from .meshes import treat_map_meshes
+from .ir_ring import IrRing, default_sensor_range_m, ray_reach_m
 
 __all__ = ["VEHICLE_XML", "VEHICLE_PREFIX", "IR_NAMES", "ACTUATOR_NAMES", "GRAVITY_MPS2",
            "CONTROL_PERIOD_S", "World", "build_world"]
@@ -121,14 +122,17 @@ class World:
         self.qpos_adr = int(model.jnt_qposadr[jnt])
         self.qvel_adr = int(model.jnt_dofadr[jnt])
         self.actuator_ids = np.array([self._id(obj.mjOBJ_ACTUATOR, n) for n in ACTUATOR_NAMES], np.intp)
-        # every rangefinder of the vehicle, in the order of the file (ir00, ir01, ...)
-        self.rangefinder_ids = np.array(
-            [i for i in range(model.nsensor)
-             if model.sensor_type[i] == mujoco.mjtSensor.mjSENS_RANGEFINDER
-             and model.sensor(i).name.startswith(vehicle_prefix)], np.intp)
-        if len(self.rangefinder_ids) == 0:
+        # the ring (quadbug_mj.ir_ring): rangefinder_ids are the sensors' axis rays
+        # (ir00, ir01, ...: the paper's single rays), cone_* the cones' other rays
+        if not any(model.sensor_type[i] == mujoco.mjtSensor.mjSENS_RANGEFINDER
+                   and model.sensor(i).name.startswith(vehicle_prefix) for i in range(model.nsensor)):
             raise ValueError(f"the composed model has no rangefinder named {vehicle_prefix}*: "
                              f"is {VEHICLE_XML.name} the vehicle?")
+        self.ir_ring = IrRing.from_model(model, vehicle_prefix)
+        self.rangefinder_ids = self.ir_ring.axis_sensor_ids
+        self.cone_rangefinder_adr = np.asarray(model.sensor_adr[self.ir_ring.cone_sensor_ids], np.intp)
+        self.cone_site_ids = np.asarray(model.sensor_objid[self.ir_ring.cone_sensor_ids], np.intp)
+        self.cone_cutoff_m = np.asarray(model.sensor_cutoff[self.ir_ring.cone_sensor_ids], float)
         self.rangefinder_adr = np.asarray(model.sensor_adr[self.rangefinder_ids], np.intp)
         self.ir_site_ids = np.asarray(model.sensor_objid[self.rangefinder_ids], np.intp)
         # the same ids as slices when they are consecutive (views, no copies: read_scan)
@@ -145,6 +149,11 @@ class World:
         others = [g for g in range(model.ngeom) if not lo <= g < hi]
         self.ground_geom_ids = frozenset(g for g in others if int(model.geom_type[g]) in ground)
         self.obstacle_geom_ids = frozenset(others) - self.ground_geom_ids
+        # geoms the rays could hit (quadbug_mj.sensing.rays_needed); False until a
+        # period is stepped without casting them
+        self.gate_geom_ids = np.array(sorted(self.obstacle_geom_ids | self.ground_geom_ids), np.intp)
+        self.rays_skipped = False
+        self.rays_skipped_time_s = -1.0
         mass = float(model.body_subtreemass[self.vehicle_body_id])
         self.hover_thrust_n = mass * -float(model.opt.gravity[2]) / 4.0
 
@@ -180,6 +189,7 @@ class World:
         self.qpos[:] = (*xyz, 1.0, 0.0, 0.0, 0.0)
         self.qvel[:] = 0.0
         d.ctrl[self.actuator_ids] = self.hover_thrust_n
+        self.rays_skipped = False
         mujoco.mj_forward(m, d)
 
     def contacts(self) -> tuple[bool, float | None]:
@@ -245,18 +255,40 @@ class World:
         return out
 
 
+def _ring_radius(vehicle: mujoco.MjSpec) -> float:
+    for num in vehicle.numerics:
+        if num.name == "ir_ring_radius":
+            return float(num.data[0])
+    raise ValueError("the vehicle model has no numeric 'ir_ring_radius' (see models/quadrotor.xml)")
+
+
+def _site_axis(site) -> np.ndarray:
+    """A vehicle site's z axis (the rangefinder direction) in the body frame."""
+    mat = np.zeros(9)
+    quat = np.asarray(site.quat, float)
+    if site.alt.type == mujoco.mjtOrientation.mjORIENTATION_ZAXIS:
+        z = np.asarray(site.alt.zaxis, float)
+        return z / np.linalg.norm(z)
+    mujoco.mju_quat2Mat(mat, quat / np.linalg.norm(quat))
+    return mat.reshape(3, 3)[:, 2]
+
+
 def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | None = None,
                 sensor_range_m: float | None = None, physics_timestep_s: float = 0.002,
                 clearance_probe_m: float = 0.25, control_period_s: float = CONTROL_PERIOD_S,
                 vehicle_radius_m: float = DEFAULT_VEHICLE_RADIUS_M,
                 edit_spec: Callable[[mujoco.MjSpec], None] | None = None,
-                vehicle_xml: str | Path = VEHICLE_XML, start_checked: bool = False) -> World:
+                vehicle_xml: str | Path = VEHICLE_XML, start_checked: bool = False,
+                sensor_cones: bool = False) -> World:
     """Compose a map with the vehicle at ``start_xyz`` and compile it.
 
     Args:
         map_spec: a :class:`MapSpec` (or anything :func:`load_map` accepts).
         start_xyz: the vehicle's start [m]; default the map's ``start``.
-        sensor_range_m: rangefinder cutoff [m]; default the map's ``sensor_range``.
+        sensor_range_m: the sensors' range beyond the ring [m]; default the map's
+            ``sensor_range``, else the vehicle model's ``ir_range`` (0.4 m, the
+            paper's). Each ray's cutoff is its reach to that circle
+            (:func:`quadbug_mj.ir_ring.ray_reach_m`).
         physics_timestep_s: MuJoCo timestep; must divide ``control_period_s``.
         clearance_probe_m: the vehicle geoms' contact ``gap``: near misses closer
             than this are reported by :meth:`World.contacts` (module doc) [m].
@@ -277,6 +309,9 @@ def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | 
     The start is checked in 3-D (:meth:`World.check_clearance`) against every
     colliding geom of the composed world; with ``edit_spec``, against the map's
     own geoms only.
+        sensor_cones: keep every ray of each sensor's cone (the MJCF's
+            ``irNN_rK``); False (the paper's ring): the cones' extra rangefinders
+            are removed before compiling, so only the 32 axis rays are cast.
 
     Raises:
         ValueError: a timestep that does not divide the period, a missing start or
@@ -298,8 +333,8 @@ def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | 
         # purpose): the start is judged against the map's own geoms, in 3-D
         load_map(map_spec.path, vehicle_radius_m=vehicle_radius_m, start_xyz=start)
     rng = sensor_range_m if sensor_range_m is not None else map_spec.sensor_range_m
-    if rng is None:
-        raise ValueError(f"map {map_spec.path} has no 'sensor_range' numeric: pass sensor_range_m")
+    if rng is None:  # the range belongs to the vehicle: its model's default
+        rng = default_sensor_range_m(vehicle_xml)
     if not (math.isfinite(rng) and rng > 0):
         raise ValueError(f"sensor_range_m must be > 0, got {rng}")
     if not (math.isfinite(clearance_probe_m) and clearance_probe_m > 0):
@@ -321,6 +356,12 @@ def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | 
     spec.option.density = 0.0
     spec.option.viscosity = 0.0
     vehicle.option.timestep = physics_timestep_s  # the same on both sides: no attach conflict
+    if not sensor_cones:  # the paper's ring: axis rays only
+        for sensor in list(vehicle.sensors):
+            if sensor.type == mujoco.mjtSensor.mjSENS_RANGEFINDER and "_r" in sensor.name:
+                vehicle.delete(sensor)
+    ring_radius = _ring_radius(vehicle)
+    zaxis = {site.name: _site_axis(site) for site in vehicle.sites}
     frame = spec.worldbody.add_frame(name="vehicle_start", pos=start.tolist())
     body = frame.attach_body(vehicle.body(VEHICLE_BODY), VEHICLE_PREFIX, "")
     for geom in body.geoms:
@@ -329,7 +370,13 @@ def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | 
             geom.gap = clearance_probe_m  # report near misses up to the probe
     for sensor in spec.sensors:
         if sensor.type == mujoco.mjtSensor.mjSENS_RANGEFINDER and sensor.name.startswith(VEHICLE_PREFIX):
-            sensor.cutoff = float(rng)
+            name = sensor.name[len(VEHICLE_PREFIX):]
+            axis_name = name.split("_r")[0]
+            a, b = zaxis.get(name), zaxis.get(axis_name)
+            delta = 0.0 if a is None or b is None else math.atan2(b[0] * a[1] - b[1] * a[0],
+                                                                  b[0] * a[0] + b[1] * a[1])
+            # an axis ray's reach is the range itself (exactly, not through the formula)
+            sensor.cutoff = float(rng) if delta == 0.0 else float(ray_reach_m(ring_radius, float(rng), delta))
     spec.add_key(name="hover", qpos=[*start, 1.0, 0.0, 0.0, 0.0])
     model = spec.compile()
     world = World(model, mujoco.MjData(model), map_spec, sensor_range_m=rng,

@@ -83,8 +83,15 @@ def test_collision_geometry_covers_arms_and_rotor_discs(model):
 
 
 def test_ir_sensors_ring(model):
+    # the 32 axis rays come first; the cones' other rays follow (tests/test_sensing_cones.py);
+    # the IMU block (issue 9) after them
+    ring_numeric = int(model.numeric_data[model.numeric_adr[model.numeric("ir_sensor_count").id]])
+    rays = int(model.numeric_data[model.numeric_adr[model.numeric("ir_rays_per_cone").id]])
+    assert ring_numeric == len(IR_NAMES) == 32
     rangefinders = [i for i in range(model.nsensor) if model.sensor_type[i] == mujoco.mjtSensor.mjSENS_RANGEFINDER]
-    assert rangefinders == list(range(32))  # the ring first; the IMU block follows (issue 9)
+    assert rangefinders == list(range(32 * rays))
+    assert [model.sensor(i).name for i in range(32)] == list(IR_NAMES)
+    assert [model.sensor(i).name for i in range(32 * rays, model.nsensor)] == ["imu_accel", "imu_gyro"]
     for i, name in enumerate(IR_NAMES):
         s = model.site(name)
         assert np.hypot(*s.pos[:2]) == pytest.approx(0.38, abs=1e-6)
