@@ -239,6 +239,11 @@ def _prepare(module: str, sample: int | None, fresh: bool, copy: Path, log,
         db.unlink()
     if db.exists():
         if rerun_survivors:
+            # the test list may have grown since the session began: write it again,
+            # with the session's timeout
+            import tomllib
+            timeout_s = tomllib.loads(cfg.read_text())["cosmic-ray"]["timeout"]
+            cfg.write_text(_config_text(module, MODULES[module], timeout_s))
             _forget_survivors(module, copy, log)
         return db
     baseline = _baseline_s(module, copy, log)
