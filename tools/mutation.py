@@ -77,7 +77,7 @@ MODULES: dict[str, list[str]] = {
     "_kernels.py": ["test_control_weights.py", "test_contacts.py", "test_dynamics.py", "test_world.py",
                     "test_control.py"],
     "dynamics.py": ["test_dynamics.py", "test_control_weights.py"],
-    "world.py": ["test_world.py", "test_contacts.py"],
+    "world.py": ["test_world.py", "test_contacts.py", "test_world_build.py"],
     "plant.py": ["test_contacts.py", "test_world.py", "test_flight.py", "test_dynamics.py"],
     "flight.py": ["test_flight.py", "test_outcomes.py"],
     "sensing.py": ["test_world.py"],

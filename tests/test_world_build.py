@@ -1,0 +1,126 @@
+"""What build_world overrides in a map, its hover keyframe, its id tables, and the
+inputs it refuses; read back from the compiled model and checked against what
+the world module's docstring promises.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from quadbug_mj.maps import load_map
+from quadbug_mj.world import World, _as_slice, build_world
+
+# the map's own options conflict with the vehicle file's on attach (MuJoCo warns,
+# keeps the map's); build_world then overrides them, which is what is tested
+pytestmark = pytest.mark.filterwarnings("ignore:Attach conflict:UserWarning")
+
+
+def windy_map(tmp_path: Path) -> Path:
+    """A map that sets air, gravity and a timestep of its own: all overridden."""
+    path = tmp_path / "windy.xml"
+    path.write_text("""<mujoco>
+      <option timestep="0.01" gravity="0 0 -5" density="1.2" viscosity="1.8e-5" wind="3 0 0"/>
+      <worldbody>
+        <geom name="ground" type="plane" size="10 10 0.1"/>
+        <geom name="post" type="box" pos="3 0 5" size="0.2 0.2 5"/>
+      </worldbody>
+    </mujoco>""")
+    return path
+
+
+def test_air_and_gravity_of_the_map_are_overridden(tmp_path):
+    world = build_world(load_map(windy_map(tmp_path)), start_xyz=(0, 0, 5), sensor_range_m=0.4,
+                        physics_timestep_s=0.004)
+    opt = world.model.opt
+    assert opt.density == 0.0 and opt.viscosity == 0.0        # the paper's model has no drag
+    assert tuple(opt.gravity) == (0.0, 0.0, -9.81)
+    assert opt.timestep == 0.004 and world.substeps == 5
+    # so the vehicle at hover thrust stays put in the map's wind: no fluid force
+    for _ in range(250):
+        mujoco.mj_step(world.model, world.data)
+    assert np.all(world.data.qfrc_fluid == 0.0)
+    # 1e-9 m: double-precision integration of a zero net force over 250 steps
+    np.testing.assert_allclose(world.qpos, [0, 0, 5, 1, 0, 0, 0], atol=1e-9)
+
+
+def test_hover_keyframe_is_level_at_the_start(tmp_path):
+    world = build_world(load_map(windy_map(tmp_path)), start_xyz=(1.5, -0.5, 4.0), sensor_range_m=0.4)
+    m = world.model
+    key = m.key("hover")
+    np.testing.assert_array_equal(key.qpos[world.qpos_adr:world.qpos_adr + 7], [1.5, -0.5, 4.0, 1, 0, 0, 0])
+    np.testing.assert_array_equal(key.ctrl[world.actuator_ids], np.full(4, world.hover_thrust_n))
+    assert m.nkey == 1                                          # the vehicle's own key is dropped
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, key.id)
+    mujoco.mj_forward(m, d)
+    np.testing.assert_allclose(d.xquat[world.vehicle_body_id], [1, 0, 0, 0], atol=1e-15)
+    np.testing.assert_allclose(d.xpos[world.vehicle_body_id], [1.5, -0.5, 4.0], atol=1e-12)
+
+
+def test_reset_clears_warnings_and_refuses_a_bad_start(tmp_path):
+    world = build_world(load_map(windy_map(tmp_path)), start_xyz=(0, 0, 5), sensor_range_m=0.4)
+    world.data.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)].number = 2
+    assert world.warnings() == {"mjWARN_BADQACC": 2}
+    world.reset()
+    assert world.warnings() == {}
+    np.testing.assert_array_equal(world.qpos, [0, 0, 5, 1, 0, 0, 0])
+    for bad in [(0, 0), (0, 0, math.nan), (0, 0, math.inf, 1)]:
+        with pytest.raises(ValueError, match="start_xyz must be 3 finite numbers"):
+            world.reset(bad)
+
+
+def test_id_tables_match_mujocos_names(tmp_path):
+    world = build_world(load_map(windy_map(tmp_path)), start_xyz=(0, 0, 5), sensor_range_m=0.4)
+    m = world.model
+    names = {g: m.geom(g).name for g in range(m.ngeom)}
+    assert {names[g] for g in world.obstacle_geom_ids} == {"post"}
+    assert {names[g] for g in world.ground_geom_ids} == {"ground"}
+    assert world.vehicle_geom_ids == {g for g in range(m.ngeom) if m.geom_bodyid[g] == world.vehicle_body_id}
+    assert all(names[g].startswith("vehicle/") for g in world.vehicle_geom_ids)
+    # the rangefinder addresses read the same values as MuJoCo's by-name look-up
+    mujoco.mj_forward(m, world.data)
+    by_name = [world.data.sensor(m.sensor(int(i)).name).data[0] for i in world.rangefinder_ids]
+    np.testing.assert_array_equal(world.data.sensordata[world.rangefinder_index], by_name)
+    np.testing.assert_array_equal(world.data.site_xpos[world.ir_site_index],
+                                  world.data.site_xpos[world.ir_site_ids])
+    assert world.vehicle_name("ir00") == "vehicle/ir00"
+    assert world.vehicle_prefix == "vehicle/"
+
+
+def test_as_slice_only_for_consecutive_ids():
+    assert _as_slice(np.array([3, 4, 5])) == slice(3, 6)
+    assert _as_slice(np.array([7])) == slice(7, 8)
+    ids = np.array([3, 5, 6])
+    assert _as_slice(ids) is ids
+    ids = np.array([4, 3])
+    assert _as_slice(ids) is ids
+    empty = np.array([], dtype=np.intp)
+    assert _as_slice(empty) is empty
+
+
+@pytest.mark.parametrize("kwargs, fragment", [
+    (dict(clearance_probe_m=-0.1), "clearance_probe_m must be > 0"),
+    (dict(clearance_probe_m=math.nan), "clearance_probe_m must be > 0"),
+    (dict(clearance_probe_m=math.inf), "clearance_probe_m must be > 0"),
+    (dict(sensor_range_m=-0.4), "sensor_range_m must be > 0"),
+    (dict(sensor_range_m=math.inf), "sensor_range_m must be > 0"),
+    (dict(sensor_range_m=math.nan), "sensor_range_m must be > 0"),
+])
+def test_bad_probe_and_range_are_refused(tmp_path, kwargs, fragment):
+    args = dict(start_xyz=(0, 0, 5), sensor_range_m=0.4)
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=fragment):
+        build_world(load_map(windy_map(tmp_path)), **args)
+
+
+def test_a_model_without_the_vehicle_is_refused(tmp_path):
+    path = windy_map(tmp_path)
+    model = mujoco.MjModel.from_xml_path(str(path))
+    with pytest.raises(ValueError, match="is quadrotor.xml the vehicle"):
+        World(model, mujoco.MjData(model), load_map(path), sensor_range_m=0.4,
+              control_period_s=0.02, start_xyz=(0, 0, 5), clearance_probe_m=0.25)
