@@ -78,7 +78,7 @@ MODULES: dict[str, list[str]] = {
                     "test_control.py"],
     "dynamics.py": ["test_dynamics.py", "test_control_weights.py"],
     "world.py": ["test_world.py", "test_contacts.py", "test_world_build.py"],
-    "plant.py": ["test_contacts.py", "test_world.py", "test_flight.py", "test_dynamics.py"],
+    "plant.py": ["test_contacts.py", "test_plant.py", "test_world.py", "test_flight.py", "test_dynamics.py"],
     "flight.py": ["test_flight.py", "test_outcomes.py"],
     "sensing.py": ["test_world.py"],
     "cli.py": ["test_cli_exits.py", "test_cli.py"],
