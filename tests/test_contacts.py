@@ -182,17 +182,20 @@ def test_contacts_equal_a_plain_loop_over_every_entry(tmp_path):
 
 
 def test_foreign_contacts_alone_are_not_the_vehicles(tmp_path):
-    """Only the loose box touches the ground (dist < 0): no vehicle contact."""
+    """Only the loose box touches the ground (dist < 0): no vehicle contact in
+    the list at all (the vehicle is 1 m above the 2 m posts)."""
     world = scene(tmp_path, 0)
-    place(world, (0.0, 0.0, 1.0), (0.0, 0.0, 0.0))   # posts 0.45 m+ away, ground 1 m
+    place(world, (0.0, 0.0, 3.0), (0.0, 0.0, 0.0))
     d, m = world.data, world.model
     # let the loose box settle on the ground: it stays in contact with it
     for _ in range(50):
         mujoco.mj_step(m, d)
     loose = m.geom("loose_box").id
     assert any(loose in (int(c.geom[0]), int(c.geom[1])) and c.dist <= 0 for c in d.contact[:d.ncon])
+    assert d.ncon > 0
     touching, dist, _ = assert_same_as_loop(world)
-    assert touching is False
+    assert touching is False and dist is None       # contacts, none of them the vehicle's
+    assert world.contacts() == (False, None)
 
 
 def test_vehicle_on_the_ground_touches_it(tmp_path):

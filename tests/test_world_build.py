@@ -88,6 +88,12 @@ def test_id_tables_match_mujocos_names(tmp_path):
     np.testing.assert_array_equal(world.data.sensordata[world.rangefinder_index], by_name)
     np.testing.assert_array_equal(world.data.site_xpos[world.ir_site_index],
                                   world.data.site_xpos[world.ir_site_ids])
+    # qpos / qvel are views of the free joint's 7 / 6 numbers
+    assert world.qpos.shape == (7,) and world.qvel.shape == (6,)
+    world.qvel[:] = np.arange(1.0, 7.0)
+    world.qpos[:3] = (0.5, 0.25, 4.0)
+    np.testing.assert_array_equal(world.data.qvel[world.qvel_adr:world.qvel_adr + 6], np.arange(1.0, 7.0))
+    np.testing.assert_array_equal(world.data.qpos[world.qpos_adr:world.qpos_adr + 3], (0.5, 0.25, 4.0))
     assert world.vehicle_name("ir00") == "vehicle/ir00"
     assert world.vehicle_prefix == "vehicle/"
 
