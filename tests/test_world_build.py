@@ -130,3 +130,26 @@ def test_a_model_without_the_vehicle_is_refused(tmp_path):
     with pytest.raises(ValueError, match="is quadrotor.xml the vehicle"):
         World(model, mujoco.MjData(model), load_map(path), sensor_range_m=0.4,
               control_period_s=0.02, start_xyz=(0, 0, 5), clearance_probe_m=0.25)
+
+
+def test_geoms_after_the_vehicle_are_obstacles_too(tmp_path):
+    """World takes any compiled model: a body added after the vehicle (higher
+    geom ids than the vehicle's range) holds obstacles like any other."""
+    from quadbug_mj.vehicle import VEHICLE_BODY, VEHICLE_XML
+    path = windy_map(tmp_path)
+    spec = mujoco.MjSpec.from_file(str(path))
+    vehicle = mujoco.MjSpec.from_file(str(VEHICLE_XML))
+    for key in list(vehicle.keys):
+        vehicle.delete(key)
+    frame = spec.worldbody.add_frame(pos=[0, 0, 5])
+    frame.attach_body(vehicle.body(VEHICLE_BODY), "vehicle/", "")
+    late = spec.worldbody.add_body(name="late", pos=[-3, 0, 5])
+    late.add_geom(name="late_post", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.2, 0.2, 5])
+    late.add_geom(name="late_post2", type=mujoco.mjtGeom.mjGEOM_BOX, pos=[0, 1, 0], size=[0.2, 0.2, 5])
+    model = spec.compile()
+    world = World(model, mujoco.MjData(model), load_map(path), sensor_range_m=0.4,
+                  control_period_s=0.02, start_xyz=(0, 0, 5), clearance_probe_m=0.25)
+    late_id = model.geom("late_post").id
+    assert late_id > max(world.vehicle_geom_ids)
+    assert model.geom("late_post2").id == late_id + 1
+    assert {model.geom(g).name for g in world.obstacle_geom_ids} == {"post", "late_post", "late_post2"}
