@@ -89,8 +89,10 @@ def test_substeps_per_period_refuses_with_a_suggestion():
         substeps_per_period(0.02, -0.001)
     with pytest.raises(ValueError, match="positive number of seconds"):
         substeps_per_period(0.02, math.inf)
-    with pytest.raises(ValueError, match="does not divide"):   # longer than the period
+    with pytest.raises(ValueError, match=r"does not divide .* use e.g. 0.02 s"):   # longer than the period
         substeps_per_period(0.02, 0.04)
+    with pytest.raises(ValueError, match="does not divide"):   # ratio 2e-11, rounds to 0 steps
+        substeps_per_period(0.02, 1e9)
     assert substeps_per_period(0.02, 0.02) == 1
     # within 1e-9 of a step of a whole number: accepted (round-off of 0.02 / 3)
     assert substeps_per_period(0.02, 0.02 / 3) == 3
@@ -140,3 +142,11 @@ def test_step_period_advances_one_period_and_reads_sensors_at_its_end(plant):
     mujoco.mj_forward(plant.model, plant.data)
     np.testing.assert_allclose(plant.data.sensordata, before, atol=1e-12)
     assert plant.qvel[2] > 0                                  # 10 % over hover: climbing
+
+
+def test_options_after_the_data_are_keyword_only(plant):
+    """Plant(model, data, control_period_s=...): a positional period is refused
+    (the house style: keyword-only options, so an argument cannot land in the
+    wrong slot)."""
+    with pytest.raises(TypeError):
+        Plant(plant.model, plant.data, 0.02)
