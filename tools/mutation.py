@@ -76,7 +76,7 @@ MODULES: dict[str, list[str]] = {
     "control.py": ["test_control_weights.py", "test_control_limits.py", "test_control.py"],
     "_kernels.py": ["test_kernels.py", "test_control_weights.py", "test_contacts.py", "test_dynamics.py",
                     "test_world.py", "test_control_limits.py", "test_control.py"],
-    "dynamics.py": ["test_dynamics.py", "test_control_weights.py"],
+    "dynamics.py": ["test_model_edges.py", "test_dynamics.py", "test_control_weights.py"],
     "world.py": ["test_world.py", "test_contacts.py", "test_world_build.py"],
     "plant.py": ["test_contacts.py", "test_plant.py", "test_world.py", "test_flight.py", "test_dynamics.py"],
     "flight.py": ["test_flight.py", "test_outcomes.py"],
