@@ -97,6 +97,12 @@ def test_substeps_per_period_refuses_with_a_suggestion():
     # within 1e-9 of a step of a whole number: accepted (round-off of 0.02 / 3)
     assert substeps_per_period(0.02, 0.02 / 3) == 3
     assert substeps_per_period(0.5, 0.02) == 25
+    # the tolerance is relative to the number of steps: 1000 steps off by 1e-7
+    # steps (1e-10 relative, the round-off of a computed timestep) are accepted,
+    # 1e-5 steps (1e-8 relative) are not
+    assert substeps_per_period(0.02, 0.02 / 1000 * (1 + 1e-10)) == 1000
+    with pytest.raises(ValueError, match="does not divide"):
+        substeps_per_period(0.02, 0.02 / 1000 * (1 + 1e-8))
 
 
 @pytest.mark.parametrize("joint", ['<joint name="root" type="hinge"/>', ""])
