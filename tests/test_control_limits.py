@@ -150,27 +150,33 @@ def test_a_hessian_that_is_not_positive_definite_is_an_error(model):
 
 
 def test_shortest_horizon_is_accepted_and_solves(model):
-    """p = m = 1: one predicted step, one move; the move is the scalar
-    least-squares answer in each input direction of the one-step model."""
-    settings = PfcSettings(prediction_horizon=1, control_horizon=1, reference_time_constant_s=0.0)
+    """p = m = 1: one predicted step, one move. With one planned row the PFC
+    reference trajectory starts from c_0 = c_1 (no row c_2 to extrapolate from):
+    r_1 = c_1 - alpha (c_1 - y). The move is the weighted least-squares answer
+    of the one-step model G = C Bd (cost sum_o q_o (r_o - y_o - G_o du)^2 + r du^2)."""
+    import math
+    from scipy.linalg import expm
+    tau = 0.3
+    settings = PfcSettings(prediction_horizon=1, control_horizon=1, reference_time_constant_s=tau,
+                           output_weights=(1.5, 1.0, 2.0, 0.5), input_weights=(0.7, 1.0, 1.0, 1.3))
     ctl = PredictiveFunctionalController(model, settings)
     x = hover_state()
-    ref = np.array([[0.0, 0.0, 5.01, 0.0]])
+    ref = np.array([[0.02, -0.01, 5.05, 0.01]])
     step = ctl.step(x, ref)
-    # one step ahead only U1 reaches an output (dz, then z, through B of eq. 7):
-    # G = C Bd; the cost is sum_o q_o (r_o - G_o du)^2 + r du^2
-    from scipy.linalg import expm
+    alpha = math.exp(-0.02 / tau)
+    y = x[[X, Y, Z, PSI]]
+    r1 = ref[0] - alpha * (ref[0] - y)
     a, b = model.jacobians(x, model.hover_input)
     block = np.zeros((16, 16))
     block[:12, :12], block[:12, 12:] = a, b
     bd = expm(block * 0.02)[:12, 12:]
-    outs = ctl.output_indices
-    g = bd[outs]
-    err = np.concatenate([ref[0] - x[[X, Y, Z, PSI]], np.zeros(2), (ref[0, :3] - x[[X, Y, Z]]) / 0.02])
-    du = np.linalg.solve(g.T @ g + np.eye(4), g.T @ err)
+    g = bd[ctl.output_indices]
+    err = np.concatenate([r1 - y, np.zeros(2), (r1[:3] - y[:3]) / 0.02])
+    q = np.array([1.5, 1.0, 2.0, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0])
+    du = np.linalg.solve(g.T @ (q[:, None] * g) + np.diag([0.7, 1.0, 1.0, 1.3]), g.T @ (q * err))
     # expm vs the order-6 Taylor series (3e-9 relative)
     np.testing.assert_allclose(step.inputs - model.hover_input, du, rtol=1e-6, atol=1e-9)
-    assert du[0] > 1e-3             # up: the reference is 1 cm above
+    assert du[0] > 1e-3             # up: the reference is 5 cm above
 
 
 def test_reset_with_inputs_linearises_there(model):
