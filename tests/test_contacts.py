@@ -296,6 +296,7 @@ def reach_m(speed, spin):
     (0.3, 4.0, 2 * reach_m(0.3, 4.0) * 0.999, False),
     (2.2, 0.0, None, False),                                   # 2 reach = 0.1037 > the 0.1 m probe
     (2.0, 0.0, None, True),                                    # 2 reach = 0.0957 < 0.1
+    (0.0, 0.0, 2.0 * (0.0 * TS + 2.0 * 9.81 * TS * TS), False),  # exactly 2 reach: not less
 ])
 def test_provably_far_is_the_documented_bound(tmp_path, speed, spin, distance, far):
     """Far means 2 reach < distance (or the probe distance when nothing is
@@ -345,3 +346,27 @@ def test_set_state_takes_the_counters_as_they_are(tmp_path):
     x[6] = 5.0
     plant.set_state(x)
     plant.step_period(np.full(4, world.hover_thrust_n))   # no new warning: no raise
+
+
+def test_far_is_judged_on_the_distance_at_the_end_of_the_period(tmp_path):
+    """At hover thrust and level, the vehicle coasts at a constant 2.095 m/s
+    toward the ball (no drag), so the rim distance falls linearly, 4.19 mm a
+    substep. MuJoCo detects collisions at the start of each step, so the last
+    of the period's 10 substeps reports the distance after 9 moves: 0.097 m,
+    after 8 moves 0.1012 m (beyond the 0.1 m probe: no contact). Twice the
+    reach is 0.0995 m: more than the end distance, so the next period is not
+    provably far, even though nothing was within the probe before the last
+    substep (a plant that judged on an earlier substep, or on "nothing seen",
+    would call it far)."""
+    speed = 2.095
+    gap0 = 0.097 + speed * 0.018
+    world, plant = world_and_plant(tmp_path, gap0, probe_distance_m=0.1, name="end")
+    world.qvel[0] = speed
+    mujoco.mj_forward(world.model, world.data)
+    plant.begin_flight()
+    plant.step_period(np.full(4, world.hover_thrust_n))
+    _, end_distance = world.contacts()
+    assert end_distance == pytest.approx(0.097, abs=1e-6)
+    assert plant.min_clearance_m == end_distance       # the only substep with a contact
+    assert 2 * reach_m(speed, 0.0) == pytest.approx(0.0995, abs=1e-4)
+    assert plant._far is False
