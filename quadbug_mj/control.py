@@ -58,7 +58,7 @@ __all__ = ["PfcSettings", "PredictiveFunctionalController", "ControlStep", "OUTP
 OUTPUTS = (X, Y, Z, PSI)
 #: Taylor order of the zero-order-hold discretisation (error < 3e-9, see
 #: :func:`quadbug_mj.dynamics.discretize_zoh`).
-ZOH_ORDER = 6
+ZOH_ORDER = 6  # pragma: no mutate (7 only shrinks an error already < 3e-9; the order is tested in dynamics)
 
 
 @dataclass(frozen=True)

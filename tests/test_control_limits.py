@@ -207,3 +207,22 @@ def test_non_finite_state_is_refused(model, bad):
     x[Y] = bad
     with pytest.raises(ValueError, match="state contains NaN or infinite"):
         ctl.step(x, np.tile([0.0, 0.0, 5.0, 0.0], (20, 1)))
+
+
+def test_defaults_are_the_documented_ones():
+    """The paper's Ts, p and m (section 3), the weights the README's control
+    section states (Q = 1 on positions, yaw, roll, pitch and velocities; R = 1
+    on U1..U4) and the 0.6 s reference time constant of the module docstring:
+    a change of default must change the documentation too."""
+    s = PfcSettings()
+    assert (s.sample_time_s, s.prediction_horizon, s.control_horizon) == (0.02, 20, 10)
+    assert s.output_weights == (1.0, 1.0, 1.0, 1.0)
+    assert (s.tilt_weight, s.velocity_weight) == (1.0, 1.0)
+    assert s.input_weights == (1.0, 1.0, 1.0, 1.0)
+    assert s.reference_time_constant_s == 0.6
+
+
+def test_step_options_are_keyword_only(model):
+    ctl = PredictiveFunctionalController(model)
+    with pytest.raises(TypeError):
+        ctl.step(hover_state(), np.tile([0.0, 0.0, 5.0, 0.0], (20, 1)), True)
