@@ -226,3 +226,16 @@ def test_step_options_are_keyword_only(model):
     ctl = PredictiveFunctionalController(model)
     with pytest.raises(TypeError):
         ctl.step(hover_state(), np.tile([0.0, 0.0, 5.0, 0.0], (20, 1)), True)
+
+
+@pytest.mark.parametrize("tilt, vel, expected", [
+    (1.0, 1.0, [X, Y, Z, PSI, 0, 2, 9, 11, 7]),      # + phi, theta, dx, dy, dz
+    (0.5, 0.0, [X, Y, Z, PSI, 0, 2]),
+    (0.0, 2.0, [X, Y, Z, PSI, 9, 11, 7]),
+    (0.0, 0.0, [X, Y, Z, PSI]),
+])
+def test_a_zero_weight_drops_its_outputs(model, tilt, vel, expected):
+    """PfcSettings: tilt_weight / velocity_weight 0 drops those outputs (the
+    state indices of eq. 6: phi 0, theta 2, dz 7, dx 9, dy 11)."""
+    ctl = PredictiveFunctionalController(model, PfcSettings(tilt_weight=tilt, velocity_weight=vel))
+    assert ctl.output_indices.tolist() == expected
