@@ -42,6 +42,7 @@ Usage::
     python tools/mutation.py --report             # print the table of the last run
     python tools/mutation.py --fresh --sample 120 # start the sessions again
     python tools/mutation.py control.py --rerun-survivors  # after new tests: survivors only
+    python tools/mutation.py world.py --sample 90  # a larger sample grows an existing session
 
 Exit status: 0 when every module scored at least ``--min-score`` (90 %), 1
 when some did not, 2 for bad arguments.
@@ -227,6 +228,34 @@ def _forget_survivors(module: str, copy: Path, log) -> None:
         raise RuntimeError(f"cr-filter-pragma failed for {module} (see {log.name})")
 
 
+def _grow_sample(module: str, sample: int, copy: Path, log) -> None:
+    """On an existing session, a larger ``--sample`` adds mutants (seeded) to the
+    ones already drawn; a smaller one changes nothing (results are kept)."""
+    from cosmic_ray.work_db import WorkDB, WorkResultStorage, use_db
+    from cosmic_ray.work_item import WorkerOutcome
+
+    db = WORK / f"{_slug(module)}.sqlite"
+    with use_db(str(db), WorkDB.Mode.open) as wdb:
+        results = dict(wdb.results)
+        # drawn so far: run or waiting (skipped ones were filtered, pragma'd or not drawn)
+        drawn = sum(1 for r in results.values() if r.worker_outcome != WorkerOutcome.SKIPPED)
+        drawn += len(wdb.pending_work_items)
+        spare = sorted(j for j, r in results.items()
+                       if r.worker_outcome == WorkerOutcome.SKIPPED and r.output == "not in the sample")
+        extra = min(sample - drawn, len(spare))
+        if extra <= 0:
+            return
+        rng = random.Random(f"quadbug-mutation:{module}:grow:{drawn}")
+        chosen = rng.sample(spare, extra)
+        with wdb._session_maker.begin() as session:
+            (session.query(WorkResultStorage).filter(WorkResultStorage.job_id.in_(chosen))
+             .delete(synchronize_session=False))
+    print(f"mutation: {module}: sample grown by {extra} to {drawn + extra}", flush=True)
+    cmd = shutil.which("cr-filter-pragma") or "cr-filter-pragma"
+    if _run([cmd, str(db)], copy, _env(copy), log) != 0:
+        raise RuntimeError(f"cr-filter-pragma failed for {module} (see {log.name})")
+
+
 def _prepare(module: str, sample: int | None, fresh: bool, copy: Path, log,
              rerun_survivors: bool = False) -> Path:
     """Create (or reuse) the module's session: init, filters, sample."""
@@ -238,6 +267,8 @@ def _prepare(module: str, sample: int | None, fresh: bool, copy: Path, log,
     if fresh and db.exists():
         db.unlink()
     if db.exists():
+        if sample is not None:
+            _grow_sample(module, sample, copy, log)
         if rerun_survivors:
             # the test list may have grown since the session began: write it again,
             # with the session's timeout
@@ -365,7 +396,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("modules", nargs="*", help=f"core modules (default: all of {', '.join(MODULES)})")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--sample", type=int, default=DEFAULT_SAMPLE,
-                   help=f"mutants a module, seeded random sample (default {DEFAULT_SAMPLE})")
+                   help=f"mutants a module, seeded random sample (default {DEFAULT_SAMPLE}); on an "
+                        "existing session a larger value adds mutants to it")
     g.add_argument("--all", action="store_true", help="every mutant")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1,
                    help="parallel workers, each in its own copy (default: the cores)")
