@@ -75,12 +75,6 @@ def box_map(tmp_path: Path) -> Path:
     return path
 
 
-def add_box(name, pos, size):
-    def edit(spec: mujoco.MjSpec) -> None:
-        spec.worldbody.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, pos=list(pos), size=list(size))
-    return edit
-
-
 def add_ball(name, pos, radius):
     def edit(spec: mujoco.MjSpec) -> None:
         spec.worldbody.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_SPHERE, pos=list(pos),

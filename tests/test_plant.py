@@ -14,7 +14,6 @@ from scipy.spatial.transform import Rotation
 
 from quadbug_mj.dynamics import DPHI, DPSI, DTHETA, PHI, PSI, THETA, X, Y, Z, QuadrotorModel
 from quadbug_mj.plant import Plant, substeps_per_period
-from quadbug_mj.vehicle import VehicleParams
 
 
 @pytest.fixture()
