@@ -257,7 +257,7 @@ def _grow_sample(module: str, sample: int, copy: Path, log) -> None:
 
 
 def _prepare(module: str, sample: int | None, fresh: bool, copy: Path, log,
-             rerun_survivors: bool = False) -> Path:
+             rerun_survivors: bool = False, grow_sample: bool = False) -> Path:
     """Create (or reuse) the module's session: init, filters, sample."""
     from cosmic_ray.work_db import WorkDB, use_db
     from cosmic_ray.work_item import WorkerOutcome, WorkResult
@@ -267,7 +267,7 @@ def _prepare(module: str, sample: int | None, fresh: bool, copy: Path, log,
     if fresh and db.exists():
         db.unlink()
     if db.exists():
-        if sample is not None:
+        if grow_sample and sample is not None:
             _grow_sample(module, sample, copy, log)
         if rerun_survivors:
             # the test list may have grown since the session began: write it again,
@@ -330,7 +330,7 @@ def score_of(module: str) -> Score:
 
 
 def _worker(index: int, jobs: "queue.Queue[str]", sample: int | None, fresh: bool,
-            errors: list[str], rerun_survivors: bool = False) -> None:
+            errors: list[str], rerun_survivors: bool = False, grow_sample: bool = False) -> None:
     copy = WORK / f"worker-{index}"
     _copy_tree(copy)
     env = _env(copy)
@@ -342,7 +342,7 @@ def _worker(index: int, jobs: "queue.Queue[str]", sample: int | None, fresh: boo
         log_path = WORK / f"{_slug(module)}.log"
         with open(log_path, "a") as log:
             try:
-                db = _prepare(module, sample, fresh, copy, log, rerun_survivors)
+                db = _prepare(module, sample, fresh, copy, log, rerun_survivors, grow_sample)
                 cfg = WORK / f"{_slug(module)}.toml"
                 t0 = time.perf_counter()
                 rc = _run([shutil.which("cosmic-ray") or "cosmic-ray", "exec", str(cfg), str(db)],
@@ -395,9 +395,9 @@ def main(argv: list[str] | None = None) -> int:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("modules", nargs="*", help=f"core modules (default: all of {', '.join(MODULES)})")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--sample", type=int, default=DEFAULT_SAMPLE,
-                   help=f"mutants a module, seeded random sample (default {DEFAULT_SAMPLE}); on an "
-                        "existing session a larger value adds mutants to it")
+    g.add_argument("--sample", type=int, default=None,
+                   help=f"mutants a module, seeded random sample (default {DEFAULT_SAMPLE}); given "
+                        "on an existing session, a larger value adds mutants to it")
     g.add_argument("--all", action="store_true", help="every mutant")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1,
                    help="parallel workers, each in its own copy (default: the cores)")
@@ -413,6 +413,9 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [m for m in modules if m not in MODULES]
     if unknown:
         p.error(f"unknown module(s) {unknown}; core modules: {', '.join(MODULES)}")
+    grow = args.sample is not None
+    if args.sample is None:
+        args.sample = DEFAULT_SAMPLE
     if not args.all and args.sample < 1:
         p.error(f"--sample must be >= 1, got {args.sample}")
     if args.workers < 1:
@@ -427,7 +430,7 @@ def main(argv: list[str] | None = None) -> int:
             jobs.put(m)
         errors: list[str] = []
         threads = [threading.Thread(target=_worker, args=(i, jobs, None if args.all else args.sample,
-                                                          args.fresh, errors, args.rerun_survivors))
+                                                          args.fresh, errors, args.rerun_survivors, grow))
                    for i in range(min(args.workers, len(modules)))]
         for t in threads:
             t.start()
