@@ -297,7 +297,7 @@ def test_provably_far_is_the_documented_bound(tmp_path, speed, spin, distance, f
     reported), with reach from the speed, the spin and 4 g (plant docstring)."""
     world, plant = plant_at_rest(tmp_path, 0.1, name=f"far{speed}{spin}{distance}")
     plant.qvel[:3] = [speed * 0.6, speed * 0.8, 0.0]
-    plant.qvel[3:] = [0.0, spin * 0.8, spin * 0.6]
+    plant.qvel[3:] = [spin * 0.48, spin * 0.64, spin * 0.6]   # |omega| = spin, all axes
     assert plant._provably_far(distance) is far
     # and without a probe distance nothing is ever proven far
     world2, plant2 = plant_at_rest(tmp_path, None, name=f"nofar{speed}{spin}{distance}")
@@ -364,3 +364,16 @@ def test_far_is_judged_on_the_distance_at_the_end_of_the_period(tmp_path):
     assert plant.min_clearance_m == end_distance       # the only substep with a contact
     assert 2 * reach_m(speed, 0.0) == pytest.approx(0.0995, abs=1e-4)
     assert plant._far is False
+
+
+def test_plant_finds_the_vehicle_when_its_joint_is_not_the_first(tmp_path):
+    """In the scene above the loose box's free joint comes first (joint 0): the
+    plant finds the vehicle's by name and reads the vehicle's state."""
+    world = scene(tmp_path, 2)
+    assert world.model.jnt_qposadr[0] == 0 and world.qpos_adr == 7
+    plant = Plant(world.model, world.data, control_period_s=world.control_period_s,
+                  prefix=world.vehicle_prefix, contact_probe=world.contacts,
+                  probe_distance_m=world.clearance_probe_m)
+    np.testing.assert_array_equal(plant.qpos, world.qpos)
+    assert plant.qpos_adr == world.qpos_adr and plant.qvel_adr == world.qvel_adr
+    np.testing.assert_array_equal(plant.actuator_ids, world.actuator_ids)

@@ -102,6 +102,10 @@ def test_substeps_per_period_refuses_with_a_suggestion():
     assert substeps_per_period(0.02, 0.02 / 1000 * (1 + 1e-10)) == 1000
     with pytest.raises(ValueError, match="does not divide"):
         substeps_per_period(0.02, 0.02 / 1000 * (1 + 1e-8))
+    # and never tighter than 1e-9 of a step: one step off by 1.5e-9 is refused
+    assert substeps_per_period(0.02, 0.02 / (1 + 0.5e-9)) == 1
+    with pytest.raises(ValueError, match="does not divide"):
+        substeps_per_period(0.02, 0.02 / (1 + 1.5e-9))
 
 
 @pytest.mark.parametrize("joint", ['<joint name="root" type="hinge"/>', ""])
