@@ -239,3 +239,43 @@ def test_a_zero_weight_drops_its_outputs(model, tilt, vel, expected):
     state indices of eq. 6: phi 0, theta 2, dz 7, dx 9, dy 11)."""
     ctl = PredictiveFunctionalController(model, PfcSettings(tilt_weight=tilt, velocity_weight=vel))
     assert ctl.output_indices.tolist() == expected
+
+
+def test_settings_are_frozen_and_refuse_negative_input_weights():
+    import dataclasses
+    s = PfcSettings()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        s.tilt_weight = 2.0
+    with pytest.raises(ValueError, match="input_weights must be"):
+        PfcSettings(input_weights=(1.0, 1.0, 1.0, -0.5))
+
+
+@pytest.mark.parametrize("dz", [-3.0, -1.0, -0.4, -0.25, -0.1, 0.1, 0.4, 1.0, 3.0])
+def test_saturated_exactly_when_the_optimum_leaves_the_rotor_range(model, dz):
+    """Steps in z of several sizes (light input weights): ``saturated`` is True
+    exactly when the unconstrained optimum u(k-1) + dU_1 mixes to a rotor thrust
+    outside [0, T_max], and the applied thrusts are always inside."""
+    tmax = model.params.thrust_max_n
+    ctl = PredictiveFunctionalController(model, PfcSettings(input_weights=(0.01, 0.01, 0.01, 0.01)))
+    step = ctl.step(hover_state(), np.tile([0.0, 0.0, 5.0 + dz, 0.0], (20, 1)))
+    raw = model.mixer_inv @ (model.hover_input + ctl._du[:4])
+    assert step.saturated is bool(raw.min() < 0.0 or raw.max() > tmax)
+    assert in_range(step.thrusts_n, tmax)
+    if not step.saturated:
+        np.testing.assert_allclose(step.thrusts_n, raw, atol=1e-12)
+
+
+def test_a_slightly_negative_rotor_thrust_is_saturated(model):
+    """The optimum of a small descent puts the rotors between -1 N and 0: that
+    is out of range (thrust cannot pull) and is reported and clipped."""
+    tmax = model.params.thrust_max_n
+    for dz in np.linspace(-0.05, -1.0, 40):
+        ctl = PredictiveFunctionalController(model, PfcSettings(input_weights=(0.01, 0.01, 0.01, 0.01)))
+        step = ctl.step(hover_state(), np.tile([0.0, 0.0, 5.0 + dz, 0.0], (20, 1)))
+        raw = model.mixer_inv @ (model.hover_input + ctl._du[:4])
+        if -1.0 < raw.min() < 0.0:
+            break
+    else:
+        pytest.fail("no descent put a rotor between -1 N and 0")
+    assert step.saturated is True
+    assert in_range(step.thrusts_n, tmax)
