@@ -108,3 +108,17 @@ def test_body_rates_to_euler_rates_at_a_tilt():
     assert x[PSI] == pytest.approx(0.4, rel=1e-12)
     np.testing.assert_array_equal(x[[8, 10, 6]], [1.0, 2.0, 3.0])
     np.testing.assert_array_equal(x[[9, 11, 7]], [0.5, 0.6, 0.7])
+
+
+@pytest.mark.parametrize("turns", [-3, -2, -1, 0, 1, 2, 3])
+def test_yaw_unwrapping_across_several_turns(turns):
+    """psi_prev = psi_true + 2 pi k (a vehicle that has turned k times) gives back
+    psi_true + 2 pi k: the branch nearest psi_prev, for any k, not only +-1."""
+    from quadbug_mj.dynamics import mujoco_from_state
+    for psi_true, drift in [(0.3, 0.05), (-2.9, -0.1), (3.1, 0.2)]:
+        x = np.zeros(12)
+        x[PSI] = psi_true
+        qpos, qvel = mujoco_from_state(x)
+        prev = psi_true + 2 * math.pi * turns + drift      # within half a turn
+        got = state_from_mujoco(qpos, qvel, psi_prev=prev)[PSI]
+        assert got == pytest.approx(psi_true + 2 * math.pi * turns, abs=1e-9)

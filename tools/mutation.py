@@ -75,7 +75,7 @@ MODULES: dict[str, list[str]] = {
     "planning/online_bug2.py": ["test_planning.py", "test_invariants.py"],
     "planning/scan.py": ["test_planning.py"],
     "control.py": ["test_control_weights.py", "test_control_limits.py", "test_control.py"],
-    "_kernels.py": ["test_kernels.py", "test_control_weights.py", "test_contacts.py", "test_dynamics.py",
+    "_kernels.py": ["test_kernels.py", "test_model_edges.py", "test_control_weights.py", "test_contacts.py", "test_dynamics.py",
                     "test_world.py", "test_control_limits.py", "test_control.py"],
     "dynamics.py": ["test_model_edges.py", "test_dynamics.py", "test_control_weights.py"],
     "world.py": ["test_world.py", "test_contacts.py", "test_world_build.py"],
