@@ -122,3 +122,17 @@ def test_yaw_unwrapping_across_several_turns(turns):
         prev = psi_true + 2 * math.pi * turns + drift      # within half a turn
         got = state_from_mujoco(qpos, qvel, psi_prev=prev)[PSI]
         assert got == pytest.approx(psi_true + 2 * math.pi * turns, abs=1e-9)
+
+
+def test_eq9_constants_of_an_asymmetric_vehicle():
+    """Ixx != Iyy (Table 1 has them equal, which hides a5 = (Ixx - Iyy) / Izz
+    and any mix-up of Ixx and Iyy): every constant of eq. 9 by its formula."""
+    import dataclasses
+    ixx, iyy, izz = 6.0e-3, 9.5e-3, 1.4e-2
+    params = dataclasses.replace(VehicleParams.from_xml(), inertia_kgm2=(ixx, iyy, izz))
+    m = QuadrotorModel(params)
+    jr, arm = params.rotor_inertia_kgm2, params.arm_length_m
+    expected = dict(a1=(iyy - izz) / ixx, a2=jr / ixx, a3=(izz - ixx) / iyy, a4=jr / iyy,
+                    a5=(ixx - iyy) / izz, b1=arm / ixx, b2=arm / iyy, b3=1 / izz)
+    for name, value in expected.items():
+        assert getattr(m, name) == pytest.approx(value, rel=1e-12), name
