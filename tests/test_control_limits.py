@@ -279,3 +279,15 @@ def test_a_slightly_negative_rotor_thrust_is_saturated(model):
         pytest.fail("no descent put a rotor between -1 N and 0")
     assert step.saturated is True
     assert in_range(step.thrusts_n, tmax)
+
+
+def test_predictions_are_fresh_arrays_and_absent_unless_asked(model):
+    """A step's predicted outputs belong to that step: the next step does not
+    overwrite them; without want_prediction there are none."""
+    ctl = PredictiveFunctionalController(model)
+    first = ctl.step(hover_state(), np.tile([0.3, 0.0, 5.0, 0.0], (20, 1)), want_prediction=True)
+    kept = first.predicted_outputs.copy()
+    second = ctl.step(hover_state(), np.tile([0.0, -0.4, 5.2, 0.0], (20, 1)), want_prediction=True)
+    np.testing.assert_array_equal(first.predicted_outputs, kept)
+    assert not np.array_equal(second.predicted_outputs, kept)
+    assert ctl.step(hover_state(), np.tile([0.0, 0.0, 5.0, 0.0], (20, 1))).predicted_outputs is None
