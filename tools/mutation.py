@@ -41,6 +41,8 @@ Usage::
     python tools/mutation.py planning/base.py control.py --all
     python tools/mutation.py --report             # print the table of the last run
     python tools/mutation.py --fresh --sample 120 # start the sessions again
+    python tools/mutation.py control.py --rerun-survivors  # after new tests: survivors only
+    python tools/mutation.py world.py --sample 90  # a larger sample grows an existing session
 
 Exit status: 0 when every module scored at least ``--min-score`` (90 %), 1
 when some did not, 2 for bad arguments.
@@ -72,11 +74,12 @@ MODULES: dict[str, list[str]] = {
     "planning/bug2.py": ["test_planning.py", "test_invariants.py"],
     "planning/online_bug2.py": ["test_planning.py", "test_invariants.py"],
     "planning/scan.py": ["test_planning.py"],
-    "control.py": ["test_control.py"],
-    "_kernels.py": ["test_dynamics.py", "test_control.py", "test_world.py"],
-    "dynamics.py": ["test_dynamics.py"],
-    "world.py": ["test_world.py", "test_contacts.py"],
-    "plant.py": ["test_world.py", "test_contacts.py", "test_flight.py"],
+    "control.py": ["test_control_weights.py", "test_control_limits.py", "test_control.py"],
+    "_kernels.py": ["test_kernels.py", "test_model_edges.py", "test_control_weights.py", "test_contacts.py",
+                    "test_dynamics.py", "test_world.py", "test_control_limits.py", "test_control.py"],
+    "dynamics.py": ["test_model_edges.py", "test_dynamics.py", "test_control_weights.py"],
+    "world.py": ["test_world.py", "test_contacts.py", "test_world_build.py"],
+    "plant.py": ["test_contacts.py", "test_plant.py", "test_world.py", "test_flight.py", "test_dynamics.py"],
     "flight.py": ["test_flight.py", "test_outcomes.py"],
     "sensing.py": ["test_world.py"],
     "cli.py": ["test_cli_exits.py", "test_cli.py"],
@@ -207,7 +210,54 @@ def _baseline_s(module: str, copy: Path, log) -> float:
     return time.perf_counter() - t0
 
 
-def _prepare(module: str, sample: int | None, fresh: bool, copy: Path, log) -> Path:
+def _forget_survivors(module: str, copy: Path, log) -> None:
+    """Make the module's survivors pending again (the killed stay killed: tests
+    only grow), then skip those now on a ``# pragma: no mutate`` line."""
+    from cosmic_ray.work_db import WorkDB, WorkResultStorage, use_db
+    from cosmic_ray.work_item import TestOutcome
+
+    db = WORK / f"{_slug(module)}.sqlite"
+    with use_db(str(db), WorkDB.Mode.open) as wdb:
+        with wdb._session_maker.begin() as session:
+            n = (session.query(WorkResultStorage)
+                 .filter(WorkResultStorage.test_outcome == TestOutcome.SURVIVED)
+                 .delete(synchronize_session=False))
+    print(f"mutation: {module}: {n} survivor(s) to run again", flush=True)
+    cmd = shutil.which("cr-filter-pragma") or "cr-filter-pragma"
+    if _run([cmd, str(db)], copy, _env(copy), log) != 0:
+        raise RuntimeError(f"cr-filter-pragma failed for {module} (see {log.name})")
+
+
+def _grow_sample(module: str, sample: int, copy: Path, log) -> None:
+    """On an existing session, a larger ``--sample`` adds mutants (seeded) to the
+    ones already drawn; a smaller one changes nothing (results are kept)."""
+    from cosmic_ray.work_db import WorkDB, WorkResultStorage, use_db
+    from cosmic_ray.work_item import WorkerOutcome
+
+    db = WORK / f"{_slug(module)}.sqlite"
+    with use_db(str(db), WorkDB.Mode.open) as wdb:
+        results = dict(wdb.results)
+        # drawn so far: run or waiting (skipped ones were filtered, pragma'd or not drawn)
+        drawn = sum(1 for r in results.values() if r.worker_outcome != WorkerOutcome.SKIPPED)
+        drawn += len(wdb.pending_work_items)
+        spare = sorted(j for j, r in results.items()
+                       if r.worker_outcome == WorkerOutcome.SKIPPED and r.output == "not in the sample")
+        extra = min(sample - drawn, len(spare))
+        if extra <= 0:
+            return
+        rng = random.Random(f"quadbug-mutation:{module}:grow:{drawn}")
+        chosen = rng.sample(spare, extra)
+        with wdb._session_maker.begin() as session:
+            (session.query(WorkResultStorage).filter(WorkResultStorage.job_id.in_(chosen))
+             .delete(synchronize_session=False))
+    print(f"mutation: {module}: sample grown by {extra} to {drawn + extra}", flush=True)
+    cmd = shutil.which("cr-filter-pragma") or "cr-filter-pragma"
+    if _run([cmd, str(db)], copy, _env(copy), log) != 0:
+        raise RuntimeError(f"cr-filter-pragma failed for {module} (see {log.name})")
+
+
+def _prepare(module: str, sample: int | None, fresh: bool, copy: Path, log,
+             rerun_survivors: bool = False, grow_sample: bool = False) -> Path:
     """Create (or reuse) the module's session: init, filters, sample."""
     from cosmic_ray.work_db import WorkDB, use_db
     from cosmic_ray.work_item import WorkerOutcome, WorkResult
@@ -217,6 +267,15 @@ def _prepare(module: str, sample: int | None, fresh: bool, copy: Path, log) -> P
     if fresh and db.exists():
         db.unlink()
     if db.exists():
+        if grow_sample and sample is not None:
+            _grow_sample(module, sample, copy, log)
+        if rerun_survivors:
+            # the test list may have grown since the session began: write it again,
+            # with the session's timeout
+            import tomllib
+            timeout_s = tomllib.loads(cfg.read_text())["cosmic-ray"]["timeout"]
+            cfg.write_text(_config_text(module, MODULES[module], timeout_s))
+            _forget_survivors(module, copy, log)
         return db
     baseline = _baseline_s(module, copy, log)
     # A mutant may slow the tests (a loop run longer); ten times the clean run
@@ -271,7 +330,7 @@ def score_of(module: str) -> Score:
 
 
 def _worker(index: int, jobs: "queue.Queue[str]", sample: int | None, fresh: bool,
-            errors: list[str]) -> None:
+            errors: list[str], rerun_survivors: bool = False, grow_sample: bool = False) -> None:
     copy = WORK / f"worker-{index}"
     _copy_tree(copy)
     env = _env(copy)
@@ -283,7 +342,7 @@ def _worker(index: int, jobs: "queue.Queue[str]", sample: int | None, fresh: boo
         log_path = WORK / f"{_slug(module)}.log"
         with open(log_path, "a") as log:
             try:
-                db = _prepare(module, sample, fresh, copy, log)
+                db = _prepare(module, sample, fresh, copy, log, rerun_survivors, grow_sample)
                 cfg = WORK / f"{_slug(module)}.toml"
                 t0 = time.perf_counter()
                 rc = _run([shutil.which("cosmic-ray") or "cosmic-ray", "exec", str(cfg), str(db)],
@@ -336,12 +395,16 @@ def main(argv: list[str] | None = None) -> int:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("modules", nargs="*", help=f"core modules (default: all of {', '.join(MODULES)})")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--sample", type=int, default=DEFAULT_SAMPLE,
-                   help=f"mutants a module, seeded random sample (default {DEFAULT_SAMPLE})")
+    g.add_argument("--sample", type=int, default=None,
+                   help=f"mutants a module, seeded random sample (default {DEFAULT_SAMPLE}); given "
+                        "on an existing session, a larger value adds mutants to it")
     g.add_argument("--all", action="store_true", help="every mutant")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1,
                    help="parallel workers, each in its own copy (default: the cores)")
     p.add_argument("--fresh", action="store_true", help="discard earlier sessions of these modules")
+    p.add_argument("--rerun-survivors", action="store_true",
+                   help="run the survivors of earlier sessions again (after adding tests or "
+                        "'# pragma: no mutate' marks); killed mutants keep their result")
     p.add_argument("--report", action="store_true", help="only print the table of the last run")
     p.add_argument("--min-score", type=float, default=DEFAULT_MIN_SCORE,
                    help="killed fraction each module must reach (default 0.9)")
@@ -350,6 +413,9 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [m for m in modules if m not in MODULES]
     if unknown:
         p.error(f"unknown module(s) {unknown}; core modules: {', '.join(MODULES)}")
+    grow = args.sample is not None
+    if args.sample is None:
+        args.sample = DEFAULT_SAMPLE
     if not args.all and args.sample < 1:
         p.error(f"--sample must be >= 1, got {args.sample}")
     if args.workers < 1:
@@ -364,7 +430,7 @@ def main(argv: list[str] | None = None) -> int:
             jobs.put(m)
         errors: list[str] = []
         threads = [threading.Thread(target=_worker, args=(i, jobs, None if args.all else args.sample,
-                                                          args.fresh, errors))
+                                                          args.fresh, errors, args.rerun_survivors, grow))
                    for i in range(min(args.workers, len(modules)))]
         for t in threads:
             t.start()
