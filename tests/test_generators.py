@@ -22,7 +22,7 @@ from quadbug_mj.generators import (ENDPOINT_CLEARANCE_M, FAMILIES, MIN_CLEARANCE
 from quadbug_mj.generators.truth import _GROW, free_space
 from quadbug_mj.maps import DEFAULT_VEHICLE_RADIUS_M, load_map
 
-RHO = DEFAULT_VEHICLE_RADIUS_M + MIN_CLEARANCE_M  # 0.48 m, the disc of the truth
+RHO = DEFAULT_VEHICLE_RADIUS_M + MIN_CLEARANCE_M  # 0.43 m, the disc of the truth (the planner's c_min)
 
 
 def _map(tmp_path, geoms: str, start=(2, 5, 5), goal=(8, 5, 5), name="m") -> "object":
@@ -49,7 +49,7 @@ def test_same_seed_same_file_and_seeds_differ(family, tmp_path):
 @pytest.mark.parametrize("family", sorted(FAMILIES))
 def test_start_and_goal_are_clear_on_every_seed(family, tmp_path):
     """load_map validates the file; every footprint keeps ENDPOINT_CLEARANCE_M from
-    both ends (so the truth's disc of 0.48 m fits at both), on 12 seeds."""
+    both ends (so the truth's disc of 0.43 m fits at both), on 12 seeds."""
     for seed in range(12):
         spec, truth = generate_map(family, seed, tmp_path / f"{family}-{seed}.xml")
         assert spec.footprints, f"{family} seed {seed} has no obstacles"
@@ -139,22 +139,23 @@ def _room(tmp_path, door_m: float):
 
 
 def test_door_just_wider_than_the_disc_is_passable_and_just_narrower_is_not(tmp_path):
-    # the disc needs 2 rho = 0.96 m; the circumscribed polygons need 2 rho _GROW = 0.9646 m
-    wide = map_truth(_room(tmp_path, 1.0))
+    # the disc needs 2 rho = 2 (0.38 + 0.05) = 0.86 m; the circumscribed polygons 2 rho _GROW = 0.8642 m
+    assert 2 * RHO * _GROW < 0.9 and 2 * RHO > 0.84
+    wide = map_truth(_room(tmp_path, 0.9))
     assert wide.reachable
     assert wide.shortest_path_m == pytest.approx(5.0, abs=1e-9)  # straight through the door's centre
-    assert not map_truth(_room(tmp_path, 0.94)).reachable
-    assert math.isinf(map_truth(_room(tmp_path, 0.94)).shortest_path_m)
-    # a smaller clearance lets the 0.94 m door through (2 (0.38 + 0.05) = 0.86 m)
-    assert map_truth(_room(tmp_path, 0.94), clearance_m=0.05).reachable
+    assert not map_truth(_room(tmp_path, 0.84)).reachable
+    assert math.isinf(map_truth(_room(tmp_path, 0.84)).shortest_path_m)
+    # a larger clearance closes the 0.9 m door (2 (0.38 + 0.1) = 0.96 m)
+    assert not map_truth(_room(tmp_path, 0.9), clearance_m=0.1).reachable
 
 
 def test_no_obstacles_and_an_end_too_close(tmp_path):
     empty = _map(tmp_path, "", name="empty")
     t = map_truth(empty)
     assert t.reachable and t.shortest_path_m == pytest.approx(6.0)
-    # start 0.43 m from a box: clear of the vehicle (0.38 m, load_map accepts it) but not of the disc
-    near = _map(tmp_path, '<geom type="box" pos="2 5.93 5" size="0.5 0.5 5"/>', name="near")
+    # start 0.40 m from a box: clear of the vehicle (0.38 m, load_map accepts it) but not of the disc
+    near = _map(tmp_path, '<geom type="box" pos="2 5.90 5" size="0.5 0.5 5"/>', name="near")
     assert not map_truth(near).reachable
     with pytest.raises(ValueError, match="clearance_m"):
         map_truth(empty, clearance_m=-0.1)

@@ -15,7 +15,7 @@ itself stays the same).
 * ``city``: a street grid (the paper's delivery setting): 2-3 x 2-3 blocks
   separated by streets 0.8-1.8 m wide, each block one or two buildings of
   random size set back from the street, some blocks left empty (squares); start
-  and goal at street crossings on opposite sides, on different east-west streets. Streets under 0.96 m (twice
+  and goal at street crossings on opposite sides, on different east-west streets. Streets under 0.86 m (twice
   the vehicle radius + minimum clearance) are impassable: some maps are
   unreachable or need a detour.
 * ``rooms``: a walled floor of 2-3 x 2-3 rooms with 0.15 m walls; each inner wall
@@ -44,7 +44,7 @@ ALTITUDE_M = 5.0        # the paper's flight altitude (section 3)
 HEIGHT_M = 10.0         # obstacles stand 0..10 m, as in the paper's maps
 SENSOR_RANGE_M = 0.4    # the paper's scenario 1 range
 #: Start and goal keep this much from every obstacle [m]: the vehicle's disc with
-#: the planner's minimum clearance (0.48 m) and room to take off.
+#: the planner's minimum clearance (0.43 m) and room to take off.
 ENDPOINT_CLEARANCE_M = 0.6
 
 

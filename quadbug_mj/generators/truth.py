@@ -24,7 +24,7 @@ The grown footprints are shapely buffers whose arcs are polygons of
 :data:`_QUAD_SEGS` sides a quarter circle, pushed out by ``1 / cos(pi / (4 q))`` so
 that every chord lies outside the true circle: the polygonal ``F`` is inside the
 true one. ``reachable`` can then err only by saying "no" to a passage less than
-``rho (1 / cos(pi / (4 q)) - 1)`` (2.3 mm at rho = 0.48 m) wider than the disc, and
+``rho (1 / cos(pi / (4 q)) - 1)`` (2.1 mm at rho = 0.43 m) wider than the disc, and
 ``shortest_path_m`` over-states the true length by at most that factor (0.5 %)
 (the true shortest path scaled about each arc centre lies in the polygonal domain).
 
@@ -40,6 +40,8 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
+
+from ..planning.base import PlannerSettings
 import shapely
 from shapely.geometry import LineString, Point, Polygon, box
 from shapely.ops import unary_union
@@ -51,8 +53,9 @@ __all__ = ["MIN_CLEARANCE_M", "Truth", "map_truth", "free_space"]
 
 #: The planner's minimum clearance c_min [m] between the vehicle's circle and an
 #: obstacle: the gap a passage must leave beyond the vehicle to count as
-#: passable. One place for it; the planner's own value (issue 8) is <= 0.1 m.
-MIN_CLEARANCE_M = 0.1
+#: passable. The planner's own default (PlannerSettings.min_clearance_m, 0.05 m),
+#: so the truth's disc is the one the planner's "unreachable" claims about.
+MIN_CLEARANCE_M = PlannerSettings.min_clearance_m
 _QUAD_SEGS = 8
 _GROW = 1.0 / math.cos(math.pi / (4 * _QUAD_SEGS))
 _SIDE_TOL_M = 1e-9  # a vertex counts as reflex unless its turn is flat to 1 nm
