@@ -91,15 +91,7 @@ def add_mission_arguments(p: argparse.ArgumentParser) -> None:
                    help="range of the 32 infrared sensors beyond the vehicle [m], 0.05 to 1.5 (default: the "
                         "map's 'sensor_range' numeric, else the vehicle model's ir_range, 0.4 as in "
                         "the paper)")
-    p.add_argument("--sensors", choices=("cones", "rays"), default="cones",
-                   help="cones: each infrared sensor is a cone of rays (models/quadrotor.xml: "
-                        "half-angle, rays per cone) reporting its nearest hit, so thin poles are "
-                        "seen; rays: the paper's single ray per sensor (default: %(default)s)")
-    p.add_argument("--standoff", choices=("adaptive", "fixed"), default="adaptive",
-                   help="adaptive: where the standoff does not fit (doorways, goals near walls) "
-                        "fly at the minimum standoff R + c_min at half speed, so 'unreachable' "
-                        "holds for the real vehicle; fixed: the paper's one standoff "
-                        "(default: %(default)s)")
+    _add_sensing_arguments(p)
     p.add_argument("--speed", type=float, metavar="MPS", dest="speed_mps",
                    help="flight speed [m/s], 0.02 to 5 (default: sensor range / prediction horizon time, "
                         "the paper's look-ahead). A speed from which the vehicle cannot stop within "
@@ -117,6 +109,18 @@ def add_mission_arguments(p: argparse.ArgumentParser) -> None:
                         "map's size and the speed, at most 86400)")
     add_mesh_arguments(p)  # --mesh FILE [--mesh-pos X Y Z] [--mesh-scale S] [--mesh-yaw DEG]
     add_disturbance_arguments(p)  # --seed, --wind, ..., --disturbances FILE.toml
+
+
+def _add_sensing_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--sensors", choices=("cones", "rays"), default="cones",
+                   help="cones: each infrared sensor is a cone of rays (models/quadrotor.xml: "
+                        "half-angle, rays per cone) reporting its nearest hit, so thin poles are "
+                        "seen; rays: the paper's single ray per sensor (default: %(default)s)")
+    p.add_argument("--standoff", choices=("adaptive", "fixed"), default="adaptive",
+                   help="adaptive: where the standoff does not fit (doorways, goals near walls) "
+                        "fly at the minimum standoff R + c_min at half speed, so 'unreachable' "
+                        "holds for the real vehicle; fixed: the paper's one standoff "
+                        "(default: %(default)s)")
 
 
 def _add_controller_arguments(p: argparse.ArgumentParser) -> None:
@@ -539,6 +543,7 @@ def _cmd_paper(args) -> int:
                                     sensor_range_m=None, speed_mps=None, follow=None,
                                     max_time_s=None, controller=args.controller,
                                     max_tilt_deg=args.max_tilt_deg, speed_governor=True,
+                                    sensors=args.sensors, standoff=args.standoff,
                                     **{k: getattr(args, k, None) for k in DISTURBANCE_DESTS})
             missions[(m, planner)] = mission_from_args(ns, record_prediction=video)
     show = _show_progress(args)
@@ -712,6 +717,7 @@ def build_parser() -> argparse.ArgumentParser:
                                        "(<out>/table2.md/.csv, table3.md/.csv). Exit 0 only if all six "
                                        "reached the goal.")
     paper.add_argument("--out", metavar="DIR", help="output folder (default: renders/paper/)")
+    _add_sensing_arguments(paper)
     _add_controller_arguments(paper)
     _add_video_arguments(paper)
     paper.add_argument("--quiet", "-q", action="store_true", help="no progress bars")
