@@ -41,6 +41,7 @@ Usage::
     python tools/mutation.py planning/base.py control.py --all
     python tools/mutation.py --report             # print the table of the last run
     python tools/mutation.py --fresh --sample 120 # start the sessions again
+    python tools/mutation.py flight.py --rerun-survivors  # after new tests: only the survivors again
 
 Exit status: 0 when every module scored at least ``--min-score`` (90 %), 1
 when some did not, 2 for bad arguments.
@@ -207,7 +208,19 @@ def _baseline_s(module: str, copy: Path, log) -> float:
     return time.perf_counter() - t0
 
 
-def _prepare(module: str, sample: int | None, fresh: bool, copy: Path, log) -> Path:
+def _forget_survivors(db: Path) -> int:
+    """Make the survivors of a session pending again (the killed stay killed:
+    tests only ever get added). Returns how many."""
+    from cosmic_ray.work_db import WorkDB, WorkResultStorage, use_db
+
+    with use_db(str(db), WorkDB.Mode.open) as wdb:
+        with wdb._session_maker.begin() as session:
+            return session.query(WorkResultStorage).filter(
+                WorkResultStorage.test_outcome == "survived").delete()
+
+
+def _prepare(module: str, sample: int | None, fresh: bool, copy: Path, log,
+             rerun_survivors: bool = False) -> Path:
     """Create (or reuse) the module's session: init, filters, sample."""
     from cosmic_ray.work_db import WorkDB, use_db
     from cosmic_ray.work_item import WorkerOutcome, WorkResult
@@ -217,6 +230,10 @@ def _prepare(module: str, sample: int | None, fresh: bool, copy: Path, log) -> P
     if fresh and db.exists():
         db.unlink()
     if db.exists():
+        if rerun_survivors:
+            # the tests may have changed: check they still pass unmutated
+            _baseline_s(module, copy, log)
+            print(f"{module}: {_forget_survivors(db)} survivors to run again", flush=True)
         return db
     baseline = _baseline_s(module, copy, log)
     # A mutant may slow the tests (a loop run longer); ten times the clean run
@@ -271,7 +288,7 @@ def score_of(module: str) -> Score:
 
 
 def _worker(index: int, jobs: "queue.Queue[str]", sample: int | None, fresh: bool,
-            errors: list[str]) -> None:
+            errors: list[str], rerun_survivors: bool = False) -> None:
     copy = WORK / f"worker-{index}"
     _copy_tree(copy)
     env = _env(copy)
@@ -283,7 +300,7 @@ def _worker(index: int, jobs: "queue.Queue[str]", sample: int | None, fresh: boo
         log_path = WORK / f"{_slug(module)}.log"
         with open(log_path, "a") as log:
             try:
-                db = _prepare(module, sample, fresh, copy, log)
+                db = _prepare(module, sample, fresh, copy, log, rerun_survivors)
                 cfg = WORK / f"{_slug(module)}.toml"
                 t0 = time.perf_counter()
                 rc = _run([shutil.which("cosmic-ray") or "cosmic-ray", "exec", str(cfg), str(db)],
@@ -342,6 +359,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1,
                    help="parallel workers, each in its own copy (default: the cores)")
     p.add_argument("--fresh", action="store_true", help="discard earlier sessions of these modules")
+    p.add_argument("--rerun-survivors", action="store_true",
+                   help="run the survivors of the existing sessions again (after adding tests); "
+                        "killed mutants stay killed")
     p.add_argument("--report", action="store_true", help="only print the table of the last run")
     p.add_argument("--min-score", type=float, default=DEFAULT_MIN_SCORE,
                    help="killed fraction each module must reach (default 0.9)")
@@ -364,7 +384,7 @@ def main(argv: list[str] | None = None) -> int:
             jobs.put(m)
         errors: list[str] = []
         threads = [threading.Thread(target=_worker, args=(i, jobs, None if args.all else args.sample,
-                                                          args.fresh, errors))
+                                                          args.fresh, errors, args.rerun_survivors))
                    for i in range(min(args.workers, len(modules)))]
         for t in threads:
             t.start()
