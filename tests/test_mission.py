@@ -14,7 +14,10 @@ from shapely.geometry import box as shapely_box
 from quadbug_mj.errors import MapError
 from quadbug_mj.flight import Outcome
 from quadbug_mj.maps import load_map
-from quadbug_mj.mission import MissionSettings, fly_mission, prepare_mission
+from quadbug_mj.mission import MissionSettings, prepare_mission
+
+# every mission flown here ends with the planner invariants checked
+from invariants import checked_fly, checked_fly_mission as fly_mission
 
 PAPER = ("paper-1", "paper-2", "paper-3")
 PLANNERS = ("bug2", "online-bug2")
@@ -162,8 +165,8 @@ def test_planner_sees_only_its_sensors(tmp_path):
     far = near + [(8.5, 0.2, 9.5, 1.0)]  # 4.5 m from anything flown in the first 3 s
     a = prepare_mission(write_map(tmp_path / "a.xml", near, (1, 1, 5), (6, 6, 5)), MissionSettings())
     b = prepare_mission(write_map(tmp_path / "b.xml", far, (1, 1, 5), (6, 6, 5)), MissionSettings())
-    ra = a.fly()
-    rb = b.fly()
+    ra = checked_fly(a)
+    rb = checked_fly(b)
     k = int(3.0 / 0.02)
     np.testing.assert_array_equal(ra.references[:k], rb.references[:k])
     np.testing.assert_array_equal(ra.states[:k], rb.states[:k])

@@ -26,7 +26,9 @@ from quadbug_mj.planning import (
     PlanStep,
     RangeScan,
 )
-from quadbug_mj.planning.sim2d import Outcome, World2D, ring_directions, run
+from quadbug_mj.planning.sim2d import Outcome, World2D, ring_directions
+
+from invariants import checked_run as run  # every flight here ends with the planner invariants checked
 
 PLANNERS = (Bug2Planner, OnlineBug2Planner)
 DEFAULT = PlannerSettings()

@@ -1,0 +1,318 @@
+"""The planners' invariants, checked after every flight of the property tests
+(sim2d) and the mission tests (MuJoCo).
+
+:class:`PlannerRecorder` wraps a planner and keeps, per step, the position and
+scan it was given and the plan and memory it answered with;
+:func:`check_planner_invariants` then re-derives from those records alone (not
+from the planner's internals) what Bug2 / online-Bug2 must have done:
+
+* **memory**: after every step the remembered points are exactly the last
+  ``memory_size`` hit points of the scans so far (the ring buffer);
+* **leave rule**: every leave is closer to the goal than every earlier hit and
+  leave point by more than ``progress_margin_m`` (the termination argument of
+  ``planning/online_bug2.py``); Bug2 leaves only on its m-line (within the
+  tolerance, or crossing it since the last step); the free run toward the goal
+  over the remembered points is at least ``min(leave_free, distance to goal)``;
+  so there are at most ``D / delta + 1`` hits;
+* **unreachable**: declared at the *first* step of a boundary episode, after
+  the vehicle has been more than ``2 return_radius_m`` from the hit point, that
+  is back within ``return_radius_m`` of it moving the same way as at the hit
+  (heading = the boundary tangent from the nearest remembered point), and never
+  otherwise;
+* **standoff**: no reference point of a GO_TO_GOAL or FOLLOW_BOUNDARY step is
+  closer than the standoff to a remembered obstacle point;
+* **modes and events**: the mode after each step is the one the events imply;
+  events sit at recorded steps with their true distance to the goal; AT_GOAL
+  and UNREACHABLE hold a fixed reference.
+
+Tolerances: 1e-9 relative on the standoff (the push-out is exact to rounding);
+1e-12 m on recomputed positions and distances (the same float operations); an
+unreachable test whose distance or heading lies within 1e-9 of its threshold is
+ambiguous and accepted either way.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from quadbug_mj.planning import Bug2Planner, Mode, OnlineBug2Planner
+from quadbug_mj.planning import sim2d
+
+_EPS = 1e-9
+
+
+class PlannerRecorder:
+    """A planner (or a wrapper of one) that records every step."""
+
+    def __init__(self, planner) -> None:
+        self.inner = planner
+        self.settings = planner.settings
+        self.times: list[float] = []
+        self.positions: list[np.ndarray] = []
+        self.scan_points: list[np.ndarray] = []
+        self.plans: list = []
+        self.memories: list[np.ndarray] = []
+
+    @property
+    def planner(self):
+        """The innermost planner (wrappers expose theirs as ``.planner``)."""
+        p = self.inner
+        while not isinstance(p, (Bug2Planner, OnlineBug2Planner)):
+            p = p.planner
+        return p
+
+    @property
+    def events(self):
+        return self.planner.events
+
+    @property
+    def mode(self):
+        return self.planner.mode
+
+    @property
+    def memory_xy(self):
+        return self.planner.memory_xy
+
+    def step(self, time_s, position_xy, scan):
+        plan = self.inner.step(time_s, position_xy, scan)
+        self.times.append(float(time_s))
+        self.positions.append(np.array(position_xy, dtype=float).reshape(2))
+        self.scan_points.append(scan.points_xy.copy())
+        self.plans.append(plan)
+        self.memories.append(self.planner.memory_xy)
+        return plan
+
+
+def _free_run_m(memory: np.ndarray, pos: np.ndarray, u: np.ndarray, rho: float, corridor: float) -> float:
+    """How far the centre can move along unit u before coming within rho of a
+    remembered point in the corridor ahead (planning/base.py docstring)."""
+    if len(memory) == 0:
+        return math.inf
+    rel = memory - pos
+    a = rel @ u
+    b = rel[:, 0] * u[1] - rel[:, 1] * u[0]
+    ahead = (a > 0.0) & (np.abs(b) < corridor)
+    if not ahead.any():
+        return math.inf
+    return max(0.0, float((a[ahead] - np.sqrt(np.maximum(rho * rho - b[ahead] ** 2, 0.0))).min()))
+
+
+def check_planner_invariants(rec: PlannerRecorder) -> dict[str, int]:
+    """Assert every invariant of the module docstring on a recorded flight.
+
+    Returns counts (steps, hits, leaves, follow_steps, return_checks) so a
+    test can also assert that the flight exercised what it meant to.
+    """
+    planner = rec.planner
+    s = planner.settings
+    bug2 = isinstance(planner, Bug2Planner)
+    goal = planner.goal_xy
+    start = planner.start_xy
+    n = len(rec.plans)
+    assert n == len(rec.positions) > 0, "no step recorded"
+    rho = s.standoff_m
+    corridor = rho - 0.25 * s.effective_clearance_m
+    r = s.return_radius_m
+    delta = s.progress_margin_m
+    turn = 1.0 if s.follow == "left" else -1.0
+    times = np.asarray(rec.times)
+    pos = np.asarray(rec.positions)
+
+    # ---- events at recorded steps, with their true distance to the goal
+    step_of = []
+    for e in planner.events:
+        ks = np.flatnonzero(times == e.time_s)
+        assert len(ks) == 1, f"event {e.kind} at t = {e.time_s} is at {len(ks)} recorded steps, not one"
+        k = int(ks[0])
+        np.testing.assert_array_equal(e.position_xy, pos[k])
+        step_of.append(k)
+        assert e.distance_to_goal_m == np.hypot(*(e.position_xy - goal)), e
+    kinds = [e.kind for e in planner.events]
+    # ---- event grammar: (hit leave)* [hit] [unreachable | goal], nothing after the end
+    expect_hit = True
+    for i, kind in enumerate(kinds):
+        if kind in ("goal", "unreachable"):
+            assert i == len(kinds) - 1, f"events after the end: {kinds}"
+            assert kind == "goal" or not expect_hit, f"unreachable outside a boundary episode: {kinds}"
+            continue
+        assert kind == ("hit" if expect_hit else "leave"), f"events out of order: {kinds}"
+        expect_hit = not expect_hit
+
+    # ---- mode after every step, as the events imply
+    mode = Mode.GO_TO_GOAL
+    ev_at = {}
+    for e, k in zip(planner.events, step_of):
+        ev_at.setdefault(k, []).append(e.kind)
+    implied = {"hit": Mode.FOLLOW_BOUNDARY, "leave": Mode.GO_TO_GOAL, "goal": Mode.AT_GOAL,
+               "unreachable": Mode.UNREACHABLE}
+    for k in range(n):
+        for kind in ev_at.get(k, []):
+            mode = implied[kind]
+        assert rec.plans[k].mode is mode, (k, rec.plans[k].mode, mode, ev_at.get(k))
+        ref = rec.plans[k].reference_xy
+        assert ref.shape == (s.horizon_steps, 2) and np.isfinite(ref).all()
+        if mode in (Mode.AT_GOAL, Mode.UNREACHABLE):
+            held = goal if mode is Mode.AT_GOAL else planner.events[-1].position_xy
+            np.testing.assert_array_equal(ref, np.broadcast_to(held, ref.shape))
+
+    # ---- memory: the last memory_size hit points seen (compared as sorted
+    # complex numbers x + iy: numpy sorts them by x, then y)
+    recent = np.zeros(0, complex)
+    for k in range(n):
+        pts = rec.scan_points[k]
+        if len(pts):
+            recent = np.concatenate([recent, pts[:, 0] + 1j * pts[:, 1]])[-s.memory_size:]
+        got = rec.memories[k]
+        assert len(got) == len(recent), (k, len(got), len(recent))
+        if len(got):
+            err = np.abs(np.sort(got[:, 0] + 1j * got[:, 1]) - np.sort(recent)).max()
+            assert err <= 1e-12, f"step {k}: the memory is not the last {s.memory_size} points seen ({err})"
+
+    # ---- standoff of every reference point from every remembered point. Bug2
+    # cuts its m-line reference at the free run measured on the line through the
+    # vehicle, which runs parallel to the m-line at the vehicle's cross-track
+    # offset: there a point may come closer by at most that offset.
+    line = goal - start
+    line_len = float(np.hypot(*line))
+    u_line = line / line_len
+    checked = [k for k in range(n) if rec.plans[k].mode in (Mode.GO_TO_GOAL, Mode.FOLLOW_BOUNDARY)
+               and len(rec.memories[k])]
+    width = max((len(rec.memories[k]) for k in checked), default=0)
+    for c0 in range(0, len(checked), 256):  # vectorised over 256 steps at a time
+        ks = checked[c0:c0 + 256]
+        mem = np.full((len(ks), width), 1e9 + 1e9j)
+        for i, k in enumerate(ks):
+            m = rec.memories[k]
+            mem[i, :len(m)] = m[:, 0] + 1j * m[:, 1]
+        ref = np.array([rec.plans[k].reference_xy for k in ks])
+        ref = ref[..., 0] + 1j * ref[..., 1]
+        d = np.abs(ref[:, :, None] - mem[:, None, :]).min(axis=(1, 2))
+        slack = np.zeros(len(ks))
+        if bug2:
+            go = np.array([rec.plans[k].mode is Mode.GO_TO_GOAL for k in ks])
+            rel = pos[ks] - start
+            slack[go] = np.abs(rel[go, 0] * u_line[1] - rel[go, 1] * u_line[0])
+        bad = np.flatnonzero(d < rho * (1 - _EPS) - slack)
+        assert not len(bad), (f"step {ks[bad[0]]}: a reference point {d[bad[0]]:.5f} m from a seen point, "
+                              f"standoff {rho} (slack {slack[bad[0]]:.5f})")
+
+    # ---- leave rule
+    hits = leaves = 0
+    earlier: list[float] = []
+    for e, k in zip(planner.events, step_of):
+        if e.kind == "hit":
+            hits += 1
+            earlier.append(e.distance_to_goal_m)
+        elif e.kind == "leave":
+            leaves += 1
+            d = e.distance_to_goal_m
+            assert d < min(earlier) - delta, (
+                f"leave at {d:.4f} m from the goal, not closer than the earlier hits and leaves "
+                f"{earlier} by progress_margin_m = {delta}")
+            earlier.append(d)
+            if bug2:
+                rel = pos[k] - start
+                along = float(rel @ u_line)
+                offset = abs(float(rel[0] * u_line[1] - rel[1] * u_line[0]))
+                moved = float(np.hypot(*(pos[k] - pos[k - 1]))) if k else 0.0
+                assert -1e-12 <= along <= line_len + 1e-12, f"Bug2 left off its m-line segment: {along}"
+                assert offset <= max(s.m_line_tolerance_m, moved) + 1e-12, (
+                    f"Bug2 left {offset:.4f} m off its m-line (tolerance {s.m_line_tolerance_m}, "
+                    f"moved {moved:.4f})")
+            if bug2:  # along the fixed m-line, to the goal from the projection
+                u = u_line
+                remaining = line_len - min(max(float((pos[k] - start) @ u_line), 0.0), line_len)
+            else:
+                u = (goal - pos[k]) / np.hypot(*(goal - pos[k]))
+                remaining = float(np.hypot(*(goal - pos[k])))
+            free = _free_run_m(rec.memories[k], pos[k], u, rho, corridor)
+            assert free >= min(s.effective_leave_free_m, remaining) - 1e-12, (
+                f"left with the way to the goal blocked after {free:.4f} m")
+    assert hits <= math.hypot(*(goal - start)) / delta + 1
+
+    # ---- unreachable exactly at the first step back at the hit point
+    return_checks = follow_steps = 0
+    bounds = [k for k in step_of] + [n]
+    for i, (e, kh) in enumerate(zip(planner.events, step_of)):
+        if e.kind != "hit":
+            continue
+        nxt = planner.events[i + 1] if i + 1 < len(planner.events) else None
+        k_end = bounds[i + 1] if nxt is not None else n - 1
+        if nxt is not None and nxt.kind == "goal":
+            k_end -= 1  # the goal step checks nothing else
+        hit_xy = e.position_xy
+
+        def tangent(k):
+            mem = rec.memories[k]
+            q = mem[np.linalg.norm(mem - pos[k], axis=1).argmin()]
+            nrm = (pos[k] - q) / np.hypot(*(pos[k] - q))
+            return turn * np.array([nrm[1], -nrm[0]])  # normal * (-i turn)
+
+        t_hit = tangent(kh)
+        departed = False
+        declared = None
+        for k in range(kh + 1, k_end + 1):
+            follow_steps += 1
+            dist = float(np.hypot(*(pos[k] - hit_xy)))
+            if not departed:
+                departed = dist > 2.0 * r
+                continue
+            return_checks += 1
+            dot = float(tangent(k) @ t_hit)
+            clearly = dist < r - _EPS and dot > _EPS
+            maybe = dist < r + _EPS and dot > -_EPS
+            if nxt is not None and nxt.kind == "unreachable" and k == k_end:
+                assert maybe, (f"unreachable declared {dist:.4f} m from the hit point (return radius {r}) "
+                               f"with heading product {dot:.3f}")
+                declared = k
+            else:
+                assert not clearly, (
+                    f"step {k}: back {dist:.4f} m from the hit point (< return radius {r}) moving the "
+                    "same way, but no unreachable verdict")
+        if nxt is not None and nxt.kind == "unreachable":
+            assert declared == k_end, "unreachable declared before the vehicle had left the hit point"
+    return {"steps": n, "hits": hits, "leaves": leaves, "follow_steps": follow_steps,
+            "return_checks": return_checks}
+
+
+def checked_run(planner, polygons, start_xy, goal_xy, max_time_s: float, **kwargs) -> sim2d.SimResult:
+    """:func:`quadbug_mj.planning.sim2d.run`, then every invariant on the flight."""
+    rec = planner if isinstance(planner, PlannerRecorder) else PlannerRecorder(planner)
+    result = sim2d.run(rec, polygons, start_xy, goal_xy, max_time_s, **kwargs)
+    check_planner_invariants(rec)
+    return result
+
+
+def with_planner_settings(mission, **overrides):
+    """Give a prepared mission a planner of the same kind with some settings
+    changed (e.g. progress_margin_m, return_radius_m), recording it."""
+    settings = dataclasses.replace(mission.planner_settings, **overrides)
+    inner = mission.planner.planner if isinstance(mission.planner, PlannerRecorder) else mission.planner
+    planner = type(inner)(inner.start_xy, inner.goal_xy, settings)
+    mission.planner_settings = settings
+    mission.planner = PlannerRecorder(planner)
+    return mission
+
+
+def checked_fly(mission, **fly_kwargs):
+    """Fly a prepared mission with its planner recorded, then check every invariant.
+    Returns the FlightResult (``result.extra['invariants']`` holds the counts)."""
+    if not isinstance(mission.planner, PlannerRecorder):
+        mission.planner = PlannerRecorder(mission.planner)
+    result = mission.fly(**fly_kwargs)
+    result.extra["invariants"] = check_planner_invariants(mission.planner)
+    return result
+
+
+def checked_fly_mission(map_source, settings=None, *, planner_overrides=None, **kwargs):
+    """:func:`quadbug_mj.mission.fly_mission` with every invariant checked."""
+    from quadbug_mj.mission import MissionSettings, prepare_mission
+
+    progress = kwargs.pop("progress", None)
+    mission = prepare_mission(map_source, settings if settings is not None else MissionSettings(), **kwargs)
+    if planner_overrides:
+        with_planner_settings(mission, **planner_overrides)
+    return checked_fly(mission, progress=progress)

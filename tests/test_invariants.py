@@ -1,0 +1,306 @@
+"""The planners' leave and unreachable rules, pinned at their thresholds, and
+the invariants of tests/invariants.py on flights with non-default settings.
+
+Scripted tests feed a planner chosen positions and readings (one beam per seen
+point, as a :class:`RangeScan`), so the position where a rule must fire is
+known in advance: a leave exactly when the vehicle is closer to the goal than
+every earlier hit AND leave point by more than ``progress_margin_m``; the
+unreachable verdict at the first step back within ``return_radius_m`` of the
+hit point (after having left it), moving the same way. Non-default margins
+(0.17 m, 0.31 m): a planner that hard-codes the defaults fails.
+
+The checker itself is tested by planted bugs: planner subclasses with the
+mistakes of issue 14 (margin dropped, previous leave forgotten, unreachable at
+5 cm) must fail :func:`check_planner_invariants` or the scripted tests.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings as hyp_settings, strategies as st
+
+from invariants import PlannerRecorder, check_planner_invariants, checked_fly_mission, checked_run
+from quadbug_mj.planning import Bug2Planner, Mode, OnlineBug2Planner, PlannerSettings, RangeScan
+from quadbug_mj.planning.sim2d import Outcome
+from test_planning import STANDARD_CASES, box, random_map, ring_wall
+
+PLANNERS = (Bug2Planner, OnlineBug2Planner)
+R = 0.38  # vehicle radius: the beams start on this circle
+# The scripts are written in the m-line's frame (x along it, from the start; y
+# to its left) and flown in a world where that line starts off the origin and
+# runs at 0.5 rad: a planner that mixes up start and goal, or x and y, fails.
+START = np.array([1.3, -0.7])
+U = np.array([math.cos(0.5), math.sin(0.5)])
+GOAL = START + 10.0 * U
+
+
+def world(x, y=0.0) -> np.ndarray:
+    """The world point of line-frame (x, y)."""
+    return START + x * U + y * np.array([-U[1], U[0]])
+
+
+def scan_of(pos, points=(), range_m=0.4) -> RangeScan:
+    """A scan whose beams see exactly ``points`` (one radial beam each)."""
+    pos = np.asarray(pos, float)
+    pts = np.asarray(points, float).reshape(-1, 2)
+    if len(pts) == 0:
+        return RangeScan(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), range_m)
+    rel = pts - pos
+    dist = np.linalg.norm(rel, axis=1)
+    assert np.all((dist > R) & (dist - R < range_m)), "a scripted point the ring cannot see"
+    dirs = rel / dist[:, None]
+    return RangeScan(pos + R * dirs, dirs, dist - R, range_m)
+
+
+class Script:
+    """Step a planner through positions, one step per Ts."""
+
+    def __init__(self, cls, **settings):
+        self.settings = PlannerSettings(**settings)
+        self.planner = cls(START, GOAL, self.settings)
+        self.k = 0
+
+    def step(self, x, y=0.0, points=()):
+        """One step at line-frame (x, y), seeing the line-frame ``points``."""
+        here = world(x, y)
+        plan = self.planner.step(self.k * 0.02, here, scan_of(here, [world(*p) for p in points]))
+        self.k += 1
+        return plan
+
+    def kinds(self):
+        return [e.kind for e in self.planner.events]
+
+
+def seen_beside(x, y=0.0):
+    """A point ahead-left at (x + 0.05, y + 0.5): inside the corridor ahead
+    (|b| = 0.5 < standoff - clearance/4 = 0.53) and within the standoff of the
+    line, so it blocks the way at once (free run 0.05 - sqrt(0.58^2 - 0.5^2) < 0):
+    a hit. Once the vehicle is past x + 0.05 it lies behind and blocks nothing."""
+    return [(x + 0.05, y + 0.5)]
+
+
+# --------------------------------------------------------------- leave rule
+def margin_scenario(cls, margin):
+    s = Script(cls, progress_margin_m=margin)
+    assert s.step(0.0, points=seen_beside(0.0)).mode is Mode.FOLLOW_BOUNDARY
+    assert s.kinds() == ["hit"] and s.planner.events[0].distance_to_goal_m == pytest.approx(10.0, abs=1e-12)
+    assert s.step(margin - 0.01).mode is Mode.FOLLOW_BOUNDARY  # 0.01 m farther than 10 - margin
+    assert s.kinds() == ["hit"]
+    assert s.step(margin + 0.01).mode is Mode.GO_TO_GOAL
+    assert s.kinds() == ["hit", "leave"]
+    assert s.planner.events[1].distance_to_goal_m == pytest.approx(10.0 - margin - 0.01, abs=1e-12)
+
+
+@pytest.mark.parametrize("cls", PLANNERS)
+@pytest.mark.parametrize("margin", [0.17, 0.1])
+def test_leave_exactly_when_closer_than_the_hit_by_the_margin(cls, margin):
+    """Class 1 of issue 14: a leave barely closer than the hit point. The way to
+    the goal is free at both probe positions (the only seen point is behind);
+    only the distance decides: 0.01 m short of hit - margin no leave, 0.01 m past
+    it a leave."""
+    margin_scenario(cls, margin)
+
+
+def previous_leave_scenario(cls, margin):
+    s = Script(cls, progress_margin_m=margin)
+    s.step(0.0, points=seen_beside(0.0))
+    x_leave = margin + 0.01
+    s.step(x_leave)
+    assert s.kinds() == ["hit", "leave"]
+    d_leave = s.planner.events[1].distance_to_goal_m
+    x_back = x_leave - 0.1
+    assert s.step(x_back, points=seen_beside(x_back)).mode is Mode.FOLLOW_BOUNDARY
+    assert s.kinds() == ["hit", "leave", "hit"]
+    assert s.planner.events[2].distance_to_goal_m > d_leave  # the second hit is farther
+    x_between = 10.0 - (d_leave - margin + 0.05)  # farther than L - margin, nearer than H2 - margin
+    assert x_between > x_back + 0.05  # the seen point is behind: the way is free
+    assert s.step(x_between).mode is Mode.FOLLOW_BOUNDARY
+    assert s.kinds() == ["hit", "leave", "hit"]
+    x_past = 10.0 - (d_leave - margin - 0.01)
+    assert s.step(x_past).mode is Mode.GO_TO_GOAL
+    assert s.kinds() == ["hit", "leave", "hit", "leave"]
+
+
+@pytest.mark.parametrize("cls", PLANNERS)
+@pytest.mark.parametrize("margin", [0.17, 0.1])
+def test_leave_also_closer_than_the_previous_leave(cls, margin):
+    """Class 1 of issue 14: forgetting the previous leave point. After a leave
+    at L the vehicle is pushed 0.1 m back (a gust) and hits again farther from
+    the goal than L. The threshold stays |L - goal| - margin: 0.05 m short of it
+    no leave (a planner that kept only the new hit would leave there), 0.01 m
+    past it a leave."""
+    previous_leave_scenario(cls, margin)
+
+
+@pytest.mark.parametrize("cls", PLANNERS)
+def test_no_leave_while_the_way_to_the_goal_is_blocked(cls):
+    """Progress alone is not enough: a seen point straight ahead keeps the
+    vehicle on the boundary however close to the goal it is."""
+    s = Script(cls, progress_margin_m=0.17)
+    s.step(0.0, points=seen_beside(0.0))
+    s.step(2.0, points=[(2.0 + 0.62, 0.0)])  # free run 0.62 - 0.58 = 0.04 < leave_free 0.1
+    assert s.kinds() == ["hit"] and s.planner.mode is Mode.FOLLOW_BOUNDARY
+    s.step(2.5)  # the point is 0.12 m ahead: still within the standoff of the way
+    assert s.kinds() == ["hit"]
+    s.step(3.2)  # now behind
+    assert s.kinds() == ["hit", "leave"]
+
+
+def test_bug2_leaves_only_on_its_m_line():
+    """Bug2 (not online-Bug2) needs the m-line: the same free, closer position
+    0.3 m beside the line is no leave; on the line it is."""
+    for cls, expect in ((Bug2Planner, ["hit"]), (OnlineBug2Planner, ["hit", "leave"])):
+        s = Script(cls)
+        s.step(0.0, points=seen_beside(0.0))
+        s.step(1.0, 0.3)
+        assert s.kinds() == expect, cls.__name__
+    s = Script(Bug2Planner)
+    s.step(0.0, points=seen_beside(0.0))
+    s.step(1.0, 0.3)
+    s.step(1.02, -0.3)  # crossed the line between two steps: counts as on it
+    assert s.kinds() == ["hit", "leave"]
+
+
+# -------------------------------------------------------------- unreachable
+def return_scenario(cls, follow, radius):
+    s = Script(cls, return_radius_m=radius, follow=follow)
+    s.step(0.0, points=seen_beside(0.0))
+    s.step(-0.5 * radius)
+    assert s.planner.mode is Mode.FOLLOW_BOUNDARY  # within r but never away yet
+    s.step(-(2 * radius + 0.05))
+    s.step(-(radius + 0.02))
+    assert s.planner.mode is Mode.FOLLOW_BOUNDARY and s.kinds() == ["hit"]
+    plan = s.step(-(radius - 0.01))
+    assert plan.mode is Mode.UNREACHABLE and s.kinds() == ["hit", "unreachable"]
+    ev = s.planner.events[1]
+    np.testing.assert_allclose(ev.position_xy, world(-(radius - 0.01)), atol=1e-12)
+    np.testing.assert_array_equal(plan.reference_xy, np.broadcast_to(ev.position_xy, (20, 2)))
+
+
+@pytest.mark.parametrize("cls", PLANNERS)
+@pytest.mark.parametrize("follow", ["left", "right"])
+@pytest.mark.parametrize("radius", [0.31, 0.25])
+def test_unreachable_at_the_first_step_back_within_the_return_radius(cls, follow, radius):
+    """Class 2 of issue 14: the verdict within 5 cm instead of return_radius_m.
+    Positions behind the hit point (never a leave: farther from the goal):
+    near H before leaving it (no verdict), out beyond 2 r, back at r + 0.02
+    (no verdict) and r - 0.01 (the verdict, that step)."""
+    return_scenario(cls, follow, radius)
+
+
+@pytest.mark.parametrize("cls", PLANNERS)
+def test_back_at_the_hit_point_the_other_way_is_no_verdict(cls):
+    """Passing the hit point moving the opposite way (a seen point on the other
+    side turns the boundary tangent round) is not a lap."""
+    s = Script(cls, return_radius_m=0.31)
+    s.step(0.0, points=seen_beside(0.0))
+    s.step(-0.7)
+    s.step(-0.2, points=[(-0.2, -0.45)])  # nearest point now below: tangent +x, the hit's was -x
+    assert s.planner.mode is Mode.FOLLOW_BOUNDARY and s.kinds() == ["hit"]
+
+
+# ---------------------------------------------- flights, non-default settings
+NON_DEFAULT = dict(progress_margin_m=0.17, return_radius_m=0.31)
+
+
+@hyp_settings(max_examples=2, deadline=None)
+@given(seed=st.integers(0, 100_000))
+def test_random_maps_keep_every_invariant_with_non_default_margins(seed):
+    polygons, start, goal = random_map(seed)
+    for cls in PLANNERS:
+        for follow in ("left", "right"):
+            planner = cls(start, goal, PlannerSettings(follow=follow, **NON_DEFAULT))
+            result = checked_run(planner, polygons, start, goal, max_time_s=120.0)
+            assert result.outcome is Outcome.REACHED, (seed, cls.__name__, follow)
+
+
+@pytest.mark.parametrize("cls", PLANNERS)
+@pytest.mark.parametrize("follow", ["left", "right"])
+def test_enclosed_goal_invariants_with_return_radius_031(cls, follow):
+    start, goal = np.array([0.0, 0.0]), np.array([5.0, 0.5])
+    rec = PlannerRecorder(cls(start, goal, PlannerSettings(follow=follow, **NON_DEFAULT)))
+    result = checked_run(rec, ring_wall(5.0, 0.5, 3.0, 0.2), start, goal, max_time_s=200.0)
+    assert result.outcome is Outcome.UNREACHABLE
+    counts = check_planner_invariants(rec)
+    assert counts["return_checks"] > 100  # most of a lap was checked for a return
+
+
+@pytest.mark.parametrize("cls", PLANNERS)
+def test_several_episodes_keep_every_invariant(cls):
+    polygons, start, goal = STANDARD_CASES["two_boxes"]
+    rec = PlannerRecorder(cls(np.array(start), np.array(goal), PlannerSettings(**NON_DEFAULT)))
+    result = checked_run(rec, polygons, np.array(start), np.array(goal), max_time_s=60.0)
+    assert result.outcome is Outcome.REACHED
+    counts = check_planner_invariants(rec)
+    assert counts["hits"] >= 2 and counts["leaves"] >= 2
+
+
+@pytest.mark.parametrize("planner", ["bug2", "online-bug2"])
+def test_mission_invariants_with_non_default_margins(tmp_path, planner):
+    """The same checker on MuJoCo: a box between start and goal, the planner
+    with margin 0.17 m and return radius 0.31 m."""
+    from test_mission import write_map
+
+    from quadbug_mj.mission import MissionSettings
+    path = write_map(tmp_path / "m.xml", [(3.0, 2.2, 4.5, 3.6)], (1, 1, 5), (6, 5, 5))
+    r = checked_fly_mission(path, MissionSettings(planner=planner), planner_overrides=NON_DEFAULT)
+    assert r.outcome.value == "reached", r.message
+    assert r.extra["invariants"]["hits"] >= 1 and r.extra["invariants"]["leaves"] >= 1
+    assert r.contacts == 0
+
+
+# ------------------------------------------- the checker catches planted bugs
+class MarginDropped:
+    """Leaves when merely closer than the hit point (the margin dropped)."""
+
+    def _start_episode(self, time_s, pos, d_goal):
+        super()._start_episode(time_s, pos, d_goal)
+        self._leave_below_m = min(self._leave_below_m + self.settings.progress_margin_m, d_goal)
+
+
+class ForgetsLeave:
+    """Keeps only the last hit's threshold (the previous leave forgotten)."""
+
+    def _start_episode(self, time_s, pos, d_goal):
+        super()._start_episode(time_s, pos, d_goal)
+        self._leave_below_m = d_goal - self.settings.progress_margin_m
+
+
+class ReturnsAt5cm:
+    """The unreachable verdict only within 5 cm of the hit point."""
+
+    def _returned(self, pos, heading):
+        r = self.settings.return_radius_m
+        dist = abs(pos - self._hit_c)
+        if not self._departed:
+            self._departed = dist > 2.0 * r
+            return False
+        return dist < 0.05 and (heading * self._hit_heading.conjugate()).real > 0.0
+
+
+def planted(bug, cls):
+    return type(f"{bug.__name__}{cls.__name__}", (bug, cls), {})
+
+
+@pytest.mark.parametrize("cls", PLANNERS)
+def test_scripted_tests_fail_on_the_planted_bugs(cls):
+    with pytest.raises(AssertionError):
+        margin_scenario(planted(MarginDropped, cls), 0.17)
+    with pytest.raises(AssertionError):
+        previous_leave_scenario(planted(ForgetsLeave, cls), 0.17)
+    with pytest.raises(AssertionError):
+        return_scenario(planted(ReturnsAt5cm, cls), "left", 0.31)
+    margin_scenario(cls, 0.17)  # and pass on the real planner
+    previous_leave_scenario(cls, 0.17)
+    return_scenario(cls, "left", 0.31)
+
+
+@pytest.mark.parametrize("follow", ["left", "right"])
+def test_checker_catches_an_unreachable_verdict_at_5cm_on_a_flight(follow):
+    start, goal = np.array([0.0, 0.0]), np.array([5.0, 0.5])
+    planner = planted(ReturnsAt5cm, Bug2Planner)(start, goal, PlannerSettings(follow=follow, **NON_DEFAULT))
+    with pytest.raises(AssertionError, match="no unreachable verdict"):
+        checked_run(planner, ring_wall(5.0, 0.5, 3.0, 0.2), start, goal, max_time_s=40.0)
