@@ -1,0 +1,319 @@
+"""How a flight ends (flight.py): arrival, the source's verdict, contacts, the
+time limit, divergence, and the record's summary figures.
+
+The flight loop is driven here by a scripted plant and controller (the
+interfaces fly() uses), so the step at which each rule must fire is known in
+advance and exact: arrival after ``ceil(hold_s / Ts)`` settled periods
+*after* the first settled one, a verdict at the step the source gives it, a
+touch ending the flight at once, or not with ``stop_on_contact=False``. The
+real MuJoCo closed loop is tested in tests/test_flight.py.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from quadbug_mj.dynamics import DX, DY, DZ, PHI, PSI, THETA, X, Y, Z
+from quadbug_mj.flight import Arrival, FlightResult, FlightSettings, Outcome, fly
+from quadbug_mj.plant import PlantDiverged
+
+TS = 0.02
+GOAL = (3.0, -2.0, 5.0)
+
+
+class ScriptedPlant:
+    """A plant whose state at period k is ``path(k)`` (12-state rows)."""
+
+    control_period_s = TS
+
+    def __init__(self, path, touch_at=None, diverge_at=None):
+        self.path = path
+        self.k = 0
+        self.touch_at = touch_at
+        self.diverge_at = diverge_at
+        self.touched = False
+        self.contact_count = 0
+        self.min_clearance_m = 0.25
+        self.steps: list[np.ndarray] = []
+        self.began = 0
+
+        class Data:
+            ctrl = np.full(4, 6.38 / 4)
+            time = 0.0
+        self.data = Data()
+        self.actuator_ids = np.arange(4)
+
+    def begin_flight(self):
+        self.began += 1
+        self.k = 0
+
+    def state(self, psi_prev=None):
+        return np.array(self.path(self.k), dtype=float)
+
+    def step_period(self, thrusts):
+        self.steps.append(np.array(thrusts))
+        self.k += 1
+        self.data.time = self.k * TS
+        if self.diverge_at is not None and self.k >= self.diverge_at:
+            raise PlantDiverged(f"MuJoCo warned at step {self.k}")
+        if self.touch_at is not None and self.k >= self.touch_at:
+            self.touched = True
+            self.contact_count += 1
+
+
+class ScriptedController:
+    class settings:  # noqa: N801 (the attribute fly() reads)
+        sample_time_s = TS
+        prediction_horizon = 5
+
+    class model:  # noqa: N801
+        @staticmethod
+        def inputs_from_thrusts(t):
+            return np.array([np.sum(t), 0.0, 0.0, 0.0])
+
+    def __init__(self, fail_at=None):
+        self.fail_at = fail_at
+        self.calls = 0
+        self.resets = 0
+
+    def reset(self, x, u):
+        self.resets += 1
+
+    def step(self, x, ref, want_prediction=False):
+        self.calls += 1
+        if self.fail_at is not None and self.calls > self.fail_at:
+            raise FloatingPointError("singular Hessian")
+
+        class Cs:
+            inputs = np.array([6.38, 0.01 * self.calls, 0.0, 0.0])
+            thrusts_n = np.full(4, 6.38 / 4) + 1e-3 * self.calls
+            saturated = self.calls % 3 == 0
+            predicted_outputs = np.full((5, 4), float(self.calls))
+        return Cs()
+
+
+class Source:
+    def __init__(self, verdict_at=None, fail_at=None):
+        self.calls = 0
+        self.verdict_at = verdict_at
+        self.fail_at = fail_at
+
+    def reference(self, t, x):
+        self.calls += 1
+        if self.fail_at is not None and self.calls > self.fail_at:
+            raise ValueError("reference contains NaN")
+        r = np.zeros((5, 4))
+        r[:, :3] = GOAL
+        r[:, 0] += t  # a row that tells the time it was issued at
+        return r
+
+    def verdict(self):
+        if self.verdict_at is not None and self.calls > self.verdict_at:
+            return Outcome.UNREACHABLE, "back at the hit point"
+        return None
+
+
+def row(pos, vel=(0.0, 0.0, 0.0), angles=(0.0, 0.0, 0.0)):
+    x = np.zeros(12)
+    x[[X, Y, Z]] = pos
+    x[[DX, DY, DZ]] = vel
+    x[[PHI, THETA, PSI]] = angles
+    return x
+
+
+# Where the scripted vehicle settles: 5/256 m (19.5 mm) from the goal, a 3-4-5
+# triangle of binary fractions, so its distance is exact in floating point.
+OFF = np.array([3.0, -4.0, 0.0]) / 256.0
+OFF_M = 5.0 / 256.0
+
+
+def approach(arrive_k, offset_m=0.5, speed=0.0):
+    """Away from the goal by offset_m until period arrive_k, then OFF from it (moving at speed)."""
+    goal = np.array(GOAL)
+
+    def path(k):
+        if k < arrive_k:
+            return row(goal + [offset_m, 0.0, 0.0])
+        return row(goal + OFF, vel=(speed, 0.0, 0.0))
+    return path
+
+
+@pytest.mark.parametrize("hold_s, hold_steps", [(1.0, 50), (0.37, 19), (0.0, 0), (0.5, 25)])
+def test_arrival_after_exactly_the_hold(hold_s, hold_steps):
+    """Settled (19.5 mm from the goal, at rest) from period 30 on: REACHED at
+    the check of period 30 + hold_steps (the (hold_steps + 1)-th settled one),
+    hold_steps = ceil(hold_s / Ts); the periods before it were flown."""
+    plant = ScriptedPlant(approach(30))
+    arrival = Arrival(GOAL, radius_m=0.02, speed_mps=0.01, hold_s=hold_s)
+    r = fly(plant, ScriptedController(), Source(), FlightSettings(max_time_s=10.0, arrival=arrival))
+    assert r.outcome is Outcome.REACHED
+    assert len(r.times_s) == 30 + hold_steps
+    assert f"within {0.02} m" in r.message and f"for {hold_s} s" in r.message
+    np.testing.assert_array_equal(r.final_position, np.array(GOAL) + OFF)
+
+
+@pytest.mark.parametrize("radius_m, speed_mps, speed, reached", [
+    (0.02, 0.01, 0.0, True),            # 19.5 mm <= 20 mm, at rest
+    (0.019, 0.01, 0.0, False),          # 19.5 mm > 19 mm: never within the radius
+    (OFF_M, 0.01, 0.0, True),           # exactly on the radius counts (<=)
+    (0.02, 0.01, 0.011, False),         # too fast at the goal
+    (0.02, 1 / 128, 1 / 128, True),     # exactly at the speed limit counts (<=)
+    (0.02, 1 / 128, 1 / 128 + 1e-9, False),
+])
+def test_arrival_needs_both_radius_and_speed(radius_m, speed_mps, speed, reached):
+    plant = ScriptedPlant(approach(10, speed=speed))
+    arrival = Arrival(GOAL, radius_m=radius_m, speed_mps=speed_mps, hold_s=0.2)
+    r = fly(plant, ScriptedController(), Source(), FlightSettings(max_time_s=2.0, arrival=arrival))
+    assert r.outcome is (Outcome.REACHED if reached else Outcome.TIMEOUT)
+    if not reached:
+        assert len(r.times_s) == 100 and "not settled at the goal after 2.0 s" in r.message
+
+
+def test_settling_restarts_when_the_vehicle_leaves_the_goal():
+    """At the goal for 5 periods, off for one, then at it for good: the hold of
+    0.2 s (10 periods) counts from the return."""
+    goal = np.array(GOAL)
+
+    def path(k):
+        return row(goal + ([0.3, 0, 0] if k < 10 or k == 15 else [0.0, 0.0, 0.0]))
+    r = fly(ScriptedPlant(path), ScriptedController(), Source(),
+            FlightSettings(max_time_s=5.0, arrival=Arrival(GOAL, hold_s=0.2)))
+    assert r.outcome is Outcome.REACHED and len(r.times_s) == 16 + 10
+
+
+def test_no_goal_completes_the_time_limit():
+    plant = ScriptedPlant(approach(0))
+    r = fly(plant, ScriptedController(), Source(), FlightSettings(max_time_s=1.3))
+    assert r.outcome is Outcome.COMPLETED and len(r.times_s) == 65 and len(plant.steps) == 65
+    assert r.message == "flew the reference for 1.3 s"
+    assert r.sim_time_s == pytest.approx(1.3, abs=1e-12)
+
+
+def test_verdict_ends_the_flight_at_its_step():
+    src = Source(verdict_at=7)
+    plant = ScriptedPlant(approach(1000))
+    r = fly(plant, ScriptedController(), src, FlightSettings(max_time_s=5.0, arrival=Arrival(GOAL)))
+    assert r.outcome is Outcome.UNREACHABLE and r.message == "back at the hit point"
+    assert len(r.times_s) == 7 and len(plant.steps) == 7  # the 8th reference brought the verdict
+
+
+def test_contact_ends_the_flight_unless_told_otherwise():
+    plant = ScriptedPlant(approach(1000), touch_at=12)
+    r = fly(plant, ScriptedController(), Source(), FlightSettings(max_time_s=5.0, arrival=Arrival(GOAL)))
+    assert r.outcome is Outcome.COLLISION and len(r.times_s) == 12 and r.contacts == 1
+    assert "t = 0.240 s" in r.message
+    plant = ScriptedPlant(approach(1000), touch_at=12)
+    r = fly(plant, ScriptedController(), Source(),
+            FlightSettings(max_time_s=1.0, arrival=Arrival(GOAL), stop_on_contact=False))
+    assert r.outcome is Outcome.TIMEOUT and len(r.times_s) == 50 and r.contacts == 50 - 12 + 1
+
+
+def test_divergence_of_the_plant_or_the_controller():
+    r = fly(ScriptedPlant(approach(1000), diverge_at=9), ScriptedController(), Source(),
+            FlightSettings(max_time_s=5.0))
+    assert r.outcome is Outcome.DIVERGED and r.message == "MuJoCo warned at step 9" and len(r.times_s) == 9
+    plant = ScriptedPlant(approach(1000))
+    r = fly(plant, ScriptedController(fail_at=4), Source(), FlightSettings(max_time_s=5.0))
+    assert r.outcome is Outcome.DIVERGED and len(r.times_s) == 4 and len(plant.steps) == 4
+    assert r.message == "controller failed at t = 0.08 s: singular Hessian"
+
+
+def test_a_failing_source_names_the_time():
+    with pytest.raises(ValueError, match=r"reference source failed at t = 0\.06 s: reference contains NaN"):
+        fly(ScriptedPlant(approach(1000)), ScriptedController(), Source(fail_at=3), FlightSettings(max_time_s=1.0))
+
+
+def test_periods_must_agree():
+    plant = ScriptedPlant(approach(0))
+    plant.control_period_s = 0.025
+    with pytest.raises(ValueError, match="differs"):
+        fly(plant, ScriptedController(), Source(), FlightSettings(max_time_s=1.0))
+
+
+def test_the_record_rows_line_up():
+    """Row k: the state at t_k, the reference issued at t_(k-1) (the start pose
+    at k = 0), the inputs and thrusts applied over [t_k, t_k + Ts); the
+    predictions when asked; progress once per simulated second."""
+    calls = []
+    plant = ScriptedPlant(lambda k: row((0.1 * k, 0.0, 5.0), angles=(0.0, 0.0, 0.2)))
+    r = fly(plant, ScriptedController(), Source(),
+            FlightSettings(max_time_s=2.5, record_prediction=True), progress=calls.append)
+    n = 125
+    assert len(r.times_s) == n
+    np.testing.assert_allclose(r.times_s, TS * np.arange(n), atol=1e-12)
+    np.testing.assert_array_equal(r.positions[:, 0], 0.1 * np.arange(n))
+    np.testing.assert_array_equal(r.references[0], [0.0, 0.0, 5.0, 0.2])
+    np.testing.assert_allclose(r.references[1:, 0], GOAL[0] + r.times_s[:-1], atol=1e-12)
+    np.testing.assert_array_equal(r.thrusts_n, np.array(plant.steps))
+    np.testing.assert_allclose(r.inputs[:, 1], 0.01 * np.arange(1, n + 1))
+    assert r.saturation_count == n // 3
+    np.testing.assert_array_equal(r.predictions[:, 0, 0], np.arange(1, n + 1))
+    assert calls == [1.0, 2.0]
+    assert plant.began == 1
+    np.testing.assert_array_equal(r.final_position, (0.1 * n, 0.0, 5.0))
+    # path length to the final position: n steps of 0.1 m
+    assert r.path_length_m == pytest.approx(0.1 * n, rel=1e-12)
+    assert r.max_tilt_deg == 0.0 and r.controller_ms["p99"] >= r.controller_ms["median"] >= 0.0
+
+
+def test_summary_figures_against_their_definitions():
+    """Tilt = arccos(cos phi cos theta); tracking error = |position - reference|."""
+    phi, theta = math.radians(20.0), math.radians(-35.0)
+
+    def path(k):
+        return row((0.0, 0.0, 5.0), angles=(phi * (k == 3), theta * (k == 3), 0.0))
+    r = fly(ScriptedPlant(path), ScriptedController(), Source(), FlightSettings(max_time_s=0.2))
+    expect = math.degrees(math.acos(math.cos(phi) * math.cos(theta)))
+    assert r.max_tilt_deg == pytest.approx(expect, abs=1e-9)
+    assert r.tilts_deg[3] == pytest.approx(expect, abs=1e-9) and r.tilts_deg[2] == 0.0
+    # reference rows from t_1 on are at GOAL + (t, 0, 0); the vehicle stays at (0, 0, 5)
+    d = np.linalg.norm(np.array(GOAL) + [r.times_s[4 - 1], 0.0, 0.0] - [0.0, 0.0, 5.0])
+    assert r.tracking_errors_m[4] == pytest.approx(d, abs=1e-12)
+    assert r.max_tracking_error_m == pytest.approx(r.tracking_errors_m.max())
+    assert r.realtime_factor == pytest.approx(r.sim_time_s / r.wall_time_s)
+    d = json.loads(json.dumps(r.to_dict()))
+    assert d["outcome"] == "completed" and d["contacts"] == 0 and d["min_clearance_m"] == 0.25
+    assert d["saturation_count"] == r.saturation_count and len(d["series"]["state"]) == 10
+    assert "series" not in r.to_dict(series=False)
+
+
+def test_empty_record_figures():
+    r = FlightResult(outcome=Outcome.TIMEOUT, message="", sample_time_s=TS, times_s=np.zeros(0),
+                     states=np.zeros((0, 12)), references=np.zeros((0, 4)), inputs=np.zeros((0, 4)),
+                     thrusts_n=np.zeros((0, 4)), controller_time_s=np.zeros(0), saturated=np.zeros(0, bool),
+                     predictions=None, final_state=np.zeros(12), wall_time_s=0.0, contacts=0,
+                     min_clearance_m=None,
+                     extra={"a": np.float64(1.5), "b": (np.int64(2), Outcome.REACHED), "c": np.eye(2)})
+    assert r.max_tilt_deg == 0.0 and r.max_tracking_error_m == 0.0
+    assert r.controller_ms == {"median": 0.0, "p99": 0.0}
+    assert r.realtime_factor == math.inf
+    d = r.to_dict(series=False)
+    assert d["a"] == 1.5 and d["b"] == [2, "reached"] and d["c"] == [[1.0, 0.0], [0.0, 1.0]]
+    assert type(d["a"]) is float and type(d["b"][0]) is int
+
+
+@pytest.mark.parametrize("kwargs, fragment", [
+    (dict(goal_xyz=(1.0, 2.0)), "three finite numbers"),
+    (dict(goal_xyz=(1.0, math.nan, 2.0)), "three finite numbers"),
+    (dict(goal_xyz=GOAL, radius_m=0.0), "radius_m > 0"),
+    (dict(goal_xyz=GOAL, speed_mps=-0.1), "speed_mps > 0"),
+    (dict(goal_xyz=GOAL, speed_mps=0.0), "speed_mps > 0"),
+    (dict(goal_xyz=GOAL, hold_s=-1.0), "hold_s >= 0"),
+])
+def test_bad_arrival(kwargs, fragment):
+    with pytest.raises(ValueError, match=fragment):
+        Arrival(**kwargs)
+
+
+@pytest.mark.parametrize("seconds", [0.0, -1.0, math.nan, math.inf, 24 * 3600.0 + 1.0])
+def test_bad_time_limit(seconds):
+    with pytest.raises(ValueError, match="max_time_s must be a positive number of seconds"):
+        FlightSettings(max_time_s=seconds)
+
+
+def test_longest_time_limit_is_accepted():
+    assert FlightSettings(max_time_s=24 * 3600.0).max_time_s == 86400.0
