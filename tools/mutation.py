@@ -69,17 +69,18 @@ PACKAGE = "quadbug_mj"
 # Core module -> the tests that guard it. Paths relative to quadbug_mj/ and tests/.
 # "not long" everywhere: the whole-scenario flights take minutes a mutant.
 MODULES: dict[str, list[str]] = {
-    "planning/base.py": ["test_planning.py", "test_invariants.py"],
-    "planning/bug2.py": ["test_planning.py", "test_invariants.py"],
-    "planning/online_bug2.py": ["test_planning.py", "test_invariants.py"],
-    "planning/scan.py": ["test_planning.py"],
+    # the scripted threshold tests first: they kill most planner mutants in a second
+    "planning/base.py": ["test_invariants.py", "test_planning.py"],
+    "planning/bug2.py": ["test_invariants.py", "test_planning.py"],
+    "planning/online_bug2.py": ["test_invariants.py", "test_planning.py"],
+    "planning/scan.py": ["test_invariants.py", "test_planning.py"],
     "control.py": ["test_control.py"],
     "_kernels.py": ["test_dynamics.py", "test_control.py", "test_world.py"],
     "dynamics.py": ["test_dynamics.py"],
     "world.py": ["test_world.py", "test_contacts.py"],
     "plant.py": ["test_world.py", "test_contacts.py", "test_flight.py"],
-    "flight.py": ["test_flight.py", "test_outcomes.py"],
-    "sensing.py": ["test_world.py"],
+    "flight.py": ["test_outcomes.py", "test_flight.py"],
+    "sensing.py": ["test_sensing.py", "test_world.py"],
     "cli.py": ["test_cli_exits.py", "test_cli.py"],
 }
 
