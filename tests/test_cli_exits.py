@@ -1,0 +1,305 @@
+"""Every command's unhappy paths and their exit statuses (cli.py).
+
+``quadbug paper`` with one failed flight among six, with one refused before
+flying, with an incomplete output; ``quadbug fly`` ending in each outcome, a
+real unreachable goal, an unwritable result, a --json that is a folder, no
+OpenGL; ``quadbug list`` with an unusable map; interrupts and broken pipes.
+
+To stay fast the paper's six flights are short hops (``cli.mission_from_args``
+wrapped to give each map a goal 0.4 m from its start, reached in 2.7 s of
+simulated time) and their figures empty files (drawing them is tested in
+test_render.py and test_cli.py); the whole scenarios are flown by the long
+tests of tests/test_cli.py. Exit statuses are the module doc's: 0 reached, 1 not
+reached, 2 refused, 3 incomplete, 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from quadbug_mj.gl_backend import configure_gl_backend
+
+configure_gl_backend()
+
+from quadbug_mj import cli, maps, mission, plots  # noqa: E402
+from quadbug_mj.errors import MapError, RenderError  # noqa: E402
+from quadbug_mj.flight import Outcome  # noqa: E402
+
+REPO = Path(__file__).resolve().parent.parent
+# a goal 0.4 m from each paper map's start, free of obstacles (reached in 2.74 s)
+HOPS = {"paper-1": [1.4, 1.0, 5.0], "paper-2": [1.4, 1.0, 5.0], "paper-3": [1.5, 7.1, 5.0]}
+SIX = [(m, p) for m in cli.PAPER_MAPS for p in cli.PAPER_PLANNERS]
+
+
+def short_paper(monkeypatch, *, fail=(), refuse=(), seconds=None):
+    """Make ``quadbug paper`` fly hops; the flights in ``fail`` get 1 s (a
+    timeout), those in ``refuse`` a goal too low (refused)."""
+    real = cli.mission_from_args
+
+    def hop(ns: argparse.Namespace, *, record_prediction: bool):
+        ns.goal = list(HOPS[ns.map])
+        if seconds is not None:
+            ns.max_time_s = seconds
+        if (ns.map, ns.planner) in fail:
+            ns.max_time_s = 1.0
+        if (ns.map, ns.planner) in refuse:
+            ns.goal = HOPS[ns.map][:2] + [0.1]  # below the lowest altitude
+        return real(ns, record_prediction=record_prediction)
+
+    monkeypatch.setattr(cli, "mission_from_args", hop)
+
+
+def outcomes(root: Path) -> dict:
+    return {(m, p): json.loads((root / f"{m}-{p}" / "result.json").read_text())["outcome"] for m, p in SIX}
+
+
+def _quick_figures(monkeypatch, broken=None):
+    """Figures as empty files (their drawing is tested in test_render.py); the
+    flight of ``broken`` (a folder name) fails to draw them."""
+    def figures(result, map_spec, out_dir):
+        if broken is not None and Path(out_dir).name == broken:
+            raise RuntimeError("simulated figure failure")
+        p = Path(out_dir) / "path.png"
+        p.write_bytes(b"")
+        return {"path": p}
+
+    monkeypatch.setattr(plots, "flight_figures", figures)
+
+
+def test_paper_all_six_reached_exits_0(tmp_path, monkeypatch, capsys):
+    short_paper(monkeypatch)
+    _quick_figures(monkeypatch)
+    code = cli.main(["paper", "--no-video", "-q", "--out", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert code == cli.EXIT_REACHED, out
+    assert "paper: 6 of 6 flights reached" in out
+    assert set(outcomes(tmp_path).values()) == {"reached"}
+    for name in ("table2.csv", "table3.csv", "table2.md", "table3.md") + tuple(
+            f"{m}-comparison.png" for m in cli.PAPER_MAPS):
+        assert (tmp_path / name).is_file(), name
+
+
+@pytest.mark.parametrize("failed", [("paper-1", "bug2"), ("paper-3", "online-bug2")])
+def test_paper_one_failed_flight_among_six_exits_1(tmp_path, monkeypatch, capsys, failed):
+    """The first or the last flight times out, the other five reach: exit 1,
+    and everything is still written (the failed flight's outcome in its file)."""
+    short_paper(monkeypatch, fail=[failed])
+    _quick_figures(monkeypatch)
+    code = cli.main(["paper", "--no-video", "-q", "--out", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert code == cli.EXIT_NOT_REACHED, out
+    assert "paper: 5 of 6 flights reached" in out
+    got = outcomes(tmp_path)
+    assert got.pop(failed) == "timeout" and set(got.values()) == {"reached"}
+    assert (tmp_path / "table3.csv").is_file() and (tmp_path / f"{failed[0]}-comparison.png").is_file()
+
+
+def test_paper_refused_flight_exits_2_before_flying_anything(tmp_path, monkeypatch, capsys):
+    """The last of six is refused (its goal is 0.1 m above the ground): nothing is
+    flown and nothing written, one line on stderr naming the problem."""
+    short_paper(monkeypatch, refuse=[("paper-3", "online-bug2")])
+
+    def no_flying(self, progress=None):
+        raise AssertionError("flew before all six were validated")
+
+    monkeypatch.setattr(mission.Mission, "fly", no_flying)
+    out = tmp_path / "paper"
+    code = cli.main(["paper", "--no-video", "-q", "--out", str(out)])
+    err = capsys.readouterr()
+    assert code == cli.EXIT_USAGE
+    assert err.err.startswith("quadbug paper: error:") and "below 0.5 m" in err.err
+    assert len(err.err.strip().splitlines()) == 1 and err.out == ""
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("what", ["comparison", "tables", "one flight's figures"])
+def test_paper_incomplete_output_exits_3(tmp_path, monkeypatch, capsys, what):
+    """Every flight times out (0.2 s) and one output fails: incomplete (3)
+    wins over not reached (1), and the summary says what is missing."""
+    short_paper(monkeypatch, seconds=0.2)
+    _quick_figures(monkeypatch, broken="paper-2-online-bug2" if what == "one flight's figures" else None)
+    if what == "comparison":
+        real = plots.comparison_figure
+
+        def comparison(results, map_spec, path):
+            if Path(path).name == "paper-2-comparison.png":
+                raise RuntimeError("simulated comparison failure")
+            return real(results, map_spec, path)
+        monkeypatch.setattr(plots, "comparison_figure", comparison)
+    elif what == "tables":
+        from quadbug_mj import tables
+
+        def no_tables(results, out_dir):
+            raise OSError("No space left on device")
+        monkeypatch.setattr(tables, "write_tables", no_tables)
+    code = cli.main(["paper", "--no-video", "-q", "--out", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert code == cli.EXIT_INCOMPLETE, out
+    assert "paper: 0 of 6 flights reached" in out
+    assert "INCOMPLETE" in out
+    if what == "comparison":
+        assert "paper-2-comparison.png: simulated comparison failure" in out
+        assert (tmp_path / "paper-1-comparison.png").is_file()
+    elif what == "tables":
+        assert "tables: No space left on device" in out
+    else:
+        d = json.loads((tmp_path / "paper-2-online-bug2" / "result.json").read_text())
+        assert d["outputs"]["complete"] is False and "figures: simulated figure failure" in d["output_errors"]
+
+
+def test_paper_without_opengl_exits_2_and_writes_nothing(tmp_path, monkeypatch, capsys):
+    short_paper(monkeypatch)
+
+    def no_gl():
+        raise RenderError("MuJoCo could not create an OpenGL context; pass --no-video")
+
+    monkeypatch.setattr(cli, "_check_rendering", no_gl)
+    code = cli.main(["paper", "-q", "--out", str(tmp_path / "p")])
+    err = capsys.readouterr().err
+    assert code == cli.EXIT_USAGE and "OpenGL" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "p").exists()
+
+
+# ----------------------------------------------------------------- fly
+@pytest.mark.parametrize("outcome", list(Outcome))
+def test_fly_exit_status_of_every_outcome(tmp_path, monkeypatch, capsys, outcome):
+    """0 only for reached; every other outcome 1, with result.json saying which
+    and the summary printing the flight's message."""
+    real = mission.Mission.fly
+
+    def fly(self, progress=None):
+        r = real(self, progress=progress)
+        r.outcome, r.message = outcome, f"planted {outcome.value}"
+        return r
+
+    monkeypatch.setattr(mission.Mission, "fly", fly)
+    _quick_figures(monkeypatch)
+    out = tmp_path / "o"
+    code = cli.main(["fly", "paper-2", "--seconds", "0.2", "--no-video", "-q", "--out", str(out)])
+    stdout = capsys.readouterr().out
+    assert code == (cli.EXIT_REACHED if outcome is Outcome.REACHED else cli.EXIT_NOT_REACHED)
+    d = json.loads((out / "result.json").read_text())
+    assert d["outcome"] == outcome.value and d["outputs"]["complete"] is True
+    assert (f"planted {outcome.value}" in stdout) == (outcome is not Outcome.REACHED)
+
+
+def test_fly_to_an_enclosed_goal_exits_1_unreachable(tmp_path, capsys):
+    """A real unhappy flight: the goal inside a closed wall."""
+    from test_mission import ring, write_map
+    path = write_map(tmp_path / "enclosed.xml", ring(4.0, 2.0, 1.5, 0.2), (1, 2, 5), (4, 2, 5))
+    out = tmp_path / "o"
+    code = cli.main(["fly", str(path), "--no-video", "-q", "--out", str(out)])
+    stdout = capsys.readouterr().out
+    assert code == cli.EXIT_NOT_REACHED, stdout
+    d = json.loads((out / "result.json").read_text())
+    assert d["outcome"] == "unreachable" and [e["kind"] for e in d["events"]] == ["hit", "unreachable"]
+    assert "unreachable" in stdout and "returned to its hit point" in stdout
+
+
+def test_fly_result_that_cannot_be_written_exits_3(tmp_path, monkeypatch, capsys):
+    def refuse(path, text):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(cli, "_atomic_write_text", refuse)
+    _quick_figures(monkeypatch)
+    code = cli.main(["fly", "paper-2", "--seconds", "0.2", "--no-video", "-q", "--out", str(tmp_path / "o")])
+    out = capsys.readouterr().out
+    assert code == cli.EXIT_INCOMPLETE
+    assert "INCOMPLETE: result.json: [Errno 28] No space left on device" in out
+    assert not (tmp_path / "o" / "result.json").exists()
+
+
+def test_fly_figures_that_fail_exit_3_but_keep_the_flight(tmp_path, monkeypatch, capsys):
+    _quick_figures(monkeypatch, broken="o")
+    code = cli.main(["fly", "paper-2", "--seconds", "0.2", "--no-video", "-q", "--out", str(tmp_path / "o")])
+    assert code == cli.EXIT_INCOMPLETE
+    d = json.loads((tmp_path / "o" / "result.json").read_text())
+    assert d["output_errors"] == ["figures: simulated figure failure"] and d["outcome"] == "timeout"
+    assert "INCOMPLETE: figures: simulated figure failure" in capsys.readouterr().out
+
+
+def test_fly_json_that_is_a_folder_exits_2_before_flying(tmp_path, monkeypatch, capsys):
+    def no_flying(self, progress=None):
+        raise AssertionError("flew before checking --json")
+
+    monkeypatch.setattr(mission.Mission, "fly", no_flying)
+    (tmp_path / "j").mkdir()
+    code = cli.main(["fly", "paper-2", "--no-video", "-q", "--out", str(tmp_path / "o"),
+                     "--json", str(tmp_path / "j")])
+    err = capsys.readouterr().err
+    assert code == cli.EXIT_USAGE and "is a folder; give a file name" in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_fly_without_opengl_exits_2_before_writing(tmp_path, monkeypatch, capsys):
+    def no_gl():
+        raise RenderError("MuJoCo could not create an OpenGL context; pass --no-video")
+
+    monkeypatch.setattr(cli, "_check_rendering", no_gl)
+    code = cli.main(["fly", "paper-2", "-q", "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == cli.EXIT_USAGE and err.startswith("quadbug fly: error:") and "OpenGL" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_fly_without_opengl_needs_none_for_no_video(tmp_path, monkeypatch, capsys):
+    def no_gl():
+        raise AssertionError("checked OpenGL for a --no-video flight")
+
+    monkeypatch.setattr(cli, "_check_rendering", no_gl)
+    _quick_figures(monkeypatch)
+    code = cli.main(["fly", "paper-2", "--seconds", "0.2", "--no-video", "-q", "--out", str(tmp_path / "o")])
+    assert code == cli.EXIT_NOT_REACHED
+
+
+# ----------------------------------------------------------------- list, main
+def test_list_with_an_unusable_map_exits_1_and_lists_the_others(monkeypatch, capsys):
+    real = maps.load_map
+
+    def load(name, **kw):
+        if name == "paper-3":
+            raise MapError("models/maps/paper-3.xml: does not parse (line 4); fix the file")
+        return real(name, **kw)
+
+    monkeypatch.setattr(maps, "load_map", load)
+    assert cli.main(["list"]) == 1
+    lines = capsys.readouterr().out.splitlines()
+    assert any(ln.startswith("paper-3") and "unusable: models/maps/paper-3.xml: does not parse" in ln
+               for ln in lines)
+    assert any(ln.startswith("paper-2") and "(9, 9, 5)" in ln for ln in lines)
+
+
+def test_interrupt_exits_130(monkeypatch, capsys):
+    def interrupted(args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "_cmd_list", interrupted)
+    assert cli.main(["list"]) == 130
+    assert capsys.readouterr().err.strip() == "quadbug list: interrupted"
+
+
+def test_version_exits_0(capsys):
+    assert cli.main(["--version"]) == 0
+    assert capsys.readouterr().out.startswith("quadbug_mj ")
+
+
+def test_unknown_command_exits_2(capsys):
+    assert cli.main(["hover"]) == cli.EXIT_USAGE
+    err = capsys.readouterr().err
+    assert "invalid choice: 'hover'" in err and "see 'quadbug --help'" in err
+
+
+def test_a_broken_pipe_ends_quietly_with_1():
+    """'quadbug list | head': the reader went away. Exit 1, no traceback."""
+    code = ("import sys; from quadbug_mj import cli\n"
+            "def broken(args): raise BrokenPipeError\n"
+            "cli._cmd_list = broken\n"
+            "sys.exit(cli.main(['list']))\n")
+    p = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 1 and p.stderr == "", p.stderr
