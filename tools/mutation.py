@@ -232,8 +232,10 @@ def _prepare(module: str, sample: int | None, fresh: bool, copy: Path, log,
         db.unlink()
     if db.exists():
         if rerun_survivors:
-            # the tests may have changed: check they still pass unmutated
-            _baseline_s(module, copy, log)
+            # the tests may have changed: check they still pass unmutated, and
+            # run the survivors with today's test list (MODULES) and timeout
+            baseline = _baseline_s(module, copy, log)
+            cfg.write_text(_config_text(module, MODULES[module], 10.0 * baseline + 30.0))
             print(f"{module}: {_forget_survivors(db)} survivors to run again", flush=True)
         return db
     baseline = _baseline_s(module, copy, log)
