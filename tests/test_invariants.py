@@ -37,9 +37,9 @@ U = np.array([math.cos(0.5), math.sin(0.5)])
 GOAL = START + 10.0 * U
 
 
-def world(x, y=0.0) -> np.ndarray:
+def world(x, y=0.0, start=START, u=U) -> np.ndarray:
     """The world point of line-frame (x, y)."""
-    return START + x * U + y * np.array([-U[1], U[0]])
+    return start + x * u + y * np.array([-u[1], u[0]])
 
 
 def scan_of(pos, points=(), range_m=0.4) -> RangeScan:
@@ -58,15 +58,19 @@ def scan_of(pos, points=(), range_m=0.4) -> RangeScan:
 class Script:
     """Step a planner through positions, one step per Ts."""
 
-    def __init__(self, cls, **settings):
+    def __init__(self, cls, *, axis_aligned=False, **settings):
+        """``axis_aligned``: the line from (0, 0) along +x, where line-frame
+        offsets are exact in floating point (for tests at a boundary)."""
         self.settings = PlannerSettings(**settings)
-        self.planner = cls(START, GOAL, self.settings)
+        self.start, self.u = (np.zeros(2), np.array([1.0, 0.0])) if axis_aligned else (START, U)
+        self.planner = cls(self.start, self.start + 10.0 * self.u, self.settings)
         self.k = 0
 
     def step(self, x, y=0.0, points=()):
         """One step at line-frame (x, y), seeing the line-frame ``points``."""
-        here = world(x, y)
-        plan = self.planner.step(self.k * 0.02, here, scan_of(here, [world(*p) for p in points]))
+        here = world(x, y, self.start, self.u)
+        seen = [world(*p, start=self.start, u=self.u) for p in points]
+        plan = self.planner.step(self.k * 0.02, here, scan_of(here, seen))
         self.k += 1
         return plan
 
@@ -162,6 +166,40 @@ def test_bug2_leaves_only_on_its_m_line():
     s.step(1.0, 0.3)
     s.step(1.02, -0.3)  # crossed the line between two steps: counts as on it
     assert s.kinds() == ["hit", "leave"]
+
+
+def test_bug2_m_line_tolerance_is_inclusive_and_crossings_need_a_sign_change():
+    """On the m-line means |offset| <= m_line_tolerance_m (exactly 0.05 counts),
+    or a sign change of the offset since the last step; an offset of the same
+    sign as at the hit, beyond the tolerance, is neither (whatever the distance
+    along the line)."""
+    s = Script(Bug2Planner, axis_aligned=True)
+    s.step(0.0, 0.03, points=seen_beside(0.0, 0.03))
+    s.step(1.0, 0.05)  # exactly the tolerance, same side as at the hit
+    assert s.kinds() == ["hit", "leave"]
+    s = Script(Bug2Planner, axis_aligned=True)
+    s.step(0.5, -0.02, points=seen_beside(0.5, -0.02))  # hit 2 cm right of the line
+    s.step(1.5, -0.3)  # farther right: no crossing, beyond the tolerance
+    assert s.kinds() == ["hit"]
+    s.step(1.6, 0.3)  # now crossed
+    assert s.kinds() == ["hit", "leave"]
+
+
+def test_bug2_a_hit_exactly_on_the_line_is_no_crossing():
+    """Offset 0 at the hit, then 0.4 m off the line: 0 * 0.4 is no sign change."""
+    s = Script(Bug2Planner, axis_aligned=True)
+    s.step(0.0, 0.0, points=seen_beside(0.0))
+    s.step(0.6, 0.4)
+    assert s.kinds() == ["hit"]
+
+
+def test_bug2_m_line_ends_are_read_only():
+    """Every PlanStep shares the m-line's end points: a caller cannot write them."""
+    plan = Script(Bug2Planner).step(0.0)
+    for end in plan.m_line_xy:
+        with pytest.raises(ValueError, match="read-only"):
+            end[0] = 99.0
+    np.testing.assert_array_equal(plan.m_line_xy[0], START)
 
 
 # -------------------------------------------------------------- unreachable

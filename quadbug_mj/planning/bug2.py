@@ -64,7 +64,7 @@ class Bug2Planner(BugPlannerBase):
         self._m_line_xy = (self.start_xy.copy(), self.goal_xy.copy())
         for end in self._m_line_xy:
             end.setflags(write=False)  # shared by every PlanStep
-        self._prev_offset_m = 0.0
+        self._prev_offset_m = 0.0  # pragma: no mutate (equivalent: set at every hit before it is read)
 
     def _offset_and_along(self, pos: complex) -> tuple[float, float]:
         loc = (pos - self._start_c) * self._u.conjugate()
@@ -76,7 +76,8 @@ class Bug2Planner(BugPlannerBase):
         return self._start_c + along * self._u, self._u, self._line_len - along, self._m_line_xy
 
     def _on_hit(self, pos: complex) -> None:
-        self._prev_offset_m = self._offset_and_along(pos)[0]
+        # equivalent mutants: _may_leave sets it again in the hit's own step, where no leave can happen
+        self._prev_offset_m = self._offset_and_along(pos)[0]  # pragma: no mutate
 
     def _m_line_xy_at(self, pos: complex):
         return self._m_line_xy
