@@ -303,3 +303,108 @@ def test_a_broken_pipe_ends_quietly_with_1():
             "sys.exit(cli.main(['list']))\n")
     p = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=120)
     assert p.returncode == 1 and p.stderr == "", p.stderr
+
+
+# ------------------------------------------------------ the small helpers
+@pytest.mark.parametrize("text, size", [("640x480", (640, 480)), ("32X32", (32, 32)), ("1280x720", (1280, 720))])
+def test_video_size_accepted(text, size):
+    assert cli._video_size(text) == size
+
+
+@pytest.mark.parametrize("text, fragment", [("30x32", "both numbers even and >= 32"),
+                                            ("32x30", "both numbers even and >= 32"),
+                                            ("641x480", "both numbers even"), ("640x481", "both numbers even"),
+                                            ("640", "expected WIDTHxHEIGHT"), ("axb", "expected WIDTHxHEIGHT")])
+def test_video_size_refused(text, fragment):
+    with pytest.raises(argparse.ArgumentTypeError, match=fragment):
+        cli._video_size(text)
+
+
+def test_json_safe_turns_non_finite_numbers_into_null():
+    v = {"a": float("nan"), "b": [1.5, float("inf"), (float("-inf"), 2)], "c": {"d": 3.0, "e": "x"}}
+    assert cli._json_safe(v) == {"a": None, "b": [1.5, None, [None, 2]], "c": {"d": 3.0, "e": "x"}}
+    json.dumps(cli._json_safe(v), allow_nan=False)
+
+
+def test_unwritable_folder_removes_the_folders_it_created(tmp_path, monkeypatch):
+    """mkdir works but no file can be created in the folder (a full disk): the
+    three folders the attempt made are removed again, the parent stays."""
+    import tempfile
+
+    def full(**kw):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(tempfile, "mkstemp", full)
+    target = tmp_path / "a" / "b" / "c"
+    with pytest.raises(cli.UsageError, match=r"output folder .*c is not writable \(No space left on device\); "
+                                             "choose another with --out"):
+        cli.ensure_writable_dir(target)
+    assert tmp_path.is_dir() and list(tmp_path.iterdir()) == []
+    (tmp_path / "keep").mkdir()
+    with pytest.raises(cli.UsageError):
+        cli.ensure_writable_dir(tmp_path / "keep" / "new")
+    assert (tmp_path / "keep").is_dir() and list((tmp_path / "keep").iterdir()) == []
+
+
+def test_writable_folder_is_created_and_left_empty(tmp_path):
+    target = tmp_path / "x" / "y"
+    cli.ensure_writable_dir(target)
+    assert target.is_dir() and list(target.iterdir()) == []
+
+
+def test_progress_bars_only_on_a_terminal_and_not_when_quiet(monkeypatch):
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
+    assert cli._show_progress(argparse.Namespace(quiet=False)) is True
+    assert cli._show_progress(argparse.Namespace(quiet=True)) is False
+    assert cli._show_progress(argparse.Namespace()) is True  # 'paper' and 'fly' have -q; others not
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: False, raising=False)
+    assert cli._show_progress(argparse.Namespace(quiet=False)) is False
+
+
+def test_summary_lines():
+    d = {"map": "paper-2", "planner": "online-bug2", "outcome": "timeout", "sim_time_s": 3.0,
+         "wall_time_s": 0.5, "realtime_factor": 6.0, "final_position": [1.0, 2.0, 5.0],
+         "final_error_m": 0.25, "path_length_m": 4.5, "max_tilt_deg": 12.34, "contacts": 0,
+         "controller_ms": {"median": 0.1234}, "message": "not settled at the goal after 3.0 s",
+         "video": {"frames": 90, "width": 640, "height": 480, "fps": 30.0, "wall_s": 4.0,
+                   "frames_per_second_total": 22.5},
+         "outputs": {"files": {"path": "path.png", "json": "result.json"}},
+         "output_errors": ["video: encoder failed"]}
+    lines = cli.format_summary(d, Path("out")).splitlines()
+    assert lines == [
+        "paper-2 / online-bug2: timeout after 3.00 s simulated (0.50 s wall, 6x real time)",
+        "  final position (1.000, 2.000, 5.000) m, error 0.2500 m; path 4.50 m; peak tilt 12.3 deg; "
+        "contacts 0; controller 0.123 ms median",
+        "  video: 90 frames 640x480 at 30 fps, 4.0 s to render and encode (22 frames/s)",
+        "  wrote out/: path.png, result.json",
+        "  INCOMPLETE: video: encoder failed",
+        "  not settled at the goal after 3.0 s",
+    ]
+    d.update(outcome="reached", video=None, output_errors=[])
+    lines = cli.format_summary(d, Path("out")).splitlines()
+    assert len(lines) == 3 and lines[-1] == "  wrote out/: path.png, result.json"
+
+
+def test_version_without_package_metadata(monkeypatch):
+    import importlib.metadata
+
+    from quadbug_mj import __version__
+
+    def missing(name):
+        raise importlib.metadata.PackageNotFoundError(name)
+
+    monkeypatch.setattr(importlib.metadata, "version", missing)
+    assert cli._version() == __version__
+
+
+def test_fly_writes_to_renders_by_default(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    _quick_figures(monkeypatch)
+    code = cli.main(["fly", "paper-2", "--planner", "online-bug2", "--seconds", "0.2", "--no-video", "-q"])
+    assert code == cli.EXIT_NOT_REACHED
+    d = json.loads((tmp_path / "renders" / "paper-2-online-bug2" / "result.json").read_text())
+    assert d["outputs"]["folder"] == str(Path("renders") / "paper-2-online-bug2")
+    assert d["quadbug_version"] == cli._version()
+    assert d["realtime_factor_with_outputs"] == pytest.approx(d["sim_time_s"] / d["wall_time_with_outputs_s"])
+    assert not list((tmp_path / "renders" / "paper-2-online-bug2").glob(".*partial"))
+    assert f"wrote {Path('renders') / 'paper-2-online-bug2'}" in capsys.readouterr().out
