@@ -76,8 +76,7 @@ class Bug2Planner(BugPlannerBase):
         return self._start_c + along * self._u, self._u, self._line_len - along, self._m_line_xy
 
     def _on_hit(self, pos: complex) -> None:
-        # equivalent mutants: _may_leave sets it again in the hit's own step, where no leave can happen
-        self._prev_offset_m = self._offset_and_along(pos)[0]  # pragma: no mutate
+        self._prev_offset_m = self._offset_and_along(pos)[0]  # pragma: no mutate (_may_leave sets it again this step)
 
     def _m_line_xy_at(self, pos: complex):
         return self._m_line_xy
