@@ -341,3 +341,72 @@ def test_checker_catches_an_unreachable_verdict_at_5cm_on_a_flight(follow):
     planner = planted(ReturnsAt5cm, Bug2Planner)(start, goal, PlannerSettings(follow=follow, **NON_DEFAULT))
     with pytest.raises(AssertionError, match="no unreachable verdict"):
         checked_run(planner, ring_wall(5.0, 0.5, 3.0, 0.2), start, goal, max_time_s=40.0)
+
+
+# ------------------------------------------------- settings at their bounds
+@pytest.mark.parametrize("kwargs, expect", [
+    (dict(vehicle_radius_m=0.0), dict(standoff_m=0.2)),
+    (dict(clearance_m=0.3), dict(standoff_m=0.68, effective_hit_gap_m=0.025, effective_leave_free_m=0.05)),
+    (dict(sensor_range_m=0.3, horizon_steps=10, sample_time_s=0.05), dict(effective_speed_mps=0.6)),
+    (dict(hit_gap_m=0.02, leave_free_m=0.2), dict(effective_hit_gap_m=0.02, effective_leave_free_m=0.2)),
+    (dict(return_radius_m=0.0501), dict(effective_hit_gap_m=0.05)),
+    (dict(memory_size=16, speed_ramp_s=0.0), dict(effective_clearance_m=0.2)),
+    (dict(speed_mps=0.35, follow="right"), dict(effective_speed_mps=0.35)),
+])
+def test_settings_accepted_at_their_bounds(kwargs, expect):
+    """Edge values that are allowed (radius 0, leave_free = range - clearance,
+    16 memory points, no ramp) and the derived figures of non-default inputs:
+    standoff R + c, hit gap (range - c) / 4, leave_free (range - c) / 2,
+    speed range / (N Ts)."""
+    s = PlannerSettings(**kwargs)
+    for name, value in expect.items():
+        assert getattr(s, name) == pytest.approx(value, abs=1e-12), name
+
+
+@pytest.mark.parametrize("kwargs, fragment", [
+    (dict(vehicle_radius_m=-0.01), "vehicle_radius_m must be finite and >= 0"),
+    (dict(vehicle_radius_m=math.inf), "vehicle_radius_m must be finite and >= 0"),
+    (dict(leave_free_m=0.2001), "need hit_gap_m"),
+    (dict(hit_gap_m=0.1, leave_free_m=0.1), "need hit_gap_m"),
+    (dict(return_radius_m=0.05), "must exceed hit_gap_m"),
+    (dict(memory_size=15), "memory_size must be an int >= 16"),
+    (dict(memory_size=16.0), "memory_size must be an int >= 16"),
+    (dict(horizon_steps=True), "horizon_steps must be an int >= 1"),
+    (dict(horizon_steps=20.0), "horizon_steps must be an int >= 1"),
+    (dict(speed_ramp_s=-0.1), "speed_ramp_s must be >= 0 s"),
+    (dict(speed_ramp_s=math.nan), "speed_ramp_s must be >= 0 s"),
+    (dict(sample_time_s=0.0), "sample_time_s must be a finite number > 0"),
+    (dict(sample_time_s="0.02"), "sample_time_s must be a finite number > 0"),
+    (dict(sensor_range_m=math.inf), "sensor_range_m must be a finite number > 0"),
+    (dict(clearance_m=0.0), "clearance_m must be a finite number > 0"),
+    (dict(hit_gap_m=-0.01), "hit_gap_m must be a finite number > 0"),
+    (dict(leave_free_m=0.0), "leave_free_m must be a finite number > 0"),
+    (dict(m_line_tolerance_m=0.0), "m_line_tolerance_m must be a finite number > 0"),
+    (dict(progress_margin_m=0.0), "progress_margin_m must be a finite number > 0"),
+    (dict(goal_tolerance_m=-1.0), "goal_tolerance_m must be a finite number > 0"),
+    (dict(max_lateral_accel_mps2=0.0), "max_lateral_accel_mps2 must be a finite number > 0"),
+])
+def test_settings_refused_with_the_name_of_the_value(kwargs, fragment):
+    with pytest.raises(ValueError, match=fragment):
+        PlannerSettings(**kwargs)
+
+
+def test_settings_must_be_planner_settings():
+    with pytest.raises(ValueError, match="settings must be a PlannerSettings, got dict"):
+        Bug2Planner(START, GOAL, {"follow": "left"})
+
+
+@pytest.mark.parametrize("cls", PLANNERS)
+def test_hit_point_list_positions_and_time(cls):
+    """hit_point_xy is the start before any hit and the hit position after; a
+    position given as a list plans like the array; a time that is not finite
+    is refused."""
+    s = Script(cls)
+    np.testing.assert_array_equal(s.planner.hit_point_xy, START)
+    s.step(0.0, points=seen_beside(0.0))
+    np.testing.assert_allclose(s.planner.hit_point_xy, world(0.0), atol=1e-12)
+    a = cls(START, GOAL, PlannerSettings()).step(0.0, START + 0.1, scan_of(START + 0.1))
+    b = cls(START, GOAL, PlannerSettings()).step(0.0, list(START + 0.1), scan_of(START + 0.1))
+    np.testing.assert_array_equal(a.reference_xy, b.reference_xy)
+    with pytest.raises(ValueError, match="time_s must be finite"):
+        cls(START, GOAL).step(math.nan, START, scan_of(START))
