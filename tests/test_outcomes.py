@@ -40,6 +40,7 @@ class ScriptedPlant:
         self.min_clearance_m = 0.25
         self.steps: list[np.ndarray] = []
         self.began = 0
+        self.psi_prev: list = []  # what fly() passed to state(): yaw unwrapping
 
         class Data:
             ctrl = np.full(4, 6.38 / 4)
@@ -52,6 +53,7 @@ class ScriptedPlant:
         self.k = 0
 
     def state(self, psi_prev=None):
+        self.psi_prev.append(psi_prev)
         return np.array(self.path(self.k), dtype=float)
 
     def step_period(self, thrusts):
@@ -239,14 +241,22 @@ def test_the_record_rows_line_up():
     at k = 0), the inputs and thrusts applied over [t_k, t_k + Ts); the
     predictions when asked; progress once per simulated second."""
     calls = []
-    plant = ScriptedPlant(lambda k: row((0.1 * k, 0.0, 5.0), angles=(0.0, 0.0, 0.2)))
-    r = fly(plant, ScriptedController(), Source(),
-            FlightSettings(max_time_s=2.5, record_prediction=True), progress=calls.append)
+    plant = ScriptedPlant(lambda k: row((0.1 * k, 0.0, 5.0), angles=(0.0, 0.0, 0.2 + 0.01 * k)))
+    ctrl = ScriptedController()
+    r = fly(plant, ctrl, Source(), FlightSettings(max_time_s=2.5, record_prediction=True), progress=calls.append)
     n = 125
     assert len(r.times_s) == n
     np.testing.assert_allclose(r.times_s, TS * np.arange(n), atol=1e-12)
     np.testing.assert_array_equal(r.positions[:, 0], 0.1 * np.arange(n))
     np.testing.assert_array_equal(r.references[0], [0.0, 0.0, 5.0, 0.2])
+    # each state read unwraps yaw from the one before (none before the first)
+    assert plant.psi_prev[0] is None and ctrl.resets == 1
+    np.testing.assert_allclose(plant.psi_prev[1:], 0.2 + 0.01 * np.r_[0, np.arange(n)], atol=1e-12)
+    # the controller's time per step and the wall time are durations, not clock readings
+    assert 0.0 <= r.controller_time_s.min() and r.controller_time_s.max() < 1.0
+    assert 0.0 < r.wall_time_s < 600.0
+    t_ms = r.controller_time_s * 1e3
+    assert r.controller_ms == {"median": float(np.median(t_ms)), "p99": float(np.percentile(t_ms, 99))}
     np.testing.assert_allclose(r.references[1:, 0], GOAL[0] + r.times_s[:-1], atol=1e-12)
     np.testing.assert_array_equal(r.thrusts_n, np.array(plant.steps))
     np.testing.assert_allclose(r.inputs[:, 1], 0.01 * np.arange(1, n + 1))
