@@ -185,6 +185,22 @@ def test_bug2_m_line_tolerance_is_inclusive_and_crossings_need_a_sign_change():
     assert s.kinds() == ["hit", "leave"]
 
 
+def test_bug2_leaves_only_within_the_m_line_segment():
+    """The m-line is the segment start -> goal, not its extensions: on the line
+    0.5 m past the goal (closer than the hit) or 0.2 m behind the start (closer
+    than a hit that happened 0.5 m behind it) is no leave point."""
+    s = Script(Bug2Planner)
+    s.step(0.0, points=seen_beside(0.0))
+    s.step(10.5)
+    assert s.kinds() == ["hit"]
+    s = Script(Bug2Planner)
+    s.step(-0.5, 0.02, points=seen_beside(-0.5, 0.02))  # pushed behind the start, then a hit
+    s.step(-0.2)  # 10.2 m from the goal < 10.5 - 0.1, on the line's extension
+    assert s.kinds() == ["hit"]
+    s.step(0.05)  # on the segment: now it leaves
+    assert s.kinds() == ["hit", "leave"]
+
+
 def test_bug2_a_hit_exactly_on_the_line_is_no_crossing():
     """Offset 0 at the hit, then 0.4 m off the line: 0 * 0.4 is no sign change."""
     s = Script(Bug2Planner, axis_aligned=True)
