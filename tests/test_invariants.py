@@ -224,6 +224,9 @@ def return_scenario(cls, follow, radius):
     s.step(0.0, points=seen_beside(0.0))
     s.step(-0.5 * radius)
     assert s.planner.mode is Mode.FOLLOW_BOUNDARY  # within r but never away yet
+    s.step(-1.5 * radius)  # away, but not more than 2 r: not yet departed
+    s.step(-(radius - 0.01))
+    assert s.planner.mode is Mode.FOLLOW_BOUNDARY
     s.step(-(2 * radius + 0.05))
     s.step(-(radius + 0.02))
     assert s.planner.mode is Mode.FOLLOW_BOUNDARY and s.kinds() == ["hit"]
@@ -240,8 +243,9 @@ def return_scenario(cls, follow, radius):
 def test_unreachable_at_the_first_step_back_within_the_return_radius(cls, follow, radius):
     """Class 2 of issue 14: the verdict within 5 cm instead of return_radius_m.
     Positions behind the hit point (never a leave: farther from the goal):
-    near H before leaving it (no verdict), out beyond 2 r, back at r + 0.02
-    (no verdict) and r - 0.01 (the verdict, that step)."""
+    near H before leaving it, out to 1.5 r and back (no verdict: departing
+    means more than 2 r), out beyond 2 r, back at r + 0.02 (no verdict) and
+    r - 0.01 (the verdict, that step)."""
     return_scenario(cls, follow, radius)
 
 
