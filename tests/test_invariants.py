@@ -201,6 +201,18 @@ def test_bug2_leaves_only_within_the_m_line_segment():
     assert s.kinds() == ["hit", "leave"]
 
 
+def test_bug2_reference_runs_along_the_segment_only():
+    """Pushed 0.5 m behind its start, or 0.3 m past its goal (on the line), Bug2's
+    reference starts from the projection clamped onto the segment: from the
+    start along the line, or held at the goal."""
+    plan = Script(Bug2Planner).step(-0.5)
+    rel = plan.reference_xy - START
+    along, across = rel @ U, rel[:, 0] * U[1] - rel[:, 1] * U[0]
+    assert along.min() > 0.0 and np.abs(across).max() < 1e-12
+    plan = Script(Bug2Planner).step(10.3)
+    np.testing.assert_allclose(plan.reference_xy, np.broadcast_to(GOAL, (20, 2)), atol=1e-12)
+
+
 def test_bug2_a_hit_exactly_on_the_line_is_no_crossing():
     """Offset 0 at the hit, then 0.4 m off the line: 0 * 0.4 is no sign change."""
     s = Script(Bug2Planner, axis_aligned=True)
