@@ -442,3 +442,22 @@ def test_hit_point_list_positions_and_time(cls):
     np.testing.assert_array_equal(a.reference_xy, b.reference_xy)
     with pytest.raises(ValueError, match="time_s must be finite"):
         cls(START, GOAL).step(math.nan, START, scan_of(START))
+
+
+@pytest.mark.parametrize("cls", PLANNERS)
+def test_memory_keeps_the_last_points_seen_when_a_scan_overflows_it(cls):
+    """memory_size 16 (the smallest allowed) and scans of 20, 5 and 13 points:
+    the memory holds the last 16 points seen, in any order (ring buffer,
+    wrapping round), whatever the scans' sizes."""
+    s = Script(cls, memory_size=16)
+    seen = []
+    for k, count in enumerate((20, 5, 13)):
+        ang = np.linspace(0.0, 2.0 * np.pi, count, endpoint=False) + 0.1 * k
+        pts = [(3.0 * k + 0.6 * math.cos(a), 0.6 * math.sin(a)) for a in ang]  # 0.22 m beyond the ring
+        s.step(3.0 * k, points=pts)
+        seen += [world(*p) for p in pts]
+        got = s.planner.memory_xy
+        last = np.array(seen[-16:])
+        assert got.shape == (16, 2)
+        np.testing.assert_allclose(np.sort(got[:, 0] + 1j * got[:, 1]), np.sort(last[:, 0] + 1j * last[:, 1]),
+                                   atol=1e-12)
