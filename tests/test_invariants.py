@@ -461,3 +461,16 @@ def test_memory_keeps_the_last_points_seen_when_a_scan_overflows_it(cls):
         assert got.shape == (16, 2)
         np.testing.assert_allclose(np.sort(got[:, 0] + 1j * got[:, 1]), np.sort(last[:, 0] + 1j * last[:, 1]),
                                    atol=1e-12)
+
+
+@pytest.mark.parametrize("cls", PLANNERS)
+def test_a_step_exactly_at_the_goal(cls):
+    """A position exactly on the goal (a replayed log, a scripted test): AT_GOAL,
+    the reference holds the goal, and online-Bug2's m-line overlay is the
+    zero-length line at the goal (no division by its zero length)."""
+    plan = cls(START, GOAL).step(0.0, GOAL.copy(), scan_of(GOAL))
+    assert plan.mode is Mode.AT_GOAL
+    np.testing.assert_array_equal(plan.reference_xy, np.broadcast_to(GOAL, (20, 2)))
+    if cls is OnlineBug2Planner:
+        np.testing.assert_array_equal(plan.m_line_xy[0], GOAL)
+    np.testing.assert_array_equal(plan.m_line_xy[1], GOAL)
