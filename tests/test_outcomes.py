@@ -175,6 +175,31 @@ def test_arrival_needs_both_radius_and_speed(radius_m, speed_mps, speed, reached
         assert len(r.times_s) == 100 and "not settled at the goal after 2.0 s" in r.message
 
 
+@pytest.mark.parametrize("vel, reached", [((0.0, 0.006, 0.0), True), ((0.0, 0.0, 0.006), True),
+                                         ((0.0, 0.012, 0.0), False), ((0.0, 0.0, -0.012), False),
+                                         ((0.006, 0.006, 0.006), False)])
+def test_arrival_speed_is_the_norm_of_all_three_velocities(vel, reached):
+    """|v| = sqrt(vx^2 + vy^2 + vz^2) against 0.01 m/s: 6 mm/s on one axis is
+    slow enough, 12 mm/s is not, nor 6 mm/s on all three (10.4 mm/s)."""
+    goal = np.array(GOAL)
+    r = fly(ScriptedPlant(lambda k: row(goal, vel=vel)), ScriptedController(), Source(),
+            FlightSettings(max_time_s=1.0, arrival=Arrival(GOAL, hold_s=0.2)))
+    assert r.outcome is (Outcome.REACHED if reached else Outcome.TIMEOUT)
+
+
+def test_arrival_defaults_and_settings_are_frozen():
+    """The documented defaults (1 cm, 1 cm/s, held 1 s) and immutable settings."""
+    import dataclasses
+    a = Arrival(GOAL)
+    assert (a.radius_m, a.speed_mps, a.hold_s) == (0.01, 0.01, 1.0)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        a.radius_m = 1.0
+    f = FlightSettings()
+    assert (f.max_time_s, f.arrival, f.stop_on_contact, f.record_prediction) == (60.0, None, True, False)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        f.max_time_s = 1.0
+
+
 def test_settling_restarts_when_the_vehicle_leaves_the_goal():
     """At the goal for 5 periods, off for one, then at it for good: the hold of
     0.2 s (10 periods) counts from the return."""
