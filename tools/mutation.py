@@ -41,7 +41,7 @@ Usage::
     python tools/mutation.py planning/base.py control.py --all
     python tools/mutation.py --report             # print the table of the last run
     python tools/mutation.py --fresh --sample 120 # start the sessions again
-    python tools/mutation.py control.py --rerun-survivors  # after new tests: survivors only
+    python tools/mutation.py control.py --rerun-survivors  # after new tests: only the survivors again
     python tools/mutation.py world.py --sample 90  # a larger sample grows an existing session
 
 Exit status: 0 when every module scored at least ``--min-score`` (90 %), 1
@@ -70,18 +70,19 @@ PACKAGE = "quadbug_mj"
 # Core module -> the tests that guard it. Paths relative to quadbug_mj/ and tests/.
 # "not long" everywhere: the whole-scenario flights take minutes a mutant.
 MODULES: dict[str, list[str]] = {
-    "planning/base.py": ["test_planning.py", "test_invariants.py"],
-    "planning/bug2.py": ["test_planning.py", "test_invariants.py"],
-    "planning/online_bug2.py": ["test_planning.py", "test_invariants.py"],
-    "planning/scan.py": ["test_planning.py"],
+    # the scripted threshold tests first: they kill most planner mutants in a second
+    "planning/base.py": ["test_invariants.py", "test_planning.py"],
+    "planning/bug2.py": ["test_invariants.py", "test_planning.py"],
+    "planning/online_bug2.py": ["test_invariants.py", "test_planning.py"],
+    "planning/scan.py": ["test_invariants.py", "test_planning.py"],
     "control.py": ["test_control_weights.py", "test_control_limits.py", "test_control.py"],
     "_kernels.py": ["test_kernels.py", "test_model_edges.py", "test_control_weights.py", "test_contacts.py",
                     "test_dynamics.py", "test_world.py", "test_control_limits.py", "test_control.py"],
     "dynamics.py": ["test_model_edges.py", "test_dynamics.py", "test_control_weights.py"],
     "world.py": ["test_world.py", "test_contacts.py", "test_world_build.py"],
     "plant.py": ["test_contacts.py", "test_plant.py", "test_world.py", "test_flight.py", "test_dynamics.py"],
-    "flight.py": ["test_flight.py", "test_outcomes.py"],
-    "sensing.py": ["test_world.py"],
+    "flight.py": ["test_outcomes.py", "test_flight.py"],
+    "sensing.py": ["test_sensing.py", "test_world.py"],
     "cli.py": ["test_cli_exits.py", "test_cli.py"],
 }
 
@@ -270,11 +271,10 @@ def _prepare(module: str, sample: int | None, fresh: bool, copy: Path, log,
         if grow_sample and sample is not None:
             _grow_sample(module, sample, copy, log)
         if rerun_survivors:
-            # the test list may have grown since the session began: write it again,
-            # with the session's timeout
-            import tomllib
-            timeout_s = tomllib.loads(cfg.read_text())["cosmic-ray"]["timeout"]
-            cfg.write_text(_config_text(module, MODULES[module], timeout_s))
+            # the tests may have changed: check they still pass unmutated, and run
+            # the survivors with today's test list (MODULES) and timeout
+            baseline = _baseline_s(module, copy, log)
+            cfg.write_text(_config_text(module, MODULES[module], 10.0 * baseline + 30.0))
             _forget_survivors(module, copy, log)
         return db
     baseline = _baseline_s(module, copy, log)
