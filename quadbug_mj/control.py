@@ -116,6 +116,24 @@ class PfcSettings:
                 raise ValueError(f"PfcSettings: {name} must be finite and >= 0, got {v}")
 
 
+def check_step_arguments(state, reference, prediction_horizon: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(state, reference)`` as float arrays, or ValueError: a (p, 4) reference of
+    rows (x, y, z, psi) and a finite state (both controllers' step() inputs)."""
+    reference = np.asarray(reference, float)
+    if reference.shape != (prediction_horizon, 4):
+        raise ValueError(
+            f"reference must have shape ({prediction_horizon}, 4) = (prediction_horizon, "
+            f"[x, y, z, psi]), got {reference.shape}")
+    # a sum is NaN or infinite exactly when an element is (or when it overflows,
+    # which a metre-scale reference cannot): one reduction instead of two
+    if not math.isfinite(reference.sum()):
+        raise ValueError("reference contains NaN or infinite values; check the planner's output")
+    state = np.asarray(state, float)
+    if not math.isfinite(state.sum()):
+        raise ValueError(f"state contains NaN or infinite values: {state}")
+    return state, reference
+
+
 @dataclass
 class ControlStep:
     """What one control step decided.
@@ -184,18 +202,7 @@ class PredictiveFunctionalController:
             want_prediction: also return the predicted outputs over the horizon
                 (for video overlays; costs about a tenth of a step).
         """
-        reference = np.asarray(reference, float)
-        if reference.shape != (self._p, 4):
-            raise ValueError(
-                f"reference must have shape ({self._p}, 4) = (prediction_horizon, "
-                f"[x, y, z, psi]), got {reference.shape}")
-        # a sum is NaN or infinite exactly when an element is (or when it overflows,
-        # which a metre-scale reference cannot): one reduction instead of two
-        if not math.isfinite(reference.sum()):
-            raise ValueError("reference contains NaN or infinite values; check the planner's output")
-        state = np.asarray(state, float)
-        if not math.isfinite(state.sum()):
-            raise ValueError(f"state contains NaN or infinite values: {state}")
+        state, reference = check_step_arguments(state, reference, self._p)
         has_prev = self._x_prev is not None
         model = self.model
         du = self._du

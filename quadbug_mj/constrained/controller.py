@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from .. import _kernels
-from ..control import ZOH_ORDER, ControlStep, PfcSettings, PredictiveFunctionalController
+from ..control import ZOH_ORDER, ControlStep, PfcSettings, PredictiveFunctionalController, check_step_arguments
 from ..dynamics import DPHI, DTHETA, DX, DY, DZ, N_INPUTS, PHI, PSI, THETA, X, Y, Z, QuadrotorModel
 from ._qp_kernels import assemble_qp
 from .qp import DaqpSolver, tilt_directions
@@ -256,16 +256,7 @@ class ConstrainedController(PredictiveFunctionalController):
 
     def step(self, state: np.ndarray, reference: np.ndarray, *,
              want_prediction: bool = False) -> ControlStep:
-        reference = np.asarray(reference, float)
-        if reference.shape != (self._p, 4):
-            raise ValueError(
-                f"reference must have shape ({self._p}, 4) = (prediction_horizon, "
-                f"[x, y, z, psi]), got {reference.shape}")
-        if not math.isfinite(reference.sum()):
-            raise ValueError("reference contains NaN or infinite values; check the planner's output")
-        state = np.asarray(state, float)
-        if not math.isfinite(state.sum()):
-            raise ValueError(f"state contains NaN or infinite values: {state}")
+        state, reference = check_step_arguments(state, reference, self._p)
         has_prev = self._x_prev is not None
         if not self._has_nominal:
             self._nominal[:, 0], self._nominal[:, 1] = state[X], state[Y]
