@@ -71,9 +71,9 @@ PACKAGE = "quadbug_mj"
 # "not long" everywhere: the whole-scenario flights take minutes a mutant.
 MODULES: dict[str, list[str]] = {
     # the scripted threshold tests first: they kill most planner mutants in a second
-    "planning/base.py": ["test_invariants.py", "test_fan_geometry.py", "test_planning.py"],
-    "planning/bug2.py": ["test_invariants.py", "test_planning.py"],
-    "planning/online_bug2.py": ["test_invariants.py", "test_planning.py"],
+    "planning/base.py": ["test_invariants.py", "test_fan_geometry.py", "test_tight_places.py", "test_planning.py"],
+    "planning/bug2.py": ["test_invariants.py", "test_tight_places.py", "test_planning.py"],
+    "planning/online_bug2.py": ["test_invariants.py", "test_tight_places.py", "test_planning.py"],
     "planning/scan.py": ["test_invariants.py", "test_planning.py"],
     "control.py": ["test_control_weights.py", "test_control_limits.py", "test_control.py"],
     "_kernels.py": ["test_kernels.py", "test_model_edges.py", "test_control_weights.py", "test_contacts.py",
@@ -82,7 +82,7 @@ MODULES: dict[str, list[str]] = {
     "world.py": ["test_world.py", "test_contacts.py", "test_world_build.py"],
     "plant.py": ["test_contacts.py", "test_plant.py", "test_world.py", "test_flight.py", "test_dynamics.py"],
     "flight.py": ["test_outcomes.py", "test_flight.py"],
-    "sensing.py": ["test_sensing.py", "test_world.py"],
+    "sensing.py": ["test_sensing.py", "test_sensing_cones.py", "test_world.py", "test_composition.py"],
     "cli.py": ["test_cli_exits.py", "test_cli.py"],
 }
 
