@@ -117,7 +117,9 @@ def path_figure(result, map_spec, path: str | Path) -> Path:
     ref = result.references[:, :2]
     ax.plot(ref[:, 0], ref[:, 1], color="tab:orange", lw=1.2, ls="--", label="reference (planner)", zorder=3)
     pos = result.positions
-    ax.plot(pos[:, 0], pos[:, 1], color="tab:blue", lw=1.6, label="flown (PFC)", zorder=4)
+    controller = (getattr(result, "extra", None) or {}).get("controller", "pfc")
+    flown = "flown (constrained MPC)" if controller == "constrained" else "flown (PFC)"
+    ax.plot(pos[:, 0], pos[:, 1], color="tab:blue", lw=1.6, label=flown, zorder=4)
     _endpoints(ax, result)
     _events(ax, result)
     _map_limits(ax, map_spec, pos[:, :2])
