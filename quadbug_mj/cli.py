@@ -212,25 +212,13 @@ def max_framebuffer_px() -> int:
     """The renderer's largest off-screen framebuffer side [px] (OpenGL's
     GL_MAX_RENDERBUFFER_SIZE and GL_MAX_VIEWPORT_DIMS, the smaller), read from a
     16 x 16 context of MuJoCo's backend; RenderError without one."""
-    import mujoco
+    from .gl_backend import probe_context
 
-    gl = None
-    try:
-        gl = mujoco.GLContext(16, 16)
-        gl.make_current()
+    with probe_context():
         from OpenGL import GL  # PyOpenGL: a dependency of the mujoco package
         size = int(GL.glGetIntegerv(GL.GL_MAX_RENDERBUFFER_SIZE))
         viewport = [int(v) for v in GL.glGetIntegerv(GL.GL_MAX_VIEWPORT_DIMS)]
         return min([size] + viewport)
-    except Exception as exc:
-        from .gl_backend import gl_failure
-        raise gl_failure(exc) from exc
-    finally:
-        if gl is not None:
-            try:
-                gl.free()
-            except Exception:
-                pass
 
 
 def _check_video_limits(vs) -> None:

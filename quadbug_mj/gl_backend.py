@@ -22,6 +22,7 @@ When the backend cannot be loaded, :func:`import_mujoco` and the renderer raise
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import os
 import sys
@@ -96,3 +97,25 @@ def import_mujoco() -> ModuleType:
         if os.environ.get("MUJOCO_GL", "").lower() in _DISABLED:
             raise
         raise gl_failure(exc) from exc
+
+
+@contextlib.contextmanager
+def probe_context():
+    """A current 16 x 16 off-screen OpenGL context of MuJoCo's backend, freed
+    afterwards: for checks before a flight. Any failure inside (no backend, no
+    context, a GL call that fails) becomes :func:`gl_failure`'s RenderError."""
+    import mujoco
+
+    gl = None
+    try:
+        gl = mujoco.GLContext(16, 16)
+        gl.make_current()
+        yield gl
+    except Exception as exc:  # AttributeError (MUJOCO_GL=disable), ImportError, FatalError, ...
+        raise gl_failure(exc) from exc
+    finally:
+        if gl is not None:
+            try:
+                gl.free()
+            except Exception:
+                pass

@@ -68,7 +68,7 @@ from typing import Any
 import numpy as np
 
 from .errors import RenderError
-from .gl_backend import gl_failure, import_mujoco
+from .gl_backend import gl_failure, import_mujoco, probe_context
 
 mujoco = import_mujoco()
 
@@ -739,20 +739,8 @@ def check_rendering() -> None:
     an off-screen OpenGL context here; cheap (a 16 x 16 buffer), for checking
     before a flight rather than after it."""
     model = mujoco.MjModel.from_xml_string("<mujoco><worldbody><geom size='1'/></worldbody></mujoco>")
-    gl = None
-    try:
-        gl = mujoco.GLContext(16, 16)
-        gl.make_current()
-        con = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
-        con.free()
-    except Exception as exc:  # AttributeError (MUJOCO_GL=disable), ImportError, FatalError, ...
-        raise gl_failure(exc) from exc
-    finally:
-        if gl is not None:
-            try:
-                gl.free()
-            except Exception:
-                pass
+    with probe_context():
+        mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100).free()
 
 
 # -- video files ---------------------------------------------------------------
