@@ -92,8 +92,10 @@ def ring_kernel(sensordata, axis_adr, axis_sites, cone_adr, cone_sites, cone_cut
                 site_xpos, site_xmat, cutoff, skipped, origins, dirs, dist):
     """The whole ring with its cones: each sensor's axis ray as
     :func:`quadbug_mj._kernels.scan_kernel`, then its cone's other rays folded
-    in by nearest hit (:func:`cone_kernel`); ``skipped``: nothing was cast,
-    every distance inf."""
+    in: sensor ``owner[j]`` keeps ray ``j``'s planar distance and direction when
+    that ray hit within its cutoff (``0 < reading < cutoff``) nearer than what the
+    sensor has (the rays of a cone share the axis ray's origin, so the origins
+    stay); ``skipped``: nothing was cast, every distance inf."""
     n = axis_adr.shape[0]
     for i in range(n):
         s = axis_sites[i]
@@ -123,27 +125,6 @@ def ring_kernel(sensordata, axis_adr, axis_sites, cone_adr, cone_sites, cone_cut
         if planar < dist[o]:
             dist[o] = planar
             dirs[o, 0], dirs[o, 1] = zx / norm, zy / norm
-
-
-@numba.njit(cache=True)
-def cone_kernel(raw, site_xmat, cutoff, owner, dirs, dist):
-    """Fold the cones' extra rays into the axis scan: sensor ``owner[j]`` keeps
-    ray ``j``'s planar distance and direction when that ray hit within its
-    cutoff (``0 < reading < cutoff``) nearer than what the sensor has. The rays
-    of a cone share the axis ray's origin, so the origins stay."""
-    for j in range(raw.shape[0]):
-        r = raw[j]
-        if r <= 0.0 or r >= cutoff[j]:
-            continue
-        zx, zy = site_xmat[j, 2], site_xmat[j, 5]
-        norm = math.sqrt(zx * zx + zy * zy)
-        if norm <= 1e-9:
-            continue
-        planar = r * norm
-        s = owner[j]
-        if planar < dist[s]:
-            dist[s] = planar
-            dirs[s, 0], dirs[s, 1] = zx / norm, zy / norm
 
 
 def rays_needed(world: World) -> bool:
