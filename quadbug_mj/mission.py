@@ -502,8 +502,6 @@ def prepare_mission(map_source: str | Path | MapSpec, settings: MissionSettings 
         raise ValueError(f"{_label('speed_mps')} = {speed:g} m/s: the straight line alone takes {line_s:.0f} s, "
                          f"beyond the {MAX_FLIGHT_TIME_S:g} s cap on a flight; fly faster than "
                          f"{line_s * speed / MAX_FLIGHT_TIME_S:.3g} m/s")
-    max_time = settings.max_time_s or default_time_limit_s(
-        map_spec, start, goal, speed, planner_settings.standoff_m)
     if meshes:  # every check passed: now the (cached) convex decomposition
         mesh_edit, user_edit = mesh_edit_spec(meshes), edit_spec
 
@@ -530,7 +528,7 @@ def prepare_mission(map_source: str | Path | MapSpec, settings: MissionSettings 
     planner = PLANNERS[settings.planner](start[:2], goal[:2], planner_settings)
     # 3-D, on the composed world (user meshes and the convex parts of concave ones included)
     world.check_clearance([("start", start), ("goal", goal)])
-    # the governed speed may be lower than the one the checks above used
+    # at the speed flown (the governor's, when it capped the one asked)
     max_time = settings.max_time_s or default_time_limit_s(
         map_spec, start, goal, planner_settings.effective_speed_mps, planner_settings.standoff_m)
     # after the controller took the nominal model: the plant's errors, wind and faults
