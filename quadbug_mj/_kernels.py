@@ -375,18 +375,6 @@ def state_kernel(qpos, qvel, psi_prev, has_prev, out):
 
 
 @numba.njit(cache=True)
-def min_max(values):
-    """(min, max) of a small array in one pass (two numpy reductions cost more)."""
-    lo, hi = values[0], values[0]
-    for v in values[1:]:
-        if v < lo:
-            lo = v
-        if v > hi:
-            hi = v
-    return lo, hi
-
-
-@numba.njit(cache=True)
 def contacts_kernel(geom, dist, ncon, is_vehicle_geom):
     """(found, min_distance) over the contacts between a vehicle geom and any
     other geom: ``geom`` (ncon, 2) and ``dist`` (ncon,) of mjData.contact,
@@ -399,3 +387,101 @@ def contacts_kernel(geom, dist, ncon, is_vehicle_geom):
             if dist[i] < dmin:
                 dmin = dist[i]
     return found, dmin
+
+
+@numba.njit(cache=True)
+def controls_kernel(thrusts, actuator_ids, spin, kf, jr, qvel, qvel_adr, xmat, body, ctrl, xfrc):
+    """Write the rotor thrusts to ``ctrl`` and the rotors' gyroscopic torque
+    Jr Omega_r (-q, p, 0) (body frame, Omega_r = sum_i spin_i sqrt(T_i / kf))
+    to ``xfrc[body, 3:6]`` in the world frame (``xmat`` row-major body-to-world);
+    see :meth:`quadbug_mj.plant.Plant.set_controls`."""
+    omega_r = 0.0
+    for i in range(actuator_ids.shape[0]):
+        t = thrusts[i]
+        ctrl[actuator_ids[i]] = t
+        omega_r += spin[i] * math.sqrt(max(t, 0.0) / kf)
+    h = jr * omega_r
+    tx = -h * qvel[qvel_adr + 4]
+    ty = h * qvel[qvel_adr + 3]
+    for r in range(3):
+        xfrc[body, 3 + r] = xmat[body, 3 * r] * tx + xmat[body, 3 * r + 1] * ty
+
+
+@numba.njit(cache=True)
+def far_kernel(qvel, qvel_adr, sample_time_s, clear_m):
+    """True when twice the vehicle's reach over one period,
+    (|v| + 0.5 |omega|) Ts + 2 g Ts^2, is less than ``clear_m`` (see
+    :meth:`quadbug_mj.plant.Plant._provably_far`)."""
+    a = qvel_adr
+    speed = math.sqrt(qvel[a] * qvel[a] + qvel[a + 1] * qvel[a + 1] + qvel[a + 2] * qvel[a + 2])
+    spin = math.sqrt(qvel[a + 3] * qvel[a + 3] + qvel[a + 4] * qvel[a + 4] + qvel[a + 5] * qvel[a + 5])
+    reach = (speed + 0.5 * spin) * sample_time_s + 2.0 * 9.81 * sample_time_s * sample_time_s
+    return 2.0 * reach < clear_m
+
+
+@numba.njit(cache=True)
+def warnings_kernel(numbers, qpos, z_adr):
+    """(sum of MuJoCo's warning counters, whether qpos[z_adr] is finite)."""
+    n = 0
+    for i in range(numbers.shape[0]):
+        n += numbers[i]
+    return n, math.isfinite(qpos[z_adr])
+
+
+@numba.njit(cache=True)
+def hit_points_kernel(origins, dirs, dist, out):
+    """out[:n] = origin + distance * direction of the beams with a finite
+    distance, in beam order; returns n (RangeScan.points_xy without allocating)."""
+    n = 0
+    for i in range(dist.shape[0]):
+        d = dist[i]
+        if d < np.inf:
+            out[n, 0] = origins[i, 0] + d * dirs[i, 0]
+            out[n, 1] = origins[i, 1] + d * dirs[i, 1]
+            n += 1
+    return n
+
+
+@numba.njit(cache=True)
+def copy_finite_points(pts, out):
+    """Copy the first min(len(pts), len(out)) rows of pts into out; returns
+    (rows copied, every value of pts finite)."""
+    finite = True
+    for i in range(pts.shape[0]):
+        if not (math.isfinite(pts[i, 0]) and math.isfinite(pts[i, 1])):
+            finite = False
+    n = min(pts.shape[0], out.shape[0])
+    for i in range(n):
+        out[i, 0] = pts[i, 0]
+        out[i, 1] = pts[i, 1]
+    return n, finite
+
+
+@numba.njit(cache=True)
+def free_joint_state_kernel(qpos_all, qvel_all, qpos_adr, qvel_adr, psi_prev, has_prev, out):
+    """:func:`state_kernel` on the free joint at (qpos_adr, qvel_adr) of mjData's
+    whole qpos and qvel (the slices are taken here, at no cost)."""
+    state_kernel(qpos_all[qpos_adr:qpos_adr + 7], qvel_all[qvel_adr:qvel_adr + 6], psi_prev, has_prev, out)
+
+
+@numba.njit(cache=True)
+def apply_increment(u_prev, du, mixer_inv, thrust_max, tol, u_out, thrusts_out):
+    """u = u_prev + du[:4] and its rotor thrusts M^-1 u (into ``u_out``,
+    ``thrusts_out``). Returns True when every thrust is in [-tol, T_max + tol],
+    and then clips them to [0, T_max]; False leaves them unclipped (the caller
+    saturates u by priority)."""
+    ni = 4
+    for k in range(ni):
+        u_out[k] = u_prev[k] + du[k]
+    in_range = True
+    for r in range(ni):
+        t = 0.0
+        for k in range(ni):
+            t += mixer_inv[r, k] * u_out[k]
+        thrusts_out[r] = t
+        if t < -tol or t > thrust_max + tol:
+            in_range = False
+    if in_range:
+        for r in range(ni):
+            thrusts_out[r] = min(max(thrusts_out[r], 0.0), thrust_max)
+    return in_range

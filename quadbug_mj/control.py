@@ -215,10 +215,9 @@ class PredictiveFunctionalController:
         if not math.isfinite(du[0]):
             raise FloatingPointError(
                 f"PFC Hessian is not positive definite at state {state}; check the weights")
-        u = self._u_prev + du[:N_INPUTS]
-        thrusts = model.mixer_inv @ u
-        t_lo, t_hi = _kernels.min_max(thrusts)
-        saturated = t_lo < 0.0 or t_hi > self._thrust_max
+        u, thrusts = np.empty(N_INPUTS), np.empty(N_INPUTS)
+        saturated = not _kernels.apply_increment(self._u_prev, du, model.mixer_inv, self._thrust_max, 0.0,
+                                                 u, thrusts)
         if saturated:
             u = self._saturate(u)
             thrusts = np.clip(model.mixer_inv @ u, 0.0, self._thrust_max)

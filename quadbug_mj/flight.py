@@ -275,6 +275,9 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
     # so the real-time factor is the flight's own: one controller step on the
     # hover reference, then a fresh reset; the source reads its sensors once.
     controller.reset(x, u0)
+    plant.warm_up()
+    if observe is not None:
+        observe(np.zeros((0, 2)))
     controller.step(x, np.tile(np.append(x[[X, Y, Z]], x[PSI]), (p, 1)))
     warm_up = getattr(source, "warm_up", None)
     if warm_up is not None:

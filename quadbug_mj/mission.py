@@ -31,6 +31,7 @@ import mujoco
 import numpy as np
 import shapely
 
+from . import _kernels
 from .constrained import CONTROLLERS, ConstraintSettings, SpeedDecision, govern_speed, make_controller
 from .control import PfcSettings, PredictiveFunctionalController
 from .disturbances import DisturbanceSettings, DisturbedWorld
@@ -231,6 +232,7 @@ class PlannerReference:
         self.m_lines = np.zeros((n0, 2, 2))
         self._k = 0
         self._scan = None
+        self._hits_xy = np.empty((len(world.ir_site_ids), 2))
 
     def reference(self, time_s: float, state: np.ndarray) -> np.ndarray:
         scan = self._read_scan(self.world)
@@ -252,14 +254,22 @@ class PlannerReference:
     def obstacle_points_xy(self) -> np.ndarray:
         """(k, 2) world xy of this period's range hits (for the constrained
         controller's wall rows)."""
-        return np.zeros((0, 2)) if self._scan is None else self._scan.points_xy
+        if self._scan is None:
+            return np.zeros((0, 2))
+        scan = self._scan  # into one buffer, reused every period (the controller copies)
+        if len(self._hits_xy) < len(scan.distances_m):
+            self._hits_xy = np.empty((len(scan.distances_m), 2))
+        n = _kernels.hit_points_kernel(scan.origins_xy, scan.directions_xy, scan.distances_m, self._hits_xy)
+        return self._hits_xy[:n]
 
     def warm_up(self) -> None:
         """Read the sensors once (no planning): loads the compiled scan kernels
         before the flight's clock starts."""
         rays_needed(self.world)
         self.world.rays_skipped = False
-        read_scan(self.world)
+        scan = read_scan(self.world)
+        _kernels.hit_points_kernel(scan.origins_xy, scan.directions_xy, scan.distances_m,
+                                   self._hits_xy.copy())
 
     def verdict(self) -> tuple[Outcome, str] | None:
         if self.planner.mode is Mode.UNREACHABLE:

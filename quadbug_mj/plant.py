@@ -24,7 +24,8 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
-from .dynamics import mujoco_from_state, state_from_mujoco
+from . import _kernels
+from .dynamics import mujoco_from_state
 from .vehicle import ACTUATOR_NAMES, FREE_JOINT, VEHICLE_BODY, VEHICLE_XML, VehicleParams
 
 __all__ = ["Plant", "PlantDiverged", "substeps_per_period", "DEFAULT_TIMESTEP_S"]
@@ -106,9 +107,13 @@ class Plant:
         p = self.params
         self._kf = p.kf_ns2
         self._jr = p.rotor_inertia_kgm2
-        self._spin = (-np.sign(np.asarray(p.yaw_gear_m))).tolist()
-        # a view of mjData's counters, made once (making it costs as much as the sum)
+        self._spin = -np.sign(np.asarray(p.yaw_gear_m, float))
+        # views of mjData's (and mjModel's) buffers, made once: they never move, and
+        # making a view costs as much as what a period does with it
         self._warning_numbers = data.warning.number
+        self._opt = model.opt
+        self._ctrl, self._qpos_all, self._qvel_all = data.ctrl, data.qpos, data.qvel
+        self._xmat, self._xfrc = data.xmat, data.xfrc_applied
         self._warnings = self._warning_count()
         # disturbances (quadbug_mj.disturbances.DisturbedWorld): None in the paper's calm
         # world; else before_period(model, time) sets opt.wind once a period, and when
@@ -130,6 +135,17 @@ class Plant:
         self.reset_contacts()
         self._far = False
         self._warnings = self._warning_count()
+
+    def warm_up(self) -> None:
+        """Compile (or load from numba's cache) the period's kernels on scratch
+        copies, so that a flight's clock does not time a compile; no side effects."""
+        _kernels.controls_kernel(self._ctrl[self.actuator_ids], self.actuator_ids, self._spin, self._kf,
+                                 self._jr, self._qvel_all.copy(), self.qvel_adr, self._xmat.copy(),
+                                 self.body_id, self._ctrl.copy(), self._xfrc.copy())
+        _kernels.far_kernel(self._qvel_all, self.qvel_adr, self.control_period_s, 1.0)
+        _kernels.warnings_kernel(self._warning_numbers, self._qpos_all, self.qpos_adr + 2)
+        self.state()
+        self.state(0.0)
 
     @classmethod
     def from_vehicle(cls, *, timestep_s: float = DEFAULT_TIMESTEP_S, control_period_s: float = 0.02,
@@ -154,7 +170,10 @@ class Plant:
 
     def state(self, psi_prev: float | None = None, out: np.ndarray | None = None) -> np.ndarray:
         """The paper's 12 states read from MuJoCo (:func:`~quadbug_mj.dynamics.state_from_mujoco`)."""
-        return state_from_mujoco(self.qpos, self.qvel, psi_prev, out)
+        x = np.empty(12) if out is None else out
+        _kernels.free_joint_state_kernel(self._qpos_all, self._qvel_all, self.qpos_adr, self.qvel_adr,
+                                         0.0 if psi_prev is None else float(psi_prev), psi_prev is not None, x)
+        return x
 
     def set_state(self, x: np.ndarray, thrusts_n: np.ndarray | None = None) -> None:
         """Place the vehicle at a 12-state (and hover thrusts unless given)."""
@@ -191,16 +210,11 @@ class Plant:
         """
         if self._probe_distance is None:
             return False
-        v = self.qvel
-        speed = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-        spin = math.sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5])
-        ts = self.control_period_s
-        reach = (speed + 0.5 * spin) * ts + 2.0 * 9.81 * ts * ts
         clear = self._probe_distance if distance_m is None else distance_m
-        return 2.0 * reach < clear
+        return _kernels.far_kernel(self._qvel_all, self.qvel_adr, self.control_period_s, clear)
 
     def _warning_count(self) -> int:
-        return int(self._warning_numbers.sum())
+        return int(_kernels.warnings_kernel(self._warning_numbers, self._qpos_all, self.qpos_adr + 2)[0])
 
     def set_controls(self, thrusts_n: np.ndarray) -> None:
         """Set the rotor thrusts and the rotors' gyroscopic torque they imply.
@@ -209,18 +223,9 @@ class Plant:
         see :mod:`quadbug_mj.dynamics`) is computed from the body rates now and
         held as an external torque, like the thrusts, over the control period.
         """
-        d = self.data
-        d.ctrl[self.actuator_ids] = thrusts_n
-        kf, spin = self._kf, self._spin
-        omega_r = 0.0
-        for s, t in zip(spin, np.asarray(thrusts_n, float).tolist()):
-            omega_r += s * math.sqrt(max(t, 0.0) / kf)
-        h = self._jr * omega_r
-        p, q, _ = self.qvel[3:6].tolist()
-        tx, ty = -h * q, h * p                      # body frame, z component 0
-        r = d.xmat[self.body_id].tolist()           # row-major body-to-world rotation
-        d.xfrc_applied[self.body_id, 3:6] = (r[0] * tx + r[1] * ty, r[3] * tx + r[4] * ty,
-                                             r[6] * tx + r[7] * ty)
+        _kernels.controls_kernel(np.asarray(thrusts_n, float), self.actuator_ids, self._spin, self._kf,
+                                 self._jr, self._qvel_all, self.qvel_adr, self._xmat, self.body_id,
+                                 self._ctrl, self._xfrc)
 
     def step_period(self, thrusts_n: np.ndarray) -> None:
         """Hold the rotor thrusts for one control period.
@@ -232,7 +237,7 @@ class Plant:
         m, d = self.model, self.data
         self.set_controls(thrusts_n)
         probe = self.contact_probe
-        opt = m.opt
+        opt = self._opt
         last = self.substeps - 1
         far = self._far
         off = self._flags | self._sensor_bit
@@ -266,8 +271,8 @@ class Plant:
                         end_distance = dist
             opt.disableflags = self._flags
         self._far = self._provably_far(end_distance)
-        count = self._warning_count()
-        if count != self._warnings or not math.isfinite(d.qpos[self.qpos_adr + 2]):
+        count, finite = _kernels.warnings_kernel(self._warning_numbers, self._qpos_all, self.qpos_adr + 2)
+        if count != self._warnings or not finite:
             self._warnings = count
             names = [mujoco.mjtWarning(i).name for i in range(len(d.warning.number))
                      if d.warning.number[i]]

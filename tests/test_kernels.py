@@ -1,5 +1,5 @@
 """The small compiled kernels called directly, on inputs whose answers are
-known by construction: the extreme at every position of the array, the vehicle
+known by construction: thrusts against numpy's product, the vehicle
 geom in either slot of a contact, beams tilted by a known angle, readings at
 the cutoff's edges.
 """
@@ -15,15 +15,62 @@ import pytest
 from quadbug_mj import _kernels
 
 
-@pytest.mark.parametrize("n", [1, 2, 3, 4, 7])
-def test_min_max_finds_the_extremes_at_every_position(n):
-    for lo_at, hi_at in itertools.product(range(n), range(n)):
-        if n > 1 and lo_at == hi_at:
-            continue
-        v = np.linspace(0.2, 0.8, n)
-        v[lo_at] = -1.5
-        v[hi_at] = 3.25 if n > 1 else -1.5
-        assert _kernels.min_max(v) == (v.min(), v.max())
+MIXER_INV = np.array([[0.25, 0.0, -0.5, 10.0],      # a non-symmetric M^-1 (row sums differ),
+                      [0.25, -0.5, 0.0, -10.0],     # so a transposed or mis-indexed product shows
+                      [0.25, 0.0, 0.5, 10.0],
+                      [0.25, 0.5, 0.0, -12.0]])
+
+
+@pytest.mark.parametrize("du0, in_range", [
+    (0.0, True),         # thrusts 1.0 .. 1.6 N, inside [0, 2]
+    (5.0, False),        # + 1.25 N on every rotor: 2.25 .. 2.85 > T_max + tol
+    (-4.2, False),       # -1.05 N: rotor 2 at -0.05 < -tol
+    (-4.0 - 0.02, True),  # rotor 2 at -0.005: within tol = 0.01, clipped to 0
+])
+def test_apply_increment_against_numpy(du0, in_range):
+    u_prev = np.array([5.2, 0.3, -0.2, 0.01])
+    du = np.array([du0, 0.1, 0.05, -0.004, 9.0, 9.0])   # only the first move's four entries count
+    u, thr = np.empty(4), np.empty(4)
+    ok = _kernels.apply_increment(u_prev, du, MIXER_INV, 2.0, 0.01, u, thr)
+    u_ref = u_prev + du[:4]
+    t_ref = MIXER_INV @ u_ref
+    assert ok is in_range
+    np.testing.assert_allclose(u, u_ref, rtol=0, atol=1e-15)
+    expect = np.clip(t_ref, 0.0, 2.0) if in_range else t_ref   # unclipped when the caller saturates
+    np.testing.assert_allclose(thr, expect, rtol=0, atol=1e-14)  # 4-term sums: a few ulps
+
+
+def test_hit_points_kernel_is_range_scan_points():
+    from quadbug_mj.planning.scan import RangeScan
+    rng = np.random.default_rng(3)
+    ang = rng.uniform(0, 2 * np.pi, 7)
+    dist = rng.uniform(0.2, 0.4, 7)
+    dist[[0, 3, 6]] = np.inf                      # the first, a middle and the last beam miss
+    scan = RangeScan(origins_xy=rng.normal(size=(7, 2)), directions_xy=np.stack([np.cos(ang), np.sin(ang)], 1),
+                     distances_m=dist, range_m=0.4)
+    out = np.full((7, 2), np.nan)
+    n = _kernels.hit_points_kernel(scan.origins_xy, scan.directions_xy, scan.distances_m, out)
+    assert n == 4
+    np.testing.assert_array_equal(out[:n], scan.points_xy)   # same products, same order: exact
+
+
+def test_copy_finite_points_copies_a_prefix_and_checks_every_row():
+    pts = np.arange(12.0).reshape(6, 2)
+    out = np.zeros((4, 2))
+    assert _kernels.copy_finite_points(pts, out) == (4, True)
+    np.testing.assert_array_equal(out, pts[:4])
+    pts[5, 1] = np.nan                            # beyond what is copied: still refused
+    assert _kernels.copy_finite_points(pts, np.zeros((4, 2)))[1] is False
+    assert _kernels.copy_finite_points(pts[:2], out) == (2, True)
+
+
+def test_free_joint_state_kernel_is_state_from_mujoco_at_an_offset():
+    from quadbug_mj.dynamics import state_from_mujoco, quat_from_euler
+    qpos = np.concatenate([[9.0, 9.0], [1.0, -2.0, 3.0], quat_from_euler(0.2, -0.3, 2.9), [7.0]])
+    qvel = np.array([5.0, 0.4, -0.1, 0.3, 0.2, -0.6, 0.5, 8.0])
+    out = np.empty(12)
+    _kernels.free_joint_state_kernel(qpos, qvel, 2, 1, -3.0, True, out)
+    np.testing.assert_array_equal(out, state_from_mujoco(qpos[2:9], qvel[1:7], -3.0))
 
 
 def test_contacts_kernel_reads_every_entry_in_either_slot():

@@ -174,3 +174,23 @@ def assemble_qp(x, x_prev, has_prev, u_prev, reference, alpha, n_vel, out_idx, q
                 feasible = False
                 break
     return True, feasible, n_wall
+
+
+@numba.njit(cache=True)
+def finish_step(g, free, du, m_moves, u_prev, mixer_inv, thrust_max, tol, pred_xy, nominal_xy,
+                u_out, thrusts_out):
+    """What follows the QP's solution ``du``: the input u = u_prev + du_0 and its
+    rotor thrusts M^-1 u clipped to [0, T_max] (into ``u_out``, ``thrusts_out``),
+    and the next step's nominal positions (this solution's predicted x, y, one
+    step on, the last extrapolated linearly). Returns False, with ``u_out``
+    set and ``thrusts_out`` unclipped, when a thrust leaves [-tol, T_max + tol]:
+    the caller then applies the PFC's priority saturation."""
+    in_range = _kernels.apply_increment(u_prev, du, mixer_inv, thrust_max, tol, u_out, thrusts_out)
+    _kernels.predict_outputs(g, free, du, m_moves, 2, pred_xy)
+    p = pred_xy.shape[0]
+    for i in range(p - 1):
+        nominal_xy[i, 0] = pred_xy[i + 1, 0]
+        nominal_xy[i, 1] = pred_xy[i + 1, 1]
+    nominal_xy[p - 1, 0] = 2.0 * pred_xy[p - 1, 0] - pred_xy[p - 2, 0]
+    nominal_xy[p - 1, 1] = 2.0 * pred_xy[p - 1, 1] - pred_xy[p - 2, 1]
+    return in_range

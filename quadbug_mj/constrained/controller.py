@@ -21,7 +21,7 @@ import numpy as np
 from .. import _kernels
 from ..control import ZOH_ORDER, ControlStep, PfcSettings, PredictiveFunctionalController, check_step_arguments
 from ..dynamics import DPHI, DTHETA, DX, DY, DZ, N_INPUTS, PHI, PSI, THETA, X, Y, Z, QuadrotorModel
-from ._qp_kernels import assemble_qp
+from ._qp_kernels import assemble_qp, finish_step
 from .qp import DaqpSolver, tilt_directions
 
 __all__ = ["ConstraintSettings", "ConstrainedController", "MAX_TILT_LIMIT_DEG"]
@@ -243,11 +243,12 @@ class ConstrainedController(PredictiveFunctionalController):
 
     def observe_obstacles(self, points_xy: np.ndarray) -> None:
         """The range hits [m, world xy] the next step keeps its standoff from."""
-        pts = np.asarray(points_xy, float).reshape(-1, 2)
-        if not np.isfinite(pts).all():
+        pts = points_xy
+        if not (type(pts) is np.ndarray and pts.dtype == np.float64 and pts.ndim == 2 and pts.shape[1] == 2):
+            pts = np.asarray(points_xy, float).reshape(-1, 2)
+        n, finite = _kernels.copy_finite_points(pts, self._hits)  # the first MAX_HITS
+        if not finite:
             raise ValueError("obstacle points contain NaN or infinite values")
-        n = min(len(pts), MAX_HITS)
-        self._hits[:n] = pts[:n]
         self._n_hits = n
 
     def last_problem(self) -> tuple[np.ndarray, ...]:
@@ -298,22 +299,17 @@ class ConstrainedController(PredictiveFunctionalController):
                     rep.failure_messages.append(f"step {rep.steps}: DAQP exit flag {sol.exitflag}")
                 du = self._du_unc
                 saturated = True
-        u = self._u_prev + du[:N_INPUTS]
-        thrusts = model.mixer_inv @ u
-        t_lo, t_hi = _kernels.min_max(thrusts)
         # the QP keeps the thrusts in range to its primal tolerance; beyond that
-        # (a failed solve) the PFC's priority clipping applies
-        tol = 10.0 * c.primal_tol
-        if t_lo < -tol or t_hi > self._thrust_max + tol:
+        # (a failed solve) the PFC's priority clipping applies. Then the nominal
+        # positions of the next step's wall rows: this solution's prediction, one
+        # step on (both in one compiled call)
+        u, thrusts = np.empty(N_INPUTS), np.empty(N_INPUTS)
+        if not finish_step(self._g, self._free, du, self._m, self._u_prev, model.mixer_inv,
+                           self._thrust_max, 10.0 * c.primal_tol, self._pred_xy, self._nominal,
+                           u, thrusts):
             saturated = True
             u = self._saturate(u)
-        thrusts = np.clip(model.mixer_inv @ u, 0.0, self._thrust_max)
-        # the nominal positions of the next step's wall rows: this solution's
-        # prediction, one step on
-        pred = self._pred_xy
-        _kernels.predict_outputs(self._g, self._free, du, self._m, 2, pred)
-        self._nominal[:-1] = pred[1:]
-        self._nominal[-1] = 2.0 * pred[-1] - pred[-2]
+            thrusts = np.clip(model.mixer_inv @ u, 0.0, self._thrust_max)
         self._has_nominal = True
         predicted = None
         if want_prediction:
