@@ -54,8 +54,8 @@ def jacobians_kernel(x, u, consts, mixer_inv, spin_sign, a, b):
     ux = cph * sth * cps + sph * sps
     uy = cph * sth * sps - sph * cps
     uz = cph * cth
-    a[:, :] = 0.0
-    b[:, :] = 0.0
+    a.fill(0.0)
+    b.fill(0.0)
     a[_PHI, _DPHI] = 1.0
     a[_DPHI, _DTHETA] = a1 * dpsi - a2 * wr
     a[_DPHI, _DPSI] = a1 * dtheta
@@ -124,7 +124,7 @@ def zoh_kernel(a, b, sample_time_s, order):
         e[rows[t], cols[t]] += vals[t] * (1.0 / order)
     prod = np.empty((n, n))
     for k in range(order - 1, 0, -1):
-        prod[:, :] = 0.0
+        prod.fill(0.0)
         for t in range(nnz):
             r, c, v = rows[t], cols[t], vals[t]
             for j in range(n):
@@ -140,7 +140,10 @@ def zoh_kernel(a, b, sample_time_s, order):
         ad[i, i] += 1.0
     bd = np.empty((n, b.shape[1]))
     _matmul_into(e, b, bd)
-    return ad, bd * sample_time_s
+    for i in range(n):
+        for j in range(b.shape[1]):
+            bd[i, j] *= sample_time_s
+    return ad, bd
 
 
 @numba.njit(cache=True)
@@ -157,7 +160,7 @@ def pfc_kernel(x, x_prev, has_prev, u_prev, reference, alpha, n_tilt, n_vel, out
                                      out_idx, q_diag, r_diag, m_moves, sample_time_s, order, consts,
                                      mixer_inv, spin_sign)
     if not cholesky_solve(hess, rhs, du):
-        du[:] = np.nan
+        du.fill(np.nan)
         return
     if want_prediction:          # free + Phi du, for overlays
         predict_outputs(g, free, du, m_moves, 4, predicted)
@@ -299,7 +302,7 @@ def pfc_problem(x, x_prev, has_prev, u_prev, reference, alpha, n_tilt, n_vel, ou
             for k in range(ni):
                 gq[i, o, k] = g[i, o, k] * q_diag[o]
     for d in range(m_moves):
-        block[:, :] = 0.0
+        block.fill(0.0)
         for s in range(p - d):
             for k1 in range(ni):
                 for k2 in range(ni):

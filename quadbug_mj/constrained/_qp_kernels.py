@@ -48,11 +48,14 @@ def assemble_qp(x, x_prev, has_prev, u_prev, reference, alpha, n_vel, out_idx, q
     nd = m_moves * ni
     nz = nd + 2
     p = g.shape[0]
-    g_out[:, :, :] = g
-    free_out[:, :] = free
+    for i in range(p):  # plain loops: slice assignments cost seconds of compile time
+        for o in range(g.shape[1]):
+            free_out[i, o] = free[i, o]
+            for k in range(ni):
+                g_out[i, o, k] = g[i, o, k]
     ok = _kernels.cholesky_solve(hess, rhs, du_unc)
     # -- cost
-    hess_full[:, :] = 0.0
+    hess_full.fill(0.0)
     for r in range(nd):
         for c in range(nd):
             hess_full[r, c] = 2.0 * hess[r, c]
@@ -67,7 +70,7 @@ def assemble_qp(x, x_prev, has_prev, u_prev, reference, alpha, n_vel, out_idx, q
         b_upper[r] = du_max[r % ni]
     b_lower[nd], b_upper[nd] = 0.0, INF
     b_lower[nd + 1], b_upper[nd + 1] = 0.0, INF
-    a_rows[:, :] = 0.0
+    a_rows.fill(0.0)
     row = 0
     # -- rotor thrusts T_j = M^-1 (u_prev + sum_{l<=j} du_l) in [T_min, T_max]; the
     # bounds are widened to contain dU = 0, so the hard rows are always feasible
