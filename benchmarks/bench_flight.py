@@ -86,22 +86,22 @@ def main(repeats: int = 5) -> None:
         for _ in range(repeats):
             mission = prepare_mission("paper-2", MissionSettings(planner=planner, controller=controller, **extra))
             timers = _time_parts(mission)
-            cpu0 = time.process_time()
             r = mission.fly()
-            cpu_rtf.append(r.sim_time_s / (time.process_time() - cpu0))
+            cpu = r.cpu_time_s  # the flight's clocked span, on its thread's CPU time
+            cpu_rtf.append(r.sim_time_s / cpu)
             vals.append(r.realtime_factor)
             n = len(r.times_s)
-            if parts is None or r.realtime_factor == max(vals):
+            if parts is None or cpu_rtf[-1] == max(cpu_rtf):
                 parts = {k: v / n * 1e6 for k, v in timers.items()}
-                period_us = r.wall_time_s / n * 1e6
+                period_us = cpu / n * 1e6
         target = 100 if controller == "pfc" else 50
         tag = " (paper-style: single rays, fixed standoff)" if paper_style else " (cones, adaptive standoff)"
         print(f"paper-2 {planner} {controller}{tag}: real-time factor median {statistics.median(vals):.0f}, "
               f"best {max(vals):.0f} (sim {r.sim_time_s:.1f} s, outcome {r.outcome.value}; target >= {target}); "
-              f"on the process's CPU time (what the flight gets when not preempted): median "
-              f"{statistics.median(cpu_rtf):.0f}")
+              f"on the flight's CPU time (what it gets when not preempted): median "
+              f"{statistics.median(cpu_rtf):.0f}, best {max(cpu_rtf):.0f}")
         other = period_us - sum(parts.values())
-        print("  a control period in the best run: " + ", ".join(f"{k} {v:.0f} us" for k, v in parts.items())
+        print("  a control period in the best run (thread CPU time; the setup before the clock excluded): " + ", ".join(f"{k} {v:.0f} us" for k, v in parts.items())
               + f", flight loop and records {other:.0f} us; total {period_us:.0f} us")
 
 
@@ -112,11 +112,11 @@ def _time_parts(mission):
     """Wrap the parts of a mission's control period with timers (adds ~1 us each)."""
     timers = {"sensing": 0.0, "planner": 0.0, "controller": 0.0, "physics": 0.0}
 
-    def timed(f, key):
+    def timed(f, key):  # thread CPU time: what the stage costs, not what the machine's load adds
         def g(*a, **k):
-            t = time.perf_counter()
+            t = time.thread_time()
             out = f(*a, **k)
-            timers[key] += time.perf_counter() - t
+            timers[key] += time.thread_time() - t
             return out
         return g
 

@@ -118,6 +118,9 @@ class FlightResult:
     contacts: int
     min_clearance_m: float | None
     extra: dict[str, Any] = field(default_factory=dict)
+    #: CPU time of the flying thread over the same span as ``wall_time_s`` (for
+    #: benchmarks on a shared machine; not in the summary)
+    cpu_time_s: float = math.nan
 
     # -- summary figures -----------------------------------------------------
     @property
@@ -275,7 +278,9 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
     # so the real-time factor is the flight's own: one controller step on the
     # hover reference, then a fresh reset; the source reads its sensors once.
     controller.reset(x, u0)
-    plant.warm_up()
+    plant_warm_up = getattr(plant, "warm_up", None)  # (a plant stand-in may have none)
+    if plant_warm_up is not None:
+        plant_warm_up()
     if observe is not None:
         observe(np.zeros((0, 2)))
     controller.step(x, np.tile(np.append(x[[X, Y, Z]], x[PSI]), (p, 1)))
@@ -293,6 +298,7 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
     ref_prev = np.append(x[[X, Y, Z]], x[PSI])
     outcome, message = None, ""
     t0 = time.perf_counter()
+    cpu0 = time.thread_time()
     k = 0
     while k < n_max:
         t = k * ts
@@ -346,6 +352,7 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
         if progress is not None and k % max(1, int(round(1.0 / ts))) == 0:
             progress(k * ts)
     wall = time.perf_counter() - t0
+    cpu = time.thread_time() - cpu0
     if outcome is None:
         if arrival is not None:
             outcome = Outcome.TIMEOUT
@@ -363,4 +370,4 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
         saturated=sat[:k].copy(), predictions=None if preds is None else preds[:k].copy(),
         final_state=plant.state(psi_prev=x_true[PSI]), wall_time_s=wall,
         contacts=plant.contact_count, min_clearance_m=plant.min_clearance_m,
-        extra=controller_record(controller))
+        extra=controller_record(controller), cpu_time_s=cpu)

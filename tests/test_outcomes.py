@@ -282,6 +282,9 @@ def test_the_record_rows_line_up():
     # the controller's time per step and the wall time are durations, not clock readings
     assert 0.0 <= r.controller_time_s.min() and r.controller_time_s.max() < 1.0
     assert 0.0 < r.wall_time_s < 600.0
+    # the flying thread's CPU time over the same span: at most the wall time (one
+    # thread), plus the CPU clock's resolution (1 ms is far above Linux's)
+    assert 0.0 <= r.cpu_time_s <= r.wall_time_s + 1e-3
     t_ms = r.controller_time_s * 1e3
     assert r.controller_ms == {"median": float(np.median(t_ms)), "p99": float(np.percentile(t_ms, 99))}
     np.testing.assert_allclose(r.references[1:, 0], GOAL[0] + r.times_s[:-1], atol=1e-12)
