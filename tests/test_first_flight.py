@@ -62,8 +62,8 @@ def test_every_kernel_is_compiled_before_the_clock_starts(controller, kernel):
     assert proc.returncode == 0, proc.stderr
     d = json.loads(proc.stdout.strip().splitlines()[-1])
     used = {k for k, n in d["after"].items() if n}
-    # the flight used the controller, state, scan, contact and gate kernels ...
-    for k in (kernel, "quadbug_mj._kernels.state_kernel",
+    # the flight used the controller, state, controls, scan, contact and gate kernels ...
+    for k in (kernel, "quadbug_mj._kernels.free_joint_state_kernel", "quadbug_mj._kernels.controls_kernel",
               "quadbug_mj._kernels.contacts_kernel", "quadbug_mj.sensing.ring_kernel",
               "quadbug_mj.sensing.reach_kernel"):
         assert k in used, k
