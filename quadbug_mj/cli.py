@@ -8,7 +8,15 @@ flies, and writes into the output folder::
     path.png      top view: obstacles, reference, flown path, hit/leave points
     xyz.png       reference and flown x, y, z over time
     angles.png    roll, pitch, yaw over time
-    result.json   FlightResult.to_dict(series=True) + outputs, video timing
+    series.npz    every per-period series (state, reference, inputs, thrusts, controller
+                  time, saturation; the planner's scans, modes, m-lines; wind and estimate),
+                  compressed NPZ, float64 exact (keys and schema: quadbug_mj.outputs)
+    result.json   the summary: FlightResult.to_dict(series=False) + outputs, video timing,
+                  and ``series``: {"file": "series.npz", "format": "npz", "rows", "keys",
+                  "shapes", "sha256"}; read both back with quadbug_mj.outputs.load_result
+
+``--json PATH`` writes a copy of result.json whose ``series.file`` is the absolute
+path of the folder's series.npz (no second copy of the series).
 
 Exit status: 0 the vehicle reached the goal and every output was written;
 1 the flight ended otherwise (collision, unreachable, timeout, diverged: see
@@ -333,6 +341,7 @@ def fly_to_folder(mission, out_dir: Path, *, video: bool, json_path: Path | None
     """
     from . import plots
     from .flight import Outcome
+    from .outputs import SERIES_NAME, series_arrays, summary_dict, write_series
 
     label = label or f"{mission.map_spec.name}-{mission.settings.planner}"
     t0 = time.perf_counter()
@@ -360,8 +369,14 @@ def fly_to_folder(mission, out_dir: Path, *, video: bool, json_path: Path | None
             if _interrupted():  # Ctrl-C also stops ffmpeg: that is the interrupt, not the encoder
                 raise KeyboardInterrupt from exc
             errors.append(f"video: {_one_line(exc)}")
+    d = summary_dict(result)
+    try:  # the series first: result.json names the file and its checksum
+        d["series"] = write_series(out_dir / SERIES_NAME, series_arrays(result), len(result.times_s))
+        files["series"] = SERIES_NAME
+    except OSError as exc:
+        d["series"] = None
+        errors.append(f"{SERIES_NAME}: {_one_line(exc)}")
     wall_total = time.perf_counter() - t0
-    d = result.to_dict(series=True)
     d["outputs"] = {"folder": str(out_dir), "files": files, "complete": not errors}
     d["output_errors"] = errors
     d["video"] = None if video_stats is None else video_stats.to_dict()
@@ -372,8 +387,10 @@ def fly_to_folder(mission, out_dir: Path, *, video: bool, json_path: Path | None
     try:
         _atomic_write_text(out_dir / "result.json", text)
         files["json"] = "result.json"
-        if json_path is not None:
-            _atomic_write_text(json_path, text)
+        if json_path is not None:  # the summary; its series is the folder's series.npz
+            copy = dict(d, series=None if d["series"] is None else
+                        dict(d["series"], file=os.path.abspath(out_dir / SERIES_NAME)))
+            _atomic_write_text(json_path, json.dumps(_json_safe(copy), allow_nan=False))
     except OSError as exc:
         errors.append(f"result.json: {_one_line(exc)}")
     if errors:
@@ -656,8 +673,10 @@ outputs (in --out, default renders/<map>-<planner>/):
                hit (red) / leave (cyan) points, IR beams (red: hit, green: free) and the
                controller's predicted horizon (magenta); not with --no-video
   path.png     top view (paper Fig. 8)    xyz.png  reference vs flown x, y, z (Fig. 9)
-  angles.png   roll, pitch, yaw (Fig. 10) result.json  everything, time series included
-               (with disturbances: seed, every effective setting, estimation error)
+  angles.png   roll, pitch, yaw (Fig. 10)
+  result.json  the summary (with disturbances: seed, every effective setting, estimation
+               error) and the name and checksum of series.npz
+  series.npz   every time series (compressed; read both with quadbug_mj.outputs.load_result)
 
 A map of your own: an MJCF file with static geoms in its worldbody; give
 --start X Y Z --goal X Y Z, or put <custom><numeric name="start" data="x y z"/>
@@ -693,7 +712,8 @@ def build_parser() -> argparse.ArgumentParser:
                           "other files kept and listed")
     _add_video_arguments(fly)
     fly.add_argument("--json", metavar="PATH",
-                     help="also write result.json to PATH; PATH must be absent or a regular file "
+                     help="also write result.json to PATH (its series entry names the --out "
+                          "folder's series.npz by absolute path); PATH must be absent or a regular file "
                           "(a symbolic link, FIFO or device is refused, not written through)")
     fly.add_argument("--quiet", "-q", action="store_true", help="no progress bars")
     fly.set_defaults(func=_cmd_fly)

@@ -34,8 +34,11 @@ from .plant import Plant, PlantDiverged
 __all__ = ["Outcome", "Arrival", "FlightSettings", "FlightResult", "fly", "MAX_FLIGHT_TIME_S"]
 
 
-#: Longest flight (simulated seconds): records are preallocated, 50 rows a second.
+#: Longest flight (simulated seconds), 50 record rows a second.
 MAX_FLIGHT_TIME_S = 24 * 3600.0
+#: Rows the records start with (60 s at Ts = 0.02 s); they double when full, up to the
+#: time limit, so a flight's memory follows the time flown, not the limit.
+RECORD_CHUNK_ROWS = 3000
 
 
 class Outcome(str, enum.Enum):
@@ -95,7 +98,7 @@ class FlightSettings:
     def __post_init__(self) -> None:
         if not (math.isfinite(self.max_time_s) and 0 < self.max_time_s <= MAX_FLIGHT_TIME_S):
             raise ValueError(f"max_time_s must be a positive number of seconds up to {MAX_FLIGHT_TIME_S:g} "
-                             f"(the records are preallocated), got {self.max_time_s}")
+                             f"(the longest flight recorded), got {self.max_time_s}")
 
 
 @dataclass
@@ -191,20 +194,21 @@ class FlightResult:
             "min_clearance_m": self.min_clearance_m,
         }
 
+    def series_arrays(self) -> dict[str, np.ndarray]:
+        """The per-period records under their result names (``series`` of
+        :meth:`to_dict`, and of ``series.npz``: :mod:`quadbug_mj.outputs`)."""
+        return {"time_s": self.times_s, "state": self.states, "reference": self.references,
+                "inputs": self.inputs, "thrusts_n": self.thrusts_n,
+                "controller_time_s": self.controller_time_s, "saturated": self.saturated}
+
     def to_dict(self, series: bool = True) -> dict[str, Any]:
         """JSON-ready: the summary, the extra fields (a mission adds its
-        planner, map, goal, events, ...), and the time series as lists."""
+        planner, map, goal, events, ...), and the time series as lists (all in
+        JSON: the Python API's form; ``quadbug fly`` writes the series to
+        ``series.npz`` instead, :func:`quadbug_mj.outputs.write_result`)."""
         d = self.summary() | _jsonable(self.extra)
         if series:
-            d["series"] = {
-                "time_s": self.times_s.tolist(),
-                "state": self.states.tolist(),
-                "reference": self.references.tolist(),
-                "inputs": self.inputs.tolist(),
-                "thrusts_n": self.thrusts_n.tolist(),
-                "controller_time_s": self.controller_time_s.tolist(),
-                "saturated": self.saturated.tolist(),
-            }
+            d["series"] = {k: v.tolist() for k, v in self.series_arrays().items()}
         return d
 
 
@@ -220,6 +224,19 @@ def _jsonable(v):
     if isinstance(v, enum.Enum):
         return v.value
     return v
+
+
+def _grown(records, rows: int):
+    """Each record (or None) copied into a new buffer of ``rows`` rows."""
+    out = []
+    for a in records:
+        if a is None:
+            out.append(None)
+            continue
+        b = np.empty((rows,) + a.shape[1:], a.dtype)
+        b[:len(a)] = a
+        out.append(b)
+    return out
 
 
 def fly(plant: Plant, controller: PredictiveFunctionalController, source,
@@ -248,14 +265,17 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
         raise ValueError(f"controller period {ts} s differs from the plant's {plant.control_period_s} s")
     n_max = int(math.floor(settings.max_time_s / ts + 1e-9))
     p = controller.settings.prediction_horizon
-    times = np.empty(n_max)
-    states = np.empty((n_max, 12))
-    refs = np.empty((n_max, 4))
-    inputs = np.empty((n_max, 4))
-    thrusts = np.empty((n_max, 4))
-    ctrl_t = np.empty(n_max)
-    sat = np.zeros(n_max, bool)
-    preds = np.empty((n_max, p, 4)) if settings.record_prediction else None
+    # the records grow by doubling (RECORD_CHUNK_ROWS first, at most n_max): the loop
+    # writes row k; a full buffer is copied into one twice its size, log2(n / chunk) times
+    rows = min(n_max, RECORD_CHUNK_ROWS)
+    times = np.empty(rows)
+    states = np.empty((rows, 12))
+    refs = np.empty((rows, 4))
+    inputs = np.empty((rows, 4))
+    thrusts = np.empty((rows, 4))
+    ctrl_t = np.empty(rows)
+    sat = np.zeros(rows, bool)
+    preds = np.empty((rows, p, 4)) if settings.record_prediction else None
     verdict = getattr(source, "verdict", None)
     # a controller that keeps off what the sensors see gets the source's range hits
     observe = getattr(controller, "observe_obstacles", None)
@@ -292,6 +312,10 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
     t0 = time.perf_counter()
     k = 0
     while k < n_max:
+        if k == rows:
+            rows = min(2 * rows, n_max)
+            times, states, refs, inputs, thrusts, ctrl_t, sat, preds = _grown(
+                (times, states, refs, inputs, thrusts, ctrl_t, sat, preds), rows)
         t = k * ts
         x_true = plant.state(psi_prev=x_true[PSI])
         x = x_true if state_source is None else state_source.state(plant, x[PSI])

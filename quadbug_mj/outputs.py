@@ -18,28 +18,67 @@ the rules for those paths, applied before anything is flown:
 * an interrupted run (Ctrl-C) removes the temporaries (``.*.partial*``) and the
   files it had written itself, so the folder holds no half-run.
 
+It also holds the result files' format. ``result.json`` is the summary (small,
+whatever the flight's length); every per-period series is in ``series.npz``
+beside it (:func:`write_series`; numpy's compressed NPZ, float64 kept exact), and
+``result.json`` names it::
+
+    "series": {"file": "series.npz", "format": "npz", "rows": n,
+               "keys": ["series/time_s", ..., "planner_series/scan_m", ...],
+               "shapes": {"series/state": [n, 12], ...}, "sha256": "<of the file>"}
+
+A key is ``group/name``: the group ``series`` holds :meth:`FlightResult.series_arrays
+<quadbug_mj.flight.FlightResult.series_arrays>` (``time_s``, ``state``, ``reference``,
+``inputs``, ``thrusts_n``, ``controller_time_s``, ``saturated``); the others are the
+result's ``*_series`` extras (a mission's ``planner_series``: ``scan_m``, ``mode``,
+``m_line``; a disturbed world's ``disturbance_series``: ``wind_mps``, ``estimate``,
+``covariance_pv``), each with one row per control period (``rows``). A relative
+``file`` is beside the JSON; an absolute one (the ``--json`` copy) is where the run
+wrote it. :func:`load_result` reads both files back into the dictionary that
+``FlightResult.to_dict(series=True)`` gives, with numpy arrays for the series, and
+refuses a missing, damaged or mismatched (SHA-256) series file.
+
 Units: none. Frame: none.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import errno
 import fcntl
+import hashlib
+import json
 import os
 import stat
 import time
+import zipfile
 from collections.abc import Iterable
 from pathlib import Path
+from typing import Any
 
-__all__ = ["LOCK_NAME", "OUTPUT_NAMES", "OutputPathError", "check_output_file", "OutputFolder"]
+import numpy as np
+
+__all__ = ["LOCK_NAME", "OUTPUT_NAMES", "SERIES_NAME", "SERIES_FORMAT", "OutputPathError", "ResultFileError",
+           "check_output_file", "OutputFolder", "summary_dict", "series_arrays", "write_series",
+           "load_result"]
 
 LOCK_NAME = ".quadbug.lock"
+#: The series file beside result.json (module doc).
+SERIES_NAME = "series.npz"
+SERIES_FORMAT = "npz"
 #: The files a flight writes into its folder (cli.fly_to_folder, plots.FIGURE_NAMES).
-OUTPUT_NAMES = ("video.mp4", "path.png", "xyz.png", "angles.png", "result.json")
+OUTPUT_NAMES = ("video.mp4", "path.png", "xyz.png", "angles.png", SERIES_NAME, "result.json")
+#: The group of the flight's own records in series.npz (FlightResult.series_arrays).
+_FLIGHT_GROUP = "series"
 
 
 class OutputPathError(ValueError):
     """An output path that cannot be used; the message names the option and the fix."""
+
+
+class ResultFileError(ValueError):
+    """A result.json or its series.npz that cannot be read back; the message names the
+    file and the fix."""
 
 
 def _kind(mode: int) -> str:
@@ -161,3 +200,170 @@ class OutputFolder:
                     pass
         self._unlock()
         return removed
+
+
+# -- result files: result.json + series.npz (module doc) -------------------------------
+def _is_series_group(key: str, value: Any) -> bool:
+    return key.endswith("_series") and isinstance(value, dict)
+
+
+def summary_dict(result) -> dict[str, Any]:
+    """``result.to_dict(series=False)`` without the per-period ``*_series`` extras
+    (they go to series.npz): JSON types, as small for an hour as for a minute."""
+    extra = {k: v for k, v in result.extra.items() if not _is_series_group(k, v)}
+    return dataclasses.replace(result, extra=extra).to_dict(series=False)
+
+
+def _as_array(key: str, value: Any) -> np.ndarray:
+    if isinstance(value, (list, tuple)) and (not value or isinstance(value[0], str)):
+        a = np.array(value, dtype=str)  # e.g. the planner's modes; '<U1' when empty
+    else:
+        a = np.asarray(value)
+    if a.dtype == object or a.ndim == 0:
+        raise ValueError(f"series {key!r} is not an array of numbers or strings "
+                         f"(dtype {a.dtype}, shape {a.shape}); NPZ stores such arrays only")
+    return a
+
+
+def series_arrays(result) -> dict[str, np.ndarray]:
+    """Every per-period series of ``result`` under its series.npz key ``group/name``."""
+    out = {f"{_FLIGHT_GROUP}/{k}": np.asarray(v) for k, v in result.series_arrays().items()}
+    for group, series in result.extra.items():
+        if _is_series_group(group, series):
+            for name, value in series.items():
+                out[f"{group}/{name}"] = _as_array(f"{group}/{name}", value)
+    return out
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def write_series(path: Path, arrays: dict[str, np.ndarray], rows: int) -> dict[str, Any]:
+    """Write ``arrays`` to the NPZ file ``path`` atomically (a ``.<name>.partial``
+    temporary renamed over it: a reader sees the old file or the whole new one).
+
+    Args:
+        path: where (normally ``<folder>/series.npz``).
+        arrays: key ``group/name`` -> array (:func:`series_arrays`).
+        rows: the control periods of the flight (each group's first dimension).
+
+    Returns:
+        The descriptor for result.json's ``series`` (module doc); ``file`` is the
+        name, beside the JSON.
+    """
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.partial")
+    try:
+        with open(tmp, "wb") as f:
+            np.savez_compressed(f, **arrays)
+        digest = _sha256(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+        raise
+    return {"file": path.name, "format": SERIES_FORMAT, "rows": int(rows), "keys": list(arrays),
+            "shapes": {k: list(a.shape) for k, a in arrays.items()}, "sha256": digest}
+
+
+def _result_json_path(path: Path) -> Path:
+    path = Path(path)
+    return path / "result.json" if path.is_dir() else path
+
+
+def load_result(path: str | Path, *, series: bool = True) -> dict[str, Any]:
+    """A result read back: ``path`` is a ``quadbug fly`` output folder or a result JSON
+    (the folder's or a ``--json`` copy).
+
+    Returns:
+        The JSON as a dictionary; with ``series``, its ``series`` and ``*_series``
+        entries hold the arrays of series.npz (as ``FlightResult.to_dict(series=True)``
+        lays them out, numpy arrays instead of lists) and ``series_file`` the
+        descriptor with the resolved ``path``. A result.json of the all-JSON form
+        (before series.npz) is read too, its lists turned into arrays.
+
+    Raises:
+        ResultFileError: result.json missing or not JSON; its series file missing,
+            not a regular file, damaged or another run's (SHA-256), or holding other
+            keys or shapes than result.json says. The message names the file and the fix.
+    """
+    jpath = _result_json_path(path)
+    try:
+        d = json.loads(jpath.read_text())
+    except FileNotFoundError:
+        raise ResultFileError(f"{jpath}: no such result file; give a folder that 'quadbug fly --out' wrote "
+                              "or its result.json") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ResultFileError(f"{jpath} cannot be read as JSON ({exc}); fly again to rewrite it") from exc
+    if not isinstance(d, dict) or "series" not in d:
+        raise ResultFileError(f"{jpath} is not a quadbug result (no 'series' entry); give the result.json "
+                              "that 'quadbug fly' wrote")
+    if not series:
+        return d
+    desc = d["series"]
+    if desc is None:
+        raise ResultFileError(f"{jpath} has no time series: its run could not write {SERIES_NAME} "
+                              f"(output_errors: {d.get('output_errors')}); fly again")
+    if not isinstance(desc, dict):
+        raise ResultFileError(f"{jpath}: 'series' is {type(desc).__name__}, not a series descriptor; "
+                              "fly again to rewrite it")
+    if "file" not in desc:  # the all-JSON form: lists in place
+        for key, value in list(d.items()):
+            if key == _FLIGHT_GROUP or _is_series_group(key, value):
+                d[key] = {k: _as_array(f"{key}/{k}", v) for k, v in value.items()}
+        return d
+    arrays = _read_series(jpath, desc)
+    groups: dict[str, dict[str, np.ndarray]] = {}
+    for key in desc["keys"]:
+        group, name = key.split("/", 1)
+        groups.setdefault(group, {})[name] = arrays[key]
+    d.update(groups)
+    d.setdefault(_FLIGHT_GROUP, {})
+    d["series_file"] = dict(desc, path=str(_series_path(jpath, desc)))
+    return d
+
+
+def _series_path(jpath: Path, desc: dict[str, Any]) -> Path:
+    p = Path(desc["file"])
+    return p if p.is_absolute() else jpath.parent / p
+
+
+def _read_series(jpath: Path, desc: dict[str, Any]) -> dict[str, np.ndarray]:
+    """The arrays of the series file ``desc`` names, checked against it."""
+    if desc.get("format") != SERIES_FORMAT or not isinstance(desc.get("keys"), list):
+        raise ResultFileError(f"{jpath}: series format {desc.get('format')!r} with keys "
+                              f"{type(desc.get('keys')).__name__}; this version reads "
+                              f"{SERIES_FORMAT!r} with a key list: fly again to rewrite it")
+    spath = _series_path(jpath, desc)
+    fix = (f"keep {spath.name} beside the result.json it was written with (or fly again)"
+           if not Path(desc["file"]).is_absolute() else "fly again, or restore that folder")
+    try:
+        st = os.stat(spath)
+    except FileNotFoundError:
+        raise ResultFileError(f"{spath}: the series file {jpath.name} names is missing; {fix}") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise ResultFileError(f"{spath} is {_kind(st.st_mode)}, not the series file {jpath.name} names; {fix}")
+    if _sha256(spath) != desc.get("sha256"):
+        raise ResultFileError(f"{spath} does not belong to {jpath} (its SHA-256 differs: another run's "
+                              f"series or a damaged file); {fix}")
+    try:
+        with np.load(spath, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
+        raise ResultFileError(f"{spath} cannot be read as NPZ ({exc}); {fix}") from exc
+    want, have = list(desc["keys"]), sorted(arrays)
+    if sorted(want) != have:
+        raise ResultFileError(f"{spath} holds the series {have}, {jpath.name} names {sorted(want)}; {fix}")
+    shapes = desc.get("shapes") or {}
+    for k in want:
+        if k in shapes and list(arrays[k].shape) != list(shapes[k]):
+            raise ResultFileError(f"{spath}: series {k!r} has shape {list(arrays[k].shape)}, "
+                                  f"{jpath.name} says {shapes[k]}; {fix}")
+    return arrays

@@ -37,6 +37,7 @@ from ..estimation import (ATTITUDE_DRIFT_FLOOR_RADPS, MODEL_ACCEL_SIGMA_MPS2, VE
 from ..dynamics import PSI, X, Y
 from ..planning.scan import RangeScan
 from ..sensing import read_scan
+from ..flight import RECORD_CHUNK_ROWS
 from .sensors import ImuNoise, InfraredFaultModel, PositionFix
 from .settings import (STATE_SOURCES, TURBULENCE_LEVELS, DisturbanceSettings, Gust, ImuSettings,
                        InfraredFaults, PositionFixSettings, RotorFault, VehicleFaults, WindSettings,
@@ -53,6 +54,16 @@ __all__ = ["DisturbanceSettings", "WindSettings", "Gust", "InfraredFaults", "Pos
 SMALL_YAW_ERROR_RAD = 1e-4
 IMU_ACCEL = "imu_accel"
 IMU_GYRO = "imu_gyro"
+
+
+def _doubled(a: np.ndarray, max_rows: int) -> np.ndarray:
+    """``a`` copied into zeros of twice its rows, at most ``max_rows`` (``a`` if full)."""
+    rows = min(2 * len(a), max_rows)
+    if rows <= len(a):
+        return a
+    b = np.zeros((rows,) + a.shape[1:], a.dtype)
+    b[:len(a)] = a
+    return b
 
 
 class _StateSource:
@@ -126,10 +137,14 @@ class DisturbedWorld:
         self._qpos = world.data.qpos[world.qpos_adr:world.qpos_adr + 7]  # a view, made once
         self.hooks_plant = self.wind is not None or self.actuation is not None
         self.per_substep = self.actuation is not None
-        self.estimates = np.zeros((max_steps, 12))
+        # per-period records, grown by doubling up to max_steps (memory follows the time
+        # flown, not the limit: a 24 h limit must not reserve its rows up front)
+        self._max_steps = max_steps
+        n0 = min(max_steps, RECORD_CHUNK_ROWS)
+        self.estimates = np.zeros((n0, 12))
         # (horizontal, vertical) x (var p, cov pv, var v)
-        self.covariances = np.zeros((max_steps, 2, 3))
-        self.wind_mps = np.zeros((max_steps, 3))
+        self.covariances = np.zeros((n0, 2, 3))
+        self.wind_mps = np.zeros((n0, 3))
         self._k = 0
         self._periods = 0
         self._first = False
@@ -151,6 +166,8 @@ class DisturbedWorld:
         if self.wind is not None:
             v = self.wind.velocity(time_s)
             model.opt.wind[:] = v
+            if self._periods == len(self.wind_mps):
+                self.wind_mps = _doubled(self.wind_mps, self._max_steps)
             if self._periods < len(self.wind_mps):
                 self.wind_mps[self._periods] = v
         self._periods += 1
@@ -194,6 +211,9 @@ class DisturbedWorld:
 
     def _record(self, plant, x: np.ndarray) -> None:
         k = self._k
+        if k == len(self.estimates):
+            self.estimates = _doubled(self.estimates, self._max_steps)
+            self.covariances = _doubled(self.covariances, self._max_steps)
         if k < len(self.estimates):
             self.estimates[k] = x
             c = self.filter.covariance_groups  # (pp, pv, pb, vv, vb, bb) a group
