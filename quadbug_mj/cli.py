@@ -384,15 +384,22 @@ def fly_to_folder(mission, out_dir: Path, *, video: bool, json_path: Path | None
     d["realtime_factor_with_outputs"] = result.sim_time_s / wall_total if wall_total > 0 else None
     d["quadbug_version"] = _version()
     text = json.dumps(_json_safe(d), allow_nan=False)
+    if json_path is not None:  # the same summary; its series is the folder's series.npz
+        copy = dict(d, series=None if d["series"] is None else
+                    dict(d["series"], file=os.path.abspath(out_dir / SERIES_NAME)))
+        copy_text = json.dumps(_json_safe(copy), allow_nan=False)
     try:
         _atomic_write_text(out_dir / "result.json", text)
         files["json"] = "result.json"
-        if json_path is not None:  # the summary; its series is the folder's series.npz
-            copy = dict(d, series=None if d["series"] is None else
-                        dict(d["series"], file=os.path.abspath(out_dir / SERIES_NAME)))
-            _atomic_write_text(json_path, json.dumps(_json_safe(copy), allow_nan=False))
+        if json_path is not None:
+            _atomic_write_text(json_path, copy_text)
     except OSError as exc:
         errors.append(f"result.json: {_one_line(exc)}")
+        if files.pop("series", None):  # its checksum was in the JSON: without it, an orphan
+            try:
+                os.unlink(out_dir / SERIES_NAME)
+            except OSError:
+                pass
     if errors:
         code = EXIT_INCOMPLETE
     else:

@@ -21,6 +21,7 @@ from quadbug_mj.gl_backend import configure_gl_backend
 configure_gl_backend()
 
 from quadbug_mj import cli, tables  # noqa: E402
+from quadbug_mj.outputs import load_result  # noqa: E402
 from quadbug_mj.plots import FIGURE_SIZE_PX  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
@@ -49,7 +50,7 @@ def test_fly_reaches_and_writes_every_output(hop):
     code, out, js, stdout = hop
     assert code == cli.EXIT_REACHED, stdout
     assert sorted(p.name for p in out.iterdir()) == ["angles.png", "path.png", "result.json",
-                                                    "video.mp4", "xyz.png"]
+                                                    "series.npz", "video.mp4", "xyz.png"]
     assert "reached" in stdout and str(out) in stdout
     from PIL import Image
     for name in ("path.png", "xyz.png", "angles.png"):
@@ -60,14 +61,18 @@ def test_fly_reaches_and_writes_every_output(hop):
 def test_fly_result_json(hop):
     code, out, js, _ = hop
     d = json.loads((out / "result.json").read_text())
-    assert json.loads(js.read_text()) == d  # --json is the same document
+    copy = json.loads(js.read_text())  # --json: the same document, naming the folder's series by path
+    assert copy.pop("series") == dict(d["series"], file=os.path.abspath(out / "series.npz"))
+    assert copy == {k: v for k, v in d.items() if k != "series"}
+    assert load_result(js)["series_file"]["path"] == os.path.abspath(out / "series.npz")
     assert REQUIRED_KEYS <= set(d)
     assert set(d["controller_ms"]) >= {"median", "p99"}
     assert d["outcome"] == "reached" and d["map"] == "paper-2" and d["planner"] == "bug2"
     assert d["goal"] == [3.0, 1.0, 5.0] and d["start"] == [1.0, 1.0, 5.0]
     assert d["outputs"]["complete"] is True and d["output_errors"] == []
-    # the summary figures follow from the series in the same file
-    state = np.asarray(d["series"]["state"])
+    # the summary figures follow from the series written with it
+    d = load_result(out)
+    state = d["series"]["state"]
     pos = state[:, [8, 10, 6]]
     final = np.asarray(d["final_position"])
     assert d["final_error_m"] == pytest.approx(np.linalg.norm(final - d["goal"]), abs=1e-12)

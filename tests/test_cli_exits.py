@@ -213,6 +213,7 @@ def test_fly_result_that_cannot_be_written_exits_3(tmp_path, monkeypatch, capsys
     assert code == cli.EXIT_INCOMPLETE
     assert "INCOMPLETE: result.json: [Errno 28] No space left on device" in out
     assert not (tmp_path / "o" / "result.json").exists()
+    assert not (tmp_path / "o" / "series.npz").exists()  # no series without the summary that names it
 
 
 def test_fly_figures_that_fail_exit_3_but_keep_the_flight(tmp_path, monkeypatch, capsys):

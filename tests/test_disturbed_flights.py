@@ -4,7 +4,6 @@ flights in wind with faulty sensors, a rotor fault, and the command line."""
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -23,6 +22,7 @@ from quadbug_mj.dynamics import DX, DY, DZ, PHI, THETA, X, Y, Z, QuadrotorModel,
 from quadbug_mj.flight import FlightSettings, Outcome, fly
 from quadbug_mj.maps import load_map
 from quadbug_mj.mission import MissionSettings, fly_mission, prepare_mission
+from quadbug_mj.outputs import load_result
 from quadbug_mj.plant import Plant
 from quadbug_mj.world import build_world
 
@@ -183,11 +183,20 @@ def _result_json(tmp_path, name, *args):
     out = tmp_path / name
     code = main(["fly", "paper-2", "--no-video", "-q", "--seconds", "4", "--out", str(out), *args])
     assert code in (0, 1)
-    d = json.loads((out / "result.json").read_text())
-    for k in WALL:
+    d = load_result(out)  # the summary and series.npz
+    for k in WALL | {"series_file"}:  # (its checksum covers the controller's wall times)
         d.pop(k, None)
     d["series"].pop("controller_time_s")
     return d
+
+
+def _same(a, b) -> bool:
+    """Equal, arrays bit for bit (same dtype and shape)."""
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, np.ndarray):
+        return isinstance(b, np.ndarray) and a.dtype == b.dtype and np.array_equal(a, b)
+    return a == b
 
 
 def test_same_seed_same_result_json_another_seed_another(tmp_path):
@@ -196,8 +205,8 @@ def test_same_seed_same_result_json_another_seed_another(tmp_path):
     a = _result_json(tmp_path, "a", *args, "--seed", "7")
     b = _result_json(tmp_path, "b", *args, "--seed", "7")
     c = _result_json(tmp_path, "c", *args, "--seed", "8")
-    assert a == b
-    assert a["series"]["state"] != c["series"]["state"]
+    assert _same(a, b)
+    assert not np.array_equal(a["series"]["state"], c["series"]["state"])
     assert a["seed"] == 7 and c["seed"] == 8
     d = a["disturbances"]
     assert d["wind"]["speed_mps"] == 4.0 and d["wind"]["turbulence"] == "light" and d["wind"]["drag_on"]
@@ -208,7 +217,7 @@ def test_same_seed_same_result_json_another_seed_another(tmp_path):
     assert d["vehicle"]["rotor_faults"] == [{"rotor": 3, "fraction": 0.8, "time_s": 3.0}]
     assert a["state_source"] == "estimate" and a["estimation_error_m"]["max"] > 0
     # the recorded wind is the field of the seed's first generator (turbulence), period by period
-    wind = np.array(a["disturbance_series"]["wind_mps"])
+    wind = a["disturbance_series"]["wind_mps"]
     assert len(wind) == len(a["series"]["time_s"])
     rng = np.random.default_rng(np.random.SeedSequence(7).spawn(4)[0])
     field = WindField(WindSettings(speed_mps=4.0, turbulence="light"), altitude_m=5.0, step_s=0.02, rng=rng)

@@ -36,11 +36,11 @@ from quadbug_mj.errors import MapError  # noqa: E402
 from quadbug_mj.flight import MAX_FLIGHT_TIME_S  # noqa: E402
 from quadbug_mj.maps import load_map  # noqa: E402
 from quadbug_mj.mission import MissionSettings, fly_mission, prepare_mission  # noqa: E402
-from quadbug_mj.outputs import LOCK_NAME, OutputFolder  # noqa: E402
+from quadbug_mj.outputs import LOCK_NAME, OutputFolder, load_result  # noqa: E402
 from quadbug_mj.world import build_world  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
-FIGURES = {"path.png", "xyz.png", "angles.png", "result.json"}
+FIGURES = {"path.png", "xyz.png", "angles.png", "series.npz", "result.json"}
 
 
 def write_map(folder: Path, body: str = "", *, head: str = "", start=(1, 1, 5), goal=(3, 1, 5),
@@ -159,8 +159,9 @@ def test_hardening_table(case, tmp_path, capsys):
     if want_code == 2:  # a refusal is one line on stderr and nothing else
         assert len(serr.strip().splitlines()) == 1 and sout == ""
     if want_left is not None:  # every flight: invariants on the result read back
-        d = json.loads((out / "result.json").read_text())
+        d = load_result(out)  # the summary and its series.npz (checksum, keys, shapes)
         assert d["outputs"]["complete"] and d["output_errors"] == []
+        assert len(d["series"]["time_s"]) == d["series_file"]["rows"] == round(d["sim_time_s"] / 0.02)
         assert d["mujoco_version"] == mujoco.__version__
         assert (d["outcome"] == "reached") == (code == 0)
         if d["outcome"] == "reached":
@@ -278,6 +279,27 @@ def _out_file_is_a_link(t, out):
     return [], lambda: (out / "result.json").is_symlink()
 
 
+def _series_file_is_a_link(t, out):
+    out.mkdir()
+    (t / "elsewhere.npz").write_bytes(b"keep")
+    (out / "series.npz").symlink_to(t / "elsewhere.npz")
+    return [], lambda: (out / "series.npz").is_symlink() and (t / "elsewhere.npz").read_bytes() == b"keep"
+
+
+def _series_file_is_a_fifo(t, out):
+    out.mkdir()
+    os.mkfifo(out / "series.npz")
+    return [], lambda: (out / "series.npz").is_fifo()
+
+
+def _old_series_removed(t, out):
+    """An earlier run's series.npz (here not even an NPZ): replaced by this run's, which
+    the table's read-back (load_result: checksum, keys, shapes) then accepts."""
+    out.mkdir()
+    (out / "series.npz").write_bytes(b"an earlier run's series")
+    return [str(write_map(t / "map"))], lambda: (out / "series.npz").read_bytes() != b"an earlier run's series"
+
+
 def _json_under_a_file(t, out):
     (t / "afile").write_text("")
     return ["--json", str(t / "afile" / "r.json")], lambda: (t / "afile").read_text() == ""
@@ -317,6 +339,11 @@ OUTPUT_CASES = [
     ("json-a-device", _json_device, "fly", 2, f"--json {os.devnull} is a character device", "err", None),
     ("out-holds-a-link-under-an-output-name", _out_file_is_a_link, "fly", 2,
      "--out (its result.json)", "err", {"result.json"}),
+    ("out-holds-a-link-as-series-npz", _series_file_is_a_link, "fly", 2,
+     "--out (its series.npz)", "err", {"series.npz"}),
+    ("out-holds-a-fifo-as-series-npz", _series_file_is_a_fifo, "fly", 2,
+     "series.npz is a FIFO", "err", {"series.npz"}),
+    ("old-series-npz-replaced", _old_series_removed, "fly", 0, "reached", "out", FIGURES),
     ("json-under-a-file-names-json", _json_under_a_file, "fly", 2,
      "is not writable (File exists); choose another with --json", "err", None),
     ("old-video-removed-other-files-kept", _old_video_and_notes, "fly", 0,
