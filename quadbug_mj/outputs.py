@@ -20,7 +20,7 @@ the rules for those paths, applied before anything is flown:
 
 It also holds the result files' format. ``result.json`` is the summary (small,
 whatever the flight's length); every per-period series is in ``series.npz``
-beside it (:func:`write_series`; numpy's compressed NPZ, float64 kept exact), and
+beside it (:func:`write_series`; numpy's NPZ, deflated, float64 kept exact), and
 ``result.json`` names it::
 
     "series": {"file": "series.npz", "format": "npz", "rows": n,
@@ -66,6 +66,7 @@ LOCK_NAME = ".quadbug.lock"
 #: The series file beside result.json (module doc).
 SERIES_NAME = "series.npz"
 SERIES_FORMAT = "npz"
+SERIES_COMPRESS_LEVEL = 1  # zlib's; see write_series
 #: The files a flight writes into its folder (cli.fly_to_folder, plots.FIGURE_NAMES).
 OUTPUT_NAMES = ("video.mp4", "path.png", "xyz.png", "angles.png", SERIES_NAME, "result.json")
 #: The group of the flight's own records in series.npz (FlightResult.series_arrays).
@@ -259,8 +260,13 @@ def write_series(path: Path, arrays: dict[str, np.ndarray], rows: int) -> dict[s
     path = Path(path)
     tmp = path.with_name(f".{path.name}.partial")
     try:
-        with open(tmp, "wb") as f:
-            np.savez_compressed(f, **arrays)
+        # numpy's NPZ (a zip of .npy members, what np.savez_compressed writes), deflated at
+        # level 1: about half the time of savez_compressed's level 6 for 2 % more bytes
+        # (float64 series compress little at any level)
+        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED, compresslevel=SERIES_COMPRESS_LEVEL) as zf:
+            for key, a in arrays.items():
+                with zf.open(f"{key}.npy", "w", force_zip64=True) as member:
+                    np.lib.format.write_array(member, np.asanyarray(a), allow_pickle=False)
         digest = _sha256(tmp)
         os.replace(tmp, path)
     except BaseException:
