@@ -207,6 +207,17 @@ def check_sensor_range(range_m: float, what: str) -> None:
             "the paper uses 0.2 and 0.4)")
 
 
+#: Rows of the planner's records (scans, m-lines) before they first double.
+PLANNER_RECORD_ROWS = 4096
+
+
+def _grown_rows(a: np.ndarray, rows: int) -> np.ndarray:
+    """``a`` copied into the first rows of an uninitialised array of ``rows`` rows."""
+    b = np.empty((rows,) + a.shape[1:], a.dtype)
+    b[:len(a)] = a
+    return b
+
+
 class PlannerReference:
     """The reference source of a mission: sense, plan, lift to (x, y, z, psi).
 
@@ -225,7 +236,7 @@ class PlannerReference:
         # grown by doubling up to max_steps: a 24 h limit (slow speed, big map) must not
         # allocate 1 GB of scans before the first step of what may be a short flight
         self._max_steps = max_steps
-        n0 = min(max_steps, 4096)
+        n0 = min(max_steps, PLANNER_RECORD_ROWS)
         self.scan_m = np.full((n0, len(world.rangefinder_ids)), np.inf)
         self.modes: list[str] = []
         self.m_lines = np.zeros((n0, 2, 2))
@@ -238,9 +249,11 @@ class PlannerReference:
         plan = self.planner.step(time_s, state[[X, Y]], scan)
         k = self._k
         if k == len(self.scan_m) and k < self._max_steps:
+            # rows k.. are written before they are read: no fill, so memory not yet used
+            # is not touched (the resident size follows the rows written)
             n = min(2 * k, self._max_steps)
-            self.scan_m = np.concatenate([self.scan_m, np.full((n - k, self.scan_m.shape[1]), np.inf)])
-            self.m_lines = np.concatenate([self.m_lines, np.zeros((n - k, 2, 2))])
+            self.scan_m = _grown_rows(self.scan_m, n)
+            self.m_lines = _grown_rows(self.m_lines, n)
         if k < len(self.scan_m):
             self.scan_m[k] = scan.distances_m
             self.m_lines[k, 0], self.m_lines[k, 1] = plan.m_line_xy

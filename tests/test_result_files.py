@@ -25,6 +25,7 @@ from quadbug_mj.gl_backend import configure_gl_backend
 configure_gl_backend()
 
 from quadbug_mj import cli, disturbances, flight, plots, references  # noqa: E402
+from quadbug_mj import mission as mission_module  # noqa: E402
 from quadbug_mj.control import PfcSettings, PredictiveFunctionalController  # noqa: E402
 from quadbug_mj.disturbances import DisturbanceSettings, PositionFixSettings, WindSettings  # noqa: E402
 from quadbug_mj.dynamics import QuadrotorModel  # noqa: E402
@@ -372,6 +373,24 @@ def test_disturbance_records_grow_and_equal_reserved_ones(monkeypatch):
     for key in ("wind_mps", "estimate", "covariance_pv"):
         x, y = a.extra["disturbance_series"][key], b.extra["disturbance_series"][key]
         assert x.shape[0] == 100 and np.array_equal(x, y), key
+    assert np.array_equal(a.states, b.states)
+
+
+def test_planner_records_grow_and_equal_reserved_ones(monkeypatch):
+    """The scans, modes and m-lines with 16-row first chunks against 4096-row ones (the
+    whole of a 2 s flight): the same records, bit for bit."""
+    def planner_series(rows):
+        monkeypatch.setattr(mission_module, "PLANNER_RECORD_ROWS", rows)
+        r = prepare_mission("paper-2", MissionSettings(max_time_s=2.0)).fly()
+        return r, r.extra["planner_series"]
+
+    a, whole = planner_series(4096)
+    b, chunked = planner_series(16)
+    assert len(a.times_s) == len(b.times_s) == 100
+    assert whole["mode"] == chunked["mode"] and len(whole["mode"]) == 100
+    for key in ("scan_m", "m_line"):
+        assert whole[key].shape[0] == 100 and np.array_equal(whole[key], chunked[key]), key
+    assert (whole["scan_m"] != -1).any()  # something was seen: rows that matter
     assert np.array_equal(a.states, b.states)
 
 
