@@ -3,7 +3,7 @@
 Flies, each in a fresh process (so its peak resident memory is its own):
 
 * ``mission``: ``quadbug fly``'s flight, Bug2 and the constrained controller, on a
-  generated corridor map: a straight 3.3 km route with a wall across it every 300 m
+  generated corridor map: a straight 3.56 km route with a wall across it every 300 m
   (the planner follows each wall's boundary: hit and leave events), in a 2 m/s wind
   (a disturbance series recorded too), at 1 m/s: about an hour of simulated time
   (the default time limit, four times the Bug2 bound, is about four hours);
@@ -113,8 +113,8 @@ def _mission(seconds: float, folder: Path):
     from quadbug_mj.disturbances import DisturbanceSettings, WindSettings
     from quadbug_mj.mission import MissionSettings, prepare_mission
 
-    # about 1.1 s a metre at 1 m/s with the detours round the walls (measured on a short one)
-    path = corridor_map(folder, length_m=seconds * 0.92, wall_every_m=300.0)
+    # 1.02 s a metre at 1 m/s with the detours round the walls (measured: 3388 s for 3312 m)
+    path = corridor_map(folder, length_m=seconds * 0.99, wall_every_m=300.0)
     ds = DisturbanceSettings(seed=1, wind=WindSettings(speed_mps=2.0, from_deg=90.0))
     return prepare_mission(path, MissionSettings(planner="bug2", disturbances=ds))
 

@@ -98,7 +98,7 @@ class FlightSettings:
     def __post_init__(self) -> None:
         if not (math.isfinite(self.max_time_s) and 0 < self.max_time_s <= MAX_FLIGHT_TIME_S):
             raise ValueError(f"max_time_s must be a positive number of seconds up to {MAX_FLIGHT_TIME_S:g} "
-                             f"(the longest flight recorded), got {self.max_time_s}")
+                             f"(24 h), got {self.max_time_s}")
 
 
 @dataclass
@@ -205,7 +205,7 @@ class FlightResult:
         """JSON-ready: the summary, the extra fields (a mission adds its
         planner, map, goal, events, ...), and the time series as lists (all in
         JSON: the Python API's form; ``quadbug fly`` writes the series to
-        ``series.npz`` instead, :func:`quadbug_mj.outputs.write_result`)."""
+        ``series.npz`` instead, :func:`quadbug_mj.outputs.write_series`)."""
         d = self.summary() | _jsonable(self.extra)
         if series:
             d["series"] = {k: v.tolist() for k, v in self.series_arrays().items()}

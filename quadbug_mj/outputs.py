@@ -60,7 +60,7 @@ import numpy as np
 
 __all__ = ["LOCK_NAME", "OUTPUT_NAMES", "SERIES_NAME", "SERIES_FORMAT", "OutputPathError", "ResultFileError",
            "check_output_file", "OutputFolder", "summary_dict", "series_arrays", "write_series",
-           "load_result"]
+           "load_result", "flight_result"]
 
 LOCK_NAME = ".quadbug.lock"
 #: The series file beside result.json (module doc).
@@ -210,9 +210,45 @@ def _is_series_group(key: str, value: Any) -> bool:
 
 def summary_dict(result) -> dict[str, Any]:
     """``result.to_dict(series=False)`` without the per-period ``*_series`` extras
-    (they go to series.npz): JSON types, as small for an hour as for a minute."""
+    (they go to series.npz), with the sample time and the final 12-state (what
+    :func:`flight_result` needs besides the series): JSON types, as small for an hour
+    as for a minute."""
     extra = {k: v for k, v in result.extra.items() if not _is_series_group(k, v)}
-    return dataclasses.replace(result, extra=extra).to_dict(series=False)
+    d = dataclasses.replace(result, extra=extra).to_dict(series=False)
+    d["sample_time_s"] = result.sample_time_s
+    d["final_state"] = result.final_state.tolist()
+    return d
+
+
+#: Keys of a read-back result that are FlightResult fields or derived figures, not extras.
+_NOT_EXTRA = frozenset({"outcome", "message", "final_position", "sim_time_s", "wall_time_s", "realtime_factor",
+                        "max_tracking_error_m", "max_tilt_deg", "saturation_count", "controller_ms",
+                        "path_length_m", "contacts", "min_clearance_m", "sample_time_s", "final_state",
+                        _FLIGHT_GROUP, "series_file"})
+
+
+def flight_result(d: dict[str, Any]):
+    """The :class:`~quadbug_mj.flight.FlightResult` of a result read back with
+    :func:`load_result` (so the figures of :mod:`quadbug_mj.plots` can be drawn from
+    the files); everything that is not a summary figure or a flight series goes to
+    ``extra``, as a mission put it there. No predictions (they are not written)."""
+    from .flight import FlightResult, Outcome
+
+    missing = [k for k in ("outcome", "sample_time_s", "final_state", "series_file") if k not in d]
+    if missing:
+        raise ResultFileError(f"a result without {missing} cannot be rebuilt into a FlightResult; give "
+                              "load_result(folder) of a folder this version of 'quadbug fly' wrote")
+    s = d[_FLIGHT_GROUP]
+    extra = {k: v for k, v in d.items() if k not in _NOT_EXTRA}
+    for key, value in extra.items():  # strings as the mission keeps them: a list (the planner's modes)
+        if _is_series_group(key, value):
+            extra[key] = {k: v.tolist() if v.dtype.kind == "U" else v for k, v in value.items()}
+    return FlightResult(
+        outcome=Outcome(d["outcome"]), message=d.get("message", ""), sample_time_s=float(d["sample_time_s"]),
+        times_s=s["time_s"], states=s["state"], references=s["reference"], inputs=s["inputs"],
+        thrusts_n=s["thrusts_n"], controller_time_s=s["controller_time_s"], saturated=s["saturated"],
+        predictions=None, final_state=np.asarray(d["final_state"], float), wall_time_s=float(d["wall_time_s"]),
+        contacts=int(d["contacts"]), min_clearance_m=d.get("min_clearance_m"), extra=extra)
 
 
 def _as_array(key: str, value: Any) -> np.ndarray:

@@ -103,6 +103,37 @@ def test_series_npz_reads_back_bit_for_bit(disturbed):
             assert back[k] == v, k
 
 
+def test_figures_drawn_from_the_files_equal_those_of_the_flight(disturbed, tmp_path):
+    """plots.flight_figures of the FlightResult rebuilt from result.json + series.npz:
+    the same pixels as from the flight in memory, and the same summary figures."""
+    import matplotlib.image
+
+    from quadbug_mj.maps import load_map
+    from quadbug_mj.outputs import flight_result
+
+    out, result, _ = disturbed
+    back = load_result(out)
+    rebuilt = flight_result(back)
+    assert rebuilt.summary() == {k: back[k] for k in result.summary()}
+    assert rebuilt.summary() | {"wall_time_s": 0} == result.summary() | {"wall_time_s": 0}
+    assert rebuilt.extra["planner_series"]["mode"] == result.extra["planner_series"]["mode"]
+    spec = load_map("paper-2")
+    (tmp_path / "memory").mkdir()
+    (tmp_path / "files").mkdir()
+    a = plots.flight_figures(result, spec, tmp_path / "memory")
+    b = plots.flight_figures(rebuilt, spec, tmp_path / "files")
+    assert set(a) == set(b) == {"path", "xyz", "angles"}
+    for key in a:
+        pa, pb = matplotlib.image.imread(a[key]), matplotlib.image.imread(b[key])
+        assert pa.shape == pb.shape and np.array_equal(pa, pb), key
+
+
+def test_a_result_without_its_series_cannot_be_rebuilt(disturbed):
+    from quadbug_mj.outputs import flight_result
+    with pytest.raises(ResultFileError, match=r"without \['series_file'\] cannot be rebuilt"):
+        flight_result(load_result(disturbed[0], series=False))
+
+
 def _lists_longer_than(v, n: int) -> list:
     if isinstance(v, dict):
         return [x for y in v.values() for x in _lists_longer_than(y, n)]
