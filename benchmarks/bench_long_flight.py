@@ -140,20 +140,22 @@ def worker(case: str, seconds: float) -> None:
             prepare_mission("paper-2", MissionSettings(max_time_s=2.0)).fly()
             mission = _mission(seconds, tmp)
             limit = mission.max_time_s
-            rss0 = _rss_mb()
+            rss0, c = _rss_mb(), time.process_time()
             result: FlightResult = mission.fly(progress=progress)
         else:
             _circuit_flight(2.0, None)
             limit = seconds
-            rss0 = _rss_mb()
+            rss0, c = _rss_mb(), time.process_time()
             result = _circuit_flight(seconds, progress)
+        fly_cpu = time.process_time() - c
         rss_flown = _rss_mb()
         peak_flown = _max_rss_mb()
         n = len(result.times_s)
         arrays = series_arrays(result)
         rec_bytes = sum(a.nbytes for a in arrays.values())
         print(f"[{case}] {result.outcome.value} after {result.sim_time_s:.0f} s simulated "
-              f"({result.wall_time_s:.0f} s wall, {result.realtime_factor:.0f}x real time); time limit "
+              f"({result.wall_time_s:.0f} s wall, {result.realtime_factor:.0f}x real time, "
+              f"{result.sim_time_s / fly_cpu:.0f}x on the process's CPU time); time limit "
               f"{limit:.0f} s; {n} control periods; path {result.path_length_m:.0f} m; "
               f"contacts {result.contacts}; {len(result.extra.get('events', []))} planner events")
         print(f"[{case}] resident memory: {rss0:.0f} MB before the flight, "
@@ -163,25 +165,27 @@ def worker(case: str, seconds: float) -> None:
         print(f"[{case}] the series recorded: {rec_bytes / MB:.1f} MB in {len(arrays)} arrays "
               f"({rec_bytes / max(n, 1):.0f} bytes a period, {rec_bytes / max(n, 1) * 180000 / MB:.0f} MB "
               "an hour)")
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         d = summary_dict(result)
         d["series"] = write_series(tmp / "series.npz", arrays, n)
         text = json.dumps(d)
         (tmp / "result.json").write_text(text)
-        write_s = time.perf_counter() - t
-        t = time.perf_counter()
+        write_s, write_cpu = time.perf_counter() - t, time.process_time() - c
+        t, c = time.perf_counter(), time.process_time()
         back = load_result(tmp)
-        read_s = time.perf_counter() - t
+        read_s, read_cpu = time.perf_counter() - t, time.process_time() - c
         exact = all(np.array_equal(back[k.split("/")[0]][k.split("/")[1]], a) for k, a in arrays.items())
         print(f"[{case}] result.json {len(text) / 1024:.1f} kB + series.npz "
-              f"{(tmp / 'series.npz').stat().st_size / MB:.2f} MB, written in {write_s:.2f} s, read back "
-              f"(load_result, checksum checked) in {read_s:.2f} s, equal bit for bit: {exact}; "
+              f"{(tmp / 'series.npz').stat().st_size / MB:.2f} MB, written in {write_s:.2f} s "
+              f"({write_cpu:.2f} s CPU), read back (load_result, checksum checked) in {read_s:.2f} s "
+              f"({read_cpu:.2f} s CPU), equal bit for bit: {exact}; "
               f"process peak now {_max_rss_mb():.0f} MB")
         del back
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         old = json.dumps(result.to_dict(series=True))
-        old_s = time.perf_counter() - t
-        print(f"[{case}] the old all-JSON result.json: {len(old) / MB:.1f} MB, {old_s:.2f} s to build; "
+        old_s, old_cpu = time.perf_counter() - t, time.process_time() - c
+        print(f"[{case}] the old all-JSON result.json: {len(old) / MB:.1f} MB, {old_s:.2f} s "
+              f"({old_cpu:.2f} s CPU) to build; "
               f"process peak after it {_max_rss_mb():.0f} MB")
 
 
