@@ -178,7 +178,7 @@ def worker(case: str, seconds: float) -> None:
         print(f"[{case}] result.json {len(text) / 1024:.1f} kB + series.npz "
               f"{(tmp / 'series.npz').stat().st_size / MB:.2f} MB, written in {write_s:.2f} s "
               f"({write_cpu:.2f} s CPU), read back (load_result, checksum checked) in {read_s:.2f} s "
-              f"({read_cpu:.2f} s CPU), equal bit for bit: {exact}; "
+              f"({read_cpu:.2f} s CPU), equal bit for bit: {exact}; with the read-back copy "
               f"process peak now {_max_rss_mb():.0f} MB")
         del back
         t, c = time.perf_counter(), time.process_time()

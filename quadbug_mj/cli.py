@@ -514,6 +514,11 @@ def _cmd_fly(args) -> int:
     json_created: list[Path] = []
     if json_path is not None:  # every check before the first folder is made
         _check_json_path(json_path)
+        from .outputs import OUTPUT_NAMES
+        clash = [n for n in OUTPUT_NAMES if n != "result.json" and json_path.resolve() == (out_dir / n).resolve()]
+        if clash:
+            raise UsageError(f"--json {json_path} is {clash[0]} in the output folder, which the run writes; "
+                             "choose another path with --json")
         if json_path.resolve() in {(out_dir / n).resolve() for n in ("result.json",)}:
             json_path = None  # the folder's own result.json: written once
     folder = _open_folder(out_dir, "--out")

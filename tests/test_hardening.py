@@ -300,6 +300,10 @@ def _old_series_removed(t, out):
     return [str(write_map(t / "map"))], lambda: (out / "series.npz").read_bytes() != b"an earlier run's series"
 
 
+def _json_is_the_series_file(t, out):
+    return ["--json", str(out / "series.npz")], lambda: True
+
+
 def _json_under_a_file(t, out):
     (t / "afile").write_text("")
     return ["--json", str(t / "afile" / "r.json")], lambda: (t / "afile").read_text() == ""
@@ -344,6 +348,9 @@ OUTPUT_CASES = [
     ("out-holds-a-fifo-as-series-npz", _series_file_is_a_fifo, "fly", 2,
      "series.npz is a FIFO", "err", {"series.npz"}),
     ("old-series-npz-replaced", _old_series_removed, "fly", 0, "reached", "out", FIGURES),
+    ("json-is-the-folders-series-npz", _json_is_the_series_file, "fly", 2,
+     "series.npz is series.npz in the output folder, which the run writes; choose another path with --json",
+     "err", None),
     ("json-under-a-file-names-json", _json_under_a_file, "fly", 2,
      "is not writable (File exists); choose another with --json", "err", None),
     ("old-video-removed-other-files-kept", _old_video_and_notes, "fly", 0,
