@@ -481,5 +481,8 @@ def test_planner_records_grow_instead_of_allocating_the_whole_time_limit():
         source.reference(0.02 * k, state)
     assert source.scan_m.shape[0] == 8192 and source.m_lines.shape[0] == 8192
     assert np.isfinite(source.m_lines[4999]).all() and np.all(source.m_lines[4999] == source.m_lines[0])
-    assert np.isinf(source.scan_m[5000:]).all()  # not yet written
+    # rows kept across the growth (the vehicle stands still: every scan alike); rows from
+    # 5000 on are not written yet, and not filled either (never read: a result takes [:n])
+    assert np.array_equal(source.scan_m[4095], source.scan_m[0])
+    assert np.array_equal(source.scan_m[4999], source.scan_m[0])
     assert len(source.modes) == 5000
