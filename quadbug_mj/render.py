@@ -94,6 +94,7 @@ WIND_RGBA = (0.0, 0.0, 1.0, 1.0)          # pure blue: the wind arrow
 WIND_ARROW_M_PER_MPS = 0.5
 
 _GROUND_GRID_M = 1.0
+_ROUND_SLICES, _ROUND_STACKS = 16, 8
 
 
 @dataclass(frozen=True)
@@ -154,6 +155,8 @@ class VideoStats:
     render_s: float  # scene update + rendering + pixel read-back
     encode_s: float  # handing frames to ffmpeg + waiting for it to finish
     wall_s: float
+    jobs: int = 1    # processes that rendered the frames (1: this one)
+    workers: tuple = ()  # with jobs > 1: each worker's frames, setup_s, wall_s, cpu_s
 
     @property
     def render_fps(self) -> float:
@@ -171,7 +174,8 @@ class VideoStats:
         return {"path": str(self.path), "frames": self.frames, "width": self.width,
                 "height": self.height, "fps": self.fps, "render_s": self.render_s,
                 "encode_s": self.encode_s, "wall_s": self.wall_s,
-                "render_fps": self.render_fps, "frames_per_second_total": self.fps_total}
+                "render_fps": self.render_fps, "frames_per_second_total": self.fps_total,
+                "jobs": self.jobs, "workers": [dict(w) for w in self.workers]}
 
 
 def simplify_polyline(points: np.ndarray, tolerance_m: float) -> np.ndarray:
@@ -256,6 +260,11 @@ class FlightRenderer:
         m = copy.deepcopy(world.model)
         m.vis.quality.shadowsize = 0
         m.vis.quality.offsamples = 0
+        # round shapes (rotor discs, arms, markers) with 16 x 8 facets instead of
+        # MuJoCo's 28 x 16: a 0.15 m rotor 3.5 m away is ~25 px in radius, where a
+        # 16-gon departs from the circle by under half a pixel; a quarter of a frame saved
+        m.vis.quality.numslices = min(int(m.vis.quality.numslices), _ROUND_SLICES)
+        m.vis.quality.numstacks = min(int(m.vis.quality.numstacks), _ROUND_STACKS)
         m.vis.global_.offwidth = max(int(m.vis.global_.offwidth), self.half_width)
         m.vis.global_.offheight = max(int(m.vis.global_.offheight), self.height)
         # a softer headlight: the maps' sun plus MuJoCo's default headlight wash out tops
@@ -401,15 +410,40 @@ class FlightRenderer:
         self._chase_el, self._chase_dist = el, d
         return d, el
 
-    def frame(self, k: int, out: np.ndarray | None = None) -> np.ndarray:
-        """The (height, width, 3) frame of control period ``k``."""
+    def chase_poses(self, periods) -> np.ndarray:
+        """(n, 2) chase-camera (distance, elevation) of the frames showing
+        ``periods``, in order, as :meth:`frame` called on them one after the other
+        from a fresh renderer would choose them (the pose is smoothed from frame
+        to frame, :meth:`_chase_pose`). Lets a worker render any subset of a
+        video's frames exactly as the serial renderer does (:mod:`quadbug_mj.render_jobs`).
+        Costs one ``mj_forward`` and a few ``mj_ray`` a frame, no rendering."""
+        saved = self._chase_el, self._chase_dist
+        self._chase_el = self._chase_dist = None
+        out = np.empty((len(periods), 2))
+        try:
+            for i, k in enumerate(periods):
+                k = int(k)
+                self.set_period(k)
+                out[i] = self._chase_pose(self._positions[k], self._heading[k])
+        finally:
+            self._chase_el, self._chase_dist = saved
+        return out
+
+    def frame(self, k: int, out: np.ndarray | None = None, pose=None) -> np.ndarray:
+        """The (height, width, 3) frame of control period ``k``; ``pose``, the
+        chase camera's (distance, elevation) from :meth:`chase_poses`, else chosen
+        here from the previous frame's."""
         if out is None:
             out = np.empty((self.height, self.width, 3), np.uint8)
         self.set_period(k)
         pos = self.result.states[k, [X, Y, Z]]
         self.chase.lookat[:] = pos
         self.chase.azimuth = math.degrees(self._heading[k])
-        self.chase.distance, self.chase.elevation = self._chase_pose(pos, self._heading[k])
+        if pose is None:
+            self.chase.distance, self.chase.elevation = self._chase_pose(pos, self._heading[k])
+        else:
+            self.chase.distance, self.chase.elevation = float(pose[0]), float(pose[1])
+            self._chase_dist, self._chase_el = float(pose[0]), float(pose[1])
         self._gl.make_current()
         scene = self.scene
         mujoco.mjv_updateScene(self.model, self.data, self.option, None, self.chase,
@@ -833,13 +867,22 @@ def read_video_info(path: str | Path) -> dict[str, Any]:
 
 
 def render_video(result, world, path: str | Path,
-                 settings: VideoSettings = VideoSettings()) -> VideoStats:
+                 settings: VideoSettings = VideoSettings(), *, jobs: int = 1) -> VideoStats:
     """Render ``result`` (flown in ``world``) to an MP4 at ``path`` (module doc).
 
+    ``jobs`` > 1: the frames are drawn by that many worker processes and
+    streamed in order into the one encoder (:mod:`quadbug_mj.render_jobs`);
+    the frames are the same, bit for bit. 1: all in this process.
+
     Raises:
-        RenderError: no OpenGL backend, or the encoder failed (``path`` is then
-            not written).
+        RenderError: no OpenGL backend, a worker failed, or the encoder failed
+            (``path`` is then not written).
+        ValueError: ``jobs`` is not a whole number >= 1.
     """
+    from .render_jobs import check_jobs, render_video_parallel
+
+    if check_jobs(jobs) > 1:
+        return render_video_parallel(result, world, path, settings, jobs)
     t0 = time.perf_counter()
     with FlightRenderer(result, world, settings) as fr:
         idx = frame_indices(len(result.times_s), result.sample_time_s, settings.fps)
