@@ -185,6 +185,31 @@ def _video_size(text: str) -> tuple[int, int]:
     return w, h
 
 
+def _jobs(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1 or str(n) != text.strip():
+        from .render_jobs import default_jobs
+        raise argparse.ArgumentTypeError(f"expected a whole number of processes >= 1, got {text!r} "
+                                         f"(this machine: {default_jobs()} cores available)")
+    return n
+
+
+def _add_jobs_argument(p: argparse.ArgumentParser, what: str) -> None:
+    p.add_argument("--jobs", "-j", type=_jobs, metavar="N", default=None,
+                   help=f"processes to use: {what}; 1 keeps everything in this process "
+                        "(default: the cores this process may run on, os.sched_getaffinity; "
+                        "e.g. 'taskset -c 0' makes it 1)")
+
+
+def _jobs_of(args) -> int:
+    from .render_jobs import default_jobs
+    jobs = getattr(args, "jobs", None)
+    return default_jobs() if jobs is None else jobs
+
+
 def _add_video_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-video", action="store_true",
                    help="skip the video (no OpenGL needed; figures and result.json are still written)")
@@ -323,43 +348,71 @@ class _FlightBar:
 # -- one flight into a folder ------------------------------------------------------------
 def fly_to_folder(mission, out_dir: Path, *, video: bool, json_path: Path | None = None,
                   progress: bool = False, label: str | None = None,
-                  video_settings=None) -> tuple[int, Any, dict[str, Any]]:
+                  video_settings=None, jobs: int = 1) -> tuple[int, Any, dict[str, Any]]:
     """Fly a prepared mission and write its outputs into ``out_dir`` (module doc).
 
     The folder must exist and be writable (:func:`ensure_writable_dir`).
+    ``jobs`` > 1 with a video: the video's frames are rendered by ``jobs`` worker
+    processes and the figures drawn by one more while they render, all started
+    before the flight so that their imports overlap it (:mod:`quadbug_mj.render_jobs`).
 
     Returns:
         (exit status, FlightResult, the dictionary written to result.json).
     """
-    from . import plots
     from .flight import Outcome
 
     label = label or f"{mission.map_spec.name}-{mission.settings.planner}"
     t0 = time.perf_counter()
-    bar = _FlightBar(label, mission.max_time_s, progress)
-    try:
-        result = mission.fly(progress=bar)
-    finally:
-        bar.close()
     files: dict[str, str] = {}
     errors: list[str] = []
-    try:
-        for key, p in plots.flight_figures(result, mission.map_spec, out_dir).items():
-            files[key] = p.name
-    except Exception as exc:  # a figure that cannot be drawn must not lose the flight
-        errors.append(f"figures: {_one_line(exc)}")
     video_stats = None
-    if video:
-        from .render import VideoSettings, render_video
-
-        vs = video_settings or VideoSettings(progress=progress)
+    pool = figure_job = None
+    try:
+        if video and jobs > 1:
+            from .render_jobs import FigureJob, RenderPool
+            pool, figure_job = RenderPool(jobs), FigureJob()
+        bar = _FlightBar(label, mission.max_time_s, progress)
         try:
-            video_stats = render_video(result, mission.world, out_dir / "video.mp4", vs)
-            files["video"] = "video.mp4"
-        except (RenderError, ValueError) as exc:
-            if _interrupted():  # Ctrl-C also stops ffmpeg: that is the interrupt, not the encoder
-                raise KeyboardInterrupt from exc
-            errors.append(f"video: {_one_line(exc)}")
+            result = mission.fly(progress=bar)
+        finally:
+            bar.close()
+        if figure_job is not None:
+            try:
+                figure_job.draw(result, mission.map_spec, out_dir)
+            except RuntimeError as exc:
+                errors.append(f"figures: {_one_line(exc)}")
+                figure_job = None
+        else:
+            try:
+                from . import plots
+                for key, p in plots.flight_figures(result, mission.map_spec, out_dir).items():
+                    files[key] = p.name
+            except Exception as exc:  # a figure that cannot be drawn must not lose the flight
+                errors.append(f"figures: {_one_line(exc)}")
+        if video:
+            from .render import VideoSettings, render_video
+
+            vs = video_settings or VideoSettings(progress=progress)
+            try:
+                if pool is not None:
+                    video_stats = pool.render(result, mission.world, out_dir / "video.mp4", vs)
+                else:
+                    video_stats = render_video(result, mission.world, out_dir / "video.mp4", vs)
+                files["video"] = "video.mp4"
+            except (RenderError, ValueError) as exc:
+                if _interrupted():  # Ctrl-C also stops ffmpeg: that is the interrupt, not the encoder
+                    raise KeyboardInterrupt from exc
+                errors.append(f"video: {_one_line(exc)}")
+        if figure_job is not None:
+            try:
+                files = {**figure_job.result(), **files}  # the figures first, as drawn in-process
+            except RuntimeError as exc:
+                errors.append(f"figures: {_one_line(exc)}")
+    finally:
+        if pool is not None:
+            pool.close()
+        if figure_job is not None:
+            figure_job.close()
     wall_total = time.perf_counter() - t0
     d = result.to_dict(series=True)
     d["outputs"] = {"folder": str(out_dir), "files": files, "complete": not errors}
@@ -504,7 +557,8 @@ def _cmd_fly(args) -> int:
     _print_notices(mission, "fly")
     try:
         code, _, d = fly_to_folder(mission, out_dir, video=video, json_path=json_path,
-                                   progress=_show_progress(args), label=name, video_settings=vs)
+                                   progress=_show_progress(args), label=name, video_settings=vs,
+                                   jobs=_jobs_of(args))
     except BaseException:
         folder.abandon()
         if json_path is not None:
@@ -524,7 +578,7 @@ def _cmd_paper(args) -> int:
 
     video = not args.no_video
     root = Path(args.out) if args.out else DEFAULT_RENDERS / "paper"
-    missions = {}
+    missions, namespaces = {}, {}
     for m in PAPER_MAPS:  # validate all six before flying any
         for planner in PAPER_PLANNERS:
             ns = argparse.Namespace(map=m, planner=planner, start=None, goal=None,
@@ -534,6 +588,7 @@ def _cmd_paper(args) -> int:
                                     sensors=args.sensors, standoff=args.standoff,
                                     **{k: getattr(args, k, None) for k in DISTURBANCE_DESTS})
             missions[(m, planner)] = mission_from_args(ns, record_prediction=video)
+            namespaces[(m, planner)] = ns
     show = _show_progress(args)
     vs = _video_settings(args, show)  # --fps and --video-size checked even without video
     if video:
@@ -559,11 +614,11 @@ def _cmd_paper(args) -> int:
             _remove_created(f.created)
         raise
     codes, results, dicts = {}, {}, []
+    jobs = min(_jobs_of(args), len(missions))
     try:
-        for (m, planner), mission in missions.items():
+        for (m, planner), (code, result, d) in _paper_flights(missions, namespaces, root, video, show, vs,
+                                                             jobs):
             out_dir = root / f"{m}-{planner}"
-            code, result, d = fly_to_folder(mission, out_dir, video=video, progress=show,
-                                            label=f"{m}-{planner}", video_settings=vs)
             print(format_summary(d, out_dir))
             _report_folder(folders[(m, planner)], d["outputs"]["files"].values())
             codes[(m, planner)] = code
@@ -595,6 +650,45 @@ def _cmd_paper(args) -> int:
     if incomplete or any(c == EXIT_INCOMPLETE for c in codes.values()):
         return EXIT_INCOMPLETE
     return EXIT_REACHED if all(c == EXIT_REACHED for c in codes.values()) else EXIT_NOT_REACHED
+
+
+def _paper_flights(missions, namespaces, root: Path, video: bool, show: bool, vs, jobs: int):
+    """Yield ((map, planner), (code, FlightResult, result dict)) of the paper's
+    flights in their order. jobs = 1: flown here, one after the other; more: N
+    at a time in worker processes (spawn), each rebuilding its mission from the
+    same options (the missions are deterministic: the same numbers as here) and
+    writing its own folder; the summaries still come out in order."""
+    if jobs <= 1:
+        for key, mission in missions.items():
+            yield key, fly_to_folder(mission, root / f"{key[0]}-{key[1]}", video=video, progress=show,
+                                     label=f"{key[0]}-{key[1]}", video_settings=vs)
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    quiet_vs = None if vs is None else type(vs)(**{**vs.__dict__, "progress": False})
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = {key: pool.submit(_paper_flight_worker, namespaces[key], root / f"{key[0]}-{key[1]}",
+                                    video, quiet_vs, f"{key[0]}-{key[1]}")
+                   for key in missions}
+        try:
+            for key, fut in futures.items():
+                yield key, fut.result()
+        except BaseException:  # Ctrl-C or a failure: stop the flights still flying (they ignore SIGINT)
+            for fut in futures.values():
+                fut.cancel()
+            for proc in list(getattr(pool, "_processes", {}).values()):
+                proc.terminate()
+            raise
+
+
+def _paper_flight_worker(ns: argparse.Namespace, out_dir: Path, video: bool, vs, label: str):
+    """One paper flight in a worker process (:func:`_paper_flights`)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the pool on Ctrl-C
+    configure_gl_backend(rendering=video)
+    import_mujoco()
+    mission = mission_from_args(ns, record_prediction=video)
+    return fly_to_folder(mission, out_dir, video=video, progress=False, label=label, video_settings=vs)
 
 
 def _cmd_list(args) -> int:
@@ -692,6 +786,8 @@ def build_parser() -> argparse.ArgumentParser:
                           "one does not write again (e.g. video.mp4 with --no-video) are removed, "
                           "other files kept and listed")
     _add_video_arguments(fly)
+    _add_jobs_argument(fly, "with a video, N worker processes render its frames while one more "
+                            "draws the figures")
     fly.add_argument("--json", metavar="PATH",
                      help="also write result.json to PATH; PATH must be absent or a regular file "
                           "(a symbolic link, FIFO or device is refused, not written through)")
@@ -708,6 +804,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_sensing_arguments(paper)
     _add_controller_arguments(paper)
     _add_video_arguments(paper)
+    _add_jobs_argument(paper, "the six flights are flown N at a time in worker processes "
+                              "(each flight's outputs as with 'fly --jobs 1')")
     paper.add_argument("--quiet", "-q", action="store_true", help="no progress bars")
     add_disturbance_arguments(paper)  # the six flights in the same disturbed world
     paper.set_defaults(func=_cmd_paper)

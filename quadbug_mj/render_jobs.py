@@ -54,7 +54,7 @@ import numpy as np
 from .errors import RenderError
 
 __all__ = ["BLOCK_FRAMES", "LOOKAHEAD_FRAMES", "default_jobs", "check_jobs", "ReplayWorld",
-           "render_video_parallel", "frame_owner", "FigureJob"]
+           "RenderPool", "render_video_parallel", "frame_owner", "FigureJob"]
 
 #: consecutive frames a worker renders at a time (frame j belongs to worker (j // BLOCK_FRAMES) mod jobs)
 BLOCK_FRAMES = 8
@@ -132,22 +132,30 @@ def _context():
 
 
 # -- the render worker -------------------------------------------------------------
-def _render_worker(worker: int, jobs: int, payload: bytes, conn) -> None:
-    """Render worker ``worker``'s frames and send them down ``conn`` in order."""
+def _render_worker(worker: int, jobs: int, conn) -> None:
+    """Render worker ``worker``'s frames and send them down ``conn`` in order.
+    The imports come first, then the flight is awaited on ``conn``: a worker
+    started before the flight is ready when it ends (:class:`RenderPool`)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and stops us
     try:
         t0, c0 = time.perf_counter(), time.process_time()
+        from . import flight  # noqa: F401 - what unpickling the result imports
         from .render import FlightRenderer, frame_indices
 
+        try:
+            payload = conn.recv_bytes()
+        except EOFError:  # the parent gave up before sending the flight (it failed or was interrupted)
+            raise _ParentGone from None
+        t_wait = time.perf_counter()
         result, world, settings = pickle.loads(payload)
         idx = frame_indices(len(result.times_s), result.sample_time_s, settings.fps)
         mine = [j for j in range(len(idx)) if frame_owner(j, jobs) == worker]
         with FlightRenderer(result, world, settings) as fr:
             poses = fr.chase_poses(idx)
-            t_setup = time.perf_counter() - t0
+            t_setup = time.perf_counter() - t_wait
             _render_and_send(fr, idx, poses, mine, conn)
-        stats = {"worker": worker, "frames": len(mine), "setup_s": t_setup,
-                 "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0}
+        stats = {"worker": worker, "frames": len(mine), "start_s": t_wait - t0, "setup_s": t_setup,
+                 "render_s": time.perf_counter() - t_wait - t_setup, "cpu_s": time.process_time() - c0}
         conn.send_bytes(_DONE + json.dumps(stats).encode())
     except _ParentGone:
         pass
@@ -246,6 +254,90 @@ def _receive(workers: _Workers, w: int, buf: bytearray, what: str) -> int:
     return n
 
 
+class RenderPool:
+    """``jobs`` render workers, started at once (spawn and imports take about a
+    second of CPU each), given the flight later by :meth:`render`: started
+    before the flight, they are ready when it ends. Use once; :meth:`close`
+    (or the ``with`` block) stops them."""
+
+    def __init__(self, jobs: int) -> None:
+        self.jobs = check_jobs(jobs)
+        ctx = _context()
+        self._workers = _Workers([], [])
+        try:
+            for w in range(self.jobs):
+                mine, theirs = ctx.Pipe(duplex=True)
+                p = ctx.Process(target=_render_worker, args=(w, self.jobs, theirs),
+                                name=f"quadbug-render-{w}", daemon=True)
+                p.start()
+                theirs.close()  # ours: so a dead worker reads as EOF
+                self._workers.procs.append(p)
+                self._workers.conns.append(mine)
+        except BaseException:
+            self._workers.stop()
+            raise
+
+    def render(self, result, world, path: str | Path, settings):
+        """:func:`quadbug_mj.render.render_video` with this pool's workers (module doc)."""
+        from .render import VideoStats, frame_indices, write_video
+
+        t0 = time.perf_counter()
+        workers, jobs = self._workers, self.jobs
+        idx = frame_indices(len(result.times_s), result.sample_time_s, settings.fps)
+        worker_settings = type(settings)(**{**settings.__dict__, "progress": False})
+        payload = pickle.dumps((result, ReplayWorld.from_world(world), worker_settings),
+                               protocol=pickle.HIGHEST_PROTOCOL)
+        shape = (settings.height, 2 * (settings.width // 2))
+        frame_bytes = shape[0] * shape[1] * 3
+        tmp = Path(path).with_name(f".{Path(path).stem}.partial{Path(path).suffix}")
+        try:
+            for w, conn in enumerate(workers.conns):
+                try:
+                    conn.send_bytes(payload)
+                except OSError:
+                    _receive(workers, w, bytearray(frame_bytes), "the flight was sent")  # its error
+                    raise RenderError(f"render worker {w} of {jobs} stopped before the flight was "
+                                      "sent; try --jobs 1") from None
+            buf = bytearray(frame_bytes)
+            img = np.frombuffer(buf, np.uint8).reshape(shape[0], shape[1], 3)
+
+            def frames():
+                for j in range(len(idx)):
+                    w = frame_owner(j, jobs)
+                    n = _receive(workers, w, buf, f"frame {j} of {len(idx)}")
+                    if n != frame_bytes:
+                        raise RenderError(f"render worker {w} sent {n} bytes for frame {j}, "
+                                          f"{frame_bytes} expected")
+                    yield img
+
+            n, t_render, t_encode = write_video(
+                frames(), path, fps=settings.fps, shape=shape, crf=settings.crf, preset=settings.preset,
+                count=len(idx), progress=settings.progress, desc=f"render x{jobs}")
+            stats = []
+            for w in range(jobs):
+                m = _receive(workers, w, buf, "its statistics")
+                if buf[0:1] == _DONE:
+                    stats.append(json.loads(bytes(buf[1:m]).decode()))
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+        finally:
+            self.close()
+        return VideoStats(path=Path(path), frames=n, width=shape[1], height=shape[0], fps=settings.fps,
+                          render_s=t_render, encode_s=t_encode, wall_s=time.perf_counter() - t0,
+                          jobs=jobs, workers=tuple(stats))
+
+    def close(self) -> None:
+        """Stop the workers (idempotent)."""
+        self._workers.stop()
+
+    def __enter__(self) -> RenderPool:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
 def render_video_parallel(result, world, path: str | Path, settings, jobs: int):
     """:func:`quadbug_mj.render.render_video` with the frames drawn by ``jobs``
     worker processes (module doc); the same frames, bit for bit.
@@ -258,66 +350,26 @@ def render_video_parallel(result, world, path: str | Path, settings, jobs: int):
         RenderError: a worker failed or died, or the encoder failed; ``path`` is
             then not written.
     """
-    from .render import VideoStats, frame_indices, write_video
+    from .render import frame_indices
 
-    jobs = check_jobs(jobs)
-    t0 = time.perf_counter()
-    idx = frame_indices(len(result.times_s), result.sample_time_s, settings.fps)
-    jobs = min(jobs, max(1, math.ceil(len(idx) / BLOCK_FRAMES)))  # no idle workers
-    worker_settings = type(settings)(**{**settings.__dict__, "progress": False})
-    payload = pickle.dumps((result, ReplayWorld.from_world(world), worker_settings),
-                           protocol=pickle.HIGHEST_PROTOCOL)
-    half = settings.width // 2
-    shape = (settings.height, 2 * half)
-    frame_bytes = shape[0] * shape[1] * 3
-    ctx = _context()
-    workers = _Workers([], [])
-    try:
-        for w in range(jobs):
-            recv, send = ctx.Pipe(duplex=False)
-            p = ctx.Process(target=_render_worker, args=(w, jobs, payload, send),
-                            name=f"quadbug-render-{w}", daemon=True)
-            p.start()
-            send.close()  # ours: so a dead worker reads as EOF
-            workers.procs.append(p)
-            workers.conns.append(recv)
-        buf = bytearray(frame_bytes)
-        img = np.frombuffer(buf, np.uint8).reshape(shape[0], shape[1], 3)
-
-        def frames():
-            for j in range(len(idx)):
-                n = _receive(workers, frame_owner(j, jobs), buf, f"frame {j} of {len(idx)}")
-                if n != frame_bytes:
-                    raise RenderError(f"render worker {frame_owner(j, jobs)} sent {n} bytes for frame {j}, "
-                                      f"{frame_bytes} expected")
-                yield img
-
-        n, t_render, t_encode = write_video(
-            frames(), path, fps=settings.fps, shape=shape, crf=settings.crf, preset=settings.preset,
-            count=len(idx), progress=settings.progress, desc=f"render x{jobs}")
-        stats = []
-        for w in range(jobs):
-            m = _receive(workers, w, buf, "its statistics")
-            if buf[0:1] == _DONE:
-                stats.append(json.loads(bytes(buf[1:m]).decode()))
-    except BaseException:
-        Path(path).with_name(f".{Path(path).stem}.partial{Path(path).suffix}").unlink(missing_ok=True)
-        raise
-    finally:
-        workers.stop()
-    return VideoStats(path=Path(path), frames=n, width=shape[1], height=shape[0], fps=settings.fps,
-                      render_s=t_render, encode_s=t_encode, wall_s=time.perf_counter() - t0,
-                      jobs=jobs, workers=tuple(stats))
+    n = len(frame_indices(len(result.times_s), result.sample_time_s, settings.fps))
+    jobs = min(check_jobs(jobs), max(1, math.ceil(n / BLOCK_FRAMES)))  # no idle workers
+    with RenderPool(jobs) as pool:
+        return pool.render(result, world, path, settings)
 
 
 # -- figures beside the video ---------------------------------------------------------
-def _figures_worker(payload: bytes, out_dir: str, conn) -> None:
+def _figures_worker(conn) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        t0 = time.perf_counter()
-        from . import plots
+        from . import flight, plots  # noqa: F401 - before the flight arrives
 
-        result, map_spec = pickle.loads(payload)
+        try:
+            payload = conn.recv_bytes()
+        except EOFError:
+            return  # the parent gave up before the flight ended
+        t0 = time.perf_counter()
+        result, map_spec, out_dir = pickle.loads(payload)
         files = {k: p.name for k, p in plots.flight_figures(result, map_spec, Path(out_dir)).items()}
         conn.send(("ok", files, time.perf_counter() - t0))
     except BaseException as exc:  # noqa: BLE001 - the parent reports it
@@ -327,21 +379,30 @@ def _figures_worker(payload: bytes, out_dir: str, conn) -> None:
 
 
 class FigureJob:
-    """A flight's three figures drawn in a worker process (``spawn``), started
-    at once; :meth:`result` waits for them.
+    """A flight's three figures drawn in a worker process (``spawn``): started
+    at once (it imports matplotlib meanwhile), given the flight by :meth:`draw`;
+    :meth:`result` waits for the files.
 
-    Raises (from :meth:`result`): RuntimeError naming the failure (the caller
-    records it as an incomplete output, as for figures drawn in-process)."""
+    Raises (from :meth:`draw` and :meth:`result`): RuntimeError naming the
+    failure (the caller records it as an incomplete output, as for figures
+    drawn in-process)."""
 
-    def __init__(self, result, map_spec, out_dir: str | Path) -> None:
+    def __init__(self) -> None:
         ctx = _context()
-        self._recv, send = ctx.Pipe(duplex=False)
-        payload = pickle.dumps((result, map_spec), protocol=pickle.HIGHEST_PROTOCOL)
-        self._proc = ctx.Process(target=_figures_worker, args=(payload, str(out_dir), send),
-                                 name="quadbug-figures", daemon=True)
+        self._recv, theirs = ctx.Pipe(duplex=True)
+        self._proc = ctx.Process(target=_figures_worker, args=(theirs,), name="quadbug-figures", daemon=True)
         self._proc.start()
-        send.close()
+        theirs.close()
         self.seconds = math.nan
+
+    def draw(self, result, map_spec, out_dir: str | Path) -> None:
+        """Send the flight: the figures are drawn while this process goes on."""
+        try:
+            self._recv.send_bytes(pickle.dumps((result, map_spec, str(out_dir)),
+                                               protocol=pickle.HIGHEST_PROTOCOL))
+        except OSError as exc:
+            self.close()
+            raise RuntimeError(f"the figure process stopped (exit code {self._proc.exitcode})") from exc
 
     def result(self) -> dict[str, str]:
         """{figure: file name}, once drawn."""
@@ -361,6 +422,7 @@ class FigureJob:
             self.close()
 
     def close(self) -> None:
+        """Stop the process (idempotent)."""
         self._recv.close()
         if self._proc.is_alive():
             self._proc.join(timeout=1.0)
