@@ -622,7 +622,7 @@ def _cmd_paper(args) -> int:
             print(format_summary(d, out_dir))
             _report_folder(folders[(m, planner)], d["outputs"]["files"].values())
             codes[(m, planner)] = code
-            results[(m, planner)] = (result, mission.map_spec)
+            results[(m, planner)] = (result, missions[(m, planner)].map_spec)
             dicts.append(d)
     except BaseException:
         for key, f in folders.items():

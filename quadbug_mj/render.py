@@ -60,6 +60,7 @@ from __future__ import annotations
 import copy
 import math
 import os
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -810,6 +811,7 @@ def write_video(frames, path: str | Path, *, fps: float, shape: tuple[int, int],
     n = 0
     t_produce = t_encode = 0.0
     bar = tqdm(total=count, desc=desc, unit="frame", disable=not progress, leave=False)
+    produce_error: BaseException | None = None
     try:
         writer = mediapy.VideoWriter(tmp, shape=shape, fps=fps, codec="h264", crf=crf,
                                      ffmpeg_args=["-preset", preset])
@@ -822,6 +824,9 @@ def write_video(frames, path: str | Path, *, fps: float, shape: tuple[int, int],
                 except StopIteration:
                     t_produce += time.perf_counter() - t0
                     break
+                except BaseException as exc:  # the frames failed: that is the error, not the encoder's
+                    produce_error = exc
+                    break
                 t1 = time.perf_counter()
                 writer.add_image(img)
                 t2 = time.perf_counter()
@@ -833,12 +838,17 @@ def write_video(frames, path: str | Path, *, fps: float, shape: tuple[int, int],
         t_encode += time.perf_counter() - t3  # closing waits for ffmpeg to finish
     except RenderError:
         _remove(tmp)
-        raise
+        raise produce_error or sys.exc_info()[1]
     except (RuntimeError, OSError, ValueError) as exc:
         _remove(tmp)
+        if produce_error is not None:  # ffmpeg complaining about the frames that never came
+            raise produce_error from None
         raise RenderError(f"encoding {path} failed: {' '.join(str(exc).split())[:400]}") from exc
     finally:
         bar.close()
+    if produce_error is not None:
+        _remove(tmp)
+        raise produce_error
     if not tmp.is_file() or tmp.stat().st_size == 0:
         _remove(tmp)
         raise RenderError(f"encoding {path} failed: ffmpeg wrote no file")

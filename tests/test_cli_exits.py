@@ -75,7 +75,7 @@ def _quick_figures(monkeypatch, broken=None):
 def test_paper_all_six_reached_exits_0(tmp_path, monkeypatch, capsys):
     short_paper(monkeypatch)
     _quick_figures(monkeypatch)
-    code = cli.main(["paper", "--no-video", "-q", "--out", str(tmp_path)])
+    code = cli.main(["paper", "--no-video", "-q", "--jobs", "1", "--out", str(tmp_path)])  # 1: the monkeypatches reach the flights
     out = capsys.readouterr().out
     assert code == cli.EXIT_REACHED, out
     assert "paper: 6 of 6 flights reached" in out
@@ -91,7 +91,7 @@ def test_paper_one_failed_flight_among_six_exits_1(tmp_path, monkeypatch, capsys
     and everything is still written (the failed flight's outcome in its file)."""
     short_paper(monkeypatch, fail=[failed])
     _quick_figures(monkeypatch)
-    code = cli.main(["paper", "--no-video", "-q", "--out", str(tmp_path)])
+    code = cli.main(["paper", "--no-video", "-q", "--jobs", "1", "--out", str(tmp_path)])  # 1: the monkeypatches reach the flights
     out = capsys.readouterr().out
     assert code == cli.EXIT_NOT_REACHED, out
     assert "paper: 5 of 6 flights reached" in out
@@ -138,7 +138,7 @@ def test_paper_incomplete_output_exits_3(tmp_path, monkeypatch, capsys, what):
         def no_tables(results, out_dir):
             raise OSError("No space left on device")
         monkeypatch.setattr(tables, "write_tables", no_tables)
-    code = cli.main(["paper", "--no-video", "-q", "--out", str(tmp_path)])
+    code = cli.main(["paper", "--no-video", "-q", "--jobs", "1", "--out", str(tmp_path)])  # 1: the monkeypatches reach the flights
     out = capsys.readouterr().out
     assert code == cli.EXIT_INCOMPLETE, out
     assert "paper: 0 of 6 flights reached" in out
