@@ -366,6 +366,7 @@ def fly_to_folder(mission, out_dir: Path, *, video: bool, json_path: Path | None
     files: dict[str, str] = {}
     errors: list[str] = []
     video_stats = None
+    figures_s = None
     pool = figure_job = None
     try:
         if video and jobs > 1:
@@ -385,8 +386,10 @@ def fly_to_folder(mission, out_dir: Path, *, video: bool, json_path: Path | None
         else:
             try:
                 from . import plots
+                t_fig = time.perf_counter()
                 for key, p in plots.flight_figures(result, mission.map_spec, out_dir).items():
                     files[key] = p.name
+                figures_s = time.perf_counter() - t_fig
             except Exception as exc:  # a figure that cannot be drawn must not lose the flight
                 errors.append(f"figures: {_one_line(exc)}")
         if video:
@@ -406,6 +409,7 @@ def fly_to_folder(mission, out_dir: Path, *, video: bool, json_path: Path | None
         if figure_job is not None:
             try:
                 files = {**figure_job.result(), **files}  # the figures first, as drawn in-process
+                figures_s = figure_job.seconds
             except RuntimeError as exc:
                 errors.append(f"figures: {_one_line(exc)}")
     finally:
@@ -415,7 +419,8 @@ def fly_to_folder(mission, out_dir: Path, *, video: bool, json_path: Path | None
             figure_job.close()
     wall_total = time.perf_counter() - t0
     d = result.to_dict(series=True)
-    d["outputs"] = {"folder": str(out_dir), "files": files, "complete": not errors}
+    d["outputs"] = {"folder": str(out_dir), "files": files, "complete": not errors,
+                    "figures_s": figures_s, "jobs": jobs}
     d["output_errors"] = errors
     d["video"] = None if video_stats is None else video_stats.to_dict()
     d["wall_time_with_outputs_s"] = wall_total

@@ -5,7 +5,8 @@ a function of the recorded 12-state of one control period, plus the chase
 camera's pose, which is smoothed from frame to frame. So frames can be drawn in
 any order, by any process, once the chase poses are known:
 
-* :func:`render_video_parallel` starts ``jobs`` worker processes (``spawn``:
+* :func:`render_video_parallel` renders with this process and ``jobs - 1``
+  worker processes (``spawn``:
   a forked EGL context is not usable in the child, and a fork of a process
   that holds one is undefined behaviour). Each gets the pickled flight, a
   :class:`ReplayWorld` (the compiled ``MjModel``, pickled by MuJoCo's own
@@ -149,7 +150,7 @@ def _render_worker(worker: int, jobs: int, conn) -> None:
         t_wait = time.perf_counter()
         result, world, settings = pickle.loads(payload)
         idx = frame_indices(len(result.times_s), result.sample_time_s, settings.fps)
-        mine = [j for j in range(len(idx)) if frame_owner(j, jobs) == worker]
+        mine = [j for j in range(len(idx)) if frame_owner(j, jobs) == worker]  # worker 0: the parent
         with FlightRenderer(result, world, settings) as fr:
             poses = fr.chase_poses(idx)
             t_setup = time.perf_counter() - t_wait
@@ -219,15 +220,19 @@ class _Workers:
     conns: list
 
     def stop(self) -> None:
+        """Close the pipes and stop the processes (index 0 is this process: None)."""
         for c in self.conns:
             try:
-                c.close()
+                if c is not None:
+                    c.close()
             except OSError:
                 pass
         for p in self.procs:
-            if p.is_alive():
+            if p is not None and p.is_alive():
                 p.terminate()
         for p in self.procs:
+            if p is None:
+                continue
             p.join(timeout=5.0)
             if p.is_alive():  # pragma: no cover - terminate ignored
                 p.kill()
@@ -255,17 +260,19 @@ def _receive(workers: _Workers, w: int, buf: bytearray, what: str) -> int:
 
 
 class RenderPool:
-    """``jobs`` render workers, started at once (spawn and imports take about a
-    second of CPU each), given the flight later by :meth:`render`: started
-    before the flight, they are ready when it ends. Use once; :meth:`close`
-    (or the ``with`` block) stops them."""
+    """``jobs`` renderers: this process and ``jobs - 1`` workers, started at once
+    (spawn and imports take most of a second of CPU each), given the flight later
+    by :meth:`render`: started before the flight, they are ready when it ends.
+    This process renders its own blocks (worker 0) between handing frames to the
+    encoder: one process fewer to start, and its frames cross no pipe. Use once;
+    :meth:`close` (or the ``with`` block) stops the workers."""
 
     def __init__(self, jobs: int) -> None:
         self.jobs = check_jobs(jobs)
         ctx = _context()
-        self._workers = _Workers([], [])
+        self._workers = _Workers([None], [None])
         try:
-            for w in range(self.jobs):
+            for w in range(1, self.jobs):
                 mine, theirs = ctx.Pipe(duplex=True)
                 p = ctx.Process(target=_render_worker, args=(w, self.jobs, theirs),
                                 name=f"quadbug-render-{w}", daemon=True)
@@ -279,31 +286,44 @@ class RenderPool:
 
     def render(self, result, world, path: str | Path, settings):
         """:func:`quadbug_mj.render.render_video` with this pool's workers (module doc)."""
-        from .render import VideoStats, frame_indices, write_video
+        from .render import FlightRenderer, VideoStats, frame_indices, write_video
 
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         workers, jobs = self._workers, self.jobs
         idx = frame_indices(len(result.times_s), result.sample_time_s, settings.fps)
         worker_settings = type(settings)(**{**settings.__dict__, "progress": False})
-        payload = pickle.dumps((result, ReplayWorld.from_world(world), worker_settings),
-                               protocol=pickle.HIGHEST_PROTOCOL)
         shape = (settings.height, 2 * (settings.width // 2))
         frame_bytes = shape[0] * shape[1] * 3
         tmp = Path(path).with_name(f".{Path(path).stem}.partial{Path(path).suffix}")
+        fr = None
         try:
-            for w, conn in enumerate(workers.conns):
+            if jobs > 1:
+                payload = pickle.dumps((result, ReplayWorld.from_world(world), worker_settings),
+                                       protocol=pickle.HIGHEST_PROTOCOL)
+            for w in range(1, jobs):
                 try:
-                    conn.send_bytes(payload)
+                    workers.conns[w].send_bytes(payload)
                 except OSError:
                     _receive(workers, w, bytearray(frame_bytes), "the flight was sent")  # its error
                     raise RenderError(f"render worker {w} of {jobs} stopped before the flight was "
                                       "sent; try --jobs 1") from None
+            fr = FlightRenderer(result, world, worker_settings)
+            poses = fr.chase_poses(idx)
+            t_setup = time.perf_counter() - t0
             buf = bytearray(frame_bytes)
             img = np.frombuffer(buf, np.uint8).reshape(shape[0], shape[1], 3)
+            own = {"worker": 0, "frames": 0, "start_s": 0.0, "setup_s": t_setup, "render_s": 0.0}
 
             def frames():
                 for j in range(len(idx)):
                     w = frame_owner(j, jobs)
+                    if w == 0:
+                        t = time.perf_counter()
+                        fr.frame(int(idx[j]), out=img, pose=poses[j])
+                        own["render_s"] += time.perf_counter() - t
+                        own["frames"] += 1
+                        yield img
+                        continue
                     n = _receive(workers, w, buf, f"frame {j} of {len(idx)}")
                     if n != frame_bytes:
                         raise RenderError(f"render worker {w} sent {n} bytes for frame {j}, "
@@ -313,8 +333,8 @@ class RenderPool:
             n, t_render, t_encode = write_video(
                 frames(), path, fps=settings.fps, shape=shape, crf=settings.crf, preset=settings.preset,
                 count=len(idx), progress=settings.progress, desc=f"render x{jobs}")
-            stats = []
-            for w in range(jobs):
+            stats = [{**own, "cpu_s": time.process_time() - c0}]
+            for w in range(1, jobs):
                 m = _receive(workers, w, buf, "its statistics")
                 if buf[0:1] == _DONE:
                     stats.append(json.loads(bytes(buf[1:m]).decode()))
@@ -322,6 +342,8 @@ class RenderPool:
             tmp.unlink(missing_ok=True)
             raise
         finally:
+            if fr is not None:
+                fr.close()
             self.close()
         return VideoStats(path=Path(path), frames=n, width=shape[1], height=shape[0], fps=settings.fps,
                           render_s=t_render, encode_s=t_encode, wall_s=time.perf_counter() - t0,

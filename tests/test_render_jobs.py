@@ -128,11 +128,21 @@ def test_bad_jobs_exit_2_with_a_message_and_nothing_written(tmp_path, capsys, co
     assert not out.exists()
 
 
-def test_a_gl_failure_in_a_worker_is_a_render_error_and_leaves_no_video(flight, tmp_path):
+def test_an_error_in_a_worker_is_a_render_error_naming_it_and_leaves_no_video(flight, tmp_path, monkeypatch):
+    """The worker gets a ReplayWorld whose vehicle joint address is off the model
+    (the parent renders with the real world): its renderer fails there, in the
+    worker process, and the parent reports it."""
+    from quadbug_mj import render_jobs
     mission, result = flight
-    bad = VideoSettings(width=2 * 40000, height=64, progress=False)  # beyond Mesa's 16384 px framebuffer
-    with pytest.raises(RenderError, match=r"render worker \d of 2 failed: .*framebuffer"):
-        render_video_parallel(result, mission.world, tmp_path / "v.mp4", bad, 2)
+    real = ReplayWorld.from_world
+
+    def broken(world):
+        rw = real(world)
+        return ReplayWorld(**{**rw.__dict__, "qpos_adr": 10 ** 6})
+
+    monkeypatch.setattr(render_jobs.ReplayWorld, "from_world", staticmethod(broken))
+    with pytest.raises(RenderError, match=r"render worker 1 of 2 failed: \w+Error"):
+        render_video_parallel(result, mission.world, tmp_path / "v.mp4", VideoSettings(**SMALL), 2)
     assert list(tmp_path.iterdir()) == []
 
 
@@ -145,16 +155,19 @@ def test_a_killed_worker_is_a_render_error_and_leaves_no_video(flight, tmp_path)
     with pytest.raises(RenderError, match=r"render worker 1 of 2 stopped \(exit code -9\)"):
         pool.render(result, mission.world, tmp_path / "v.mp4", VideoSettings(**SMALL))
     assert list(tmp_path.iterdir()) == []
-    assert not any(p.is_alive() for p in pool._workers.procs)
+    assert not any(p.is_alive() for p in pool._workers.procs if p is not None)
 
 
-def test_fly_to_folder_with_a_failing_worker_exits_3_with_the_figures_and_no_video(tmp_path):
+def test_fly_to_folder_with_a_failing_renderer_exits_3_with_the_figures_and_no_video(tmp_path):
+    """A frame beyond Mesa's 16384 px framebuffer: MuJoCo refuses it (the command
+    line checks this before flying; the API does not)."""
     mission = prepare_mission("paper-2", MissionSettings(planner="bug2", max_time_s=0.5, record_prediction=True))
     bad = VideoSettings(width=2 * 40000, height=64, progress=False)
     code, result, d = cli.fly_to_folder(mission, tmp_path, video=True, video_settings=bad, jobs=2)
     assert code == cli.EXIT_INCOMPLETE
     assert d["outputs"]["complete"] is False
-    assert any(e.startswith("video: render worker") for e in d["output_errors"]), d["output_errors"]
+    assert any(e.startswith("video: MuJoCo cannot render") and "framebuffer" in e
+               for e in d["output_errors"]), d["output_errors"]
     assert "video" not in d["outputs"]["files"] and not (tmp_path / "video.mp4").exists()
     names = sorted(p.name for p in tmp_path.iterdir())
     assert names == ["angles.png", "path.png", "result.json", "xyz.png"], names  # the figure process drew them
