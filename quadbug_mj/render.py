@@ -699,12 +699,14 @@ def _draw_segments(img: np.ndarray, a: np.ndarray, b: np.ndarray, rgba, width: i
     h, w = img.shape[:2]
     color = _rgb8(rgba)
     lo = -((width - 1) // 2)
-    for dc in range(lo, lo + width):
-        cols = np.rint(pts[:, 0]).astype(int) + dc
-        for dr in range(lo, lo + width):
-            rows = np.rint(pts[:, 1]).astype(int) + dr
-            ok = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
-            img[rows[ok], cols[ok]] = color
+    c0 = np.rint(pts[:, 0]).astype(int)
+    r0 = np.rint(pts[:, 1]).astype(int)
+    if width > 1:  # the width x width square around every sample, as one index array
+        off = np.arange(lo, lo + width)
+        c0 = (c0[:, None, None] + off[None, :, None]).repeat(width, axis=2).ravel()
+        r0 = (r0[:, None, None] + off[None, None, :]).repeat(width, axis=1).ravel()
+    ok = (r0 >= 0) & (r0 < h) & (c0 >= 0) & (c0 < w)
+    img[r0[ok], c0[ok]] = color
 
 
 def _draw_polyline(img: np.ndarray, pts: np.ndarray, rgba, width: int) -> None:
