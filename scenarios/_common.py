@@ -20,10 +20,13 @@ def run(map_name: str, description: str) -> int:
     p = argparse.ArgumentParser(description=description)
     p.add_argument("--no-video", action="store_true", help="figures and result.json only")
     p.add_argument("--out", default=str(REPO / "renders"), help="parent folder (default: renders/)")
+    from quadbug_mj import cli  # imports no mujoco: the GL backend is chosen below
+    cli._add_jobs_argument(p, "with a video, N processes render its frames while one more draws "
+                              "the figures, as 'quadbug fly --jobs N'")
     args = p.parse_args()
     video = not args.no_video
     configure_gl_backend(rendering=video)  # before mujoco is first imported
-    from quadbug_mj import cli, plots
+    from quadbug_mj import plots
 
     root = Path(args.out)
     missions = {}
@@ -42,7 +45,8 @@ def run(map_name: str, description: str) -> int:
     codes, results = [], []
     for planner, mission in missions.items():
         out = root / f"{map_name}-{planner}"
-        code, result, d = cli.fly_to_folder(mission, out, video=video, progress=sys.stderr.isatty())
+        code, result, d = cli.fly_to_folder(mission, out, video=video, progress=sys.stderr.isatty(),
+                                            jobs=cli._jobs_of(args))
         print(cli.format_summary(d, out))
         codes.append(code)
         results.append(result)
