@@ -43,11 +43,18 @@ ffmpeg binary that imageio-ffmpeg ships; frame sizes are even.
 Lean settings, because rendering is on the CPU (field notes: 113 ms a frame with
 MuJoCo's defaults, about 7 ms without shadows and MSAA): on a *copy* of the
 model, shadows off (``shadowsize = 0``), MSAA off (``offsamples = 0``),
-reflections and skybox off, ground planes drawn with a 1 m grid instead of the
+reflections and skybox off, round shapes (rotor discs, arms, markers) with 16 x 8
+facets instead of MuJoCo's 28 x 16 (under half a pixel from the circle at the chase
+distance; a quarter of a frame), ground planes drawn with a 1 m grid instead of the
 map's fine one (a 0.1 m grid on a 24 m plane is 57,600 quads; drawing them tripled
 the frame time), nearest-texel texture sampling (crisp checkers; some aliasing far
 away), and the top view drawn once (above). The flown path is a simplified polyline (each
 overlay geom is a draw call). The world's own model is not changed.
+
+Frames depend on nothing but the recorded flight and the chase camera's smoothed
+pose (:meth:`FlightRenderer.chase_poses` replays it without drawing), so
+``render_video(..., jobs=N)`` draws them in N processes and streams them, in
+order, into one encoder: :mod:`quadbug_mj.render_jobs`.
 
 OpenGL: see :mod:`quadbug_mj.gl_backend`. Without a usable backend,
 :class:`~quadbug_mj.errors.RenderError` says what to install.

@@ -246,3 +246,15 @@ def test_paper_with_jobs_2_writes_the_tables_and_results_of_jobs_1(tmp_path, mon
             assert sorted(x.name for x in (a / f"{m}-{p}").iterdir()) == \
                    sorted(x.name for x in (b / f"{m}-{p}").iterdir())
         assert (b / f"{m}-comparison.png").is_file()
+
+
+def test_a_figure_process_failure_is_reported_not_lost(flight, tmp_path):
+    """No map to draw on (None): plots fails in the figure process; the parent
+    gets the error text (fly_to_folder records it as 'figures: ...')."""
+    from quadbug_mj.render_jobs import FigureJob
+    _, result = flight
+    job = FigureJob()
+    job.draw(result, None, tmp_path)
+    with pytest.raises(RuntimeError, match="AttributeError"):
+        job.result()
+    assert not job._proc.is_alive()
