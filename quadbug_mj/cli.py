@@ -671,25 +671,35 @@ def _paper_flights(missions, namespaces, root: Path, video: bool, show: bool, vs
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
+    from .render_jobs import sigint_blocked
+
     quiet_vs = None if vs is None else type(vs)(**{**vs.__dict__, "progress": False})
     with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = {key: pool.submit(_paper_flight_worker, namespaces[key], root / f"{key[0]}-{key[1]}",
-                                    video, quiet_vs, f"{key[0]}-{key[1]}")
-                   for key in missions}
+        with sigint_blocked():  # the workers start with SIGINT blocked (they are stopped by SIGTERM)
+            futures = {key: pool.submit(_paper_flight_worker, namespaces[key], root / f"{key[0]}-{key[1]}",
+                                        video, quiet_vs, f"{key[0]}-{key[1]}")
+                       for key in missions}
         try:
             for key, fut in futures.items():
                 yield key, fut.result()
-        except BaseException:  # Ctrl-C or a failure: stop the flights still flying (they ignore SIGINT)
+        except BaseException:  # Ctrl-C or a failure: stop the flights still flying
             for fut in futures.values():
                 fut.cancel()
-            for proc in list(getattr(pool, "_processes", {}).values()):
-                proc.terminate()
+            procs = list(getattr(pool, "_processes", {}).values())
+            for proc in procs:
+                proc.terminate()  # SIGTERM: the flight stops as on Ctrl-C, its temporaries removed
+            for proc in procs:
+                proc.join(timeout=30)
             raise
+
+
+def _terminated(signum, frame) -> None:
+    raise KeyboardInterrupt  # unwinds the flight like Ctrl-C: the video's temporary is removed
 
 
 def _paper_flight_worker(ns: argparse.Namespace, out_dir: Path, video: bool, vs, label: str):
     """One paper flight in a worker process (:func:`_paper_flights`)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the pool on Ctrl-C
+    signal.signal(signal.SIGTERM, _terminated)  # the parent stops the pool on Ctrl-C with SIGTERM
     configure_gl_backend(rendering=video)
     import_mujoco()
     mission = mission_from_args(ns, record_prediction=video)

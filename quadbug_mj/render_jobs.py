@@ -37,6 +37,7 @@ With ``jobs = 1`` nothing here is used: everything stays in the calling process.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import multiprocessing
@@ -54,7 +55,7 @@ import numpy as np
 
 from .errors import RenderError
 
-__all__ = ["BLOCK_FRAMES", "LOOKAHEAD_FRAMES", "default_jobs", "check_jobs", "ReplayWorld",
+__all__ = ["BLOCK_FRAMES", "LOOKAHEAD_FRAMES", "default_jobs", "check_jobs", "sigint_blocked", "ReplayWorld",
            "RenderPool", "render_video_parallel", "frame_owner", "FigureJob"]
 
 #: consecutive frames a worker renders at a time (frame j belongs to worker (j // BLOCK_FRAMES) mod jobs)
@@ -124,6 +125,22 @@ class ReplayWorld:
                    sensor_range_m=float(world.sensor_range_m), qpos_adr=int(world.qpos_adr),
                    qvel_adr=int(world.qvel_adr), vehicle_body_id=int(world.vehicle_body_id),
                    vehicle_prefix=str(world.vehicle_prefix))
+
+
+@contextlib.contextmanager
+def sigint_blocked():
+    """SIGINT blocked in this thread while processes are started inside: they
+    inherit the mask (through fork and exec), so a Ctrl-C while they are still
+    importing cannot print a traceback from them; here it stays pending and is
+    delivered when the block ends. The parent stops its workers on Ctrl-C."""
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def _context():
@@ -276,7 +293,8 @@ class RenderPool:
                 mine, theirs = ctx.Pipe(duplex=True)
                 p = ctx.Process(target=_render_worker, args=(w, self.jobs, theirs),
                                 name=f"quadbug-render-{w}", daemon=True)
-                p.start()
+                with sigint_blocked():
+                    p.start()
                 theirs.close()  # ours: so a dead worker reads as EOF
                 self._workers.procs.append(p)
                 self._workers.conns.append(mine)
@@ -362,7 +380,8 @@ class RenderPool:
 
 def render_video_parallel(result, world, path: str | Path, settings, jobs: int):
     """:func:`quadbug_mj.render.render_video` with the frames drawn by ``jobs``
-    worker processes (module doc); the same frames, bit for bit.
+    processes, this one and ``jobs - 1`` workers (module doc); the same frames,
+    bit for bit.
 
     Returns:
         :class:`~quadbug_mj.render.VideoStats`; ``render_s`` is the time this
@@ -413,7 +432,8 @@ class FigureJob:
         ctx = _context()
         self._recv, theirs = ctx.Pipe(duplex=True)
         self._proc = ctx.Process(target=_figures_worker, args=(theirs,), name="quadbug-figures", daemon=True)
-        self._proc.start()
+        with sigint_blocked():
+            self._proc.start()
         theirs.close()
         self.seconds = math.nan
 

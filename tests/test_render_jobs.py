@@ -211,7 +211,7 @@ def _strip_wall_clock(d):
     """The result without what the wall clock decides (times, the folder's name)."""
     if isinstance(d, dict):
         return {k: _strip_wall_clock(v) for k, v in d.items()
-                if not any(w in k for w in ("wall", "realtime", "controller_ms", "controller_time", "folder"))}
+                if not any(w in k for w in ("wall", "realtime", "controller_ms", "controller_time", "figures_s", "folder"))}
     if isinstance(d, list):
         return [_strip_wall_clock(v) for v in d]
     return d
