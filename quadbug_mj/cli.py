@@ -733,7 +733,7 @@ Quadrotor obstacle avoidance in MuJoCo: 32 infrared rangefinders feed Bug2 or
 online-Bug2, and re-linearised predictive functional control (PFC) flies the
 path, as in "Path Planning and Tracking for a Quadrotor with the Aim of Obstacle
 Avoidance Using the BUG2 and Predictive Control" (see README.md). A flight is
-simulated in about a second; its video takes ten to twenty seconds more.
+simulated in about a second; its video takes five to fifteen seconds more (--jobs).
 """
 
 _EPILOG = """\
