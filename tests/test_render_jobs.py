@@ -26,6 +26,7 @@ configure_gl_backend()
 from quadbug_mj import cli, render  # noqa: E402
 from quadbug_mj.errors import RenderError  # noqa: E402
 from quadbug_mj.mission import MissionSettings, prepare_mission  # noqa: E402
+from quadbug_mj.outputs import load_result  # noqa: E402
 from quadbug_mj.render import FlightRenderer, VideoSettings, frame_indices, read_video_info  # noqa: E402
 from quadbug_mj.render_jobs import (BLOCK_FRAMES, RenderPool, ReplayWorld, check_jobs,  # noqa: E402
                                     default_jobs, frame_owner, render_video_parallel)
@@ -170,7 +171,7 @@ def test_fly_to_folder_with_a_failing_renderer_exits_3_with_the_figures_and_no_v
                for e in d["output_errors"]), d["output_errors"]
     assert "video" not in d["outputs"]["files"] and not (tmp_path / "video.mp4").exists()
     names = sorted(p.name for p in tmp_path.iterdir())
-    assert names == ["angles.png", "path.png", "result.json", "xyz.png"], names  # the figure process drew them
+    assert names == ["angles.png", "path.png", "result.json", "series.npz", "xyz.png"], names  # the figure process drew them
     for n in ("angles.png", "path.png", "xyz.png"):
         assert (tmp_path / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -183,11 +184,11 @@ def test_fly_with_jobs_2_writes_every_output(tmp_path, capsys):
     assert code == cli.EXIT_REACHED, stdout
     d = json.loads((out / "result.json").read_text())
     assert d["outputs"]["complete"] and d["video"]["jobs"] == 2
-    assert list(d["outputs"]["files"]) == ["path", "xyz", "angles", "video"]  # as in-process (json: after)
+    assert list(d["outputs"]["files"]) == ["path", "xyz", "angles", "video", "series"]  # as in-process (json: after)
     info = read_video_info(out / "video.mp4")
     assert info["frames"] == d["video"]["frames"] and abs(info["frames"] - 30.0 * d["sim_time_s"]) <= 1
-    assert sorted(p.name for p in out.iterdir()) == ["angles.png", "path.png", "result.json", "video.mp4",
-                                                     "xyz.png"]
+    assert sorted(p.name for p in out.iterdir()) == ["angles.png", "path.png", "result.json", "series.npz",
+                                                     "video.mp4", "xyz.png"]
 
 
 # a goal 0.4 m from each paper map's start, free of obstacles (as tests/test_cli_exits.py)
@@ -240,9 +241,18 @@ def test_paper_with_jobs_2_writes_the_tables_and_results_of_jobs_1(tmp_path, mon
                {k: v for k, v in rb.items() if k not in WALL_CLOCK_COLUMNS}
     for m in cli.PAPER_MAPS:
         for p in cli.PAPER_PLANNERS:
+            # series.npz's checksum differs (controller_time_s is wall clock): the JSON is
+            # compared without it, and every array read back but that one exactly
             da = json.loads((a / f"{m}-{p}" / "result.json").read_text())
             db = json.loads((b / f"{m}-{p}" / "result.json").read_text())
+            for d in (da, db):
+                d["series"].pop("sha256")
             assert _strip_wall_clock(da) == _strip_wall_clock(db), f"{m}-{p}"
+            la, lb = load_result(a / f"{m}-{p}"), load_result(b / f"{m}-{p}")
+            for key in [k for k in la if k == "series" or k.endswith("_series")]:
+                for name, arr in la[key].items():
+                    if name != "controller_time_s":
+                        assert np.array_equal(arr, lb[key][name]), f"{m}-{p} {key}/{name}"
             assert sorted(x.name for x in (a / f"{m}-{p}").iterdir()) == \
                    sorted(x.name for x in (b / f"{m}-{p}").iterdir())
         assert (b / f"{m}-comparison.png").is_file()
