@@ -450,3 +450,24 @@ def test_m_line_overlay():
 def test_range_scan_shape_check():
     with pytest.raises(ValueError, match="must both be"):
         RangeScan(np.zeros((3, 2)), np.zeros((2, 2)), np.zeros(3), 0.4)
+
+
+@pytest.mark.parametrize("range_m", [0.0, -0.5, math.nan])
+def test_range_scan_refuses_a_range_that_is_not_positive(range_m):
+    """A sensor range of 0, a negative one (-0.5: between -1 and 0, so a bound
+    off by one is caught too) or NaN is refused, naming the field."""
+    with pytest.raises(ValueError, match="range_m must be > 0"):
+        RangeScan(np.zeros((3, 2)), np.tile((1.0, 0.0), (3, 1)), np.full(3, np.inf), range_m)
+
+
+def test_online_m_line_direction_is_a_unit_vector_even_at_the_goal():
+    """The free run and the references take the m-line direction as a unit
+    vector; online-Bug2's m-line starts at the vehicle, so at the goal itself
+    (zero length) it falls back to a fixed unit direction, never to 0 (which
+    would make every free run infinite)."""
+    goal = np.array([2.5, -1.5])
+    planner = OnlineBug2Planner(np.array([0.3, -0.2]), goal, DEFAULT)
+    for pos in (complex(*goal), complex(goal[0] + 1e-13, goal[1]), complex(0.3, -0.2)):
+        base, u, length, _ = planner._m_line(pos)
+        assert abs(u) == pytest.approx(1.0, abs=1e-12)  # round-off of one division
+        assert base == pos and length == pytest.approx(abs(complex(*goal) - pos), abs=1e-15)

@@ -794,7 +794,7 @@ class BugPlannerBase:
             k = cap
         head = self._mem_head
         end = head + k
-        if end <= cap:
+        if end <= cap:  # pragma: no mutate (equivalent: at end == cap the else branch fills the same slots)
             self._mem[head:end] = pts
         else:
             self._mem[head:] = pts[:cap - head]

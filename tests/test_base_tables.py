@@ -1,0 +1,307 @@
+"""planning/base.py by value: its look-up tables, memory and scripted steps.
+
+Issue 14's mutation run showed the boundary-following tables, the leave
+table, the "way is clear" cache, the leave's speed ramp and the passage test
+checked only by flight outcome, where a wrong margin still flies. Here each
+is held against something written independently:
+
+* the fan table against shapely's point-to-polyline distance (bit j set iff
+  the distance from the cell centre minus half the cell diagonal is below the
+  standoff, resp. the relaxed standoff ``rho - c/4``), the leave table against
+  a scalar re-implementation of its docstring (five samples a cell) with the
+  corridor computed here from the settings;
+* the tables' outer ring (zeroed, where points off the table are clipped):
+  every reference point of the fan lies farther than the standoff from it;
+* the memory ring buffer against a ``collections.deque`` of the same size;
+* scripted steps (positions and scans chosen by hand, no flight) against
+  hand-computed references: the reference keeps the standoff from a point
+  seen long before, with no new reading since; the reference just after a
+  leave ramps from the speed already along the m-line; a doorway is a
+  passage only below ``2 rho + 0.1 m`` and with the wall going on beyond.
+
+Non-default settings (range 0.3 m, 0.7 m/s, a_lat 3 m/s^2, following right,
+a 0.3 s ramp, an m-line off the origin) so a factor of 1 or a zero cannot
+hide a slip.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+
+import numpy as np
+import pytest
+import shapely
+
+from quadbug_mj.planning import Bug2Planner, Mode, OnlineBug2Planner, PlannerSettings, RangeScan
+from quadbug_mj.planning.base import _CELL_M
+
+ODD = PlannerSettings(sensor_range_m=0.3, speed_mps=0.7, max_lateral_accel_mps2=3.0, follow="right")
+
+
+def _geometries(settings):
+    planner = Bug2Planner((0.3, -0.2), (8.0, 1.0), settings)
+    out = [("nominal", planner._nominal, settings.effective_clearance_m)]
+    if planner._tight_geometry is not None:
+        out.append(("tight", planner._tight_geometry, settings.min_clearance_m))
+    return out
+
+
+def _grid(g):
+    """Cell centres of a geometry's tables: (n, half width W, axis)."""
+    n = g["_cells"]
+    half_width = (g["_grid_offset"] - 0.5) * _CELL_M
+    assert n == int(round(2 * half_width / _CELL_M)) + 1
+    return n, half_width, -half_width + _CELL_M * np.arange(n)
+
+
+@pytest.mark.parametrize("settings", [ODD, PlannerSettings()], ids=["odd", "default"])
+def test_fan_table_bits_are_the_shapely_distances(settings):
+    """Bit j (16 + j) of a cell: shapely's distance from the cell centre to the
+    polyline through arc j's reference points, minus half the cell diagonal,
+    is below the standoff (the relaxed standoff). Cells within 1e-9 m of a
+    threshold are left out (float round-off of two distance formulas, far
+    below the 1 cm cell); the outer ring is all clear by construction."""
+    for name, g, clearance in _geometries(settings):
+        n, _, axis = _grid(g)
+        table = g["_table"].reshape(n, n)
+        rho, relaxed = g["_rho"], g["_rho"] - 0.25 * clearance
+        assert rho == pytest.approx(settings.vehicle_radius_m + clearance, abs=1e-15)
+        xs, ys = np.meshgrid(axis, axis)  # row = iy, as the table
+        pts = shapely.points(xs.ravel(), ys.ravel())
+        for j, arc in enumerate(g["_fan"]):
+            line = shapely.LineString(np.c_[arc.real, arc.imag])
+            low = (shapely.distance(pts, line) - _CELL_M * math.sqrt(0.5)).reshape(n, n)
+            for bit, threshold in ((j, rho), (16 + j, relaxed)):
+                got = (table >> bit) & 1
+                want = (low < threshold).astype(int)
+                want[0, :] = want[-1, :] = want[:, 0] = want[:, -1] = 0
+                clear_cut = np.abs(low - threshold) > 1e-9
+                bad = (got != want) & clear_cut
+                assert not bad.any(), (name, j, bit, int(bad.sum()))
+                assert want[clear_cut].sum() > 50  # the arc's band is on the table
+        k = len(g["_fan"])
+        assert ((table & 0xFFFF) >> k).max() == 0 and (table >> (16 + k)).max() == 0  # no bit beyond K
+
+
+@pytest.mark.parametrize("settings", [ODD, PlannerSettings()], ids=["odd", "default"])
+def test_tables_outer_ring_lies_beyond_the_standoff_of_every_reference_point(settings):
+    """Points off the table are clipped onto its outer ring, which is all clear:
+    sound only if every point mapped there (|x| or |y| beyond W - cell/2, the
+    inner edge of the ring) is farther than the standoff from every reference
+    point of the fan (and from the leave test's reach, leave_free + rho along
+    the line). Hand geometry: the Chebyshev distance from a point z to that
+    square is W - cell/2 - max(|Re z|, |Im z|)."""
+    for name, g, _ in _geometries(settings):
+        _, half_width, _ = _grid(g)
+        inner = half_width - 0.5 * _CELL_M
+        fan = g["_fan"]
+        margin = inner - np.maximum(np.abs(fan.real), np.abs(fan.imag)).max()
+        assert margin > g["_rho"], (name, margin, g["_rho"])
+        assert inner > settings.effective_leave_free_m + g["_rho"], name
+
+
+def _leave_blocked_by_hand(axis, cell, rho, corridor, leave_free):
+    """The leave table's docstring, one scalar sample at a time."""
+    n = axis.size
+    out = np.zeros((n, n), bool)
+    for iy in range(1, n - 1):  # the outer ring stays clear
+        for ix in range(1, n - 1):
+            for dx, dy in ((0, 0), (-0.5, -0.5), (-0.5, 0.5), (0.5, -0.5), (0.5, 0.5)):
+                x, y = axis[ix] + dx * cell, axis[iy] + dy * cell
+                if x > 0 and abs(y) < corridor and x - math.sqrt(max(rho * rho - y * y, 0.0)) < leave_free:
+                    out[iy, ix] = True
+                    break
+    return out
+
+
+@pytest.mark.parametrize("settings", [ODD, PlannerSettings(leave_free_m=0.12, clearance_m=0.15)],
+                         ids=["odd", "leave_free_0.12"])
+def test_leave_table_is_its_docstring_with_the_free_runs_corridor(settings):
+    """The leave table against a scalar loop over its five samples a cell, with
+    the corridor written out here from the settings: rho - clearance / 4 (the
+    free run's corridor, ``_corridor2``). Exact booleans: the samples are
+    whole multiples of half a cell, the same floats on both sides."""
+    for name, g, clearance in _geometries(settings):
+        n, _, axis = _grid(g)
+        rho = settings.vehicle_radius_m + clearance
+        corridor = rho - 0.25 * clearance
+        assert g["_corridor2"] == pytest.approx(corridor ** 2, rel=1e-12)
+        want = _leave_blocked_by_hand(axis, _CELL_M, rho, corridor, settings.effective_leave_free_m)
+        got = g["_leave_blocked"].reshape(n, n)
+        assert want.sum() > 100, name
+        assert np.array_equal(got, want), (name, int((got != want).sum()))
+
+
+def test_leave_table_covers_every_point_the_free_run_blocks():
+    """Soundness of the quick reject, against the exact free run: 4000 random
+    points (seeded) near the corridor; a point for which ``_free_run`` along +x
+    from the origin is shorter than leave_free must land on a blocked cell
+    (its cell contains the point, and a cell touching the blocking region
+    counts). The table may block more (a whole cell): only this way round
+    is checked."""
+    planner = Bug2Planner((0.3, -0.2), (8.0, -0.2), ODD)
+    g = planner._nominal
+    n, _, _ = _grid(g)
+    rng = np.random.default_rng(1414)
+    pts = rng.uniform(-0.1, 0.7, 4000) + 1j * rng.uniform(-0.6, 0.6, 4000)
+    leave_free = ODD.effective_leave_free_m
+    blocked_exact = np.array([planner._free_run(np.array([p]), 1.0 + 0j) < leave_free for p in pts])
+    gi = np.floor(pts.real / _CELL_M + g["_grid_offset"]).astype(int)
+    gj = np.floor(pts.imag / _CELL_M + g["_grid_offset"]).astype(int)
+    on_table = g["_leave_blocked"][gj * n + gi]
+    assert blocked_exact.sum() > 200
+    assert on_table[blocked_exact].all()
+
+
+def test_tables_are_read_only():
+    """The tables are cached (lru_cache) and shared by every planner with the
+    same geometry: a write through one planner would change the others."""
+    planner = Bug2Planner((0.3, -0.2), (8.0, 1.0), ODD)
+    for key in ("_table", "_leave_blocked"):
+        table = planner._nominal[key]
+        assert not table.flags.writeable, key
+        with pytest.raises(ValueError):
+            table[table.size // 2] = 1
+
+
+def _scan(points, origin=(0.0, 0.0)):
+    """A RangeScan whose beams from ``origin`` end on ``points`` (k, 2)."""
+    pts = np.asarray(points, float).reshape(-1, 2)
+    o = np.broadcast_to(np.asarray(origin, float), pts.shape).copy()
+    v = pts - o
+    d = np.linalg.norm(v, axis=1)
+    return RangeScan(origins_xy=o, directions_xy=v / d[:, None], distances_m=d, range_m=10.0)
+
+
+def _empty_scan():
+    return RangeScan(origins_xy=np.zeros((3, 2)), directions_xy=np.tile((1.0, 0.0), (3, 1)),
+                     distances_m=np.full(3, np.inf), range_m=0.3)
+
+
+def test_memory_ring_keeps_the_last_points_as_a_deque_does():
+    """Scans of 5, 5, 6 (fills the 16 slots exactly), 7 (wraps), 20 (more than
+    the memory) and 3 points, against a deque(maxlen=16)."""
+    s = PlannerSettings(memory_size=16)
+    planner = Bug2Planner((0.3, -0.2), (50.0, -0.2), s)
+    ref = collections.deque(maxlen=16)
+    k = 0
+    for count in (5, 5, 6, 7, 20, 3):
+        pts = [(10.0 + 0.01 * (k + i), 30.0) for i in range(count)]  # far away: never in the way
+        k += count
+        ref.extend(pts)
+        planner._remember(_scan(pts, origin=(10.0, 29.0)))
+        got = sorted(map(tuple, np.round(planner.memory_xy, 9)))
+        want = sorted((round(x, 9), round(y, 9)) for x, y in ref)
+        assert got == want, count
+
+
+@pytest.mark.parametrize("cls", [Bug2Planner, OnlineBug2Planner])
+def test_reference_keeps_the_standoff_from_a_point_seen_long_before(cls):
+    """One point on the m-line 3 m ahead, seen once; then only empty scans while
+    the vehicle moves along the line 0.1 m a period (the cache of "way clear"
+    must expire in time: it holds only while the vehicle is nearer its last
+    check than (distance to memory - look-ahead - standoff)). Every reference
+    point of every GO step keeps the standoff from the point (to 1e-9 of it:
+    round-off of the cut), and the hit comes at the first step whose free run
+    (distance - standoff, on the line) is within hit_gap."""
+    s = ODD
+    start = np.array([0.3, -0.2])
+    u = np.array([math.cos(0.3), math.sin(0.3)])  # an m-line off the axes
+    planner = cls(start, start + 8.0 * u, s)
+    wall = start + 3.0 * u
+    rho = s.standoff_m
+    hit_at = None
+    for k in range(40):
+        pos = start + 0.1 * k * u
+        step = planner.step(0.02 * k, pos, _scan([wall], origin=wall - 0.2 * u) if k == 0 else _empty_scan())
+        if step.mode is Mode.FOLLOW_BOUNDARY:
+            hit_at = k
+            break
+        gap = np.linalg.norm(step.reference_xy - wall, axis=1).min()
+        assert gap >= rho * (1 - 1e-9), (k, gap, rho)
+    # the hit: at the first step whose free run (distance - standoff) is <= hit_gap
+    want = next(k for k in range(40) if 3.0 - 0.1 * k - rho <= s.effective_hit_gap_m + 1e-12)
+    assert hit_at == want
+
+
+LEAVE = PlannerSettings(sensor_range_m=0.4, speed_ramp_s=0.3)  # 15 ramp steps < N = 20
+
+
+def _leave_step(theta_deg: float, ahead_m: float | None = None):
+    """A Bug2 hit at the start, then one step at P on the m-line 2 m on, whose
+    nearest memory point q makes the followed tangent point theta from the
+    m-line direction (tangent = normal * (-i) when following left, normal
+    from q to P): q = P - 0.6 i e^{i theta}. Optionally a point ahead on the
+    line, ``ahead_m`` beyond the standoff. Returns (planner, P, step)."""
+    s = LEAVE
+    start = np.array([0.5, 0.25])  # off the origin: base != 0
+    planner = Bug2Planner(start, start + (4.0, 0.0), s)
+    first = planner.step(0.0, start, _scan([start + (s.standoff_m + 0.5 * s.effective_hit_gap_m, 0.0)]))
+    assert first.mode is Mode.FOLLOW_BOUNDARY
+    p = complex(*(start + (2.0, 0.0)))
+    q = p - 0.6j * complex(math.cos(math.radians(theta_deg)), math.sin(math.radians(theta_deg)))
+    pts = [(q.real, q.imag)]
+    if ahead_m is not None:
+        pts.append((p.real + s.standoff_m + ahead_m, p.imag))
+    step = planner.step(0.02, np.array((p.real, p.imag)), _scan(pts, origin=(p.real, p.imag)))
+    return planner, np.array((p.real, p.imag)), step
+
+
+@pytest.mark.parametrize("theta_deg, along", [(0.0, 1.0), (-60.0, 0.5), (-90.0, 0.0), (180.0, 0.0)])
+def test_leave_ramps_from_the_speed_already_along_the_m_line(theta_deg, along):
+    """Right after a leave the reference ramps as from a phase of
+    max(cos theta, 0) * ramp_steps periods: distance of point k =
+    v Ts sum_{i=1..k} min((phase + i) / ramp_steps, 1) (speed rising linearly
+    over speed_ramp_s); along the m-line already at speed, no ramp at all."""
+    s = LEAVE
+    planner, p, step = _leave_step(theta_deg)
+    assert step.mode is Mode.GO_TO_GOAL and planner.events[-1].kind == "leave"
+    ramp_steps = s.speed_ramp_s / s.sample_time_s
+    phase = along * ramp_steps
+    frac = np.minimum((phase + np.arange(1, s.horizon_steps + 1)) / ramp_steps, 1.0)
+    dist = np.cumsum(frac) * s.effective_speed_mps * s.sample_time_s
+    want = p + dist[:, None] * np.array([1.0, 0.0])
+    np.testing.assert_allclose(step.reference_xy, want, atol=1e-9)  # round-off of complex arithmetic
+
+
+def test_leave_reference_stops_at_the_free_run():
+    """At a leave with a point ahead on the line, 0.2 m beyond the standoff
+    (more than leave_free, less than the look-ahead), the reference runs at
+    full speed (tangent along the line) and stops 0.2 m on: exactly the
+    standoff from that point, with the m-line starting off the origin."""
+    s = LEAVE
+    planner, p, step = _leave_step(0.0, ahead_m=0.2)
+    assert step.mode is Mode.GO_TO_GOAL and planner.events[-1].kind == "leave"
+    k = np.arange(1, s.horizon_steps + 1)
+    dist = np.minimum(k * s.effective_speed_mps * s.sample_time_s, 0.2)
+    np.testing.assert_allclose(step.reference_xy, p + dist[:, None] * np.array([1.0, 0.0]), atol=1e-9)
+
+
+def _passage(width_m: float, beyond_gap_m: float | None):
+    """Memory (relative to the vehicle at 0): the followed point q = 0.5 i, a
+    point m at ``width_m`` from q along +x, and (optionally) a wall point on
+    the far side of q, ``beyond_gap_m`` from the probe point q - 0.12 (q - m)/|q - m|."""
+    planner = Bug2Planner((0.3, -0.2), (8.0, 1.0), PlannerSettings())
+    q = 0.5j
+    rel = [q, q + width_m]
+    if beyond_gap_m is not None:
+        rel.append(q - 0.12 - beyond_gap_m)
+    rel = np.array(rel + [complex(50.0, 50.0)] * 4)  # empty slots far away
+    return planner._passage_across(rel, 0, 0.5)
+
+
+def test_passage_is_an_opening_only_the_minimum_standoff_fits():
+    """Bounds by hand, default settings: 2 (R + c_min) = 0.86 m <= width <
+    2 (R + c) + 0.1 m = 1.26 m, and the wall going on within 0.05 m of the
+    probe 0.12 m beyond q. Widths and gaps 0.01 m inside or outside them."""
+    s = PlannerSettings()
+    lo, hi = 2 * s.min_standoff_m, 2 * s.standoff_m + 0.1
+    assert (lo, hi) == pytest.approx((0.86, 1.26))
+    assert _passage(hi - 0.01, 0.0)
+    assert _passage(lo + 0.01, 0.0)
+    assert not _passage(hi + 0.01, 0.0)  # the standoff's follower passes it
+    assert not _passage(lo - 0.01, 0.0)  # not even the minimum standoff fits
+    assert _passage(1.0, 0.04)
+    assert not _passage(1.0, 0.06)  # the wall ends at q: a corner, not a doorway
+    assert not _passage(1.0, None)
