@@ -17,7 +17,8 @@ is held against something written independently:
   hand-computed references: the reference keeps the standoff from a point
   seen long before, with no new reading since; the reference just after a
   leave ramps from the speed already along the m-line; a doorway is a
-  passage only below ``2 rho + 0.1 m`` and with the wall going on beyond.
+  passage only below ``2 rho + 0.1 m`` and with the wall going on beyond;
+  the lap at the minimum standoff records its own hit heading.
 
 Non-default settings (range 0.3 m, 0.7 m/s, a_lat 3 m/s^2, following right,
 a 0.3 s ramp, an m-line off the origin) so a factor of 1 or a zero cannot
@@ -305,3 +306,27 @@ def test_passage_is_an_opening_only_the_minimum_standoff_fits():
     assert _passage(1.0, 0.04)
     assert not _passage(1.0, 0.06)  # the wall ends at q: a corner, not a doorway
     assert not _passage(1.0, None)
+
+
+def test_the_lap_at_the_minimum_standoff_takes_its_own_hit_heading():
+    """A lap at the standoff closes (back at its hit point, heading within 90
+    deg of the hit's) after a passage was seen: the planner goes to the minimum
+    standoff with the hit point here, and its next step records that step's
+    tangent as the new hit heading (the lap closure compares against it).
+    State set by hand (a lap flown is minutes of simulation): one wall point q
+    0.6 m below P, off the m-line; tangent by hand, following left: the unit
+    normal from q to the vehicle turned by -90 deg."""
+    planner = Bug2Planner((0.3, -0.2), (8.0, -0.2), PlannerSettings())
+    p = np.array([1.0, 1.0])
+    q = p - (0.0, 0.6)
+    planner._remember(_scan([q], origin=p))
+    planner.mode = Mode.FOLLOW_BOUNDARY
+    planner._hit_c, planner._departed, planner._passage_seen = complex(*p), True, True
+    planner._hit_heading = complex(math.cos(math.radians(60)), math.sin(math.radians(60)))
+    planner.step(1.0, p, _empty_scan())
+    assert planner.tight and planner.mode is Mode.FOLLOW_BOUNDARY and not planner._departed
+    p2 = p + (0.02, 0.0)
+    planner.step(1.02, p2, _empty_scan())
+    normal = complex(*(p2 - q)) / np.linalg.norm(p2 - q)
+    assert planner._hit_heading == pytest.approx(normal * -1j, abs=1e-12)  # round-off of one division
+    assert planner.hit_point_xy.tolist() == p.tolist()  # the hit point of the tight lap: where it began
