@@ -368,7 +368,7 @@ def fly_to_folder(mission, out_dir: Path, *, video: bool, json_path: Path | None
     d["wall_time_with_outputs_s"] = wall_total
     d["realtime_factor_with_outputs"] = result.sim_time_s / wall_total if wall_total > 0 else None
     d["quadbug_version"] = _version()
-    text = json.dumps(_json_safe(d), allow_nan=False)
+    text = json.dumps(_json_safe(d), allow_nan=False)  # pragma: no mutate (equivalent: _json_safe has made every non-finite float None)
     try:
         _atomic_write_text(out_dir / "result.json", text)
         files["json"] = "result.json"

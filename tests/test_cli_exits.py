@@ -408,3 +408,57 @@ def test_fly_writes_to_renders_by_default(tmp_path, monkeypatch, capsys):
     assert d["realtime_factor_with_outputs"] == pytest.approx(d["sim_time_s"] / d["wall_time_with_outputs_s"])
     assert not list((tmp_path / "renders" / "paper-2-online-bug2").glob(".*partial"))
     assert f"wrote {Path('renders') / 'paper-2-online-bug2'}" in capsys.readouterr().out
+
+
+def test_paper_interrupted_mid_flight_removes_only_that_runs_partial_outputs(tmp_path, monkeypatch, capsys):
+    """Ctrl-C during the second of six flights (after it wrote a result.json):
+    exit 130; the first flight's finished files stay, the interrupted one's
+    partial file goes, and no folder keeps its lock (another run can take them
+    all at once)."""
+    from quadbug_mj.outputs import LOCK_NAME, OutputFolder
+
+    short_paper(monkeypatch)
+    _quick_figures(monkeypatch)
+    real = cli.fly_to_folder
+    calls = []
+
+    def fly(mission, out_dir, **kw):
+        calls.append(Path(out_dir).name)
+        if len(calls) == 2:
+            (Path(out_dir) / "result.json").write_text("{}")  # a partial output of this run
+            raise KeyboardInterrupt
+        return real(mission, out_dir, **kw)
+
+    monkeypatch.setattr(cli, "fly_to_folder", fly)
+    code = cli.main(["paper", "--no-video", "-q", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == 130 and "interrupted" in err
+    first, second = (tmp_path / name for name in calls)
+    assert json.loads((first / "result.json").read_text())["outcome"] == "reached"
+    assert not (second / "result.json").exists()
+    folders = [tmp_path] + [tmp_path / f"{m}-{p}" for m, p in SIX]
+    assert not [f for f in folders if (f / LOCK_NAME).exists()]
+    for f in folders:
+        OutputFolder(f).lock()  # free: the interrupted run released every lock
+
+
+@pytest.mark.parametrize("others", [3, 8, 11])
+def test_kept_files_are_listed_eight_at_most_with_a_count_of_the_rest(tmp_path, capsys, others):
+    """A folder holding files that are not the project's: they are kept and
+    named, the first 8 in sorted order and "(+N more)" for the rest."""
+    from quadbug_mj.outputs import OutputFolder
+
+    names = [f"note{k:02d}.txt" for k in range(others)]
+    for n in names:
+        (tmp_path / n).write_text("mine")
+    folder = OutputFolder(tmp_path)
+    folder.lock()
+    cli._report_folder(folder, [])
+    out = capsys.readouterr().out.strip()
+    assert out.startswith(f"kept other files in {tmp_path}")
+    listed = out.split(": ", 1)[1]
+    if others > 8:
+        assert listed.endswith(f" (+{others - 8} more)")
+        listed = listed.removesuffix(f" (+{others - 8} more)")
+    assert listed.split(", ") == sorted(names)[:8]  # the folder's names, sorted
+    assert all((tmp_path / n).read_text() == "mine" for n in names)
