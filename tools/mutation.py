@@ -30,6 +30,10 @@ What runs
   default, 60: a killed fraction measured on 60 mutants has a 95 % interval of
   about +-7 points at 90 %; the table prints it), ``--all`` every mutant.
 
+The kernels are compiled with ``NUMBA_BOUNDSCHECK=1`` in the mutation runs (an
+index past an array's end raises, as in numpy, instead of reading or writing
+beyond it unseen); the project's own runs keep numba's default (no checks).
+
 Every worker runs in its own copy of the tracked tree under ``.mutation/``
 (the working tree is never edited), with its own numba cache. Results go to
 ``.mutation/<module>.sqlite`` (resumable: the same command continues) and
@@ -189,6 +193,10 @@ def _env(copy: Path) -> dict[str, str]:
     env = dict(os.environ)
     env["PYTHONPATH"] = str(copy)
     env["NUMBA_CACHE_DIR"] = str(copy / ".numba-cache")
+    # Compiled kernels do not check indices: a loop planted one past an array's
+    # end (range(4) -> range(5)) writes beyond it silently and no test can see
+    # it. With bounds checks it raises IndexError, as numpy code would.
+    env["NUMBA_BOUNDSCHECK"] = "1"
     env.setdefault("OPENBLAS_NUM_THREADS", "1")
     env.setdefault("MUJOCO_GL", "egl")
     env["HYPOTHESIS_PROFILE"] = env.get("HYPOTHESIS_PROFILE", "ci")
