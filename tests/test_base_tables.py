@@ -330,3 +330,33 @@ def test_the_lap_at_the_minimum_standoff_takes_its_own_hit_heading():
     normal = complex(*(p2 - q)) / np.linalg.norm(p2 - q)
     assert planner._hit_heading == pytest.approx(normal * -1j, abs=1e-12)  # round-off of one division
     assert planner.hit_point_xy.tolist() == p.tolist()  # the hit point of the tight lap: where it began
+
+
+def test_fan_is_the_documented_one_most_inward_first():
+    """The fan's curvatures times the standoff are those of the module
+    docstring (step 4), in that order: the first clear arc is taken, so the
+    order is the preference, most inward (toward the obstacle) first."""
+    from quadbug_mj.planning.base import _FAN_CURVATURE_TIMES_STANDOFF as fan
+
+    assert fan == (1.0, 0.6, 0.3, 0.1, 0.0, -0.3, -0.7, -1.2, -2.0, -3.0, -4.5)
+    assert all(a > b for a, b in zip(fan, fan[1:]))
+
+
+@pytest.mark.parametrize("follow", ["left", "right"])
+def test_boundary_reference_on_a_remembered_point_keeps_a_unit_normal(follow):
+    """The vehicle exactly on its nearest remembered point (no direction from
+    it): the fallback normal is +x, a unit vector, so the tangent is a unit
+    vector (-y following left, +y following right, hand rotation by -+90 deg)
+    and the fan starts on the followed offset curve, standoff + 2 cm out."""
+    s = PlannerSettings(follow=follow)
+    planner = Bug2Planner((0.3, -0.2), (8.0, 1.0), s)
+    pos = complex(1.0, 1.0)
+    rel = np.array([0j] + [complex(50.0, 50.0)] * 3)
+    planner._dist = np.abs(rel)
+    ref, tangent = planner._boundary_reference(pos, rel, 0, 0.0)
+    assert tangent == (-1j if follow == "left" else 1j)
+    first = ref[0] - pos  # one step along the fan from the offset curve's point
+    along = (first * np.conj(tangent)).real
+    # normal = +1: the real part of the rest is the offset along it; a first step
+    # of arc s = v Ts bends by at most |kappa| s^2 / 2 = (4.5 / 0.58) 0.02^2 / 2 = 1.6 mm
+    assert (first - along * tangent).real == pytest.approx(s.standoff_m + 0.02, abs=2e-3)
