@@ -41,12 +41,12 @@ def _ring(readings, skipped=False):
     """Three sensors (sites 0-2), six cone rays (sites 3-8, two a sensor)."""
     z = [
         (math.cos(0.5), math.sin(0.5), 0.0),  # sensor 0: level, 0.5 rad
-        (0.6, 0.0, 0.8),                       # sensor 1: tilted up, horizontal part 0.6
+        (0.36, 0.48, 0.8),                     # sensor 1: tilted up, horizontal part 0.6
         (0.0, 0.0, 1.0),                       # sensor 2: straight up, no planar direction
         (0.0, 1.0, 0.0),                       # ray 3 (sensor 0): +y, level
         (-1.0, 0.0, 0.0),                      # ray 4 (sensor 0): -x, level
-        (0.6, 0.8, 0.0),                       # ray 5 (sensor 1)
-        (0.48, 0.64, 0.6),                     # ray 6 (sensor 1): horizontal part 0.8
+        (0.0, 0.0, 1.0),                       # ray 5 (sensor 1): straight up
+        (0.64, 0.48, 0.6),                     # ray 6 (sensor 1): horizontal part 0.8
         (0.0, -1.0, 0.0),                      # ray 7 (sensor 2)
         (0.0, 0.0, -1.0),                      # ray 8 (sensor 2): straight down
     ]
@@ -69,28 +69,30 @@ def test_ring_kernel_by_hand():
     """Readings (axis cutoff 0.4; cones 0.45 / 0.35 as listed in _ring):
     sensor 0: axis 0.25 (planar 0.25), ray 3 0.16 (planar 0.16, nearer: kept),
     ray 4 0.16 (equal, not nearer: ray 3 stays);
-    sensor 1: axis -0.4 (no hit), ray 5 0.35 (= its cutoff: no hit), ray 6 0.3
-    (planar 0.3 * 0.8 = 0.24);
+    sensor 1: axis -0.4 (no hit), ray 5 0.2 but vertical (no reading; the
+    next ray still counts), ray 6 0.3 (planar 0.3 * 0.8 = 0.24, along (0.8, 0.6));
     sensor 2: axis 0.1 but vertical (no reading, direction +x), ray 7 0.0
     (not a hit), ray 8 0.2 but vertical: nothing."""
-    origins, dirs, dist, xpos = _ring([0.25, -0.4, 0.1, 0.16, 0.16, 0.35, 0.3, 0.0, 0.2])
+    origins, dirs, dist, xpos = _ring([0.25, -0.4, 0.1, 0.16, 0.16, 0.2, 0.3, 0.0, 0.2])
     np.testing.assert_array_equal(origins, xpos[:3, :2])
     assert dist[0] == 0.16 and dirs[0].tolist() == [0.0, 1.0]
     assert dist[1] == pytest.approx(0.24, abs=1e-15)  # one product and one square root
-    np.testing.assert_allclose(dirs[1], (0.6, 0.8), atol=1e-15)
+    np.testing.assert_allclose(dirs[1], (0.8, 0.6), atol=1e-15)
     assert dist[2] == math.inf and dirs[2].tolist() == [1.0, 0.0]
 
 
 def test_ring_kernel_axis_rays_alone_and_cutoffs():
     """Cone rays with no hit (-cutoff, exactly their cutoff, 0): each sensor is
     its axis ray: 0.39 (< 0.4) counts, 0.4 (the cutoff) and 0 do not; a
-    reading of 0.3 on the tilted axis is 0.3 * 0.6 planar, along +x."""
+    reading of 0.3 on the tilted axis is 0.3 * 0.6 planar, along (0.6, 0.8)."""
     origins, dirs, dist, _ = _ring([0.39, 0.3, 0.4, -0.45, 0.45, 0.0, -0.35, 0.45, 0.0])
     assert dist[0] == 0.39
     np.testing.assert_allclose(dirs[0], (math.cos(0.5), math.sin(0.5)), atol=1e-15)
-    assert dist[1] == pytest.approx(0.18, abs=1e-15) and dirs[1].tolist() == [1.0, 0.0]
+    assert dist[1] == pytest.approx(0.18, abs=1e-15)
+    np.testing.assert_allclose(dirs[1], (0.6, 0.8), atol=1e-15)
     assert dist[2] == math.inf and dirs[2].tolist() == [1.0, 0.0]
-    # the axis at exactly its cutoff, a cone ray just inside its own (larger) one
+    # the axis at exactly its cutoff, a cone ray just inside its own (larger) one;
+    # sensor 1's cone ray at exactly its own cutoff (0.35)
     _, dirs, dist, _ = _ring([0.4, -0.4, -0.4, 0.449, 0.45, 0.35, 0.35, -0.45, -0.45])
     assert dist[0] == 0.449 and dirs[0].tolist() == [0.0, 1.0]
     assert dist[1] == math.inf
@@ -105,7 +107,7 @@ def test_ring_kernel_skipped_reads_nothing_but_places_the_beams():
     origins, dirs, dist, xpos = _ring([0.25, 0.3, 0.1, 0.16, 0.16, 0.3, 0.3, 0.2, 0.2], skipped=True)
     assert np.isinf(dist).all()
     np.testing.assert_array_equal(origins, xpos[:3, :2])
-    np.testing.assert_allclose(dirs, [(math.cos(0.5), math.sin(0.5)), (1.0, 0.0), (1.0, 0.0)], atol=1e-15)
+    np.testing.assert_allclose(dirs, [(math.cos(0.5), math.sin(0.5)), (0.6, 0.8), (1.0, 0.0)], atol=1e-15)
 
 
 def test_reach_kernel_is_the_distance_to_an_oriented_box():
