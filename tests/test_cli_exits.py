@@ -462,3 +462,25 @@ def test_kept_files_are_listed_eight_at_most_with_a_count_of_the_rest(tmp_path, 
         listed = listed.removesuffix(f" (+{others - 8} more)")
     assert listed.split(", ") == sorted(names)[:8]  # the folder's names, sorted
     assert all((tmp_path / n).read_text() == "mine" for n in names)
+
+
+@pytest.mark.parametrize("name", ["table2.md", "table2.csv", "table3.md", "table3.csv", "paper-3-comparison.png"])
+def test_paper_refuses_a_folder_where_a_summary_file_goes_before_flying(tmp_path, monkeypatch, capsys, name):
+    """Each of the root's own outputs (the two tables in two formats, the
+    comparison figures) is checked before the first flight: a folder in its
+    place is refused (2) naming it, nothing flown, no lock left behind."""
+    from quadbug_mj.outputs import LOCK_NAME
+
+    short_paper(monkeypatch)
+
+    def no_flying(self, progress=None):
+        raise AssertionError("flew with an unwritable summary file")
+
+    monkeypatch.setattr(mission.Mission, "fly", no_flying)
+    (tmp_path / name).mkdir()
+    code = cli.main(["paper", "--no-video", "-q", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == cli.EXIT_USAGE, err
+    assert f"--out (its {name}) {tmp_path / name} is a folder" in err
+    assert not (tmp_path / LOCK_NAME).exists()
+    assert not any((tmp_path / f"{m}-{p}").exists() for m, p in SIX)
