@@ -19,6 +19,7 @@ import argparse
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -430,11 +431,15 @@ def test_paper_interrupted_mid_flight_removes_only_that_runs_partial_outputs(tmp
         return real(mission, out_dir, **kw)
 
     monkeypatch.setattr(cli, "fly_to_folder", fly)
+    t0 = time.perf_counter()
     code = cli.main(["paper", "--no-video", "-q", "--out", str(tmp_path)])
+    elapsed = time.perf_counter() - t0
     err = capsys.readouterr().err
     assert code == 130 and "interrupted" in err
     first, second = (tmp_path / name for name in calls)
-    assert json.loads((first / "result.json").read_text())["outcome"] == "reached"
+    d = json.loads((first / "result.json").read_text())
+    assert d["outcome"] == "reached"
+    assert 0.0 < d["wall_time_with_outputs_s"] <= elapsed  # its share of the run's wall time
     assert not (second / "result.json").exists()
     folders = [tmp_path] + [tmp_path / f"{m}-{p}" for m, p in SIX]
     assert not [f for f in folders if (f / LOCK_NAME).exists()]
@@ -484,3 +489,47 @@ def test_paper_refuses_a_folder_where_a_summary_file_goes_before_flying(tmp_path
     assert f"--out (its {name}) {tmp_path / name} is a folder" in err
     assert not (tmp_path / LOCK_NAME).exists()
     assert not any((tmp_path / f"{m}-{p}").exists() for m, p in SIX)
+
+
+def test_a_video_beyond_the_framebuffer_is_refused_with_the_largest_size_that_fits(tmp_path, monkeypatch, capsys):
+    """A renderer of 300 px a side (stubbed: the real limit is the GPU's): the
+    two views side by side may be at most 600 x 300 px; 800 x 240 (400 px a
+    view) is refused (2) saying so, before any folder is made."""
+    monkeypatch.setattr(cli, "_check_rendering", lambda: None)
+    monkeypatch.setattr(cli, "max_framebuffer_px", lambda: 300)
+    code = cli.main(["fly", "paper-1", "--video-size", "800x240", "-q", "--out", str(tmp_path / "f")])
+    err = capsys.readouterr().err
+    assert code == cli.EXIT_USAGE
+    assert "each view is 400x240 px" in err and "choose at most 600x300" in err
+    assert not (tmp_path / "f").exists()
+
+
+def test_a_folder_whose_lock_cannot_be_taken_is_refused_and_left_as_found(tmp_path, monkeypatch, capsys):
+    """The lock file cannot be created (an OSError, e.g. a full disk): refused
+    (2) naming the problem, and the folders the attempt created are gone."""
+    from quadbug_mj.outputs import OutputFolder
+
+    def full(self):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(OutputFolder, "lock", full)
+    out = tmp_path / "a" / "b"
+    code = cli.main(["fly", "paper-1", "--no-video", "-q", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == cli.EXIT_USAGE and "No space left on device" in err
+    assert not (tmp_path / "a").exists()
+
+
+def test_an_earlier_runs_file_not_written_again_is_removed_and_named(tmp_path, capsys):
+    """An earlier run's figure that this run did not write (its name is one of
+    the project's outputs) is removed and named; a written one stays."""
+    from quadbug_mj.outputs import OutputFolder
+
+    for n in ("angles.png", "result.json"):
+        (tmp_path / n).write_text("old")
+    folder = OutputFolder(tmp_path)
+    folder.lock()
+    cli._report_folder(folder, ["result.json"])
+    out = capsys.readouterr().out.strip()
+    assert out == f"removed from {tmp_path}{cli.os.sep} (an earlier run's, not written by this one): angles.png"
+    assert not (tmp_path / "angles.png").exists() and (tmp_path / "result.json").exists()
