@@ -77,7 +77,7 @@ def test_ring_kernel_by_hand():
     np.testing.assert_array_equal(origins, xpos[:3, :2])
     assert dist[0] == 0.16 and dirs[0].tolist() == [0.0, 1.0]
     assert dist[1] == pytest.approx(0.24, abs=1e-15)  # one product and one square root
-    np.testing.assert_allclose(dirs[1], (0.8, 0.6), atol=1e-15)
+    np.testing.assert_allclose(dirs[1], (0.8, 0.6), atol=1e-15)  # a division by the norm: round-off
     assert dist[2] == math.inf and dirs[2].tolist() == [1.0, 0.0]
 
 
@@ -87,9 +87,9 @@ def test_ring_kernel_axis_rays_alone_and_cutoffs():
     reading of 0.3 on the tilted axis is 0.3 * 0.6 planar, along (0.6, 0.8)."""
     origins, dirs, dist, _ = _ring([0.39, 0.3, 0.4, -0.45, 0.45, 0.0, -0.35, 0.45, 0.0])
     assert dist[0] == 0.39
-    np.testing.assert_allclose(dirs[0], (math.cos(0.5), math.sin(0.5)), atol=1e-15)
+    np.testing.assert_allclose(dirs[0], (math.cos(0.5), math.sin(0.5)), atol=1e-15)  # a division by the norm: round-off
     assert dist[1] == pytest.approx(0.18, abs=1e-15)
-    np.testing.assert_allclose(dirs[1], (0.6, 0.8), atol=1e-15)
+    np.testing.assert_allclose(dirs[1], (0.6, 0.8), atol=1e-15)  # a division by the norm: round-off
     assert dist[2] == math.inf and dirs[2].tolist() == [1.0, 0.0]
     # the axis at exactly its cutoff, a cone ray just inside its own (larger) one;
     # sensor 1's cone ray at exactly its own cutoff (0.35)
@@ -107,7 +107,7 @@ def test_ring_kernel_skipped_reads_nothing_but_places_the_beams():
     origins, dirs, dist, xpos = _ring([0.25, 0.3, 0.1, 0.16, 0.16, 0.3, 0.3, 0.2, 0.2], skipped=True)
     assert np.isinf(dist).all()
     np.testing.assert_array_equal(origins, xpos[:3, :2])
-    np.testing.assert_allclose(dirs, [(math.cos(0.5), math.sin(0.5)), (0.6, 0.8), (1.0, 0.0)], atol=1e-15)
+    np.testing.assert_allclose(dirs, [(math.cos(0.5), math.sin(0.5)), (0.6, 0.8), (1.0, 0.0)], atol=1e-15)  # a division by the norm: round-off
 
 
 def test_reach_kernel_is_the_distance_to_an_oriented_box():
