@@ -441,7 +441,7 @@ def fly_to_folder(mission, out_dir: Path, *, video: bool, json_path: Path | None
     d["wall_time_with_outputs_s"] = wall_total
     d["realtime_factor_with_outputs"] = result.sim_time_s / wall_total if wall_total > 0 else None
     d["quadbug_version"] = _version()
-    text = json.dumps(_json_safe(d), allow_nan=False)
+    text = json.dumps(_json_safe(d), allow_nan=False)  # pragma: no mutate (equivalent: _json_safe has made every non-finite float None)
     if json_path is not None:  # the same summary; its series is the folder's series.npz
         copy = dict(d, series=None if d["series"] is None else
                     dict(d["series"], file=os.path.abspath(out_dir / SERIES_NAME)))

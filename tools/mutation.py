@@ -30,6 +30,10 @@ What runs
   default, 60: a killed fraction measured on 60 mutants has a 95 % interval of
   about +-7 points at 90 %; the table prints it), ``--all`` every mutant.
 
+The kernels are compiled with ``NUMBA_BOUNDSCHECK=1`` in the mutation runs (an
+index past an array's end raises, as in numpy, instead of reading or writing
+beyond it unseen); the project's own runs keep numba's default (no checks).
+
 Every worker runs in its own copy of the tracked tree under ``.mutation/``
 (the working tree is never edited), with its own numba cache. Results go to
 ``.mutation/<module>.sqlite`` (resumable: the same command continues) and
@@ -71,7 +75,7 @@ PACKAGE = "quadbug_mj"
 # "not long" everywhere: the whole-scenario flights take minutes a mutant.
 MODULES: dict[str, list[str]] = {
     # the scripted threshold tests first: they kill most planner mutants in a second
-    "planning/base.py": ["test_invariants.py", "test_fan_geometry.py", "test_tight_places.py", "test_planning.py"],
+    "planning/base.py": ["test_base_tables.py", "test_invariants.py", "test_fan_geometry.py", "test_tight_places.py", "test_planning.py"],
     "planning/bug2.py": ["test_invariants.py", "test_tight_places.py", "test_planning.py"],
     "planning/online_bug2.py": ["test_invariants.py", "test_tight_places.py", "test_planning.py"],
     "planning/scan.py": ["test_invariants.py", "test_planning.py"],
@@ -82,7 +86,7 @@ MODULES: dict[str, list[str]] = {
     "world.py": ["test_world.py", "test_contacts.py", "test_world_build.py"],
     "plant.py": ["test_contacts.py", "test_plant.py", "test_world.py", "test_flight.py", "test_dynamics.py"],
     "flight.py": ["test_outcomes.py", "test_flight.py"],
-    "sensing.py": ["test_sensing.py", "test_sensing_cones.py", "test_world.py", "test_composition.py"],
+    "sensing.py": ["test_sensing_kernels.py", "test_sensing.py", "test_sensing_cones.py", "test_world.py", "test_composition.py"],
     "cli.py": ["test_cli_exits.py", "test_cli.py"],
 }
 
@@ -189,6 +193,10 @@ def _env(copy: Path) -> dict[str, str]:
     env = dict(os.environ)
     env["PYTHONPATH"] = str(copy)
     env["NUMBA_CACHE_DIR"] = str(copy / ".numba-cache")
+    # Compiled kernels do not check indices: a loop planted one past an array's
+    # end (range(4) -> range(5)) writes beyond it silently and no test can see
+    # it. With bounds checks it raises IndexError, as numpy code would.
+    env["NUMBA_BOUNDSCHECK"] = "1"
     env.setdefault("OPENBLAS_NUM_THREADS", "1")
     env.setdefault("MUJOCO_GL", "egl")
     env["HYPOTHESIS_PROFILE"] = env.get("HYPOTHESIS_PROFILE", "ci")
