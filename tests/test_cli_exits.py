@@ -111,7 +111,7 @@ def test_paper_refused_flight_exits_2_before_flying_anything(tmp_path, monkeypat
 
     monkeypatch.setattr(mission.Mission, "fly", no_flying)
     out = tmp_path / "paper"
-    code = cli.main(["paper", "--no-video", "-q", "--out", str(out)])
+    code = cli.main(["paper", "--no-video", "-q", "--jobs", "1", "--out", str(out)])  # 1: the monkeypatches reach the flights
     err = capsys.readouterr()
     assert code == cli.EXIT_USAGE
     assert err.err.startswith("quadbug paper: error:") and "below 0.5 m" in err.err
@@ -433,7 +433,7 @@ def test_paper_interrupted_mid_flight_removes_only_that_runs_partial_outputs(tmp
 
     monkeypatch.setattr(cli, "fly_to_folder", fly)
     t0 = time.perf_counter()
-    code = cli.main(["paper", "--no-video", "-q", "--out", str(tmp_path)])
+    code = cli.main(["paper", "--no-video", "-q", "--jobs", "1", "--out", str(tmp_path)])  # 1: the monkeypatches reach the flights
     elapsed = time.perf_counter() - t0
     err = capsys.readouterr().err
     assert code == 130 and "interrupted" in err
@@ -484,7 +484,7 @@ def test_paper_refuses_a_folder_where_a_summary_file_goes_before_flying(tmp_path
 
     monkeypatch.setattr(mission.Mission, "fly", no_flying)
     (tmp_path / name).mkdir()
-    code = cli.main(["paper", "--no-video", "-q", "--out", str(tmp_path)])
+    code = cli.main(["paper", "--no-video", "-q", "--jobs", "1", "--out", str(tmp_path)])  # 1: the monkeypatches reach the flights
     err = capsys.readouterr().err
     assert code == cli.EXIT_USAGE, err
     assert f"--out (its {name}) {tmp_path / name} is a folder" in err
