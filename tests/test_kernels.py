@@ -22,10 +22,11 @@ MIXER_INV = np.array([[0.25, 0.0, -0.5, 10.0],      # a non-symmetric M^-1 (row 
 
 
 @pytest.mark.parametrize("du0, in_range", [
-    (0.0, True),         # thrusts 1.0 .. 1.6 N, inside [0, 2]
-    (5.0, False),        # + 1.25 N on every rotor: 2.25 .. 2.85 > T_max + tol
-    (-4.2, False),       # -1.05 N: rotor 2 at -0.05 < -tol
-    (-4.0 - 0.02, True),  # rotor 2 at -0.005: within tol = 0.01, clipped to 0
+    # u = (5.2 + du0, 0.4, -0.15, 0.006): thrusts 0.25 U1 + (0.135, -0.26, -0.015, 0.128)
+    (0.0, True),         # 1.04 .. 1.435 N, inside [0, 2]
+    (5.0, False),        # U1 = 10.2: 2.29 .. 2.685 N > T_max + tol
+    (-4.26, False),      # U1 = 0.94: rotor 2 at -0.025 N < -tol
+    (-4.18, True),       # U1 = 1.02: rotor 2 at -0.005 N, within tol = 0.01: clipped to 0
 ])
 def test_apply_increment_against_numpy(du0, in_range):
     u_prev = np.array([5.2, 0.3, -0.2, 0.01])
@@ -59,8 +60,13 @@ def test_copy_finite_points_copies_a_prefix_and_checks_every_row():
     out = np.zeros((4, 2))
     assert _kernels.copy_finite_points(pts, out) == (4, True)
     np.testing.assert_array_equal(out, pts[:4])
-    pts[5, 1] = np.nan                            # beyond what is copied: still refused
-    assert _kernels.copy_finite_points(pts, np.zeros((4, 2)))[1] is False
+    for col in (0, 1):                            # either coordinate, beyond what is copied: still refused
+        bad = pts.copy()
+        bad[5, col] = np.nan
+        assert _kernels.copy_finite_points(bad, np.zeros((4, 2)))[1] is False
+    bad = pts.copy()
+    bad[1, 0] = np.inf                            # within the copied rows too
+    assert _kernels.copy_finite_points(bad, np.zeros((4, 2)))[1] is False
     assert _kernels.copy_finite_points(pts[:2], out) == (2, True)
 
 
