@@ -14,7 +14,6 @@ import csv
 import json
 import os
 import signal
-from pathlib import Path
 
 import numpy as np
 import pytest
