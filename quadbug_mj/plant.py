@@ -142,8 +142,9 @@ class Plant:
         _kernels.controls_kernel(self._ctrl[self.actuator_ids], self.actuator_ids, self._spin, self._kf,
                                  self._jr, self._qvel_all.copy(), self.qvel_adr, self._xmat.copy(),
                                  self.body_id, self._ctrl.copy(), self._xfrc.copy())
-        _kernels.far_kernel(self._qvel_all, self.qvel_adr, self.control_period_s, 1.0)
-        _kernels.warnings_kernel(self._warning_numbers, self._qpos_all, self.qpos_adr + 2)
+        # (what these calls return is not used: their arguments only pick the signature compiled)
+        _kernels.far_kernel(self._qvel_all, self.qvel_adr, self.control_period_s, 1.0)  # pragma: no mutate
+        _kernels.warnings_kernel(self._warning_numbers, self._qpos_all, self.qpos_adr + 2)  # pragma: no mutate
         self.state()
         self.state(0.0)
 
