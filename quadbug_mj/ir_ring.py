@@ -29,10 +29,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["IrRing", "ray_reach_m", "default_sensor_range_m"]
+__all__ = ["IrRing", "ray_reach_m", "default_sensor_range_m", "is_cone_ray"]
 
 _AXIS = re.compile(r"^ir(\d\d)$")
 _CONE = re.compile(r"^ir(\d\d)_r(\d+)$")
+
+
+def is_cone_ray(name: str) -> bool:
+    """True for the name of a cone's extra ray (its site and rangefinder, ``irNN_rK``),
+    not the sensor's axis ray ``irNN``."""
+    return _CONE.match(name) is not None
 
 
 def ray_reach_m(ring_radius_m: float, range_m: float, delta_rad: np.ndarray | float) -> np.ndarray:

@@ -63,7 +63,7 @@ from .physics import enforce_project_physics
 from .plant import substeps_per_period
 from .vehicle import ACTUATOR_NAMES, FREE_JOINT, IR_NAMES, VEHICLE_BODY, VEHICLE_XML
 from .meshes import treat_map_meshes
-from .ir_ring import _CONE as _CONE_SITE, IrRing, default_sensor_range_m, ray_reach_m
+from .ir_ring import IrRing, default_sensor_range_m, is_cone_ray, ray_reach_m
 
 __all__ = ["VEHICLE_XML", "VEHICLE_PREFIX", "IR_NAMES", "ACTUATOR_NAMES", "GRAVITY_MPS2",
            "CONTROL_PERIOD_S", "World", "build_world"]
@@ -358,12 +358,12 @@ def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | 
     vehicle.option.timestep = physics_timestep_s  # the same on both sides: no attach conflict
     if not sensor_cones:  # the paper's ring: axis rays only
         for sensor in list(vehicle.sensors):
-            if sensor.type == mujoco.mjtSensor.mjSENS_RANGEFINDER and "_r" in sensor.name:
+            if sensor.type == mujoco.mjtSensor.mjSENS_RANGEFINDER and is_cone_ray(sensor.name):
                 vehicle.delete(sensor)
         # and their sites: MuJoCo computes every site's pose in every physics step
         # (256 unused sites cost half of a bare step)
         for site in list(vehicle.sites):
-            if _CONE_SITE.match(site.name):
+            if is_cone_ray(site.name):
                 vehicle.delete(site)
     ring_radius = _ring_radius(vehicle)
     zaxis = {site.name: _site_axis(site) for site in vehicle.sites}

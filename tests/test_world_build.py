@@ -153,3 +153,19 @@ def test_geoms_after_the_vehicle_are_obstacles_too(tmp_path):
     assert late_id > max(world.vehicle_geom_ids)
     assert model.geom("late_post2").id == late_id + 1
     assert {model.geom(g).name for g in world.obstacle_geom_ids} == {"post", "late_post", "late_post2"}
+
+
+@pytest.mark.parametrize("cones", [False, True])
+def test_the_papers_ring_keeps_only_its_axis_sites_and_rangefinders(cones):
+    """The cones' rays are sites and rangefinders named irNN_rK (models/quadrotor.xml,
+    32 sensors x 8 extra rays); without the cones both go, so MuJoCo does not pose
+    256 unused sites every physics step. The 32 axis rays stay either way."""
+    world = build_world(load_map("paper-2"), sensor_cones=cones)
+    m = world.model
+    sites = [m.site(i).name.removeprefix(world.vehicle_prefix) for i in range(m.nsite)]
+    finders = [m.sensor(i).name.removeprefix(world.vehicle_prefix) for i in range(m.nsensor)
+               if m.sensor_type[i] == mujoco.mjtSensor.mjSENS_RANGEFINDER]
+    ray = [n for n in sites if n.startswith("ir") and "_r" in n]
+    assert sum(n.startswith("ir") and "_r" not in n for n in sites) == 32
+    assert len(ray) == (32 * 8 if cones else 0)
+    assert len(finders) == (32 * 9 if cones else 32)
