@@ -50,7 +50,6 @@ import hashlib
 import json
 import os
 import stat
-import time
 import zipfile
 from collections.abc import Iterable
 from pathlib import Path
@@ -148,7 +147,11 @@ class OutputFolder:
                 os.ftruncate(fd, 0)
                 os.pwrite(fd, str(os.getpid()).encode(), 0)
                 self._fd = fd
-                self._t0_ns = time.time_ns()
+                # the run's start on the filesystem's own clock (the lock's mtime, just
+                # written): a file's mtime comes from that coarse clock, which can lag
+                # time.time_ns() by a tick, so an output written right after the lock
+                # could otherwise look older than the run (abandon)
+                self._t0_ns = os.fstat(fd).st_mtime_ns
                 return
             os.close(fd)
         raise OutputPathError(f"{self.option} {self.path}: could not take its lock; try again")
