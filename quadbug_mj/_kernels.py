@@ -20,6 +20,10 @@ import math
 import numba
 import numpy as np
 
+# Every kernel is compiled by numba and cached on disk (module doc). The cache flag
+# changes no number a kernel computes, so its True -> False mutant is equivalent.
+compiled = numba.njit(cache=True)  # pragma: no mutate
+
 # indices of eq. 6 (duplicated as literals so the kernels compile standalone)
 _PHI, _DPHI, _THETA, _DTHETA, _PSI, _DPSI, _Z, _DZ, _X, _DX, _Y, _DY = range(12)
 
@@ -27,7 +31,7 @@ _PHI, _DPHI, _THETA, _DTHETA, _PSI, _DPSI, _Z, _DZ, _X, _DX, _Y, _DY = range(12)
 C_A1, C_A2, C_A3, C_A4, C_A5, C_B1, C_B2, C_B3, C_MASS, C_KF, C_FLOOR = range(11)
 
 
-@numba.njit(cache=True)
+@compiled
 def jacobians_kernel(x, u, consts, mixer_inv, spin_sign, a, b):
     """Fill A = df/dx (12 x 12) and B = df/du (12 x 4) of eq. 7, z up."""
     a1, a2, a3, a4, a5 = consts[C_A1], consts[C_A2], consts[C_A3], consts[C_A4], consts[C_A5]
@@ -87,7 +91,7 @@ def jacobians_kernel(x, u, consts, mixer_inv, spin_sign, a, b):
     b[_DY, 0] = uy / mass
 
 
-@numba.njit(cache=True)
+@compiled
 def _matmul_into(x, y, out):
     """out = x @ y with plain loops (at 12 x 12 a BLAS call costs more than the
     arithmetic)."""
@@ -101,7 +105,7 @@ def _matmul_into(x, y, out):
             out[i, j] = s
 
 
-@numba.njit(cache=True)
+@compiled
 def zoh_kernel(a, b, sample_time_s, order):
     """Ad = e^{AT}, Bd = int_0^T e^{As} ds B by a Horner-evaluated Taylor series:
     E = I + AT/2! + (AT)^2/3! + ... ; Ad = I + AT E ; Bd = T E B.
@@ -109,7 +113,7 @@ def zoh_kernel(a, b, sample_time_s, order):
     A of eq. 7 has about 20 non-zeros in 144, so the products A E run over the
     non-zeros only.
     """
-    n = a.shape[0]
+    n = len(a)
     rows = np.empty(n * n, np.int64)
     cols = np.empty(n * n, np.int64)
     vals = np.empty(n * n)
@@ -146,7 +150,7 @@ def zoh_kernel(a, b, sample_time_s, order):
     return ad, bd
 
 
-@numba.njit(cache=True)
+@compiled
 def pfc_kernel(x, x_prev, has_prev, u_prev, reference, alpha, n_tilt, n_vel, out_idx,
                q_diag, r_diag, m_moves, sample_time_s, order, consts, mixer_inv, spin_sign,
                want_prediction, du, predicted):
@@ -166,7 +170,7 @@ def pfc_kernel(x, x_prev, has_prev, u_prev, reference, alpha, n_tilt, n_vel, out
         predict_outputs(g, free, du, m_moves, 4, predicted)
 
 
-@numba.njit(cache=True)
+@compiled
 def predict_outputs(g, free, du, m_moves, n_out, predicted):
     """predicted[i, o] = free[i, o] + sum_j G_{i-j}[o] du_j for the first n_out outputs."""
     p = g.shape[0]
@@ -180,11 +184,11 @@ def predict_outputs(g, free, du, m_moves, n_out, predicted):
             predicted[i, o] = acc
 
 
-@numba.njit(cache=True)
+@compiled
 def cholesky_solve(hess, rhs, out):
     """out = hess^-1 rhs by Cholesky (H = L L', L z = rhs, L' out = z); False
     (out untouched) when hess is not positive definite."""
-    nc = hess.shape[0]
+    nc = len(hess)
     chol = np.zeros((nc, nc))
     for r in range(nc):
         for c in range(r + 1):
@@ -211,7 +215,7 @@ def cholesky_solve(hess, rhs, out):
     return True
 
 
-@numba.njit(cache=True)
+@compiled
 def pfc_problem(x, x_prev, has_prev, u_prev, reference, alpha, n_tilt, n_vel, out_idx,
                 q_diag, r_diag, m_moves, sample_time_s, order, consts, mixer_inv, spin_sign):
     """The condensed PFC problem (eq. 12-25), linearised at (x, u_prev):
@@ -235,7 +239,7 @@ def pfc_problem(x, x_prev, has_prev, u_prev, reference, alpha, n_tilt, n_vel, ou
     (Phi' Q e)_j = sum_{i>=j} G_{i-j}' Q e_i: Phi itself is never formed.
     """
     p = reference.shape[0]
-    no = out_idx.shape[0]
+    no = len(out_idx)
     ni = 4
     a = np.empty((12, 12))
     b = np.empty((12, 4))
@@ -244,7 +248,7 @@ def pfc_problem(x, x_prev, has_prev, u_prev, reference, alpha, n_tilt, n_vel, ou
 
     # reference of every output: PFC reference trajectory, zero tilt, path velocity
     ref = np.zeros((p, no))
-    c0 = np.empty(4)
+    c0 = np.empty(4)  # pragma: no mutate (4 outputs x, y, z, psi; a 5th slot would go unused)
     for o in range(4):
         c0[o] = 2.0 * reference[0, o] - reference[1, o] if p > 1 else reference[0, o]
     ap = 1.0
@@ -252,7 +256,7 @@ def pfc_problem(x, x_prev, has_prev, u_prev, reference, alpha, n_tilt, n_vel, ou
         ap *= alpha
         for o in range(4):
             ref[i, o] = reference[i, o] - ap * (c0[o] - x[out_idx[o]])
-    if n_vel > 0:
+    if n_vel:
         v0 = 4 + n_tilt
         for i in range(p):
             for o in range(3):
@@ -330,7 +334,7 @@ def pfc_problem(x, x_prev, has_prev, u_prev, reference, alpha, n_tilt, n_vel, ou
     return g, free, hess, rhs
 
 
-@numba.njit(cache=True)
+@compiled
 def scan_kernel(raw, site_xpos, site_xmat, cutoff, origins, dirs, dist):
     """Planar ring scan from rangefinder readings (see :mod:`quadbug_mj.sensing`).
 
@@ -340,7 +344,7 @@ def scan_kernel(raw, site_xpos, site_xmat, cutoff, origins, dirs, dist):
     has no planar direction. (Outputs are passed in: returning arrays from a
     compiled function costs more than the loop.)
     """
-    n = raw.shape[0]
+    n = len(raw)
     for i in range(n):
         origins[i, 0] = site_xpos[i, 0]
         origins[i, 1] = site_xpos[i, 1]
@@ -354,7 +358,7 @@ def scan_kernel(raw, site_xpos, site_xmat, cutoff, origins, dirs, dist):
         dist[i] = r * norm if (r > 0.0 and r < cutoff and norm > 1e-9) else np.inf
 
 
-@numba.njit(cache=True)
+@compiled
 def state_kernel(qpos, qvel, psi_prev, has_prev, out):
     """The paper's 12 states from a free joint's qpos (7) and qvel (6); see
     :func:`quadbug_mj.dynamics.state_from_mujoco` for the conventions."""
@@ -377,7 +381,7 @@ def state_kernel(qpos, qvel, psi_prev, has_prev, out):
     out[_DX], out[_DY], out[_DZ] = qvel[0], qvel[1], qvel[2]
 
 
-@numba.njit(cache=True)
+@compiled
 def contacts_kernel(geom, dist, ncon, is_vehicle_geom):
     """(found, min_distance) over the contacts between a vehicle geom and any
     other geom: ``geom`` (ncon, 2) and ``dist`` (ncon,) of mjData.contact,
@@ -392,14 +396,14 @@ def contacts_kernel(geom, dist, ncon, is_vehicle_geom):
     return found, dmin
 
 
-@numba.njit(cache=True)
+@compiled
 def controls_kernel(thrusts, actuator_ids, spin, kf, jr, qvel, qvel_adr, xmat, body, ctrl, xfrc):
     """Write the rotor thrusts to ``ctrl`` and the rotors' gyroscopic torque
     Jr Omega_r (-q, p, 0) (body frame, Omega_r = sum_i spin_i sqrt(T_i / kf))
     to ``xfrc[body, 3:6]`` in the world frame (``xmat`` row-major body-to-world);
     see :meth:`quadbug_mj.plant.Plant.set_controls`."""
     omega_r = 0.0
-    for i in range(actuator_ids.shape[0]):
+    for i in range(len(actuator_ids)):
         t = thrusts[i]
         ctrl[actuator_ids[i]] = t
         omega_r += spin[i] * math.sqrt(max(t, 0.0) / kf)
@@ -410,7 +414,7 @@ def controls_kernel(thrusts, actuator_ids, spin, kf, jr, qvel, qvel_adr, xmat, b
         xfrc[body, 3 + r] = xmat[body, 3 * r] * tx + xmat[body, 3 * r + 1] * ty
 
 
-@numba.njit(cache=True)
+@compiled
 def far_kernel(qvel, qvel_adr, sample_time_s, clear_m):
     """True when twice the vehicle's reach over one period,
     (|v| + 0.5 |omega|) Ts + 2 g Ts^2, is less than ``clear_m`` (see
@@ -422,21 +426,21 @@ def far_kernel(qvel, qvel_adr, sample_time_s, clear_m):
     return 2.0 * reach < clear_m
 
 
-@numba.njit(cache=True)
+@compiled
 def warnings_kernel(numbers, qpos, z_adr):
     """(sum of MuJoCo's warning counters, whether qpos[z_adr] is finite)."""
     n = 0
-    for i in range(numbers.shape[0]):
+    for i in range(len(numbers)):
         n += numbers[i]
     return n, math.isfinite(qpos[z_adr])
 
 
-@numba.njit(cache=True)
+@compiled
 def hit_points_kernel(origins, dirs, dist, out):
     """out[:n] = origin + distance * direction of the beams with a finite
     distance, in beam order; returns n (RangeScan.points_xy without allocating)."""
     n = 0
-    for i in range(dist.shape[0]):
+    for i in range(len(dist)):
         d = dist[i]
         if d < np.inf:
             out[n, 0] = origins[i, 0] + d * dirs[i, 0]
@@ -445,7 +449,7 @@ def hit_points_kernel(origins, dirs, dist, out):
     return n
 
 
-@numba.njit(cache=True)
+@compiled
 def copy_finite_points(pts, out):
     """Copy the first min(len(pts), len(out)) rows of pts into out; returns
     (rows copied, every value of pts finite)."""
@@ -460,14 +464,14 @@ def copy_finite_points(pts, out):
     return n, finite
 
 
-@numba.njit(cache=True)
+@compiled
 def free_joint_state_kernel(qpos_all, qvel_all, qpos_adr, qvel_adr, psi_prev, has_prev, out):
     """:func:`state_kernel` on the free joint at (qpos_adr, qvel_adr) of mjData's
     whole qpos and qvel (the slices are taken here, at no cost)."""
     state_kernel(qpos_all[qpos_adr:qpos_adr + 7], qvel_all[qvel_adr:qvel_adr + 6], psi_prev, has_prev, out)
 
 
-@numba.njit(cache=True)
+@compiled
 def apply_increment(u_prev, du, mixer_inv, thrust_max, tol, u_out, thrusts_out):
     """u = u_prev + du[:4] and its rotor thrusts M^-1 u (into ``u_out``,
     ``thrusts_out``). Returns True when every thrust is in [-tol, T_max + tol],

@@ -876,7 +876,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     except SystemExit as exc:  # --help, --version
         return int(exc.code or 0) if not isinstance(exc.code, str) else EXIT_USAGE
-    configure_gl_backend(rendering=not getattr(args, "no_video", True))
+    configure_gl_backend(rendering=not args.no_video)  # every command sets no_video (build_parser)
     flag = _SigintFlag()
     previous = None
     if threading.current_thread() is threading.main_thread():

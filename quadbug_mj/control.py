@@ -106,7 +106,7 @@ class PfcSettings:
         for name, w in weights:
             if len(w) != 4 or not all(math.isfinite(v) and v >= 0 for v in w):
                 raise ValueError(f"PfcSettings: {name} must be 4 finite values >= 0, got {w}")
-        if not all(v > 0 for v in self.input_weights):
+        if min(self.input_weights) <= 0.0:
             raise ValueError(
                 f"PfcSettings: input_weights must be > 0 (they keep the Hessian positive "
                 f"definite), got {self.input_weights}")
@@ -250,7 +250,7 @@ def _largest_fraction(base: np.ndarray, delta: np.ndarray, upper: float) -> floa
     (``base`` itself in range)."""
     s = 1.0
     for b, dlt in zip(base.tolist(), delta.tolist()):
-        if dlt > 0.0 and b + dlt > upper:
+        if dlt > 0.0 and b + dlt > upper:  # pragma: no mutate (dlt < 0 never lifts an in-range b above upper)
             s = min(s, (upper - b) / dlt)
         elif dlt < 0.0 and b + dlt < 0.0:
             s = min(s, -b / dlt)

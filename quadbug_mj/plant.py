@@ -49,7 +49,9 @@ def substeps_per_period(control_period_s: float, timestep_s: float) -> int:
         raise ValueError(f"physics timestep must be a positive number of seconds, got {timestep_s}")
     ratio = control_period_s / timestep_s
     n = round(ratio)
-    if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
+    tolerance = 1e-9 * max(1.0, ratio)
+    exact = abs(ratio - n) <= tolerance  # pragma: no mutate (<= and < differ only at exactly the tolerance)
+    if n < 1 or not exact:
         raise ValueError(
             f"physics timestep {timestep_s} s does not divide the control period "
             f"{control_period_s} s exactly (ratio {ratio:.6g}); use e.g. "
@@ -252,7 +254,7 @@ class Plant:
                 hook = None
         gate = self.sensor_gate
         final = self._flags if gate is None or gate() else self._flags | self._sensor_bit
-        if far and last > 0 and hook is None:  # no touch possible: all but the last step in one call
+        if far and last and hook is None:  # no touch possible: all but the last step in one call
             opt.disableflags = off
             mujoco.mj_step(m, d, last)
             opt.disableflags = final

@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
 from . import _kernels
@@ -87,7 +86,7 @@ def hit_points_world(world: World) -> np.ndarray:
     return d.site_xpos[ids] + raw[hit, None] * zaxis
 
 
-@numba.njit(cache=True)
+@_kernels.compiled
 def ring_kernel(sensordata, axis_adr, axis_sites, cone_adr, cone_sites, cone_cutoff, owner,
                 site_xpos, site_xmat, cutoff, skipped, origins, dirs, dist):
     """The whole ring with its cones: each sensor's axis ray as
@@ -149,7 +148,7 @@ def rays_needed(world: World) -> bool:
     return needed
 
 
-@numba.njit(cache=True)
+@_kernels.compiled
 def reach_kernel(centre, geom_ids, geom_xpos, geom_xmat, geom_aabb, reach):
     """True when the box ``geom_aabb`` of some geom in ``geom_ids`` (centre and
     half-sizes in the geom's frame) lies within ``reach`` of ``centre``."""

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import time
@@ -534,3 +535,47 @@ def test_an_earlier_runs_file_not_written_again_is_removed_and_named(tmp_path, c
     out = capsys.readouterr().out.strip()
     assert out == f"removed from {tmp_path}{cli.os.sep} (an earlier run's, not written by this one): angles.png"
     assert not (tmp_path / "angles.png").exists() and (tmp_path / "result.json").exists()
+
+
+def test_list_needs_no_opengl_even_when_mujoco_gl_names_a_missing_backend():
+    """Listing renders nothing, so the CLI disables MuJoCo's OpenGL for it: a
+    MUJOCO_GL that MuJoCo cannot load (its import raises on an unknown value)
+    does not stop 'quadbug list'. 'fly' with a video keeps the user's choice and
+    is refused with the GL hint (exit 2)."""
+    env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
+    env["MUJOCO_GL"] = "nosuchgl"
+    run = subprocess.run([sys.executable, "-m", "quadbug_mj.cli", "list"], env=env, cwd=REPO,
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert "paper-2" in run.stdout
+    run = subprocess.run([sys.executable, "-m", "quadbug_mj.cli", "fly", "paper-2", "--out", "/nonexistent-dir/x"],
+                         env=env, cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert run.returncode == 2
+    assert "MUJOCO_GL=nosuchgl" in run.stderr and "--no-video" in run.stderr
+
+
+def test_main_runs_off_the_main_thread_and_restores_the_sigint_handler(monkeypatch, capsys):
+    """Python lets only the main thread install signal handlers: main() called
+    from another thread (a notebook's or a GUI's worker) runs without one; on the
+    main thread it installs its flag for the run and puts the previous handler back."""
+    import signal
+    import threading
+
+    before = signal.getsignal(signal.SIGINT)
+    codes = []
+    worker = threading.Thread(target=lambda: codes.append(cli.main(["list"])))
+    worker.start()
+    worker.join(60)
+    assert codes == [0]
+    seen = []
+    real = cli._cmd_list
+
+    def spy(args):
+        seen.append(signal.getsignal(signal.SIGINT))
+        return real(args)
+
+    monkeypatch.setattr(cli, "_cmd_list", spy)  # build_parser, called by main, picks it up
+    assert cli.main(["list"]) == 0
+    assert len(seen) == 1 and isinstance(seen[0], cli._SigintFlag)
+    assert signal.getsignal(signal.SIGINT) is before
+    capsys.readouterr()

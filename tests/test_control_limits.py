@@ -291,3 +291,27 @@ def test_predictions_are_fresh_arrays_and_absent_unless_asked(model):
     np.testing.assert_array_equal(first.predicted_outputs, kept)
     assert not np.array_equal(second.predicted_outputs, kept)
     assert ctl.step(hover_state(), np.tile([0.0, 0.0, 5.0, 0.0], (20, 1))).predicted_outputs is None
+
+
+def test_saturated_thrusts_are_clipped_exactly_into_range(model, monkeypatch):
+    """_saturate's inputs mix to thrusts in range only to round-off (about -4e-16 N
+    below zero for some inputs, found here by a seeded search); the step reports
+    the thrusts clipped exactly into [0, T_max], since the plant applies them as
+    they are (a negative rotor thrust would pull)."""
+    tmax = model.params.thrust_max_n
+    ctl = PredictiveFunctionalController(model, PfcSettings(input_weights=(1e-3, 1e-3, 1e-3, 1e-3)))
+    rng = np.random.default_rng(11)
+    for _ in range(20000):
+        raw = np.array([rng.uniform(0.0, 4.8 * tmax), *rng.normal(0.0, 1.0, 3)])
+        sat = ctl._saturate(raw)
+        if (model.mixer_inv @ sat).min() < 0.0:
+            break
+    else:
+        pytest.fail("no saturated input mixed to a thrust below zero by round-off")
+    assert (model.mixer_inv @ sat).min() > -1e-12  # round-off only: _saturate is in range otherwise
+    monkeypatch.setattr(ctl, "_saturate", lambda u: sat.copy())
+    step = ctl.step(hover_state(), np.tile([0.0, 0.0, 8.0, 0.0], (20, 1)))  # saturates (test above)
+    assert step.saturated is True
+    np.testing.assert_array_equal(step.inputs, sat)
+    assert step.thrusts_n.min() == 0.0 and step.thrusts_n.max() <= tmax
+    np.testing.assert_array_equal(step.thrusts_n, np.clip(model.mixer_inv @ sat, 0.0, tmax))

@@ -92,6 +92,8 @@ def test_substeps_per_period_refuses_with_a_suggestion():
         substeps_per_period(0.02, 0.04)
     with pytest.raises(ValueError, match="does not divide"):   # ratio 2e-11, rounds to 0 steps
         substeps_per_period(0.02, 1e9)
+    with pytest.raises(ValueError, match="does not divide"):   # a zero period: a refusal, not ZeroDivisionError
+        substeps_per_period(0.0, 0.005)
     assert substeps_per_period(0.02, 0.02) == 1
     # within 1e-9 of a step of a whole number: accepted (round-off of 0.02 / 3)
     assert substeps_per_period(0.02, 0.02 / 3) == 3

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
 from .. import _kernels
@@ -20,7 +19,7 @@ from .. import _kernels
 INF = 1e30
 
 
-@numba.njit(cache=True)
+@_kernels.compiled
 def assemble_qp(x, x_prev, has_prev, u_prev, reference, alpha, n_vel, out_idx, q_diag, r_diag,
                 m_moves, sample_time_s, order, consts, mixer_inv, spin_sign,
                 thrust_min, thrust_max, du_max, yaw_max, tilt_bound_rad, tilt_steps, tilt_dirs, rate_pos, terminal_time_s,
@@ -179,7 +178,7 @@ def assemble_qp(x, x_prev, has_prev, u_prev, reference, alpha, n_vel, out_idx, q
     return True, feasible, n_wall
 
 
-@numba.njit(cache=True)
+@_kernels.compiled
 def finish_step(g, free, du, m_moves, u_prev, mixer_inv, thrust_max, tol, pred_xy, nominal_xy,
                 u_out, thrusts_out):
     """What follows the QP's solution ``du``: the input u = u_prev + du_0 and its
