@@ -460,6 +460,19 @@ def test_range_scan_refuses_a_range_that_is_not_positive(range_m):
         RangeScan(np.zeros((3, 2)), np.tile((1.0, 0.0), (3, 1)), np.full(3, np.inf), range_m)
 
 
+def test_range_scan_is_immutable():
+    """A scan is read by the planner after the sensors moved on (its memory of
+    hits): its fields cannot be rebound after the checks of __post_init__."""
+    import dataclasses
+
+    scan = RangeScan(np.zeros((3, 2)), np.tile((1.0, 0.0), (3, 1)), np.full(3, np.inf), 0.4)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        scan.range_m = -1.0
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        scan.distances_m = np.zeros(2)
+    assert scan.range_m == 0.4
+
+
 def test_online_m_line_direction_is_a_unit_vector_even_at_the_goal():
     """The free run and the references take the m-line direction as a unit
     vector; online-Bug2's m-line starts at the vehicle, so at the goal itself

@@ -88,6 +88,12 @@ MODULES: dict[str, list[str]] = {
     "flight.py": ["test_outcomes.py", "test_flight.py"],
     "sensing.py": ["test_sensing_kernels.py", "test_sensing.py", "test_sensing_cones.py", "test_world.py", "test_composition.py"],
     "cli.py": ["test_cli_exits.py", "test_cli.py"],
+    # what the later rounds added on top of the core: the constrained controller, its
+    # QP and kernels, the wind
+    "constrained/controller.py": ["test_constrained.py", "test_control_limits.py"],
+    "constrained/qp.py": ["test_constrained.py"],
+    "constrained/_qp_kernels.py": ["test_constrained.py"],
+    "disturbances/wind.py": ["test_disturbances.py"],
 }
 
 OPERATORS_EXCLUDED = [
