@@ -201,6 +201,21 @@ def test_bug2_leaves_only_within_the_m_line_segment():
     assert s.kinds() == ["hit", "leave"]
 
 
+def test_bug2_m_line_segment_includes_both_of_its_ends():
+    """The segment is closed: exactly at the start (along 0, after a hit 0.5 m
+    behind it, 2 cm off the line) or exactly abreast of the goal (along = the line's
+    length, crossing the line 0.3 m from the goal, outside its arrival radius) is on
+    it (the axis-aligned line makes 'along' exact)."""
+    s = Script(Bug2Planner, axis_aligned=True)
+    s.step(-0.5, 0.02, points=seen_beside(-0.5, 0.02))
+    s.step(0.0, 0.02)
+    assert s.kinds() == ["hit", "leave"]
+    s = Script(Bug2Planner, axis_aligned=True)  # abreast of the goal, crossing from -0.3 to 0.3 m
+    s.step(9.0, -0.3, points=seen_beside(9.0, -0.3))
+    s.step(10.0, 0.3)
+    assert s.kinds() == ["hit", "leave"]
+
+
 def test_bug2_reference_runs_along_the_segment_only():
     """Pushed 0.5 m behind its start, or 0.3 m past its goal (on the line), Bug2's
     reference starts from the projection clamped onto the segment: from the
