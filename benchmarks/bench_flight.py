@@ -5,7 +5,10 @@ Prints, on one core with OPENBLAS_NUM_THREADS=1:
 * the closed-loop real-time factor of that 20 s flight without video
   (sense-free: the vehicle alone, a line and a turn);
 * the real-time factor of the paper's scenario 2 with each planner, and where
-  a control period's time goes (sensing, planner, controller, physics).
+  a control period's time goes (sensing, planner, controller, physics), and
+  within it the compiled arithmetic no rewrite of the Python around it removes
+  (the controller's kernel, MuJoCo's mj_step): the real-time factor that would
+  remain if everything else cost nothing (issue 13's floor).
 Targets: median <= 0.2 ms a step, real-time factor >= 100 (issue 2 and 3);
 with the constrained controller (issue 11, the default): median <= 0.2 ms and
 p99 <= 1 ms a step with constraints active (the core flight at a 10 deg tilt
@@ -35,6 +38,9 @@ from quadbug_mj.flight import FlightSettings, fly  # noqa: E402
 from quadbug_mj import mission as mission_module  # noqa: E402
 from quadbug_mj.mission import MissionSettings, prepare_mission  # noqa: E402
 from quadbug_mj.plant import Plant  # noqa: E402
+from quadbug_mj import _kernels, plant as plant_module  # noqa: E402
+from quadbug_mj.constrained import controller as constrained_controller  # noqa: E402
+import mujoco  # noqa: E402
 
 
 def core_flight(controller: str = "pfc", max_tilt_deg: float = 10.0):
@@ -87,6 +93,7 @@ def main(repeats: int = 5) -> None:
             mission = prepare_mission("paper-2", MissionSettings(planner=planner, controller=controller, **extra))
             timers = _time_parts(mission)
             r = mission.fly()
+            _untime()
             cpu = r.cpu_time_s  # the flight's clocked span, on its thread's CPU time
             cpu_rtf.append(r.sim_time_s / cpu)
             vals.append(r.realtime_factor)
@@ -100,17 +107,26 @@ def main(repeats: int = 5) -> None:
               f"best {max(vals):.0f} (sim {r.sim_time_s:.1f} s, outcome {r.outcome.value}; target >= {target}); "
               f"on the flight's CPU time (what it gets when not preempted): median "
               f"{statistics.median(cpu_rtf):.0f}, best {max(cpu_rtf):.0f}")
-        other = period_us - sum(parts.values())
-        print("  a control period in the best run (thread CPU time; the setup before the clock excluded): " + ", ".join(f"{k} {v:.0f} us" for k, v in parts.items())
+        inner = {k.strip(): v for k, v in parts.items() if k.startswith(" ") and v > 0}
+        stages = {k: v for k, v in parts.items() if not k.startswith(" ")}
+        other = period_us - sum(stages.values())
+        print("  a control period in the best run (thread CPU time; the setup before the clock excluded): " + ", ".join(f"{k} {v:.0f} us" for k, v in stages.items())
               + f", flight loop and records {other:.0f} us; total {period_us:.0f} us")
+        floor = sum(inner.values())
+        print("  of which compiled arithmetic: " + ", ".join(f"{k} {v:.0f} us" for k, v in inner.items())
+              + f"; if all else cost nothing the period would be {floor:.0f} us, a real-time factor of "
+              f"{20000.0 / floor:.0f}")
 
 
 _READ_SCAN = mission_module.read_scan
+_PFC_KERNEL = _kernels.pfc_kernel
+_ASSEMBLE_QP = constrained_controller.assemble_qp
 
 
 def _time_parts(mission):
     """Wrap the parts of a mission's control period with timers (adds ~1 us each)."""
-    timers = {"sensing": 0.0, "planner": 0.0, "controller": 0.0, "physics": 0.0}
+    timers = {"sensing": 0.0, "planner": 0.0, "controller": 0.0, "physics": 0.0,
+              "  PFC kernel": 0.0, "  QP assembly kernel": 0.0, "  mj_step": 0.0}
 
     def timed(f, key):  # thread CPU time: what the stage costs, not what the machine's load adds
         def g(*a, **k):
@@ -124,7 +140,28 @@ def _time_parts(mission):
     mission.planner.step = timed(mission.planner.step, "planner")
     mission.controller.step = timed(mission.controller.step, "controller")
     mission.plant.step_period = timed(mission.plant.step_period, "physics")
+    # inside those: the compiled arithmetic the stages cannot go below (the
+    # controller's kernel, MuJoCo's mj_step), looked up by module at every call
+    _kernels.pfc_kernel = timed(_PFC_KERNEL, "  PFC kernel")
+    constrained_controller.assemble_qp = timed(_ASSEMBLE_QP, "  QP assembly kernel")
+    plant_module.mujoco = _TimedMujoco(timed(mujoco.mj_step, "  mj_step"))
     return timers
+
+
+class _TimedMujoco:
+    """plant.py's ``mujoco`` with a timed mj_step (every other name passed through)."""
+
+    def __init__(self, mj_step):
+        self.mj_step = mj_step
+
+    def __getattr__(self, name):
+        return getattr(mujoco, name)
+
+
+def _untime():
+    _kernels.pfc_kernel = _PFC_KERNEL
+    constrained_controller.assemble_qp = _ASSEMBLE_QP
+    plant_module.mujoco = mujoco
 
 
 if __name__ == "__main__":
