@@ -48,8 +48,10 @@ def literal_delta_u_solution(model, settings, x, x_prev, u_prev, rows):
 
 
 def test_kernel_equals_the_literal_construction(model):
-    # no reference trajectory, so the output references are the rows given
-    settings = PfcSettings(reference_time_constant_s=0.0)
+    # no reference trajectory, so the output references are the rows given; unequal,
+    # non-unit weights (Q = I would hide a Hessian built without Q)
+    settings = PfcSettings(reference_time_constant_s=0.0, output_weights=(3.0, 0.5, 7.0, 0.2),
+                           input_weights=(0.02, 3.0, 0.7, 11.0), tilt_weight=0.4, velocity_weight=2.5)
     ctl = PredictiveFunctionalController(model, settings)
     rng = np.random.default_rng(3)
     x_prev = np.zeros(12)
