@@ -252,6 +252,6 @@ def _largest_fraction(base: np.ndarray, delta: np.ndarray, upper: float) -> floa
     for b, dlt in zip(base.tolist(), delta.tolist()):
         if dlt > 0.0 and b + dlt > upper:  # pragma: no mutate (dlt < 0 never lifts an in-range b above upper)
             s = min(s, (upper - b) / dlt)
-        elif dlt < 0.0 and b + dlt < 0.0:
+        elif dlt < 0.0 and b + dlt < 0.0:  # pragma: no mutate (at b + dlt = 0 the fraction -b/dlt is 1: no change)
             s = min(s, -b / dlt)
     return max(s, 0.0)

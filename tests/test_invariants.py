@@ -216,6 +216,21 @@ def test_bug2_m_line_segment_includes_both_of_its_ends():
     assert s.kinds() == ["hit", "leave"]
 
 
+@pytest.mark.parametrize("cls", PLANNERS)
+def test_minimum_standoff_only_once_the_standoff_is_blocked_near_the_goal(cls):
+    """The final approach (adaptive standoff): a point 0.5 m left of the line,
+    0.1 m past the goal. From 0.4 m short of the goal the standoff (0.58 m) still
+    runs free for 0.5 - sqrt(0.58^2 - 0.5^2) = 0.206 m > hit gap: the planner keeps
+    the standoff, though the minimum one (0.43 m < 0.5 m) would reach the goal.
+    0.15 m short, the standoff is blocked (free run 0) and the minimum standoff
+    reaches the goal: now it flies at the minimum standoff, with no hit."""
+    s = Script(cls, axis_aligned=True)
+    s.step(9.6, points=[(10.1, 0.5)])
+    assert s.planner.tight is False and s.kinds() == []
+    s.step(9.85)
+    assert s.planner.tight is True and s.kinds() == []
+
+
 def test_bug2_reference_runs_along_the_segment_only():
     """Pushed 0.5 m behind its start, or 0.3 m past its goal (on the line), Bug2's
     reference starts from the projection clamped onto the segment: from the
