@@ -42,7 +42,7 @@ def jacobians_kernel(x, u, consts, mixer_inv, spin_sign, a, b):
     sps, cps = math.sin(x[_PSI]), math.cos(x[_PSI])
     # Omega_r (eq. 5) and its gradient in u: dW/dT = W / (2 T), T = M^-1 u
     wr = 0.0
-    dwr = np.zeros(4)
+    dwr = np.zeros(4)  # pragma: no mutate (one slot a rotor; a 5th would go unused)
     for i in range(4):
         t = 0.0
         for k in range(4):
@@ -250,7 +250,7 @@ def pfc_problem(x, x_prev, has_prev, u_prev, reference, alpha, n_tilt, n_vel, ou
     ref = np.zeros((p, no))
     c0 = np.empty(4)  # pragma: no mutate (4 outputs x, y, z, psi; a 5th slot would go unused)
     for o in range(4):
-        c0[o] = 2.0 * reference[0, o] - reference[1, o] if p > 1 else reference[0, o]
+        c0[o] = 2.0 * reference[0, o] - reference[1, o] if p > 1 else reference[0, o]  # pragma: no mutate (p >= 1: p > 1 and p != 1 agree)
     ap = 1.0
     for i in range(p):
         ap *= alpha
@@ -468,7 +468,7 @@ def copy_finite_points(pts, out):
 def free_joint_state_kernel(qpos_all, qvel_all, qpos_adr, qvel_adr, psi_prev, has_prev, out):
     """:func:`state_kernel` on the free joint at (qpos_adr, qvel_adr) of mjData's
     whole qpos and qvel (the slices are taken here, at no cost)."""
-    state_kernel(qpos_all[qpos_adr:qpos_adr + 7], qvel_all[qvel_adr:qvel_adr + 6], psi_prev, has_prev, out)
+    state_kernel(qpos_all[qpos_adr:qpos_adr + 7], qvel_all[qvel_adr:qvel_adr + 6], psi_prev, has_prev, out)  # pragma: no mutate (state_kernel reads the first 7 and 6: a longer slice is the same state)
 
 
 @compiled

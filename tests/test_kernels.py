@@ -41,6 +41,22 @@ def test_apply_increment_against_numpy(du0, in_range):
     np.testing.assert_allclose(thr, expect, rtol=0, atol=1e-14)  # 4-term sums: a few ulps
 
 
+@pytest.mark.parametrize("u1, tol, thrust", [
+    (0.0, 0.0, 0.0),      # every rotor exactly at 0 N with no tolerance
+    (-2.0, 0.5, -0.5),    # exactly at -tol (binary-exact values: 0.25 * -2 = -0.5)
+    (8.0, 0.0, 2.0),      # exactly at T_max = 2 N
+    (10.0, 0.5, 2.5),     # exactly at T_max + tol
+])
+def test_apply_increment_range_is_closed(u1, tol, thrust):
+    """[-tol, T_max + tol] includes its ends: a thrust exactly on one is in range
+    (not saturated), and clipped into [0, T_max]."""
+    u, thr = np.empty(4), np.empty(4)
+    ok = _kernels.apply_increment(np.array([u1, 0.0, 0.0, 0.0]), np.zeros(4), MIXER_INV, 2.0, tol, u, thr)
+    assert (MIXER_INV @ u == thrust).all()
+    assert ok is True
+    np.testing.assert_array_equal(thr, np.full(4, min(max(thrust, 0.0), 2.0)))
+
+
 def test_hit_points_kernel_is_range_scan_points():
     from quadbug_mj.planning.scan import RangeScan
     rng = np.random.default_rng(3)
