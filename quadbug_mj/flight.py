@@ -302,7 +302,7 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
     if plant_warm_up is not None:
         plant_warm_up()
     if observe is not None:
-        observe(np.zeros((0, 2)))
+        observe(np.zeros((0, 2)))  # pragma: no mutate (the warm-up's call only picks the compiled signature)
     controller.step(x, np.tile(np.append(x[[X, Y, Z]], x[PSI]), (p, 1)))
     warm_up = getattr(source, "warm_up", None)
     if warm_up is not None:

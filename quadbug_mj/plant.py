@@ -49,7 +49,7 @@ def substeps_per_period(control_period_s: float, timestep_s: float) -> int:
         raise ValueError(f"physics timestep must be a positive number of seconds, got {timestep_s}")
     ratio = control_period_s / timestep_s
     n = round(ratio)
-    tolerance = 1e-9 * max(1.0, ratio)
+    tolerance = 1e-9 * ratio  # 1e-9 of a step, relative to the number of steps
     exact = abs(ratio - n) <= tolerance  # pragma: no mutate (<= and < differ only at exactly the tolerance)
     if n < 1 or not exact:
         raise ValueError(
@@ -169,13 +169,15 @@ class Plant:
 
     @property
     def qvel(self) -> np.ndarray:
-        return self.data.qvel[self.qvel_adr:self.qvel_adr + 6]
+        return self.data.qvel[self.qvel_adr:self.qvel_adr + 6]  # pragma: no mutate (the vehicle, attached last, has the last 6 dofs: a longer slice is the same)
 
     def state(self, psi_prev: float | None = None, out: np.ndarray | None = None) -> np.ndarray:
         """The paper's 12 states read from MuJoCo (:func:`~quadbug_mj.dynamics.state_from_mujoco`)."""
         x = np.empty(12) if out is None else out
+        has_prev = psi_prev is not None
+        prev = float(psi_prev) if has_prev else 0.0  # pragma: no mutate (the kernel reads it only with has_prev)
         _kernels.free_joint_state_kernel(self._qpos_all, self._qvel_all, self.qpos_adr, self.qvel_adr,
-                                         0.0 if psi_prev is None else float(psi_prev), psi_prev is not None, x)
+                                         prev, has_prev, x)
         return x
 
     def set_state(self, x: np.ndarray, thrusts_n: np.ndarray | None = None) -> None:

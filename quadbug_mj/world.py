@@ -378,11 +378,12 @@ def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | 
             name = sensor.name[len(VEHICLE_PREFIX):]
             axis_name = name.split("_r")[0]
             a, b = zaxis.get(name), zaxis.get(axis_name)
-            delta = 0.0 if a is None or b is None else math.atan2(b[0] * a[1] - b[1] * a[0],
-                                                                  b[0] * a[0] + b[1] * a[1])
+            if a is None or b is None:
+                continue  # not a ring ray (no site of its name): the file's own cutoff
+            delta = math.atan2(b[0] * a[1] - b[1] * a[0], b[0] * a[0] + b[1] * a[1])
             # an axis ray's reach is the range itself (exactly, not through the formula)
             sensor.cutoff = float(rng) if delta == 0.0 else float(ray_reach_m(ring_radius, float(rng), delta))
-    spec.add_key(name="hover", qpos=[*start, 1.0, 0.0, 0.0, 0.0])
+    spec.add_key(name="hover", qpos=[*start, 1.0, 0.0, 0.0, 0.0])  # pragma: no mutate (MuJoCo normalises a key's quaternion when compiling)
     model = spec.compile()
     world = World(model, mujoco.MjData(model), map_spec, sensor_range_m=rng,
                   control_period_s=control_period_s, start_xyz=start,

@@ -25,6 +25,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from quadbug_mj.dynamics import X
 from quadbug_mj.maps import load_map
 from quadbug_mj.plant import Plant, PlantDiverged
 from quadbug_mj.world import build_world
@@ -377,3 +378,34 @@ def test_plant_finds_the_vehicle_when_its_joint_is_not_the_first(tmp_path):
     np.testing.assert_array_equal(plant.qpos, world.qpos)
     assert plant.qpos_adr == world.qpos_adr and plant.qvel_adr == world.qvel_adr
     np.testing.assert_array_equal(plant.actuator_ids, world.actuator_ids)
+
+
+def test_set_state_forgets_that_the_vehicle_was_far(tmp_path):
+    """Periods at rest 0.6 m from the ball prove the vehicle far (collision
+    detection skipped in all but the last substep); set_state then puts it
+    0.02 m into the ball: the next period must detect in every substep, as the
+    new state says nothing of the old distance."""
+    world, plant = world_and_plant(tmp_path, 0.6, probe_distance_m=0.1, name="farthen")
+    plant.begin_flight()
+    thrusts = np.full(4, world.hover_thrust_n)
+    for _ in range(3):
+        plant.step_period(thrusts)
+    assert plant._far is True and plant.contact_count == 0
+    x = plant.state()
+    x[X] += 0.62   # from a 0.6 m gap to 0.02 m of overlap
+    plant.set_state(x)
+    plant.step_period(thrusts)
+    assert plant.contact_count == world.substeps   # touching in each of the 10 substeps
+
+
+def test_a_plant_without_a_probe_steps_through_a_contact_and_records_none(tmp_path):
+    """The probe is optional (a plant for the controller's tests): a vehicle
+    overlapping the ball is still stepped by MuJoCo (it pushes the vehicle out),
+    and no contact or clearance is recorded."""
+    world = one_contact_world(tmp_path, -0.02)
+    plant = Plant(world.model, world.data, control_period_s=world.control_period_s,
+                  prefix=world.vehicle_prefix)
+    assert world.data.ncon > 0 or world.contacts()[0]
+    plant.step_period(np.full(4, world.hover_thrust_n))
+    assert plant.contact_count == 0 and plant.touched is False and plant.min_clearance_m is None
+    assert world.data.ncon > 0

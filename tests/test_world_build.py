@@ -169,3 +169,61 @@ def test_the_papers_ring_keeps_only_its_axis_sites_and_rangefinders(cones):
     assert sum(n.startswith("ir") and "_r" not in n for n in sites) == 32
     assert len(ray) == (32 * 8 if cones else 0)
     assert len(finders) == (32 * 9 if cones else 32)
+
+
+def _vehicle_with_a_downward_rangefinder(tmp_path: Path) -> Path:
+    """The shipped vehicle plus a rangefinder of the user's own ('down', on the
+    site ir00, cutoff 2 m): not a ring ray, since no site bears its name."""
+    from quadbug_mj.vehicle import VEHICLE_XML
+    xml = Path(VEHICLE_XML).read_text()
+    ring00 = '<rangefinder name="ir00" site="ir00" cutoff="0.4"/>'
+    assert ring00 in xml
+    path = tmp_path / "vehicle_down.xml"
+    path.write_text(xml.replace(ring00, ring00 + '\n    <rangefinder name="down" site="ir00" cutoff="2.0"/>'))
+    return path
+
+
+def test_ring_cutoffs_end_on_the_range_circle_and_other_rangefinders_keep_theirs(tmp_path):
+    """At a non-default range (0.3 m), every ray of the ring (axis and cone)
+    ends on the circle of radius R + range about the body's centre: solved here
+    from MuJoCo's compiled site poses, |p + t d| = R + range in the plane,
+    t = -p.d + sqrt((p.d)^2 - |p|^2 + (R + range)^2), not through ir_ring's
+    angle formula. A rangefinder that is no ring ray keeps the file's cutoff."""
+    world = build_world("paper-2", vehicle_xml=_vehicle_with_a_downward_rangefinder(tmp_path),
+                        sensor_range_m=0.3, sensor_cones=True)
+    m, ring = world.model, world.ir_ring
+    assert ring.has_cones
+    outer = ring.ring_radius_m + 0.3
+    ids = np.concatenate([ring.axis_sensor_ids, ring.cone_sensor_ids])
+    assert len(ids) == 32 * 9
+    for sid in ids:
+        site = m.sensor_objid[sid]
+        p = m.site_pos[site][:2]
+        mat = np.zeros(9)
+        mujoco.mju_quat2Mat(mat, m.site_quat[site])
+        d = mat.reshape(3, 3)[:2, 2]
+        d = d / np.linalg.norm(d)
+        pd = p @ d
+        t = -pd + math.sqrt(pd * pd - p @ p + outer * outer)
+        # 1e-9 m: the vehicle file gives site positions and axes to 12 digits, so a
+        # site lies off the exact ring direction by up to ~5e-10 m here
+        assert m.sensor_cutoff[sid] == pytest.approx(t, abs=1e-9), m.sensor(sid).name
+    down = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, world.vehicle_prefix + "down")
+    assert down >= 0 and m.sensor_cutoff[down] == 2.0
+
+
+def test_the_hover_key_holds_the_start_and_a_level_unit_quaternion():
+    """The key the flights start from: the start position and the identity
+    attitude (MuJoCo's compiler normalises the quaternion, so a scaled one would
+    pass too; a wrong axis or position would not)."""
+    world = build_world("paper-2", start_xyz=(1.25, 0.75, 4.5))
+    key = mujoco.mj_name2id(world.model, mujoco.mjtObj.mjOBJ_KEY, "hover")
+    qpos = world.model.key_qpos[key][world.qpos_adr:world.qpos_adr + 7]
+    np.testing.assert_array_equal(qpos, [1.25, 0.75, 4.5, 1.0, 0.0, 0.0, 0.0])
+
+
+@pytest.mark.parametrize("start", [(1.0, math.nan, 5.0), (1.0, 1.0, math.inf), (1.0, 1.0)])
+def test_a_start_that_is_not_three_finite_numbers_is_refused(start):
+    from quadbug_mj.errors import MapError
+    with pytest.raises(MapError, match=r"start .* must be 3 finite numbers \(x, y, z\) \[m\]"):
+        build_world("paper-2", start_xyz=start)

@@ -85,7 +85,7 @@ MODULES: dict[str, list[str]] = {
     "dynamics.py": ["test_model_edges.py", "test_dynamics.py", "test_control_weights.py"],
     "world.py": ["test_world.py", "test_contacts.py", "test_world_build.py"],
     "plant.py": ["test_contacts.py", "test_plant.py", "test_world.py", "test_flight.py", "test_dynamics.py"],
-    "flight.py": ["test_outcomes.py", "test_flight.py"],
+    "flight.py": ["test_outcomes.py", "test_flight.py", "test_result_files.py"],
     "sensing.py": ["test_sensing_kernels.py", "test_sensing.py", "test_sensing_cones.py", "test_world.py", "test_composition.py"],
     "cli.py": ["test_cli_exits.py", "test_cli.py"],
     # what the later rounds added on top of the core: the constrained controller, its
