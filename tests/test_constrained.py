@@ -24,7 +24,7 @@ from quadbug_mj.constrained import (ConstrainedController, ConstraintSettings, G
                                     govern_speed, make_controller, stopping_speed_mps)
 from quadbug_mj.constrained.qp import INF, DaqpSolver, solve_reference, tilt_directions
 from quadbug_mj.control import PfcSettings, PredictiveFunctionalController
-from quadbug_mj.dynamics import DPHI, DTHETA, DX, DY, PHI, PSI, THETA, X, Y, Z, QuadrotorModel
+from quadbug_mj.dynamics import DPHI, DTHETA, DX, DY, DZ, PHI, PSI, THETA, X, Y, Z, QuadrotorModel
 from quadbug_mj.flight import FlightSettings, Outcome, fly
 from quadbug_mj.maps import load_map
 from quadbug_mj.plant import Plant
@@ -176,6 +176,7 @@ def test_no_active_constraint_gives_the_unconstrained_pfc_move():
         np.testing.assert_allclose(a.inputs, b.inputs, rtol=0, atol=1e-12)
         np.testing.assert_allclose(a.thrusts_n, b.thrusts_n, rtol=0, atol=1e-12)
     assert c.report.active_steps == 0 and c.report.qp_iterations == 0
+    assert c.report.wall_rows_max == 0 and c.report.slack_steps == 0   # no hits, no rows
 
 
 def test_a_binding_tilt_limit_changes_the_move():
@@ -190,6 +191,8 @@ def test_a_binding_tilt_limit_changes_the_move():
     b = stepped(pfc, x, x, ref, None, HOVER)
     assert c.last_active and c.report.active_steps == 1
     assert np.abs(a.inputs - b.inputs).max() > 1e-3
+    # feasible: the exact penalty leaves the slacks at zero, and no slack step is counted
+    assert c.report.slack_steps == 0 and c.report.tilt_slack_max_rad < 1e-6 and c.report.wall_slack_max_m < 1e-6
 
 
 # -- the rows against a literal prediction --------------------------------------------
@@ -376,10 +379,65 @@ def test_a_solver_failure_is_counted_and_reported():
     ({"wall_standoff_m": -0.1}, "wall_standoff_m"),
     ({"tilt_slack_weights": (1.0,)}, "tilt_slack_weights"),
     ({"terminal_tilt_time_s": float("inf")}, "terminal_tilt_time_s"),
+    ({"max_increment_fraction": 1.5}, "max_increment_fraction"),
+    ({"tilt_slack_weights": (-1.0, 1e5)}, "tilt_slack_weights"),
+    ({"tilt_slack_weights": (float("inf"), 1e5)}, "tilt_slack_weights"),
+    ({"wall_slack_weights": (1e4, 0.0)}, "wall_slack_weights"),
 ])
 def test_bad_constraint_settings(kwargs, fragment):
     with pytest.raises(ValueError, match=fragment):
         ConstraintSettings(**kwargs)
+
+
+def test_settings_at_their_upper_limits_are_accepted():
+    cs = ConstraintSettings(max_increment_fraction=1.0, max_yaw_torque_fraction=1.0)
+    assert cs.max_increment_fraction == 1.0 and cs.max_yaw_torque_fraction == 1.0
+
+
+@pytest.mark.parametrize("velocity_weight, extra", [(0.0, []), (0.4, [DX, DY, DZ])])
+def test_a_zero_velocity_weight_drops_the_velocity_outputs(velocity_weight, extra):
+    """The outputs: x, y, z, psi, the tilts (weighted or not, for the tilt rows),
+    the velocities only when weighted, and the tilt rates (unweighted, for the
+    terminal rows)."""
+    c = ConstrainedController(MODEL, PfcSettings(velocity_weight=velocity_weight))
+    assert c.output_indices.tolist() == [X, Y, Z, PSI, PHI, THETA, *extra, DPHI, DTHETA]
+
+
+def test_a_hit_inside_the_standoff_is_met_with_wall_slack_reported():
+    """Hovering 0.3 m from a hit with a 0.45 m wall standoff: the first wall rows
+    (at the vehicle's own position) cannot hold, so the QP uses wall slack, about
+    0.15 m; the report gives the wall slack (the QP's last variable) and counts the
+    step, with no tilt slack."""
+    x = np.zeros(12)
+    x[Z] = 5.0
+    c = ConstrainedController(MODEL, PFC, ConstraintSettings(max_tilt_deg=20.0))
+    stepped(c, x, x, np.tile([0.0, 0.0, 5.0, 0.0], (20, 1)), np.array([[0.3, 0.0]]), HOVER)
+    hess, f, a, bl, bu = c.last_problem()
+    z = solve_reference(hess, f, a, bl, bu)
+    assert c.last_active and c.report.slack_steps == 1
+    assert c.report.wall_slack_max_m == pytest.approx(z[-1], abs=1e-6)  # DAQP vs quadprog: primal_tol
+    assert 0.1 < c.report.wall_slack_max_m < 0.2
+    assert c.report.tilt_slack_max_rad < 1e-6
+
+
+def test_a_constrained_prediction_is_the_pfcs_when_nothing_binds():
+    """Near hover with no hits nothing binds: the predicted (x, y, z, psi) over the
+    horizon are the PFC's (tested against the literal construction in
+    test_control.py); 1e-12: one kernel, the same arithmetic."""
+    x = np.zeros(12)
+    x[[X, Y, Z]] = [0.3, -0.2, 5.0]
+    ref = np.tile([0.35, -0.18, 5.02, 0.01], (20, 1))
+    c = ConstrainedController(MODEL, PFC, ConstraintSettings(max_tilt_deg=20.0))
+    pfc = PredictiveFunctionalController(MODEL, PFC)
+    c.reset(x, HOVER)
+    pfc.reset(x, HOVER)
+    c.observe_obstacles(np.zeros((0, 2)))
+    a = c.step(x, ref, want_prediction=True)
+    b = pfc.step(x, ref, want_prediction=True)
+    assert not c.last_active
+    assert a.predicted_outputs.shape == (20, 4)
+    np.testing.assert_allclose(a.predicted_outputs, b.predicted_outputs, rtol=0, atol=1e-12)
+    assert c.step(x, ref).predicted_outputs is None
 
 
 def test_make_controller_names():
@@ -393,6 +451,18 @@ def test_obstacle_points_must_be_finite():
     c = ConstrainedController(MODEL)
     with pytest.raises(ValueError, match="NaN"):
         c.observe_obstacles(np.array([[1.0, np.nan]]))
+
+
+def test_obstacle_points_are_taken_as_n_by_2_and_nothing_else():
+    """A list of pairs or an empty list are converted; a (2, 3) array (three
+    points stored as rows of x and of y) is refused, not read as garbage."""
+    c = ConstrainedController(MODEL)
+    c.observe_obstacles([[1.0, 2.0], [3.0, 4.0]])
+    assert c._n_hits == 2 and c._hits[:2].tolist() == [[1.0, 2.0], [3.0, 4.0]]
+    c.observe_obstacles([])
+    assert c._n_hits == 0
+    with pytest.raises(ValueError, match=r"\(n, 2\) array .* got shape \(2, 3\)"):
+        c.observe_obstacles(np.zeros((2, 3)))
 
 
 # -- the speed governor ------------------------------------------------------------

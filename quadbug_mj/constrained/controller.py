@@ -185,7 +185,7 @@ class ConstrainedController(PredictiveFunctionalController):
         # the tilt outputs are needed for the tilt rows, weighted or not
         outs = [X, Y, Z, PSI, PHI, THETA]
         w = list(settings.output_weights) + [settings.tilt_weight] * 2
-        if settings.velocity_weight > 0:
+        if settings.velocity_weight:  # weights are >= 0 (PfcSettings): a zero one drops its outputs
             outs += [DX, DY, DZ]
             w += [settings.velocity_weight] * 3
         self._rate_pos = len(outs)   # tilt rates: unweighted outputs for the terminal rows
@@ -224,7 +224,7 @@ class ConstrainedController(PredictiveFunctionalController):
         self._free = np.zeros((p, self._no))
         self._pred_xy = np.zeros((p, 2))
         self._nominal = np.zeros((p, 2))
-        self._hits = np.zeros((MAX_HITS, 2))
+        self._hits = np.zeros((MAX_HITS, 2))  # pragma: no mutate (the kernels read columns 0 and 1 only)
         self._n_hits = 0
         self._slack_quad = np.array([constraints.tilt_slack_weights[0], constraints.wall_slack_weights[0]])
         self._slack_lin = np.array([constraints.tilt_slack_weights[1], constraints.wall_slack_weights[1]])
@@ -245,7 +245,10 @@ class ConstrainedController(PredictiveFunctionalController):
         """The range hits [m, world xy] the next step keeps its standoff from."""
         pts = points_xy
         if not (type(pts) is np.ndarray and pts.dtype == np.float64 and pts.ndim == 2 and pts.shape[1] == 2):
-            pts = np.asarray(points_xy, float).reshape(-1, 2)
+            pts = np.asarray(points_xy, float)
+            if pts.size and (pts.ndim != 2 or pts.shape[1] != 2):
+                raise ValueError(f"obstacle points must be an (n, 2) array of world x, y [m], got shape {pts.shape}")
+            pts = pts.reshape(-1, 2)
         n, finite = _kernels.copy_finite_points(pts, self._hits)  # the first MAX_HITS
         if not finite:
             raise ValueError("obstacle points contain NaN or infinite values")
@@ -305,7 +308,7 @@ class ConstrainedController(PredictiveFunctionalController):
         # step on (both in one compiled call)
         u, thrusts = np.empty(N_INPUTS), np.empty(N_INPUTS)
         if not finish_step(self._g, self._free, du, self._m, self._u_prev, model.mixer_inv,
-                           self._thrust_max, 10.0 * c.primal_tol, self._pred_xy, self._nominal,
+                           self._thrust_max, 10.0 * c.primal_tol, self._pred_xy, self._nominal,  # pragma: no mutate (a margin on DAQP's tolerance: 11x holds as well)
                            u, thrusts):
             saturated = True
             u = self._saturate(u)
