@@ -356,7 +356,7 @@ class _FlightBar:
 # -- one flight into a folder ------------------------------------------------------------
 def fly_to_folder(mission, out_dir: Path, *, video: bool, json_path: Path | None = None,
                   progress: bool = False, label: str | None = None,
-                  video_settings=None, jobs: int = 1) -> tuple[int, Any, dict[str, Any]]:
+                  video_settings=None, jobs: int = 1) -> tuple[int, Any, dict[str, Any]]:  # pragma: no mutate (the outputs are the same for any jobs: tests/test_render_jobs.py)
     """Fly a prepared mission and write its outputs into ``out_dir`` (module doc).
 
     The folder must exist and be writable (:func:`ensure_writable_dir`).
@@ -695,18 +695,18 @@ def _paper_flights(missions, namespaces, root: Path, video: bool, show: bool, vs
     if jobs <= 1:
         for key, mission in missions.items():
             yield key, fly_to_folder(mission, root / f"{key[0]}-{key[1]}", video=video, progress=show,
-                                     label=f"{key[0]}-{key[1]}", video_settings=vs)
+                                     video_settings=vs)  # the bar's label: the map and planner
         return
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
     from .render_jobs import sigint_blocked
 
-    quiet_vs = None if vs is None else type(vs)(**{**vs.__dict__, "progress": False})
+    quiet_vs = _without_progress(vs)
     with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
         with sigint_blocked():  # the workers start with SIGINT blocked (they are stopped by SIGTERM)
             futures = {key: pool.submit(_paper_flight_worker, namespaces[key], root / f"{key[0]}-{key[1]}",
-                                        video, quiet_vs, f"{key[0]}-{key[1]}")
+                                        video, quiet_vs)
                        for key in missions}
         try:
             for key, fut in futures.items():
@@ -726,13 +726,20 @@ def _terminated(signum, frame) -> None:
     raise KeyboardInterrupt  # unwinds the flight like Ctrl-C: the video's temporary is removed
 
 
-def _paper_flight_worker(ns: argparse.Namespace, out_dir: Path, video: bool, vs, label: str):
+def _without_progress(vs):
+    """A worker's video settings: no progress bar (N workers' bars would
+    interleave on one terminal)."""
+    import dataclasses
+    return None if vs is None else dataclasses.replace(vs, progress=False)
+
+
+def _paper_flight_worker(ns: argparse.Namespace, out_dir: Path, video: bool, vs):
     """One paper flight in a worker process (:func:`_paper_flights`)."""
     signal.signal(signal.SIGTERM, _terminated)  # the parent stops the pool on Ctrl-C with SIGTERM
     configure_gl_backend(rendering=video)
     import_mujoco()
     mission = mission_from_args(ns, record_prediction=video)
-    return fly_to_folder(mission, out_dir, video=video, progress=False, label=label, video_settings=vs)
+    return fly_to_folder(mission, out_dir, video=video, progress=False, video_settings=vs)
 
 
 def _cmd_list(args) -> int:

@@ -579,3 +579,30 @@ def test_main_runs_off_the_main_thread_and_restores_the_sigint_handler(monkeypat
     assert len(seen) == 1 and isinstance(seen[0], cli._SigintFlag)
     assert signal.getsignal(signal.SIGINT) is before
     capsys.readouterr()
+
+
+def test_the_flight_bar_shows_the_label_and_clears_its_line_when_done(capsys):
+    """On a terminal a flight shows 'fly <label>' over the simulated seconds and
+    leaves no bar behind when it ends (the summary follows on a clean line)."""
+    bar = cli._FlightBar("paper-2-bug2", 3.0, True)
+    bar(1.0)
+    bar(2.0)
+    bar.close()
+    err = capsys.readouterr().err
+    assert "fly paper-2-bug2" in err   # (tqdm throttles redraws: the counts shown vary)
+    assert not err.endswith("\n") and err.split("\r")[-2].strip() == "" and err.endswith("\r")
+    cli._FlightBar("hidden", 3.0, False).close()
+    assert capsys.readouterr().err == ""
+
+
+def test_paper_workers_render_without_progress_bars():
+    from quadbug_mj.render import VideoSettings
+    vs = VideoSettings(width=320, height=240, progress=True)
+    quiet = cli._without_progress(vs)
+    assert quiet.progress is False and (quiet.width, quiet.height) == (320, 240)
+    assert vs.progress is True and cli._without_progress(None) is None
+
+
+def test_a_paper_flights_default_label_is_its_map_and_planner():
+    m = mission.prepare_mission("paper-1", mission.MissionSettings(planner="online-bug2"))
+    assert f"{m.map_spec.name}-{m.settings.planner}" == "paper-1-online-bug2"
