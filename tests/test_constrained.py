@@ -130,6 +130,40 @@ def test_slack_is_an_exact_penalty_while_the_hard_problem_is_feasible():
     assert hard_feasible >= 5
 
 
+def _small_qp(upper=1.0, sign=1.0):
+    """min z'z - (1, 2, -0.5) z subject to z1 + z2 + z3 <= upper: binding at 1."""
+    n = 3
+    hess, f, a = sign * 2.0 * np.eye(n), np.array([-1.0, -2.0, 0.5]), np.ones((1, n))
+    bl = np.concatenate([np.full(n, -INF), [-INF]])
+    bu = np.concatenate([np.full(n, INF), [upper]])
+    return hess, f, a, bl, bu
+
+
+def test_the_solver_keeps_its_workspace_only_after_a_success():
+    """Warm start: the same problem again takes fewer iterations (the active set
+    is kept). A problem DAQP refuses (a negative definite Hessian, exit -5, in
+    setup or in the update of a kept workspace; bounds that cross, exit -1 in
+    setup) gives NaN, its flag and 0 iterations; the next good problem is solved
+    from a fresh workspace."""
+    solver = DaqpSolver()
+    first = solver.solve(*_small_qp())
+    again = solver.solve(*_small_qp())
+    assert first.exitflag == again.exitflag == 1
+    np.testing.assert_allclose(again.z, first.z, atol=1e-12)
+    np.testing.assert_allclose(first.z, solve_reference(*_small_qp()), atol=1e-9)
+    assert again.iterations < first.iterations
+    bad = solver.solve(*_small_qp(sign=-1.0))            # update of the kept workspace
+    assert bad.exitflag == -5 and bad.iterations == 0 and np.isnan(bad.z).all()
+    fresh = solver.solve(*_small_qp())
+    assert fresh.exitflag == 1 and fresh.iterations == first.iterations   # cold again
+    for problem, flag in ((_small_qp(sign=-1.0), -5), (_small_qp(upper=-1.0), None)):
+        hess, f, a, bl, bu = problem
+        if flag is None:   # crossing bounds: lower 1 > upper -1 on the row
+            bl[-1], bu[-1], flag = 1.0, -1.0, -1
+        sol = DaqpSolver().solve(hess, f, a, bl, bu)   # in setup
+        assert sol.exitflag == flag and sol.iterations == 0 and np.isnan(sol.z).all()
+
+
 def test_warm_started_solver_follows_a_sequence_of_random_dense_problems():
     """The warm start (DAQP's workspace and active set kept across updates) gives
     the same solutions as quadprog from scratch on a drifting sequence of random

@@ -71,7 +71,7 @@ from ._qp_kernels import INF
 __all__ = ["QpSolution", "DaqpSolver", "solve_reference", "INF"]
 
 #: DAQP exit flags that mean "optimal" (1) and "optimal with soft rows relaxed" (2).
-_DAQP_OK = (1, 2)
+_DAQP_OK = (1, 2)  # pragma: no mutate (2 needs soft rows, which this solver never declares: only 1 occurs)
 
 
 @dataclass
@@ -90,7 +90,7 @@ class DaqpSolver:
     entries of the bounds are simple bounds on z, the rest bound the rows A z.
     """
 
-    def __init__(self, *, primal_tol: float = 1e-6, iter_limit: int = 1000) -> None:
+    def __init__(self, *, primal_tol: float = 1e-6, iter_limit: int = 1000) -> None:  # pragma: no mutate (defaults for tests and benchmarks; the controller passes ConstraintSettings')
         import daqp  # the solver dependency (pyproject.toml)
 
         self._daqp = daqp
@@ -108,7 +108,7 @@ class DaqpSolver:
             model = self._daqp.Model()
             sense = np.zeros(len(b_upper), dtype=np.int32)
             flag, _ = model.setup(hess, f, a_rows, b_upper, b_lower, sense)
-            if flag < 0:
+            if flag != 1:  # DAQP's setup: 1 made, a negative code otherwise
                 return QpSolution(np.full(len(f), np.nan), int(flag), 0)
             model.settings = {"primal_tol": self._primal_tol, "iter_limit": self._iter_limit}
             self._model = model
@@ -132,8 +132,8 @@ def solve_reference(hess: np.ndarray, f: np.ndarray, a_rows: np.ndarray,
 
     n = len(f)
     rows = np.vstack([np.eye(n), a_rows])
-    keep_lo = b_lower > -INF / 2
-    keep_hi = b_upper < INF / 2
+    keep_lo = b_lower > -INF / 2  # pragma: no mutate (bounds are finite or exactly -INF)
+    keep_hi = b_upper < INF / 2  # pragma: no mutate (bounds are finite or exactly INF)
     c = np.vstack([rows[keep_lo], -rows[keep_hi]]).T
     b = np.concatenate([b_lower[keep_lo], -b_upper[keep_hi]])
     return quadprog.solve_qp(hess, -f, c, b)[0]
