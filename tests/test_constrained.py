@@ -294,6 +294,20 @@ def test_rows_are_the_predicted_thrusts_tilts_and_wall_distances():
             n_wall += 1
             row += 1
         assert n_wall == 20  # 10 steps x 2 nearest hits, all within reach
+        # wall rows (2 per step 2, 4, .., 20): A z = n . (p_s(dU) - p_s(0)) for a unit n,
+        # fitted here by least squares on 6 random moves; the row's slack weight is 1
+        free_xy = literal_prediction(x, x_prev, u_prev, np.zeros((10, 4)))[0][:, [X, Y]]
+        moves = [rng.normal(size=(10, 4)) * [0.5, 0.1, 0.1, 0.002] for _ in range(6)]
+        shifts = [literal_prediction(x, x_prev, u_prev, mv)[0][:, [X, Y]] - free_xy for mv in moves]
+        for k in range(n_wall):
+            r, s_step = row - n_wall + k, 2 * (k // 2 + 1)
+            lhs = np.array([a[r, :40] @ mv.ravel() for mv in moves])
+            dp = np.array([sh[s_step - 1] for sh in shifts])
+            n_fit, *_ = np.linalg.lstsq(dp, lhs, rcond=None)
+            # 1e-6: the hold's 1e-7 over moves of size ~1 against a metre-sized shift
+            np.testing.assert_allclose(dp @ n_fit, lhs, atol=1e-6)
+            assert np.linalg.norm(n_fit) == pytest.approx(1.0, abs=1e-5)
+            assert a[r, 41] == 1.0 and a[r, 40] == 0.0
 
 
 def test_bounds_are_the_documented_ones():

@@ -160,6 +160,40 @@ def test_dryden_blocks_continue_the_same_process():
     assert one[0, 0] == pytest.approx(a_u * u0 + 1.0 * math.sqrt(1 - a_u ** 2) * n0, rel=1e-12)
 
 
+def test_dryden_lateral_and_vertical_filters_take_their_own_noise():
+    """Each step's five normals: n0 drives u, (n1, n2) the lateral filter, (n3, n4)
+    the vertical one: v1 = C_v (A_v x_v + L_v n[1:3]), likewise w (the filter
+    matrices are pinned by the spectra above; here, which noise drives which).
+    A channel mixed up makes u and v share noise, which the variances and spectra
+    cannot see."""
+    args = ((1.0, 0.8, 0.5), (30.0, 12.0, 5.0), 6.0, 0.02)
+    turb = DrydenTurbulence(*args, np.random.default_rng(9))
+    xv, xw = turb._xv.copy(), turb._xw.copy()
+    first = turb.sample(1)[0]
+    rng = np.random.default_rng(9)
+    rng.standard_normal(5)  # the start state's draws
+    n = rng.standard_normal((1, 5))[0]
+    for got, (ad, lq, c), x, noise in ((first[1], turb._v, xv, n[1:3]), (first[2], turb._w, xw, n[3:5])):
+        assert got == pytest.approx(c @ (ad @ x + lq @ noise), rel=1e-12)
+
+
+def test_wind_field_turbulence_is_along_and_across_the_mean_wind():
+    """The field's wind: the mean, plus Dryden's u along where the mean wind blows,
+    v across it (z x along), w vertical; the same draws as a Dryden process of the
+    field's sigmas, scales and airspeed seeded alike (exact to round-off)."""
+    settings = WindSettings(speed_mps=3.0, from_deg=30.0, turbulence="light")
+    field = WindField(settings, altitude_m=5.0, step_s=0.02, rng=np.random.default_rng(8))
+    d = field.dryden
+    ref = DrydenTurbulence((d["sigma_u_mps"], d["sigma_v_mps"], d["sigma_w_mps"]),
+                           (d["L_u_m"], d["L_v_m"], d["L_w_m"]), field.airspeed_mps, 0.02,
+                           np.random.default_rng(8)).sample(1200)
+    along = wind_vector(1.0, 30.0)
+    across = np.array([-along[1], along[0], 0.0])
+    expected = wind_vector(3.0, 30.0) + ref[:, :1] * along + ref[:, 1:2] * across + ref[:, 2:3] * [0, 0, 1.0]
+    got = np.array([field.velocity(0.02 * i) for i in range(1200)])   # across a 1000-step block
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
+
+
 # -- infrared faults ----------------------------------------------------------------
 def test_infrared_noise_grows_with_range_and_dropouts_read_nothing():
     """sigma = 0.02 + 0.1 d at d = 0.3 is 0.05 m; 20 000 periods x 32 sensors: the

@@ -16,7 +16,7 @@ import numpy as np
 from .. import _kernels
 
 #: A bound that stands for "none" (DAQP treats |b| >= 1e30 as infinite).
-INF = 1e30
+INF = 1e30  # pragma: no mutate (1e30 + 1 is the same double)
 
 
 @_kernels.compiled
@@ -165,7 +165,7 @@ def assemble_qp(x, x_prev, has_prev, u_prev, reference, alpha, n_vel, out_idx, q
         return False, False, n_wall
     feasible = True
     for r in range(nd):
-        if du_unc[r] < b_lower[r] - feas_tol or du_unc[r] > b_upper[r] + feas_tol:
+        if du_unc[r] < b_lower[r] - feas_tol or du_unc[r] > b_upper[r] + feas_tol:  # pragma: no mutate (the boundary of a tolerance)
             feasible = False
     if feasible:
         for r in range(row):

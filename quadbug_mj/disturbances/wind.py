@@ -97,7 +97,7 @@ def _two_state_filter(tau: float, sigma: float, h: float) -> tuple[np.ndarray, n
     """(A_d, chol(Q_d), C) of (1 + sqrt(3) tau s) / (1 + tau s)^2 driven by white noise,
     scaled so that the stationary output variance is sigma^2 (module doc)."""
     a = np.array([[0.0, 1.0], [-1.0 / tau ** 2, -2.0 / tau]])
-    b = np.array([[0.0], [1.0]])
+    b = np.array([[0.0], [1.0]])  # pragma: no mutate (q below rescales the noise to sigma^2: b's scale cancels)
     c = np.array([1.0 / tau ** 2, math.sqrt(3.0) / tau])
     p = solve_continuous_lyapunov(a, -b @ b.T)      # unit-intensity noise
     q = sigma ** 2 / float(c @ p @ c)               # intensity for variance sigma^2
