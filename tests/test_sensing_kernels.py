@@ -162,3 +162,21 @@ def test_read_scan_reports_nothing_only_when_the_skip_is_for_now(tmp_path, cones
     world.rays_skipped_time_s = 1.32
     stale = read_scan(world)
     np.testing.assert_array_equal(stale.distances_m, cast.distances_m)
+
+
+def test_rays_needed_marks_the_skip_for_the_next_reading(tmp_path):
+    """At 1.3 s with a wall 3 m away (beyond R + range + margin) the rays are not
+    needed: the skip is marked for the reading one control period later, when the
+    plant will have stepped (1.32 s), so read_scan then reports nothing and a
+    reading now is still the rays'. A wall 0.5 m away needs them."""
+    from quadbug_mj.sensing import rays_needed
+    world = build_world(load_map(wall_map(tmp_path, 3.0)), start_xyz=(0, 0, 5))
+    world.data.time = 1.3
+    mujoco.mj_forward(world.model, world.data)
+    assert rays_needed(world) is False
+    assert world.rays_skipped is True
+    assert world.rays_skipped_time_s == pytest.approx(1.3 + world.control_period_s, abs=1e-12)
+    (tmp_path / "near").mkdir()
+    near = build_world(load_map(wall_map(tmp_path / "near", 0.5)), start_xyz=(0, 0, 5))
+    mujoco.mj_forward(near.model, near.data)
+    assert rays_needed(near) is True and near.rays_skipped is False

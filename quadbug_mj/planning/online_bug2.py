@@ -69,7 +69,7 @@ class OnlineBug2Planner(BugPlannerBase):
     def _m_line(self, pos: complex):
         delta = self._goal_c - pos
         d = abs(delta)
-        u = delta / d if d > 0.0 else complex(1.0)  # any d > 0 divides to a unit vector; at the goal: east
+        u = delta / d if d else complex(1.0)  # any d > 0 divides to a unit vector; at the goal: east
         return pos, u, d, (np.array((pos.real, pos.imag)), self.goal_xy.copy())
 
     def _may_leave(self, pos: complex) -> bool:
