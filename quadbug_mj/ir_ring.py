@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["IrRing", "ray_reach_m", "default_sensor_range_m", "is_cone_ray"]
+__all__ = ["IrRing", "ray_reach_m", "default_sensor_range_m", "is_cone_ray", "is_ring_ray"]
 
 _AXIS = re.compile(r"^ir(\d\d)$")
 _CONE = re.compile(r"^ir(\d\d)_r(\d+)$")
@@ -39,6 +39,11 @@ def is_cone_ray(name: str) -> bool:
     """True for the name of a cone's extra ray (its site and rangefinder, ``irNN_rK``),
     not the sensor's axis ray ``irNN``."""
     return _CONE.match(name) is not None
+
+
+def is_ring_ray(name: str) -> bool:
+    """True for the name of any ray of the ring: an axis ``irNN`` or a cone's ``irNN_rK``."""
+    return _AXIS.match(name) is not None or _CONE.match(name) is not None
 
 
 def ray_reach_m(ring_radius_m: float, range_m: float, delta_rad: np.ndarray | float) -> np.ndarray:

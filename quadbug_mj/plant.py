@@ -195,8 +195,8 @@ class Plant:
     def _probe(self, probe) -> float | None:
         """Record what the contact probe reports now; return the distance."""
         touching, dist = probe()
-        if dist is not None and (self.min_clearance_m is None or dist < self.min_clearance_m):
-            self.min_clearance_m = dist
+        if dist is not None:
+            self.min_clearance_m = dist if self.min_clearance_m is None else min(self.min_clearance_m, dist)
         if touching:
             self.touched = True
             self.contact_count += 1
@@ -268,7 +268,7 @@ class Plant:
             for i in range(self.substeps):
                 if hook is not None:  # the rotors' own thrust (lag, faults), every physics step
                     d.ctrl[self.actuator_ids] = hook.substep(m, thrusts_n, d.time)
-                opt.disableflags = off if i < last else final
+                opt.disableflags = final if i == last else off
                 mujoco.mj_step(m, d)
                 if probe is not None and d.ncon:
                     dist = self._probe(probe)

@@ -63,7 +63,7 @@ from .physics import enforce_project_physics
 from .plant import substeps_per_period
 from .vehicle import ACTUATOR_NAMES, FREE_JOINT, IR_NAMES, VEHICLE_BODY, VEHICLE_XML
 from .meshes import treat_map_meshes
-from .ir_ring import IrRing, default_sensor_range_m, is_cone_ray, ray_reach_m
+from .ir_ring import IrRing, default_sensor_range_m, is_cone_ray, is_ring_ray, ray_reach_m
 
 __all__ = ["VEHICLE_XML", "VEHICLE_PREFIX", "IR_NAMES", "ACTUATOR_NAMES", "GRAVITY_MPS2",
            "CONTROL_PERIOD_S", "World", "build_world"]
@@ -376,10 +376,13 @@ def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | 
     for sensor in spec.sensors:
         if sensor.type == mujoco.mjtSensor.mjSENS_RANGEFINDER and sensor.name.startswith(VEHICLE_PREFIX):
             name = sensor.name[len(VEHICLE_PREFIX):]
+            if not is_ring_ray(name):
+                continue  # a rangefinder of the user's own: the file's cutoff
             axis_name = name.split("_r")[0]
             a, b = zaxis.get(name), zaxis.get(axis_name)
             if a is None or b is None:
-                continue  # not a ring ray (no site of its name): the file's own cutoff
+                raise ValueError(f"the vehicle's ring rangefinder {name!r} needs the sites {name!r} and "
+                                 f"{axis_name!r} (the ring's naming; models/make_ir_ring.py writes them)")
             delta = math.atan2(b[0] * a[1] - b[1] * a[0], b[0] * a[0] + b[1] * a[1])
             # an axis ray's reach is the range itself (exactly, not through the formula)
             sensor.cutoff = float(rng) if delta == 0.0 else float(ray_reach_m(ring_radius, float(rng), delta))

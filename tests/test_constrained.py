@@ -437,6 +437,22 @@ def test_bad_constraint_settings(kwargs, fragment):
         ConstraintSettings(**kwargs)
 
 
+def test_the_slacks_are_weighted_by_their_own_weights():
+    """The QP's two slack variables (tilt, wall) carry their (quadratic, linear)
+    weights, four different numbers here: the Hessian's last two diagonal entries
+    in the ratio of the quadratic ones, the linear term equal to the linear ones."""
+    x = np.zeros(12)
+    x[Z] = 5.0
+    cs = ConstraintSettings(tilt_slack_weights=(2e7, 3e5), wall_slack_weights=(5e4, 7e3))
+    c = ConstrainedController(MODEL, PFC, cs)
+    stepped(c, x, x, np.tile([0.0, 0.0, 5.0, 0.0], (20, 1)), np.array([[0.3, 0.0]]), HOVER)
+    hess, f, *_ = c.last_problem()
+    scale = hess[-2, -2] / 2e7   # 1 or 2: the QP's 1/2 z'Hz convention
+    assert scale in (1.0, 2.0)
+    assert hess[-1, -1] == pytest.approx(scale * 5e4, rel=1e-12)
+    assert (f[-2], f[-1]) == (3e5, 7e3)
+
+
 def test_settings_at_their_upper_limits_are_accepted():
     cs = ConstraintSettings(max_increment_fraction=1.0, max_yaw_torque_fraction=1.0)
     assert cs.max_increment_fraction == 1.0 and cs.max_yaw_torque_fraction == 1.0

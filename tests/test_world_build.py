@@ -171,16 +171,34 @@ def test_the_papers_ring_keeps_only_its_axis_sites_and_rangefinders(cones):
     assert len(finders) == (32 * 9 if cones else 32)
 
 
-def _vehicle_with_a_downward_rangefinder(tmp_path: Path) -> Path:
-    """The shipped vehicle plus a rangefinder of the user's own ('down', on the
-    site ir00, cutoff 2 m): not a ring ray, since no site bears its name."""
+def _vehicle_with_a_rangefinder(tmp_path: Path, line: str, name: str = "vehicle_extra.xml") -> Path:
+    """The shipped vehicle with one more rangefinder ``line`` after ir00's."""
     from quadbug_mj.vehicle import VEHICLE_XML
     xml = Path(VEHICLE_XML).read_text()
     ring00 = '<rangefinder name="ir00" site="ir00" cutoff="0.4"/>'
     assert ring00 in xml
-    path = tmp_path / "vehicle_down.xml"
-    path.write_text(xml.replace(ring00, ring00 + '\n    <rangefinder name="down" site="ir00" cutoff="2.0"/>'))
+    path = tmp_path / name
+    path.write_text(xml.replace(ring00, ring00 + "\n    " + line))
     return path
+
+
+def _vehicle_with_a_downward_rangefinder(tmp_path: Path) -> Path:
+    """A rangefinder of the user's own ('down', cutoff 2 m), on a site of its own
+    name: not a ring ray (not irNN or irNN_rK)."""
+    path = _vehicle_with_a_rangefinder(tmp_path, '<rangefinder name="down" site="down" cutoff="2.0"/>')
+    site00 = '<site name="ir00" pos="0.38 0 0" zaxis="1 0 0" class="ir"/>'
+    xml = path.read_text()
+    assert site00 in xml
+    path.write_text(xml.replace(site00, site00 + '\n      <site name="down" pos="0 0 -0.03" zaxis="0 0 -1"/>'))
+    return path
+
+
+def test_a_ring_rangefinder_without_its_sites_is_refused(tmp_path):
+    """A ring-named ray ('ir00_r9') mounted on another site has no site of its own
+    name to take its direction from: refused, naming it and the sites it needs."""
+    path = _vehicle_with_a_rangefinder(tmp_path, '<rangefinder name="ir00_r9" site="ir00" cutoff="0.4"/>')
+    with pytest.raises(ValueError, match=r"ring rangefinder 'ir00_r9' needs the sites 'ir00_r9' and 'ir00'"):
+        build_world("paper-2", vehicle_xml=path, sensor_cones=True)
 
 
 def test_ring_cutoffs_end_on_the_range_circle_and_other_rangefinders_keep_theirs(tmp_path):

@@ -166,6 +166,12 @@ class ConstraintReport:
         }
 
 
+def _every(k: int, p: int) -> np.ndarray:
+    """The predicted steps k, 2k, ... before p, and p itself (the horizon's end is
+    always constrained)."""
+    return np.append(np.arange(k, p, k, dtype=np.int64), p)
+
+
 class ConstrainedController(PredictiveFunctionalController):
     """Constrained re-linearised Delta-u predictive controller (module docstring).
 
@@ -199,14 +205,10 @@ class ConstrainedController(PredictiveFunctionalController):
         yaw_range = 4.0 * tmax * model.params.drag_nms2 / model.params.kf_ns2
         frac = constraints.max_increment_fraction
         self._du_max = frac * np.array([4.0 * tmax, 2.0 * tmax, 2.0 * tmax, yaw_range])
-        self._tilt_steps = np.arange(constraints.tilt_every_steps, p + 1, constraints.tilt_every_steps,
-                                     dtype=np.int64)
-        if self._tilt_steps[-1] != p:
-            self._tilt_steps = np.append(self._tilt_steps, p)
+        self._tilt_steps = _every(constraints.tilt_every_steps, p)
         self._tilt_dirs = tilt_directions(8)
         if constraints.walls:
-            ws = np.arange(constraints.wall_every_steps, p + 1, constraints.wall_every_steps, dtype=np.int64)
-            self._wall_steps = ws if ws[-1] == p else np.append(ws, p)
+            self._wall_steps = _every(constraints.wall_every_steps, p)
         else:
             self._wall_steps = np.zeros(0, np.int64)
         nd = m * N_INPUTS
@@ -298,7 +300,7 @@ class ConstrainedController(PredictiveFunctionalController):
                 rep.wall_slack_max_m = max(rep.wall_slack_max_m, s_wall)
             else:  # counted and reported (result.json), never silent
                 rep.qp_failures += 1
-                if len(rep.failure_messages) < 5:
+                if len(rep.failure_messages) < 5:  # pragma: no mutate (it grows by one: < 5 and != 5 stop it alike)
                     rep.failure_messages.append(f"step {rep.steps}: DAQP exit flag {sol.exitflag}")
                 du = self._du_unc
                 saturated = True

@@ -114,7 +114,7 @@ class DaqpSolver:
             self._model = model
         else:
             flag = self._model.update(H=hess, f=f, A=a_rows, bupper=b_upper, blower=b_lower)
-            if flag < 0:
+            if flag != 0:  # DAQP's update: 0 done, a negative code otherwise
                 self._model = None   # a broken workspace is not reused
                 return QpSolution(np.full(len(f), np.nan), int(flag), 0)
         z, _, exitflag, info = self._model.solve()
@@ -139,7 +139,7 @@ def solve_reference(hess: np.ndarray, f: np.ndarray, a_rows: np.ndarray,
     return quadprog.solve_qp(hess, -f, c, b)[0]
 
 
-def tilt_directions(n_dirs: int = 8) -> np.ndarray:
+def tilt_directions(n_dirs: int) -> np.ndarray:
     """(n, 2) unit vectors in the (phi, theta) plane, 360/n deg apart."""
     ang = 2.0 * math.pi * np.arange(n_dirs) / n_dirs
     return np.column_stack([np.cos(ang), np.sin(ang)])
