@@ -882,7 +882,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"quadbug: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except SystemExit as exc:  # --help, --version
-        return int(exc.code or 0) if not isinstance(exc.code, str) else EXIT_USAGE
+        return int(exc.code or 0) if not isinstance(exc.code, str) else EXIT_USAGE  # pragma: no mutate (--help and --version exit with 0 or None: 'or' and 'and' give 0 alike)
     configure_gl_backend(rendering=not args.no_video)  # every command sets no_video (build_parser)
     flag = _SigintFlag()
     previous = None

@@ -606,3 +606,39 @@ def test_paper_workers_render_without_progress_bars():
 def test_a_paper_flights_default_label_is_its_map_and_planner():
     m = mission.prepare_mission("paper-1", mission.MissionSettings(planner="online-bug2"))
     assert f"{m.map_spec.name}-{m.settings.planner}" == "paper-1-online-bug2"
+
+
+def test_fly_to_folder_labels_its_bar_with_the_map_and_planner_unless_told(tmp_path, monkeypatch):
+    labels = []
+
+    class Recorder:
+        def __init__(self, label, max_time_s, enabled):
+            labels.append((label, enabled))
+
+        def __call__(self, sim_time_s):
+            pass
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr(cli, "_FlightBar", Recorder)
+    for label, name in ((None, "a"), ("hop", "b")):
+        m = mission.prepare_mission("paper-2", mission.MissionSettings(planner="online-bug2",
+                                                                      goal_xyz=tuple(HOPS["paper-2"])))
+        (tmp_path / name).mkdir()
+        code, _, _ = cli.fly_to_folder(m, tmp_path / name, video=False, label=label)
+        assert code == cli.EXIT_REACHED
+    assert labels == [("paper-2-online-bug2", False), ("hop", False)]
+
+
+def test_interrupted_reads_the_innermost_main_s_flag(monkeypatch):
+    """main() pushes its SIGINT flag on a stack (a main() run from within another,
+    e.g. by a script, has its own): 'interrupted' is the innermost run's."""
+    outer, inner = cli._SigintFlag(), cli._SigintFlag()
+    monkeypatch.setattr(cli, "_SIGINT", [outer, inner])
+    outer.seen = True
+    assert cli._interrupted() is False
+    inner.seen = True
+    assert cli._interrupted() is True
+    monkeypatch.setattr(cli, "_SIGINT", [])
+    assert cli._interrupted() is False

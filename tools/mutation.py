@@ -87,7 +87,7 @@ MODULES: dict[str, list[str]] = {
     "plant.py": ["test_contacts.py", "test_plant.py", "test_world.py", "test_flight.py", "test_dynamics.py"],
     "flight.py": ["test_outcomes.py", "test_flight.py", "test_result_files.py"],
     "sensing.py": ["test_sensing_kernels.py", "test_sensing.py", "test_sensing_cones.py", "test_world.py", "test_composition.py"],
-    "cli.py": ["test_cli_exits.py", "test_cli.py"],
+    "cli.py": ["test_cli_exits.py", "test_cli.py", "test_render_jobs.py"],
     # what the later rounds added on top of the core: the constrained controller, its
     # QP and kernels, the wind
     "constrained/controller.py": ["test_constrained.py", "test_control_limits.py"],
