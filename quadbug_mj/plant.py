@@ -82,6 +82,9 @@ class Plant:
                  control_period_s: float = 0.02, prefix: str = "",
                  contact_probe: Callable[[], tuple[bool, float | None]] | None = None,
                  probe_distance_m: float | None = None) -> None:
+        if probe_distance_m is not None and contact_probe is None:
+            raise ValueError("Plant: probe_distance_m needs a contact_probe (the distances that prove "
+                             "the vehicle far come from the probe); pass both or neither")
         self.model, self.data = model, data
         self.control_period_s = control_period_s
         self.substeps = substeps_per_period(control_period_s, model.opt.timestep)
@@ -262,7 +265,7 @@ class Plant:
             opt.disableflags = final
             mujoco.mj_step(m, d)
             opt.disableflags = self._flags
-            if probe is not None and d.ncon:
+            if d.ncon:  # far needs a probe distance, hence a probe (__init__)
                 end_distance = self._probe(probe)
         else:
             for i in range(self.substeps):

@@ -409,3 +409,10 @@ def test_a_plant_without_a_probe_steps_through_a_contact_and_records_none(tmp_pa
     plant.step_period(np.full(4, world.hover_thrust_n))
     assert plant.contact_count == 0 and plant.touched is False and plant.min_clearance_m is None
     assert world.data.ncon > 0
+
+
+def test_a_probe_distance_without_a_probe_is_refused(tmp_path):
+    world = one_contact_world(tmp_path, 0.5)
+    with pytest.raises(ValueError, match="probe_distance_m needs a contact_probe"):
+        Plant(world.model, world.data, control_period_s=world.control_period_s,
+              prefix=world.vehicle_prefix, probe_distance_m=0.1)
