@@ -416,3 +416,73 @@ def test_a_probe_distance_without_a_probe_is_refused(tmp_path):
     with pytest.raises(ValueError, match="probe_distance_m needs a contact_probe"):
         Plant(world.model, world.data, control_period_s=world.control_period_s,
               prefix=world.vehicle_prefix, probe_distance_m=0.1)
+
+
+def test_a_state_gone_non_finite_in_the_last_substep_ends_the_period_as_diverged(tmp_path, monkeypatch):
+    """MuJoCo checks the state at the start of a step, so a NaN made by the last
+    substep's integration would only be seen in the next period: the plant checks
+    the altitude itself (here a NaN written into z after the last mj_step)."""
+    import quadbug_mj.plant as plant_module
+    world, plant = world_and_plant(tmp_path, 0.5, name="nan")
+    real = mujoco.mj_step
+
+    end = world.data.time + world.control_period_s
+
+    class NanAfterStep:
+        def __getattr__(self, name):
+            return getattr(mujoco, name)
+
+        @staticmethod
+        def mj_step(m, d, *n):
+            real(m, d, *n)
+            if d.time > end - 1e-9:   # after the period's last substep only
+                d.qpos[world.qpos_adr + 2] = math.nan
+
+    monkeypatch.setattr(plant_module, "mujoco", NanAfterStep())
+    with pytest.raises(PlantDiverged, match="non-finite state"):
+        plant.step_period(np.full(4, world.hover_thrust_n))
+
+
+def test_the_rangefinders_are_read_in_the_last_substep(tmp_path):
+    """Flying at 1 m/s toward a wall 0.5 m ahead, substep by substep (a
+    per-substep disturbance hook that changes nothing): the plant computes the
+    rangefinders only in a period's last substep, and its readings equal those of
+    a twin world stepped by hand with every stage on (MuJoCo's sensors after
+    mj_step are those of the state the step started from), exactly; an earlier
+    substep's readings differ by the 2 mm flown in a substep."""
+    from test_world import wall_map
+
+    class Calm:  # the disturbance interface (quadbug_mj.disturbances), with no effect
+        per_substep = True
+
+        def before_period(self, model, time_s):
+            pass
+
+        def substep(self, model, thrusts_n, time_s):
+            return thrusts_n
+
+    worlds = []
+    for name in ("plant", "hand"):
+        (tmp_path / name).mkdir()
+        w = build_world(load_map(wall_map(tmp_path / name, 0.5)), start_xyz=(0, 0, 5))
+        w.qvel[0] = 1.0
+        mujoco.mj_forward(w.model, w.data)
+        worlds.append(w)
+    world, ref = worlds
+    plant = Plant(world.model, world.data, control_period_s=world.control_period_s,
+                  prefix=world.vehicle_prefix, contact_probe=world.contacts,
+                  probe_distance_m=world.clearance_probe_m)
+    plant.disturbance = Calm()
+    plant.begin_flight()
+    adr = world.rangefinder_adr
+    thrusts = np.full(4, world.hover_thrust_n)
+    for _ in range(3):
+        plant.step_period(thrusts)
+        ref.data.ctrl[ref.actuator_ids] = thrusts
+        for _ in range(ref.substeps):
+            before = ref.data.sensordata[adr].copy()
+            mujoco.mj_step(ref.model, ref.data)
+        assert (ref.data.sensordata[adr] > 0).sum() >= 3
+        np.testing.assert_array_equal(world.data.qpos, ref.data.qpos)
+        np.testing.assert_array_equal(world.data.sensordata[adr], ref.data.sensordata[adr])
+        assert np.abs(before - ref.data.sensordata[adr]).max() > 1e-3
