@@ -603,11 +603,6 @@ def test_paper_workers_render_without_progress_bars():
     assert vs.progress is True and cli._without_progress(None) is None
 
 
-def test_a_paper_flights_default_label_is_its_map_and_planner():
-    m = mission.prepare_mission("paper-1", mission.MissionSettings(planner="online-bug2"))
-    assert f"{m.map_spec.name}-{m.settings.planner}" == "paper-1-online-bug2"
-
-
 def test_fly_to_folder_labels_its_bar_with_the_map_and_planner_unless_told(tmp_path, monkeypatch):
     labels = []
 

@@ -405,7 +405,7 @@ def test_a_plant_without_a_probe_steps_through_a_contact_and_records_none(tmp_pa
     world = one_contact_world(tmp_path, -0.02)
     plant = Plant(world.model, world.data, control_period_s=world.control_period_s,
                   prefix=world.vehicle_prefix)
-    assert world.data.ncon > 0 or world.contacts()[0]
+    assert world.contacts()[0] is True   # overlapping before the period
     plant.step_period(np.full(4, world.hover_thrust_n))
     assert plant.contact_count == 0 and plant.touched is False and plant.min_clearance_m is None
     assert world.data.ncon > 0

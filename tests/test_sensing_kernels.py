@@ -175,6 +175,7 @@ def test_rays_needed_marks_the_skip_for_the_next_reading(tmp_path):
     mujoco.mj_forward(world.model, world.data)
     assert rays_needed(world) is False
     assert world.rays_skipped is True
+    # 1e-12 s: the round-off of one sum of two times near a second
     assert world.rays_skipped_time_s == pytest.approx(1.3 + world.control_period_s, abs=1e-12)
     (tmp_path / "near").mkdir()
     near = build_world(load_map(wall_map(tmp_path / "near", 0.5)), start_xyz=(0, 0, 5))
