@@ -108,7 +108,14 @@ def probe_context():
 
     gl = None
     try:
-        gl = mujoco.GLContext(16, 16)
+        # MuJoCo's backends set ``_context`` inside __init__; when the library is
+        # missing the constructor raises first and the half-built object's __del__
+        # (free) then fails on the missing attribute, printing a traceback at exit.
+        # A class-level None makes free() of such an object a no-op.
+        context_class = mujoco.GLContext
+        if "_context" not in vars(context_class):
+            context_class._context = None
+        gl = context_class(16, 16)
         gl.make_current()
         yield gl
     except Exception as exc:  # AttributeError (MUJOCO_GL=disable), ImportError, FatalError, ...
