@@ -30,10 +30,10 @@ from pathlib import Path  # noqa: E402
 
 import mujoco  # noqa: E402
 
-from quadbug_mj import maps  # noqa: E402
-from quadbug_mj.mission import prepare_mission  # noqa: E402
-from quadbug_mj.outputs import OutputFolder  # noqa: E402
-from quadbug_mj.physics import enforce_project_physics, reserved_names_used  # noqa: E402
+from quadbug_mj.maps import loading as maps  # noqa: E402
+from quadbug_mj.mission.assembly import prepare_mission  # noqa: E402
+from quadbug_mj.outputs.files import OutputFolder  # noqa: E402
+from quadbug_mj.maps.physics import enforce_project_physics, reserved_names_used  # noqa: E402
 
 REPEATS = 20
 
@@ -90,7 +90,7 @@ def main() -> None:
     t_folder = median_s(folder)
     added = t_physics + t_names + t_map + t_world + t_folder
     try:  # the framebuffer query of --video-size (flights with video only)
-        from quadbug_mj.cli import max_framebuffer_px
+        from quadbug_mj.cli.app import max_framebuffer_px
         t_gl = median_s(max_framebuffer_px)
         gl_line = f"video size vs framebuffer (video flights):    {1e3 * t_gl:8.2f} ms"
         added += t_gl

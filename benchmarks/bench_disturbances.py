@@ -18,7 +18,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from quadbug_mj.disturbances import (DisturbanceSettings, InfraredFaults,  # noqa: E402
                                      PositionFixSettings, WindSettings)
-from quadbug_mj.mission import MissionSettings, fly_mission  # noqa: E402
+from quadbug_mj.mission.assembly import MissionSettings, fly_mission  # noqa: E402
 
 DISTURBED = DisturbanceSettings(
     seed=1, wind=WindSettings(speed_mps=4.0, turbulence="light"),

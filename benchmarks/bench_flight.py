@@ -30,16 +30,17 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from quadbug_mj import references  # noqa: E402
-from quadbug_mj.constrained import ConstrainedController, ConstraintSettings  # noqa: E402
-from quadbug_mj.control import PfcSettings, PredictiveFunctionalController  # noqa: E402
-from quadbug_mj.dynamics import QuadrotorModel  # noqa: E402
-from quadbug_mj.flight import FlightSettings, fly  # noqa: E402
-from quadbug_mj import mission as mission_module  # noqa: E402
-from quadbug_mj.mission import MissionSettings, prepare_mission  # noqa: E402
-from quadbug_mj.plant import Plant  # noqa: E402
-from quadbug_mj import _kernels, plant as plant_module  # noqa: E402
-from quadbug_mj.constrained import controller as constrained_controller  # noqa: E402
+from quadbug_mj.mission import references  # noqa: E402
+from quadbug_mj.control import ConstrainedController, ConstraintSettings  # noqa: E402
+from quadbug_mj.control.pfc import PfcSettings, PredictiveFunctionalController  # noqa: E402
+from quadbug_mj.sim.dynamics import QuadrotorModel  # noqa: E402
+from quadbug_mj.mission.flight import FlightSettings, fly  # noqa: E402
+from quadbug_mj.mission import assembly as mission_module  # noqa: E402
+from quadbug_mj.mission.assembly import MissionSettings, prepare_mission  # noqa: E402
+from quadbug_mj.sim.plant import Plant  # noqa: E402
+from quadbug_mj.sim import _kernels
+from quadbug_mj.sim import plant as plant_module  # noqa: E402
+from quadbug_mj.control.constrained import controller as constrained_controller  # noqa: E402
 import mujoco  # noqa: E402
 
 

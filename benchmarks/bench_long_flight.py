@@ -14,7 +14,7 @@ For each it prints: the simulated and wall time; the resident memory before the
 flight, at every simulated 10 minutes and at the end, and the process's peak
 (``getrusage`` maxrss) and peak virtual size (VmPeak); the records' own bytes; the
 size of result.json and series.npz and the time to write them (``quadbug fly``'s
-writer, :mod:`quadbug_mj.outputs`) and to read them back (:func:`load_result`); and,
+writer, :mod:`quadbug_mj.outputs.files`) and to read them back (:func:`load_result`); and,
 for comparison, the size and time of the old all-JSON result.json
 (``FlightResult.to_dict(series=True)``) and the peak memory that writing it costs.
 
@@ -74,12 +74,12 @@ def corridor_map(folder: Path, length_m: float, wall_every_m: float) -> Path:
 def _circuit_flight(seconds: float, progress):
     import numpy as np
 
-    from quadbug_mj import references
-    from quadbug_mj.constrained import ConstrainedController, ConstraintSettings
-    from quadbug_mj.control import PfcSettings
-    from quadbug_mj.dynamics import QuadrotorModel
-    from quadbug_mj.flight import FlightSettings, fly
-    from quadbug_mj.plant import Plant
+    from quadbug_mj.mission import references
+    from quadbug_mj.control import ConstrainedController, ConstraintSettings
+    from quadbug_mj.control.pfc import PfcSettings
+    from quadbug_mj.sim.dynamics import QuadrotorModel
+    from quadbug_mj.mission.flight import FlightSettings, fly
+    from quadbug_mj.sim.plant import Plant
 
     plant = Plant.from_vehicle()
     ctl = ConstrainedController(QuadrotorModel(plant.params), PfcSettings(), ConstraintSettings())
@@ -111,7 +111,7 @@ def _circuit_flight(seconds: float, progress):
 
 def _mission(seconds: float, folder: Path):
     from quadbug_mj.disturbances import DisturbanceSettings, WindSettings
-    from quadbug_mj.mission import MissionSettings, prepare_mission
+    from quadbug_mj.mission.assembly import MissionSettings, prepare_mission
 
     # 1.02 s a metre at 1 m/s with the detours round the walls (measured: 3388 s for 3312 m)
     path = corridor_map(folder, length_m=seconds * 0.99, wall_every_m=300.0)
@@ -122,8 +122,8 @@ def _mission(seconds: float, folder: Path):
 def worker(case: str, seconds: float) -> None:
     import numpy as np
 
-    from quadbug_mj.flight import FlightResult
-    from quadbug_mj.outputs import load_result, series_arrays, summary_dict, write_series
+    from quadbug_mj.mission.flight import FlightResult
+    from quadbug_mj.outputs.files import load_result, series_arrays, summary_dict, write_series
 
     samples: list[tuple[float, float]] = []
     every = max(1.0, round(seconds / 6.0))
@@ -136,7 +136,7 @@ def worker(case: str, seconds: float) -> None:
         tmp = Path(tmp)
         # a 2 s flight first: the compiled kernels loaded, so "before" is the process ready to fly
         if case == "mission":
-            from quadbug_mj.mission import MissionSettings, prepare_mission
+            from quadbug_mj.mission.assembly import MissionSettings, prepare_mission
             prepare_mission("paper-2", MissionSettings(max_time_s=2.0)).fly()
             mission = _mission(seconds, tmp)
             limit = mission.max_time_s

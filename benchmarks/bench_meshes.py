@@ -6,7 +6,7 @@ Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/bench_meshes.py``
 * Decomposition of ``models/meshes/u_building.stl``: cold (a copy in a fresh temporary
   folder, so nothing is cached) and cached (the same call again: a SHA-256 of the file
   and one ``.npz`` read).
-* Fidelity (:func:`quadbug_mj.meshes.decomposition_fidelity`) at CoACD thresholds
+* Fidelity (:func:`quadbug_mj.maps.meshes.decomposition_fidelity`) at CoACD thresholds
   0.02, 0.05 (the default) and 0.2.
 * Flights of ``models/maps/mesh-demo.xml`` (the U as a map mesh) with both planners,
   and of the same U built from three boxes (no meshes) for comparison; best of
@@ -28,8 +28,8 @@ import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from quadbug_mj.meshes import DecompositionSettings, decompose, decomposition_fidelity  # noqa: E402
-from quadbug_mj.mission import MissionSettings, prepare_mission  # noqa: E402
+from quadbug_mj.maps.meshes import DecompositionSettings, decompose, decomposition_fidelity  # noqa: E402
+from quadbug_mj.mission.assembly import MissionSettings, prepare_mission  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLE = ROOT / "models" / "meshes" / "u_building.stl"

@@ -23,8 +23,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from quadbug_mj.constrained.qp import INF, DaqpSolver, solve_reference  # noqa: E402
-from quadbug_mj.mission import MissionSettings, prepare_mission  # noqa: E402
+from quadbug_mj.control.constrained.qp import INF, DaqpSolver, solve_reference  # noqa: E402
+from quadbug_mj.mission.assembly import MissionSettings, prepare_mission  # noqa: E402
 
 
 def collect(max_tilt_deg: float = 20.0, speed_mps: float = 3.0):

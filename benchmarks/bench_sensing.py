@@ -19,8 +19,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import mujoco  # noqa: E402
 
-from quadbug_mj.sensing import rays_needed, read_scan  # noqa: E402
-from quadbug_mj.world import build_world  # noqa: E402
+from quadbug_mj.sim.sensing import rays_needed, read_scan  # noqa: E402
+from quadbug_mj.sim.world import build_world  # noqa: E402
 
 
 def per_call_us(f, n: int = 3000, repeats: int = 5) -> float:

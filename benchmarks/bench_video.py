@@ -30,14 +30,14 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from quadbug_mj.gl_backend import configure_gl_backend  # noqa: E402
+from quadbug_mj.outputs.gl_backend import configure_gl_backend  # noqa: E402
 
 configure_gl_backend()
 
 import numpy as np  # noqa: E402
 
-from quadbug_mj.mission import MissionSettings, prepare_mission  # noqa: E402
-from quadbug_mj.render import (FlightRenderer, VideoSettings, frame_indices, render_video,  # noqa: E402
+from quadbug_mj.mission.assembly import MissionSettings, prepare_mission  # noqa: E402
+from quadbug_mj.outputs.render import (FlightRenderer, VideoSettings, frame_indices, render_video,  # noqa: E402
                                write_video)
 
 

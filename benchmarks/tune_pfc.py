@@ -2,7 +2,7 @@
 
 For each combination of (reference time constant, tilt weight, velocity weight,
 input weight on U1..U3) it flies a 1 m step in x and in z, a 1 m/s line and a
-2 m circle at 1 m/s (quadbug_mj.references) and prints overshoot, settling time,
+2 m circle at 1 m/s (quadbug_mj.mission.references) and prints overshoot, settling time,
 peak tilt, line and circle tracking errors, or "diverged". The paper's plain
 design is the row with tilt and velocity weights 0.
 
@@ -20,11 +20,11 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from quadbug_mj import references  # noqa: E402
-from quadbug_mj.control import PfcSettings, PredictiveFunctionalController  # noqa: E402
-from quadbug_mj.dynamics import QuadrotorModel  # noqa: E402
-from quadbug_mj.flight import FlightSettings, Outcome, fly  # noqa: E402
-from quadbug_mj.plant import Plant  # noqa: E402
+from quadbug_mj.mission import references  # noqa: E402
+from quadbug_mj.control.pfc import PfcSettings, PredictiveFunctionalController  # noqa: E402
+from quadbug_mj.sim.dynamics import QuadrotorModel  # noqa: E402
+from quadbug_mj.mission.flight import FlightSettings, Outcome, fly  # noqa: E402
+from quadbug_mj.sim.plant import Plant  # noqa: E402
 
 HOME = np.array([0.0, 0.0, 5.0])
 

@@ -1,7 +1,7 @@
-"""``python -m quadbug_mj``: the ``quadbug`` command (:mod:`quadbug_mj.cli`)."""
+"""``python -m quadbug_mj``: the ``quadbug`` command (:mod:`quadbug_mj.cli.app`)."""
 
 import sys
 
-from .cli import main
+from quadbug_mj.cli.app import main
 
 sys.exit(main())

@@ -22,7 +22,7 @@ class MeshError(ValueError):
     """A mesh file cannot be used as an obstacle: missing or unreadable, a format
     MuJoCo does not read (ASCII STL, .ply, ...), empty or degenerate, non-finite,
     implausibly large or small (units), too many faces, or a map's mesh path that
-    leaves the map's folder (:mod:`quadbug_mj.meshes`).
+    leaves the map's folder (:mod:`quadbug_mj.maps.meshes`).
 
     The message names the file and says what to change.
     """

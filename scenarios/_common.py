@@ -10,7 +10,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))  # run from a checkout without installing
 
-from quadbug_mj.gl_backend import configure_gl_backend  # noqa: E402
+from quadbug_mj.outputs.gl_backend import configure_gl_backend  # noqa: E402
 
 
 def run(map_name: str, description: str) -> int:
@@ -20,13 +20,13 @@ def run(map_name: str, description: str) -> int:
     p = argparse.ArgumentParser(description=description)
     p.add_argument("--no-video", action="store_true", help="figures and result.json only")
     p.add_argument("--out", default=str(REPO / "renders"), help="parent folder (default: renders/)")
-    from quadbug_mj import cli  # imports no mujoco: the GL backend is chosen below
+    from quadbug_mj.cli import app as cli  # imports no mujoco: the GL backend is chosen below
     cli._add_jobs_argument(p, "with a video, N processes render its frames while one more draws "
                               "the figures, as 'quadbug fly --jobs N'")
     args = p.parse_args()
     video = not args.no_video
     configure_gl_backend(rendering=video)  # before mujoco is first imported
-    from quadbug_mj import plots
+    from quadbug_mj.outputs import plots
 
     root = Path(args.out)
     missions = {}
@@ -35,7 +35,7 @@ def run(map_name: str, description: str) -> int:
             ns = cli.build_parser().parse_args(["fly", map_name, "--planner", planner])
             missions[planner] = cli.mission_from_args(ns, record_prediction=video)
         if video:
-            from quadbug_mj.render import check_rendering
+            from quadbug_mj.outputs.render import check_rendering
             check_rendering()
         for planner in cli.PAPER_PLANNERS:
             cli.ensure_writable_dir(root / f"{map_name}-{planner}")

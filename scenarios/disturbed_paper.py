@@ -17,7 +17,7 @@ import dataclasses
 from pathlib import Path
 
 from quadbug_mj.disturbances import RotorFault, load_disturbances
-from quadbug_mj.mission import MissionSettings, fly_mission
+from quadbug_mj.mission.assembly import MissionSettings, fly_mission
 
 HERE = Path(__file__).resolve().parent
 

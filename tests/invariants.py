@@ -308,8 +308,8 @@ def checked_fly(mission, **fly_kwargs):
 
 
 def checked_fly_mission(map_source, settings=None, *, planner_overrides=None, **kwargs):
-    """:func:`quadbug_mj.mission.fly_mission` with every invariant checked."""
-    from quadbug_mj.mission import MissionSettings, prepare_mission
+    """:func:`quadbug_mj.mission.assembly.fly_mission` with every invariant checked."""
+    from quadbug_mj.mission.assembly import MissionSettings, prepare_mission
 
     progress = kwargs.pop("progress", None)
     mission = prepare_mission(map_source, settings if settings is not None else MissionSettings(), **kwargs)

@@ -20,12 +20,12 @@ import pytest
 from scipy.stats import binomtest
 
 import campaign_hooks as hooks
-from quadbug_mj import cli
+from quadbug_mj.cli import app as cli
 from quadbug_mj.campaigns import (AXES, LocalPool, campaign_from_options, parse_seeds, read_rows,
                                   run_campaign, write_summary)
 from quadbug_mj.campaigns.grid import CampaignSpec, load_campaign_file
 from quadbug_mj.campaigns.store import CsvStore, run_columns
-from quadbug_mj.generators.truth import _GROW
+from quadbug_mj.maps.generators.truth import _GROW
 
 OUTCOMES = {"reached", "unreachable", "collision", "timeout", "diverged", "error"}
 TINY = """<mujoco><custom>
@@ -108,8 +108,8 @@ def test_grid_is_the_product_and_run_ids_are_unique(tiny_map):
 
 def test_every_axis_is_a_mission_settings_field_and_a_fly_option():
     from dataclasses import fields
-    from quadbug_mj.disturbance_args import DISTURBANCE_DESTS
-    from quadbug_mj.mission import MissionSettings
+    from quadbug_mj.cli.disturbance_args import DISTURBANCE_DESTS
+    from quadbug_mj.mission.assembly import MissionSettings
     names = {f.name for f in fields(MissionSettings)}
     fly = cli.build_parser()._subparsers._group_actions[0].choices["fly"]
     flags = {o: a.dest for a in fly._actions for o in a.option_strings}

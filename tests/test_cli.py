@@ -16,13 +16,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadbug_mj.gl_backend import configure_gl_backend
+from quadbug_mj.outputs.gl_backend import configure_gl_backend
 
 configure_gl_backend()
 
-from quadbug_mj import cli, tables  # noqa: E402
-from quadbug_mj.outputs import load_result  # noqa: E402
-from quadbug_mj.plots import FIGURE_SIZE_PX  # noqa: E402
+from quadbug_mj.cli import app as cli
+from quadbug_mj.outputs import tables  # noqa: E402
+from quadbug_mj.outputs.files import load_result  # noqa: E402
+from quadbug_mj.outputs.plots import FIGURE_SIZE_PX  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
 HOP = ["fly", "paper-2", "--goal", "3", "1", "5", "-q"]  # free line (1,1) -> (3,1): reaches
@@ -84,7 +85,7 @@ def test_fly_result_json(hop):
 
 
 def test_fly_video_reads_back(hop):
-    from quadbug_mj.render import read_video_info
+    from quadbug_mj.outputs.render import read_video_info
     code, out, _, _ = hop
     d = json.loads((out / "result.json").read_text())
     info = read_video_info(out / "video.mp4")
@@ -138,7 +139,7 @@ def test_bad_map_file_exits_2(tmp_path, capsys):
 
 
 def _no_flying(monkeypatch):
-    from quadbug_mj import mission
+    from quadbug_mj.mission import assembly as mission
 
     def refuse(self, progress=None):
         raise AssertionError("flew before checking the output folder")

@@ -25,13 +25,16 @@ from pathlib import Path
 
 import pytest
 
-from quadbug_mj.gl_backend import configure_gl_backend
+from quadbug_mj.outputs.gl_backend import configure_gl_backend
 
 configure_gl_backend()
 
-from quadbug_mj import cli, maps, mission, plots  # noqa: E402
+from quadbug_mj.cli import app as cli
+from quadbug_mj.maps import loading as maps
+from quadbug_mj.mission import assembly as mission
+from quadbug_mj.outputs import plots  # noqa: E402
 from quadbug_mj.errors import MapError, RenderError  # noqa: E402
-from quadbug_mj.flight import Outcome  # noqa: E402
+from quadbug_mj.mission.flight import Outcome  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
 # a goal 0.4 m from each paper map's start, free of obstacles (reached in 2.74 s)
@@ -135,7 +138,7 @@ def test_paper_incomplete_output_exits_3(tmp_path, monkeypatch, capsys, what):
             return real(results, map_spec, path)
         monkeypatch.setattr(plots, "comparison_figure", comparison)
     elif what == "tables":
-        from quadbug_mj import tables
+        from quadbug_mj.outputs import tables
 
         def no_tables(results, out_dir):
             raise OSError("No space left on device")
@@ -300,7 +303,7 @@ def test_unknown_command_exits_2(capsys):
 
 def test_a_broken_pipe_ends_quietly_with_1():
     """'quadbug list | head': the reader went away. Exit 1, no traceback."""
-    code = ("import sys; from quadbug_mj import cli\n"
+    code = ("import sys; from quadbug_mj.cli import app as cli\n"
             "def broken(args): raise BrokenPipeError\n"
             "cli._cmd_list = broken\n"
             "sys.exit(cli.main(['list']))\n")
@@ -418,7 +421,7 @@ def test_paper_interrupted_mid_flight_removes_only_that_runs_partial_outputs(tmp
     exit 130; the first flight's finished files stay, the interrupted one's
     partial file goes, and no folder keeps its lock (another run can take them
     all at once)."""
-    from quadbug_mj.outputs import LOCK_NAME, OutputFolder
+    from quadbug_mj.outputs.files import LOCK_NAME, OutputFolder
 
     short_paper(monkeypatch)
     _quick_figures(monkeypatch)
@@ -453,7 +456,7 @@ def test_paper_interrupted_mid_flight_removes_only_that_runs_partial_outputs(tmp
 def test_kept_files_are_listed_eight_at_most_with_a_count_of_the_rest(tmp_path, capsys, others):
     """A folder holding files that are not the project's: they are kept and
     named, the first 8 in sorted order and "(+N more)" for the rest."""
-    from quadbug_mj.outputs import OutputFolder
+    from quadbug_mj.outputs.files import OutputFolder
 
     names = [f"note{k:02d}.txt" for k in range(others)]
     for n in names:
@@ -476,7 +479,7 @@ def test_paper_refuses_a_folder_where_a_summary_file_goes_before_flying(tmp_path
     """Each of the root's own outputs (the two tables in two formats, the
     comparison figures) is checked before the first flight: a folder in its
     place is refused (2) naming it, nothing flown, no lock left behind."""
-    from quadbug_mj.outputs import LOCK_NAME
+    from quadbug_mj.outputs.files import LOCK_NAME
 
     short_paper(monkeypatch)
 
@@ -509,7 +512,7 @@ def test_a_video_beyond_the_framebuffer_is_refused_with_the_largest_size_that_fi
 def test_a_folder_whose_lock_cannot_be_taken_is_refused_and_left_as_found(tmp_path, monkeypatch, capsys):
     """The lock file cannot be created (an OSError, e.g. a full disk): refused
     (2) naming the problem, and the folders the attempt created are gone."""
-    from quadbug_mj.outputs import OutputFolder
+    from quadbug_mj.outputs.files import OutputFolder
 
     def full(self):
         raise OSError(28, "No space left on device")
@@ -525,7 +528,7 @@ def test_a_folder_whose_lock_cannot_be_taken_is_refused_and_left_as_found(tmp_pa
 def test_an_earlier_runs_file_not_written_again_is_removed_and_named(tmp_path, capsys):
     """An earlier run's figure that this run did not write (its name is one of
     the project's outputs) is removed and named; a written one stays."""
-    from quadbug_mj.outputs import OutputFolder
+    from quadbug_mj.outputs.files import OutputFolder
 
     for n in ("angles.png", "result.json"):
         (tmp_path / n).write_text("old")
@@ -544,11 +547,11 @@ def test_list_needs_no_opengl_even_when_mujoco_gl_names_a_missing_backend():
     is refused with the GL hint (exit 2)."""
     env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
     env["MUJOCO_GL"] = "nosuchgl"
-    run = subprocess.run([sys.executable, "-m", "quadbug_mj.cli", "list"], env=env, cwd=REPO,
+    run = subprocess.run([sys.executable, "-m", "quadbug_mj.cli.app", "list"], env=env, cwd=REPO,
                          capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
     assert "paper-2" in run.stdout
-    run = subprocess.run([sys.executable, "-m", "quadbug_mj.cli", "fly", "paper-2", "--out", "/nonexistent-dir/x"],
+    run = subprocess.run([sys.executable, "-m", "quadbug_mj.cli.app", "fly", "paper-2", "--out", "/nonexistent-dir/x"],
                          env=env, cwd=REPO, capture_output=True, text=True, timeout=120)
     assert run.returncode == 2
     assert "MUJOCO_GL=nosuchgl" in run.stderr and "--no-video" in run.stderr
@@ -596,7 +599,7 @@ def test_the_flight_bar_shows_the_label_and_clears_its_line_when_done(capsys):
 
 
 def test_paper_workers_render_without_progress_bars():
-    from quadbug_mj.render import VideoSettings
+    from quadbug_mj.outputs.render import VideoSettings
     vs = VideoSettings(width=320, height=240, progress=True)
     quiet = cli._without_progress(vs)
     assert quiet.progress is False and (quiet.width, quiet.height) == (320, 240)

@@ -1,4 +1,4 @@
-"""The composed world (MjSpec attach, quadbug_mj.world) against an independent
+"""The composed world (MjSpec attach, quadbug_mj.sim.world) against an independent
 composition of the same files with dm_control.mjcf."""
 
 import mujoco
@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from dm_control import mjcf
 
-from quadbug_mj.ir_ring import ray_reach_m
-from quadbug_mj.maps import builtin_maps, load_map
-from quadbug_mj.vehicle import VEHICLE_XML
-from quadbug_mj.world import build_world
+from quadbug_mj.sim.ir_ring import ray_reach_m
+from quadbug_mj.maps.loading import builtin_maps, load_map
+from quadbug_mj.sim.vehicle import VEHICLE_XML
+from quadbug_mj.sim.world import build_world
 
 
 def dm_control_world(map_path, start, sensor_range_m):
@@ -20,7 +20,7 @@ def dm_control_world(map_path, start, sensor_range_m):
     vehicle.compiler.angle = "degree"  # the vehicle uses no angles; maps say degree
     for key in vehicle.keyframe.all_children():
         key.remove()
-    # every ray reaches the circle R + range (quadbug_mj.ir_ring): the cone's
+    # every ray reaches the circle R + range (quadbug_mj.sim.ir_ring): the cone's
     # rays irNN_rK (K = 1..8) sit at linspace(-12, 12, 9) deg without the axis
     offsets = [d for d in np.linspace(-12.0, 12.0, 9) if abs(d) > 1e-9]
     for sensor in vehicle.sensor.all_children():

@@ -19,18 +19,18 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from quadbug_mj import references
-from quadbug_mj.constrained import (ConstrainedController, ConstraintSettings, GovernorSettings,
+from quadbug_mj.mission import references
+from quadbug_mj.control import (ConstrainedController, ConstraintSettings, GovernorSettings,
                                     govern_speed, make_controller, stopping_speed_mps)
-from quadbug_mj.constrained.qp import INF, DaqpSolver, solve_reference, tilt_directions
-from quadbug_mj.control import PfcSettings, PredictiveFunctionalController
-from quadbug_mj.dynamics import DPHI, DTHETA, DX, DY, DZ, PHI, PSI, THETA, X, Y, Z, QuadrotorModel
-from quadbug_mj.flight import FlightSettings, Outcome, fly
-from quadbug_mj.maps import load_map
-from quadbug_mj.plant import Plant
-from quadbug_mj.sensing import read_scan
-from quadbug_mj.vehicle import VehicleParams
-from quadbug_mj.world import build_world
+from quadbug_mj.control.constrained.qp import INF, DaqpSolver, solve_reference, tilt_directions
+from quadbug_mj.control.pfc import PfcSettings, PredictiveFunctionalController
+from quadbug_mj.sim.dynamics import DPHI, DTHETA, DX, DY, DZ, PHI, PSI, THETA, X, Y, Z, QuadrotorModel
+from quadbug_mj.mission.flight import FlightSettings, Outcome, fly
+from quadbug_mj.maps.loading import load_map
+from quadbug_mj.sim.plant import Plant
+from quadbug_mj.sim.sensing import read_scan
+from quadbug_mj.sim.vehicle import VehicleParams
+from quadbug_mj.sim.world import build_world
 
 PARAMS = VehicleParams.from_xml()
 MODEL = QuadrotorModel(PARAMS)
@@ -650,7 +650,7 @@ def check_paper_flight(r, tilt_limit_deg):
 @pytest.mark.long
 @pytest.mark.parametrize("map_name, planner", PAPER)
 def test_paper_flights_at_max_tilt_20(map_name, planner):
-    from quadbug_mj.mission import MissionSettings, fly_mission
+    from quadbug_mj.mission.assembly import MissionSettings, fly_mission
 
     r = fly_mission(map_name, MissionSettings(planner=planner, max_tilt_deg=20.0))
     check_paper_flight(r, 20.0)
@@ -664,7 +664,7 @@ def test_paper_flights_asked_for_3_mps(map_name, planner):
     """Asked for 3 m/s (every PFC flight collides at 2 m/s): capped by the governor
     to the stopping speed at 30 deg within the 0.4 m range, reached, no contact,
     within the tilt limit; result.json's speeds say so."""
-    from quadbug_mj.mission import MissionSettings, fly_mission
+    from quadbug_mj.mission.assembly import MissionSettings, fly_mission
 
     r = fly_mission(map_name, MissionSettings(planner=planner, speed_mps=3.0))
     check_paper_flight(r, 30.0)
@@ -682,7 +682,7 @@ def run_cli(args):
     import contextlib
     import io
 
-    from quadbug_mj import cli
+    from quadbug_mj.cli import app as cli
 
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
@@ -763,7 +763,7 @@ def test_without_the_governor_a_fast_request_hits_a_wall():
     constrained controller keeps its tilt limit but cannot stop for the spiral's
     first wall, seen 0.78 m out (measured: a collision at 0.7 s); with the
     governor the same map is reached (test_paper_flights_asked_for_3_mps)."""
-    from quadbug_mj.mission import MissionSettings, fly_mission
+    from quadbug_mj.mission.assembly import MissionSettings, fly_mission
 
     r = fly_mission("paper-3", MissionSettings(speed_mps=2.0, speed_governor=False))
     check_invariants(r, 30.0, TILT_TOL_DEG)

@@ -25,10 +25,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from quadbug_mj.dynamics import X
-from quadbug_mj.maps import load_map
-from quadbug_mj.plant import Plant, PlantDiverged
-from quadbug_mj.world import build_world
+from quadbug_mj.sim.dynamics import X
+from quadbug_mj.maps.loading import load_map
+from quadbug_mj.sim.plant import Plant, PlantDiverged
+from quadbug_mj.sim.world import build_world
 
 # MuJoCo's cylinder-box distance (its convex collider) is accurate to its
 # tolerance (1e-6 by default); 1e-5 m leaves a factor 10.
@@ -137,7 +137,7 @@ def scene(tmp_path, seed):
 
 
 def place(world, xyz, euler):
-    from quadbug_mj.dynamics import quat_from_euler
+    from quadbug_mj.sim.dynamics import quat_from_euler
     world.qpos[:3] = xyz
     world.qpos[3:] = quat_from_euler(*euler)
     mujoco.mj_forward(world.model, world.data)
@@ -422,7 +422,7 @@ def test_a_state_gone_non_finite_in_the_last_substep_ends_the_period_as_diverged
     """MuJoCo checks the state at the start of a step, so a NaN made by the last
     substep's integration would only be seen in the next period: the plant checks
     the altitude itself (here a NaN written into z after the last mj_step)."""
-    import quadbug_mj.plant as plant_module
+    import quadbug_mj.sim.plant as plant_module
     world, plant = world_and_plant(tmp_path, 0.5, name="nan")
     real = mujoco.mj_step
 

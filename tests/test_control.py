@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from quadbug_mj.control import OUTPUTS, PfcSettings, PredictiveFunctionalController
-from quadbug_mj.dynamics import DX, DY, DZ, PHI, PSI, THETA, X, Y, Z, QuadrotorModel
-from quadbug_mj.vehicle import VehicleParams
+from quadbug_mj.control.pfc import OUTPUTS, PfcSettings, PredictiveFunctionalController
+from quadbug_mj.sim.dynamics import DX, DY, DZ, PHI, PSI, THETA, X, Y, Z, QuadrotorModel
+from quadbug_mj.sim.vehicle import VehicleParams
 
 
 @pytest.fixture(scope="module")
@@ -181,9 +181,9 @@ def test_spectral_radius_detects_the_unstable_plain_design(model):
 
 
 def step_response(model, settings, axis, seconds=6.0):
-    from quadbug_mj import references
-    from quadbug_mj.flight import FlightSettings, fly
-    from quadbug_mj.plant import Plant
+    from quadbug_mj.mission import references
+    from quadbug_mj.mission.flight import FlightSettings, fly
+    from quadbug_mj.sim.plant import Plant
     plant = Plant.from_vehicle()
     offset = np.zeros(3)
     offset[axis] = 1.0

@@ -13,9 +13,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from quadbug_mj.control import PfcSettings, PredictiveFunctionalController, _largest_fraction
-from quadbug_mj.dynamics import PSI, X, Y, Z, QuadrotorModel
-from quadbug_mj.vehicle import VehicleParams
+from quadbug_mj.control.pfc import PfcSettings, PredictiveFunctionalController, _largest_fraction
+from quadbug_mj.sim.dynamics import PSI, X, Y, Z, QuadrotorModel
+from quadbug_mj.sim.vehicle import VehicleParams
 
 # bisection to 60 halvings of [0, 1]: 1e-18, far below the 1e-12 compared
 BISECT_TOL = 1e-12

@@ -21,9 +21,9 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from quadbug_mj.control import OUTPUTS, PfcSettings, PredictiveFunctionalController
-from quadbug_mj.dynamics import DX, DY, DZ, PHI, PSI, THETA, X, Y, Z, QuadrotorModel
-from quadbug_mj.vehicle import VehicleParams
+from quadbug_mj.control.pfc import OUTPUTS, PfcSettings, PredictiveFunctionalController
+from quadbug_mj.sim.dynamics import DX, DY, DZ, PHI, PSI, THETA, X, Y, Z, QuadrotorModel
+from quadbug_mj.sim.vehicle import VehicleParams
 
 # Central differences of eq. 7 with step 1e-6: truncation ~h^2 f''' ~ 1e-12 and
 # round-off ~eps |f| / h ~ 1e-9 on entries of order 1-10. Propagated through the
@@ -62,7 +62,7 @@ def output_layout(settings):
 
 
 def shaped_rows(settings, x, planned):
-    """The rows every output tracks (module docstring of quadbug_mj.control):
+    """The rows every output tracks (module docstring of quadbug_mj.control.pfc):
     the PFC reference trajectory r_i = c_i - alpha^i (c_0 - y), c_0 = 2 c_1 - c_2,
     zero tilt, and the velocity of r by backward differences from the measured
     position."""

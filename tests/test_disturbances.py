@@ -20,9 +20,9 @@ from quadbug_mj.disturbances.sensors import InfraredFaultModel, PositionFix
 from quadbug_mj.disturbances.vehicle import RotorActuation, check_hover_authority
 from quadbug_mj.disturbances.wind import (FOOT_M, KNOT_MPS, DrydenTurbulence, WindField, dryden_parameters,
                                           dryden_psd, gust_speed, inertia_box_drag, wind_vector)
-from quadbug_mj.dynamics import quat_from_euler
+from quadbug_mj.sim.dynamics import quat_from_euler
 from quadbug_mj.estimation import EstimatorSettings, InertialKalmanFilter
-from quadbug_mj.vehicle import VEHICLE_XML, VehicleParams
+from quadbug_mj.sim.vehicle import VEHICLE_XML, VehicleParams
 
 SCENARIO_TOML = VEHICLE_XML.parent.parent / "scenarios" / "disturbances.toml"
 

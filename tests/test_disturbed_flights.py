@@ -12,19 +12,19 @@ import pytest
 from scipy.optimize import fsolve
 from scipy.stats import chi2
 
-from quadbug_mj import references
-from quadbug_mj.cli import main
-from quadbug_mj.control import PfcSettings, PredictiveFunctionalController
+from quadbug_mj.mission import references
+from quadbug_mj.cli.app import main
+from quadbug_mj.control.pfc import PfcSettings, PredictiveFunctionalController
 from quadbug_mj.disturbances import (DisturbanceSettings, DisturbedWorld, ImuSettings, InfraredFaults,
                                      PositionFixSettings, RotorFault, VehicleFaults, WindSettings)
 from quadbug_mj.disturbances.wind import WindField, inertia_box_drag, wind_vector
-from quadbug_mj.dynamics import DX, DY, DZ, PHI, THETA, X, Y, Z, QuadrotorModel, quat_from_euler
-from quadbug_mj.flight import FlightSettings, Outcome, fly
-from quadbug_mj.maps import load_map
-from quadbug_mj.mission import MissionSettings, fly_mission, prepare_mission
-from quadbug_mj.outputs import load_result
-from quadbug_mj.plant import Plant
-from quadbug_mj.world import build_world
+from quadbug_mj.sim.dynamics import DX, DY, DZ, PHI, THETA, X, Y, Z, QuadrotorModel, quat_from_euler
+from quadbug_mj.mission.flight import FlightSettings, Outcome, fly
+from quadbug_mj.maps.loading import load_map
+from quadbug_mj.mission.assembly import MissionSettings, fly_mission, prepare_mission
+from quadbug_mj.outputs.files import load_result
+from quadbug_mj.sim.plant import Plant
+from quadbug_mj.sim.world import build_world
 
 PAPER = ("paper-1", "paper-2", "paper-3")
 PLANNERS = ("bug2", "online-bug2")

@@ -6,14 +6,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from quadbug_mj.gl_backend import configure_gl_backend
+from quadbug_mj.outputs.gl_backend import configure_gl_backend
 
 configure_gl_backend()
 
 from quadbug_mj.disturbances import DisturbanceSettings, PositionFixSettings, WindSettings  # noqa: E402
-from quadbug_mj.dynamics import X, Y  # noqa: E402
-from quadbug_mj.mission import MissionSettings, prepare_mission  # noqa: E402
-from quadbug_mj.render import (ESTIMATE_RGBA, WIND_ARROW_M_PER_MPS, WIND_RGBA,  # noqa: E402
+from quadbug_mj.sim.dynamics import X, Y  # noqa: E402
+from quadbug_mj.mission.assembly import MissionSettings, prepare_mission  # noqa: E402
+from quadbug_mj.outputs.render import (ESTIMATE_RGBA, WIND_ARROW_M_PER_MPS, WIND_RGBA,  # noqa: E402
                                FlightRenderer, VideoSettings)
 
 

@@ -9,10 +9,10 @@ import pytest
 import scipy.linalg
 from scipy.spatial.transform import Rotation
 
-from quadbug_mj.dynamics import (DPHI, DPSI, DTHETA, DX, DY, DZ, PHI, PSI, THETA, X, Y, Z,
+from quadbug_mj.sim.dynamics import (DPHI, DPSI, DTHETA, DX, DY, DZ, PHI, PSI, THETA, X, Y, Z,
                                  QuadrotorModel, discretize_zoh, euler_from_quat,
                                  mujoco_from_state, quat_from_euler, state_from_mujoco)
-from quadbug_mj.plant import Plant
+from quadbug_mj.sim.plant import Plant
 
 RNG_SEEDS = range(20)
 

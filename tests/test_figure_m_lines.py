@@ -7,7 +7,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from quadbug_mj import plots
+from quadbug_mj.outputs import plots
 
 
 def fake_result(modes, m_lines):

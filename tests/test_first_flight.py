@@ -18,9 +18,10 @@ import pytest
 SCRIPT = r'''
 import json, sys, time
 import numba
-from quadbug_mj import _kernels, sensing, flight
-from quadbug_mj.constrained import _qp_kernels
-from quadbug_mj.mission import MissionSettings, prepare_mission
+from quadbug_mj.sim import _kernels, sensing
+from quadbug_mj.mission import flight
+from quadbug_mj.control.constrained import _qp_kernels
+from quadbug_mj.mission.assembly import MissionSettings, prepare_mission
 
 def dispatchers():
     out = {}
@@ -53,8 +54,8 @@ print(json.dumps({"before": before, "at_start": at_start, "after": after,
 
 
 @pytest.mark.parametrize("controller, kernel", [
-    ("pfc", "quadbug_mj._kernels.pfc_kernel"),
-    ("constrained", "quadbug_mj.constrained._qp_kernels.assemble_qp"),  # pfc_problem inlined in it
+    ("pfc", "quadbug_mj.sim._kernels.pfc_kernel"),
+    ("constrained", "quadbug_mj.control.constrained._qp_kernels.assemble_qp"),  # pfc_problem inlined in it
 ])
 def test_every_kernel_is_compiled_before_the_clock_starts(controller, kernel):
     proc = subprocess.run([sys.executable, "-c", SCRIPT, controller], capture_output=True, text=True,
@@ -63,9 +64,9 @@ def test_every_kernel_is_compiled_before_the_clock_starts(controller, kernel):
     d = json.loads(proc.stdout.strip().splitlines()[-1])
     used = {k for k, n in d["after"].items() if n}
     # the flight used the controller, state, controls, scan, contact and gate kernels ...
-    for k in (kernel, "quadbug_mj._kernels.free_joint_state_kernel", "quadbug_mj._kernels.controls_kernel",
-              "quadbug_mj._kernels.contacts_kernel", "quadbug_mj.sensing.ring_kernel",
-              "quadbug_mj.sensing.reach_kernel"):
+    for k in (kernel, "quadbug_mj.sim._kernels.free_joint_state_kernel", "quadbug_mj.sim._kernels.controls_kernel",
+              "quadbug_mj.sim._kernels.contacts_kernel", "quadbug_mj.sim.sensing.ring_kernel",
+              "quadbug_mj.sim.sensing.reach_kernel"):
         assert k in used, k
     assert d["min_clearance"] is not None  # it came near a wall: contacts were read
     # ... and none got a new signature (a compile) after the clock started

@@ -11,11 +11,11 @@ import math
 import numpy as np
 import pytest
 
-from quadbug_mj import references
-from quadbug_mj.control import PfcSettings, PredictiveFunctionalController
-from quadbug_mj.dynamics import QuadrotorModel
-from quadbug_mj.flight import FlightSettings, Outcome, fly
-from quadbug_mj.plant import Plant, substeps_per_period
+from quadbug_mj.mission import references
+from quadbug_mj.control.pfc import PfcSettings, PredictiveFunctionalController
+from quadbug_mj.sim.dynamics import QuadrotorModel
+from quadbug_mj.mission.flight import FlightSettings, Outcome, fly
+from quadbug_mj.sim.plant import Plant, substeps_per_period
 
 HOME = np.array([0.0, 0.0, 5.0])
 

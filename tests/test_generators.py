@@ -1,4 +1,4 @@
-"""Map generators and the geometric truth (quadbug_mj.generators).
+"""Map generators and the geometric truth (quadbug_mj.maps.generators).
 
 The truth is checked against hand-built maps with answers worked out by hand
 (a square obstacle's tangent-arc-tangent path, a room whose door is just wider
@@ -17,10 +17,10 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 from shapely.geometry import LineString, Point
 
-from quadbug_mj.generators import (ENDPOINT_CLEARANCE_M, FAMILIES, MIN_CLEARANCE_M, generate_map, map_text,
+from quadbug_mj.maps.generators import (ENDPOINT_CLEARANCE_M, FAMILIES, MIN_CLEARANCE_M, generate_map, map_text,
                                    map_truth)
-from quadbug_mj.generators.truth import _GROW, free_space
-from quadbug_mj.maps import DEFAULT_VEHICLE_RADIUS_M, load_map
+from quadbug_mj.maps.generators.truth import _GROW, free_space
+from quadbug_mj.maps.loading import DEFAULT_VEHICLE_RADIUS_M, load_map
 
 RHO = DEFAULT_VEHICLE_RADIUS_M + MIN_CLEARANCE_M  # 0.43 m, the disc of the truth (the planner's c_min)
 

@@ -25,19 +25,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadbug_mj.gl_backend import configure_gl_backend
+from quadbug_mj.outputs.gl_backend import configure_gl_backend
 
 configure_gl_backend()
 
 import mujoco  # noqa: E402
 
-from quadbug_mj import cli  # noqa: E402
+from quadbug_mj.cli import app as cli  # noqa: E402
 from quadbug_mj.errors import MapError  # noqa: E402
-from quadbug_mj.flight import MAX_FLIGHT_TIME_S  # noqa: E402
-from quadbug_mj.maps import load_map  # noqa: E402
-from quadbug_mj.mission import MissionSettings, fly_mission, prepare_mission  # noqa: E402
-from quadbug_mj.outputs import LOCK_NAME, OutputFolder, load_result  # noqa: E402
-from quadbug_mj.world import build_world  # noqa: E402
+from quadbug_mj.mission.flight import MAX_FLIGHT_TIME_S  # noqa: E402
+from quadbug_mj.maps.loading import load_map  # noqa: E402
+from quadbug_mj.mission.assembly import MissionSettings, fly_mission, prepare_mission  # noqa: E402
+from quadbug_mj.outputs.files import LOCK_NAME, OutputFolder, load_result  # noqa: E402
+from quadbug_mj.sim.world import build_world  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
 FIGURES = {"path.png", "xyz.png", "angles.png", "series.npz", "result.json"}
@@ -414,7 +414,7 @@ def test_reserved_names_are_listed(tmp_path):
 # ----------------------------------------------------------------------------- Ctrl-C
 def _spawn(args, cwd):
     env = dict(os.environ, PYTHONPATH=str(REPO), MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
-    return subprocess.Popen([sys.executable, "-m", "quadbug_mj.cli", *args], cwd=cwd, env=env,
+    return subprocess.Popen([sys.executable, "-m", "quadbug_mj.cli.app", *args], cwd=cwd, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)  # its own process group, as a shell job
 
@@ -456,7 +456,7 @@ def test_a_user_mesh_over_the_start_is_judged_in_3d(tmp_path):
     refused as *under* it (not "inside", as its footprint over the band would say)."""
     import trimesh
 
-    from quadbug_mj.meshes import MeshObstacle
+    from quadbug_mj.maps.meshes import MeshObstacle
     stl = tmp_path / "slab.stl"
     trimesh.creation.box(extents=(2.0, 2.0, 1.0)).export(stl)  # centred on its origin
     path = write_map(tmp_path)
@@ -469,7 +469,7 @@ def test_a_user_mesh_over_the_start_is_judged_in_3d(tmp_path):
 
 def test_planner_records_grow_instead_of_allocating_the_whole_time_limit():
     """A 24 h limit is 4.3 million periods: the scan record starts at 4096 rows and doubles."""
-    from quadbug_mj.mission import PlannerReference
+    from quadbug_mj.mission.assembly import PlannerReference
 
     m = prepare_mission("paper-2", MissionSettings(goal_xyz=(3, 1, 5)))
     max_steps = int(MAX_FLIGHT_TIME_S / 0.02) + 2

@@ -343,7 +343,7 @@ def test_mission_invariants_with_non_default_margins(tmp_path, planner):
     with margin 0.17 m and return radius 0.31 m."""
     from test_mission import write_map
 
-    from quadbug_mj.mission import MissionSettings
+    from quadbug_mj.mission.assembly import MissionSettings
     path = write_map(tmp_path / "m.xml", [(3.0, 2.2, 4.5, 3.6)], (1, 1, 5), (6, 5, 5))
     r = checked_fly_mission(path, MissionSettings(planner=planner), planner_overrides=NON_DEFAULT)
     assert r.outcome.value == "reached", r.message

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from quadbug_mj import _kernels
+from quadbug_mj.sim import _kernels
 
 
 MIXER_INV = np.array([[0.25, 0.0, -0.5, 10.0],      # a non-symmetric M^-1 (row sums differ),
@@ -87,7 +87,7 @@ def test_copy_finite_points_copies_a_prefix_and_checks_every_row():
 
 
 def test_free_joint_state_kernel_is_state_from_mujoco_at_an_offset():
-    from quadbug_mj.dynamics import state_from_mujoco, quat_from_euler
+    from quadbug_mj.sim.dynamics import state_from_mujoco, quat_from_euler
     qpos = np.concatenate([[9.0, 9.0], [1.0, -2.0, 3.0], quat_from_euler(0.2, -0.3, 2.9), [7.0]])
     qvel = np.array([5.0, 0.4, -0.1, 0.3, 0.2, -0.6, 0.5, 8.0])
     out = np.empty(12)

@@ -1,7 +1,7 @@
 """Maps: the paper's three scenarios meet their design requirements, footprints are
 right, and bad maps fail with a MapError that names the problem.
 
-Geometry is checked in 2-D with shapely on the footprints (quadbug_mj.maps).
+Geometry is checked in 2-D with shapely on the footprints (quadbug_mj.maps.loading).
 Shortest paths: a visibility graph over the footprints grown by a clearance
 (shapely buffer, 4 segments a quarter circle), searched with Dijkstra (scipy).
 The vertices of a buffered polygon lie on the true offset curve and its edges cut
@@ -24,7 +24,7 @@ from shapely.ops import unary_union
 from shapely.prepared import prep
 
 from quadbug_mj.errors import MapError
-from quadbug_mj.maps import MapSpec, builtin_maps, check_endpoints, load_map
+from quadbug_mj.maps.loading import MapSpec, builtin_maps, check_endpoints, load_map
 
 PAPER_MAPS = ("paper-1", "paper-2", "paper-3")
 # Section 3 of the paper (scenario 1's goal from Table 2).

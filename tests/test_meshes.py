@@ -18,16 +18,16 @@ import pytest
 import trimesh
 from shapely.geometry import Polygon
 
-from quadbug_mj import meshes as meshes_mod
+from quadbug_mj.maps import meshes as meshes_mod
 from quadbug_mj.errors import MapError, MeshError
-from quadbug_mj.flight import Outcome
-from quadbug_mj.maps import load_map
-from quadbug_mj.meshes import (DecompositionSettings, MeshObstacle, cache_paths, decompose,
+from quadbug_mj.mission.flight import Outcome
+from quadbug_mj.maps.loading import load_map
+from quadbug_mj.maps.meshes import (DecompositionSettings, MeshObstacle, cache_paths, decompose,
                                decomposition_fidelity, footprint, mesh_edit_spec, parse_mesh_args,
                                prism_mesh, validate_mesh)
-from quadbug_mj.mission import MissionSettings, fly_mission, prepare_mission
-from quadbug_mj.sensing import read_scan
-from quadbug_mj.world import build_world
+from quadbug_mj.mission.assembly import MissionSettings, fly_mission, prepare_mission
+from quadbug_mj.sim.sensing import read_scan
+from quadbug_mj.sim.world import build_world
 
 U_OUTLINE = [(-3.0, 0.0), (3.0, 0.0), (3.0, 5.0), (1.2, 5.0), (1.2, 1.2),
              (-1.2, 1.2), (-1.2, 5.0), (-3.0, 5.0)]
@@ -445,7 +445,7 @@ def test_command_line_options_apply_to_the_preceding_mesh():
 # ----------------------------------------------------------------------------- the quadbug command
 
 def _cli():
-    cli = pytest.importorskip("quadbug_mj.cli")
+    cli = pytest.importorskip("quadbug_mj.cli.app")
     fly = next(a for a in cli.build_parser()._subparsers._group_actions[0].choices.values()
                if a.prog.endswith("fly"))
     if "--mesh" not in fly._option_string_actions:

@@ -12,9 +12,9 @@ from shapely.geometry import LineString, Point
 from shapely.geometry import box as shapely_box
 
 from quadbug_mj.errors import MapError
-from quadbug_mj.flight import Outcome
-from quadbug_mj.maps import load_map
-from quadbug_mj.mission import MissionSettings, prepare_mission
+from quadbug_mj.mission.flight import Outcome
+from quadbug_mj.maps.loading import load_map
+from quadbug_mj.mission.assembly import MissionSettings, prepare_mission
 
 # every mission flown here ends with the planner invariants checked
 from invariants import checked_fly, checked_fly_mission as fly_mission
@@ -203,8 +203,8 @@ def test_the_spiral_forces_long_wall_following(paper_flights):
 def test_flying_into_a_wall_ends_as_collision(tmp_path, speed):
     """The contact check sees a real touch, also with the detection skipped while the
     vehicle is provably far (Plant._provably_far): a line straight through a wall."""
-    from quadbug_mj import references
-    from quadbug_mj.flight import FlightSettings, fly
+    from quadbug_mj.mission import references
+    from quadbug_mj.mission.flight import FlightSettings, fly
     path = write_map(tmp_path / "wall.xml", [(4.0, -5.0, 4.4, 5.0)], (1, 0, 5), (8, 0, 5))
     m = prepare_mission(path, MissionSettings())
     r = fly(m.plant, m.controller, references.line((1, 0, 5), (1, 0, 0), speed),
@@ -230,8 +230,8 @@ def test_a_corner_met_head_on_is_seen_in_time(planner, follow):
 def test_a_plant_flies_again_after_a_collision(tmp_path):
     """fly() starts every flight afresh: the last flight's touch, its contact
     count and MuJoCo's (reset) warning counters do not carry over."""
-    from quadbug_mj import references
-    from quadbug_mj.flight import FlightSettings, fly
+    from quadbug_mj.mission import references
+    from quadbug_mj.mission.flight import FlightSettings, fly
     path = write_map(tmp_path / "wall.xml", [(4.0, -5.0, 4.4, 5.0)], (1, 0, 5), (8, 0, 5))
     m = prepare_mission(path, MissionSettings())
     first = fly(m.plant, m.controller, references.line((1, 0, 5), (1, 0, 0), 1.0), FlightSettings(max_time_s=8.0))
@@ -262,7 +262,7 @@ def test_bad_mission_settings_are_refused_before_flying(kwargs, exc, fragment):
 def test_recorded_reference_is_the_row_issued_one_period_before(tmp_path):
     """FlightResult.references[k] is the reference for t_k: row 0 of what the
     source returned at t_(k-1) (and the start pose at k = 0)."""
-    from quadbug_mj.flight import FlightSettings, fly
+    from quadbug_mj.mission.flight import FlightSettings, fly
     issued = []
 
     class Recording:

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from quadbug_mj.dynamics import (DPHI, DTHETA, PHI, PSI, THETA, Z, QuadrotorModel, discretize_zoh,
+from quadbug_mj.sim.dynamics import (DPHI, DTHETA, PHI, PSI, THETA, Z, QuadrotorModel, discretize_zoh,
                                  euler_from_quat, state_from_mujoco)
-from quadbug_mj.vehicle import VehicleParams
+from quadbug_mj.sim.vehicle import VehicleParams
 
 
 @pytest.fixture(scope="module")
@@ -97,7 +97,7 @@ def test_body_rates_to_euler_rates_at_a_tilt():
     """dphi = p + (sin phi q + cos phi r) tan theta, dtheta = cos phi q - sin phi r,
     dpsi = (sin phi q + cos phi r) / cos theta (Z-Y-X kinematics), on a case
     worked by hand: phi = 30 deg, theta = 45 deg, (p, q, r) = (0.1, 0.2, 0.3)."""
-    from quadbug_mj.dynamics import quat_from_euler
+    from quadbug_mj.sim.dynamics import quat_from_euler
     phi, theta = math.radians(30), math.radians(45)
     q = quat_from_euler(phi, theta, 0.4)
     x = state_from_mujoco(np.r_[1.0, 2.0, 3.0, q], np.array([0.5, 0.6, 0.7, 0.1, 0.2, 0.3]))
@@ -114,7 +114,7 @@ def test_body_rates_to_euler_rates_at_a_tilt():
 def test_yaw_unwrapping_across_several_turns(turns):
     """psi_prev = psi_true + 2 pi k (a vehicle that has turned k times) gives back
     psi_true + 2 pi k: the branch nearest psi_prev, for any k, not only +-1."""
-    from quadbug_mj.dynamics import mujoco_from_state
+    from quadbug_mj.sim.dynamics import mujoco_from_state
     for psi_true, drift in [(0.3, 0.05), (-2.9, -0.1), (3.1, 0.2)]:
         x = np.zeros(12)
         x[PSI] = psi_true

@@ -17,9 +17,9 @@ import math
 import numpy as np
 import pytest
 
-from quadbug_mj.dynamics import DX, DY, DZ, PHI, PSI, THETA, X, Y, Z
-from quadbug_mj.flight import Arrival, FlightResult, FlightSettings, Outcome, fly
-from quadbug_mj.plant import PlantDiverged
+from quadbug_mj.sim.dynamics import DX, DY, DZ, PHI, PSI, THETA, X, Y, Z
+from quadbug_mj.mission.flight import Arrival, FlightResult, FlightSettings, Outcome, fly
+from quadbug_mj.sim.plant import PlantDiverged
 
 TS = 0.02
 GOAL = (3.0, -2.0, 5.0)

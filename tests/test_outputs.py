@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from quadbug_mj import plots, tables
-from quadbug_mj.mission import MissionSettings, prepare_mission
+from quadbug_mj.outputs import plots
+from quadbug_mj.outputs import tables
+from quadbug_mj.mission.assembly import MissionSettings, prepare_mission
 
 
 @pytest.fixture(scope="module")

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from quadbug_mj.dynamics import DPHI, DPSI, DTHETA, PHI, PSI, THETA, X, Y, Z, QuadrotorModel
-from quadbug_mj.plant import Plant, substeps_per_period
+from quadbug_mj.sim.dynamics import DPHI, DPSI, DTHETA, PHI, PSI, THETA, X, Y, Z, QuadrotorModel
+from quadbug_mj.sim.plant import Plant, substeps_per_period
 
 
 @pytest.fixture()
@@ -113,7 +113,7 @@ def test_substeps_per_period_refuses_with_a_suggestion():
 @pytest.mark.parametrize("joint", ['<joint name="root" type="hinge"/>', ""])
 def test_a_model_without_the_free_joint_is_refused(joint):
     """The vehicle with its free joint replaced by a hinge, or removed."""
-    from quadbug_mj.vehicle import VEHICLE_XML
+    from quadbug_mj.sim.vehicle import VEHICLE_XML
     text = VEHICLE_XML.read_text().replace('<freejoint name="root"/>', joint)
     spec = mujoco.MjSpec.from_string(text)
     for key in list(spec.keys):

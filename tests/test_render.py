@@ -17,13 +17,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadbug_mj.gl_backend import configure_gl_backend
+from quadbug_mj.outputs.gl_backend import configure_gl_backend
 
 configure_gl_backend()
 
 from quadbug_mj.errors import RenderError  # noqa: E402
-from quadbug_mj.mission import MissionSettings, prepare_mission  # noqa: E402
-from quadbug_mj.render import (BEAM_FREE_RGBA, BEAM_HIT_RGBA, M_LINE_RGBA, PREDICTION_RGBA,  # noqa: E402
+from quadbug_mj.mission.assembly import MissionSettings, prepare_mission  # noqa: E402
+from quadbug_mj.outputs.render import (BEAM_FREE_RGBA, BEAM_HIT_RGBA, M_LINE_RGBA, PREDICTION_RGBA,  # noqa: E402
                                FlightRenderer, VideoSettings, frame_indices, read_video_info,
                                render_video, write_video)
 
@@ -210,8 +210,8 @@ def test_missing_gl_backend_gives_render_error_with_install_hint(pyopengl_platfo
     code = ("import sys\n"
             "from quadbug_mj.errors import RenderError\n"
             "try:\n"
-            "    import quadbug_mj.render\n"
-            "    quadbug_mj.render.check_rendering()\n"
+            "    import quadbug_mj.outputs.render\n"
+            "    quadbug_mj.outputs.render.check_rendering()\n"
             "except RenderError as e:\n"
             "    print('RenderError:', e); sys.exit(0)\n"
             "sys.exit(1)\n")

@@ -1,4 +1,4 @@
-"""Frames rendered by worker processes (quadbug_mj.render_jobs) and ``--jobs``.
+"""Frames rendered by worker processes (quadbug_mj.outputs.render_jobs) and ``--jobs``.
 
 Independent checks: the frames the parallel path hands to the encoder are
 compared bit for bit with the serial renderer's own (frame() called in order
@@ -18,16 +18,17 @@ import signal
 import numpy as np
 import pytest
 
-from quadbug_mj.gl_backend import configure_gl_backend
+from quadbug_mj.outputs.gl_backend import configure_gl_backend
 
 configure_gl_backend()
 
-from quadbug_mj import cli, render  # noqa: E402
+from quadbug_mj.cli import app as cli
+from quadbug_mj.outputs import render  # noqa: E402
 from quadbug_mj.errors import RenderError  # noqa: E402
-from quadbug_mj.mission import MissionSettings, prepare_mission  # noqa: E402
-from quadbug_mj.outputs import load_result  # noqa: E402
-from quadbug_mj.render import FlightRenderer, VideoSettings, frame_indices, read_video_info  # noqa: E402
-from quadbug_mj.render_jobs import (BLOCK_FRAMES, RenderPool, ReplayWorld, check_jobs,  # noqa: E402
+from quadbug_mj.mission.assembly import MissionSettings, prepare_mission  # noqa: E402
+from quadbug_mj.outputs.files import load_result  # noqa: E402
+from quadbug_mj.outputs.render import FlightRenderer, VideoSettings, frame_indices, read_video_info  # noqa: E402
+from quadbug_mj.outputs.render_jobs import (BLOCK_FRAMES, RenderPool, ReplayWorld, check_jobs,  # noqa: E402
                                     default_jobs, frame_owner, render_video_parallel)
 
 SMALL = dict(width=160, height=120, progress=False)
@@ -132,7 +133,7 @@ def test_an_error_in_a_worker_is_a_render_error_naming_it_and_leaves_no_video(fl
     """The worker gets a ReplayWorld whose vehicle joint address is off the model
     (the parent renders with the real world): its renderer fails there, in the
     worker process, and the parent reports it."""
-    from quadbug_mj import render_jobs
+    from quadbug_mj.outputs import render_jobs
     mission, result = flight
     real = ReplayWorld.from_world
 
@@ -260,7 +261,7 @@ def test_paper_with_jobs_2_writes_the_tables_and_results_of_jobs_1(tmp_path, mon
 def test_a_figure_process_failure_is_reported_not_lost(flight, tmp_path):
     """No map to draw on (None): plots fails in the figure process; the parent
     gets the error text (fly_to_folder records it as 'figures: ...')."""
-    from quadbug_mj.render_jobs import FigureJob
+    from quadbug_mj.outputs.render_jobs import FigureJob
     _, result = flight
     job = FigureJob()
     job.draw(result, None, tmp_path)

@@ -20,20 +20,24 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadbug_mj.gl_backend import configure_gl_backend
+from quadbug_mj.outputs.gl_backend import configure_gl_backend
 
 configure_gl_backend()
 
-from quadbug_mj import cli, disturbances, flight, plots, references  # noqa: E402
-from quadbug_mj import mission as mission_module  # noqa: E402
-from quadbug_mj.control import PfcSettings, PredictiveFunctionalController  # noqa: E402
+from quadbug_mj.cli import app as cli
+from quadbug_mj import disturbances
+from quadbug_mj.mission import flight
+from quadbug_mj.outputs import plots
+from quadbug_mj.mission import references  # noqa: E402
+from quadbug_mj.mission import assembly as mission_module  # noqa: E402
+from quadbug_mj.control.pfc import PfcSettings, PredictiveFunctionalController  # noqa: E402
 from quadbug_mj.disturbances import DisturbanceSettings, PositionFixSettings, WindSettings  # noqa: E402
-from quadbug_mj.dynamics import QuadrotorModel  # noqa: E402
-from quadbug_mj.flight import FlightSettings, Outcome, fly  # noqa: E402
-from quadbug_mj.mission import MissionSettings, prepare_mission  # noqa: E402
-from quadbug_mj.outputs import (OUTPUT_NAMES, SERIES_NAME, ResultFileError, load_result,  # noqa: E402
+from quadbug_mj.sim.dynamics import QuadrotorModel  # noqa: E402
+from quadbug_mj.mission.flight import FlightSettings, Outcome, fly  # noqa: E402
+from quadbug_mj.mission.assembly import MissionSettings, prepare_mission  # noqa: E402
+from quadbug_mj.outputs.files import (OUTPUT_NAMES, SERIES_NAME, ResultFileError, load_result,  # noqa: E402
                                 series_arrays, summary_dict, write_series)
-from quadbug_mj.plant import Plant  # noqa: E402
+from quadbug_mj.sim.plant import Plant  # noqa: E402
 
 HOP = dict(goal_xyz=(3.0, 1.0, 5.0))  # paper-2's start (1, 1, 5), a 2 m hop: reached in ~4 s
 # wind (a disturbance series) and a position fix flown on the Kalman estimate (estimate, covariance)
@@ -108,8 +112,8 @@ def test_figures_drawn_from_the_files_equal_those_of_the_flight(disturbed, tmp_p
     the same pixels as from the flight in memory, and the same summary figures."""
     import matplotlib.image
 
-    from quadbug_mj.maps import load_map
-    from quadbug_mj.outputs import flight_result
+    from quadbug_mj.maps.loading import load_map
+    from quadbug_mj.outputs.files import flight_result
 
     out, result, _ = disturbed
     back = load_result(out)
@@ -129,7 +133,7 @@ def test_figures_drawn_from_the_files_equal_those_of_the_flight(disturbed, tmp_p
 
 
 def test_a_result_without_its_series_cannot_be_rebuilt(disturbed):
-    from quadbug_mj.outputs import flight_result
+    from quadbug_mj.outputs.files import flight_result
     with pytest.raises(ResultFileError, match=r"without \['series_file'\] cannot be rebuilt"):
         flight_result(load_result(disturbed[0], series=False))
 
@@ -217,7 +221,7 @@ def _npz_without(out, key):
 
 
 def _rehash(out):
-    from quadbug_mj.outputs import _sha256
+    from quadbug_mj.outputs.files import _sha256
     _edit_json(out, sha256=_sha256(out / SERIES_NAME))
 
 

@@ -16,9 +16,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from quadbug_mj.maps import load_map
-from quadbug_mj.sensing import hit_points_world, read_scan
-from quadbug_mj.world import build_world
+from quadbug_mj.maps.loading import load_map
+from quadbug_mj.sim.sensing import hit_points_world, read_scan
+from quadbug_mj.sim.world import build_world
 from test_world import RAY_TOL_M, RING_RADIUS_M, wall_map
 
 ANGLES = 2 * math.pi * np.arange(32) / 32

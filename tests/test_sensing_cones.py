@@ -17,11 +17,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from quadbug_mj.ir_ring import IrRing, default_sensor_range_m, ray_reach_m
-from quadbug_mj.maps import load_map
-from quadbug_mj.sensing import read_scan
-from quadbug_mj.vehicle import VEHICLE_XML
-from quadbug_mj.world import build_world
+from quadbug_mj.sim.ir_ring import IrRing, default_sensor_range_m, ray_reach_m
+from quadbug_mj.maps.loading import load_map
+from quadbug_mj.sim.sensing import read_scan
+from quadbug_mj.sim.vehicle import VEHICLE_XML
+from quadbug_mj.sim.world import build_world
 
 # closed-form ray-plane / ray-cylinder intersections in double precision; the
 # site positions are written with 9 significant digits in quadrotor.xml
@@ -195,7 +195,7 @@ def test_skipped_rays_would_have_seen_nothing(tmp_path, cones):
     along a line toward a wall (and past it, tilted), wherever the gate says
     "not needed", the rays cast anyway (mj_forward) hit nothing; and the gate
     does let them be cast before the wall comes into range."""
-    from quadbug_mj.sensing import RAY_GATE_MARGIN_M, rays_needed
+    from quadbug_mj.sim.sensing import RAY_GATE_MARGIN_M, rays_needed
 
     face = 2.0
     world = build_world(load_map(wall_map(tmp_path, face)), start_xyz=(0, 0, 5), sensor_cones=cones)

@@ -24,9 +24,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from quadbug_mj.maps import load_map
-from quadbug_mj.sensing import reach_kernel, read_scan, ring_kernel
-from quadbug_mj.world import build_world
+from quadbug_mj.maps.loading import load_map
+from quadbug_mj.sim.sensing import reach_kernel, read_scan, ring_kernel
+from quadbug_mj.sim.world import build_world
 from test_world import wall_map
 
 
@@ -169,7 +169,7 @@ def test_rays_needed_marks_the_skip_for_the_next_reading(tmp_path):
     needed: the skip is marked for the reading one control period later, when the
     plant will have stepped (1.32 s), so read_scan then reports nothing and a
     reading now is still the rays'. A wall 0.5 m away needs them."""
-    from quadbug_mj.sensing import rays_needed
+    from quadbug_mj.sim.sensing import rays_needed
     world = build_world(load_map(wall_map(tmp_path, 3.0)), start_xyz=(0, 0, 5))
     world.data.time = 1.3
     mujoco.mj_forward(world.model, world.data)

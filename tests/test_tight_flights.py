@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadbug_mj.flight import Outcome
-from quadbug_mj.mission import MissionSettings, prepare_mission
+from quadbug_mj.mission.flight import Outcome
+from quadbug_mj.mission.assembly import MissionSettings, prepare_mission
 from quadbug_mj.planning import PlannerSettings
 
 S = PlannerSettings()

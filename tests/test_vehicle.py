@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from quadbug_mj.vehicle import IR_NAMES, ROTOR_NAMES, VEHICLE_XML, VehicleParams
+from quadbug_mj.sim.vehicle import IR_NAMES, ROTOR_NAMES, VEHICLE_XML, VehicleParams
 
 # Table 1 of the paper (ref. [20]); the thrust limit is our choice, m g / 2.
 TABLE_1 = dict(mass_kg=0.650, inertia_kgm2=(7.5e-3, 7.5e-3, 1.3e-2), kf_ns2=3.13e-5,

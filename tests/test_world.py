@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 from quadbug_mj.errors import MapError
-from quadbug_mj.maps import builtin_maps, load_map
-from quadbug_mj.sensing import hit_points_world, read_scan
-from quadbug_mj.world import IR_NAMES, VEHICLE_PREFIX, World, build_world
+from quadbug_mj.maps.loading import builtin_maps, load_map
+from quadbug_mj.sim.sensing import hit_points_world, read_scan
+from quadbug_mj.sim.world import IR_NAMES, VEHICLE_PREFIX, World, build_world
 
 RING_RADIUS_M = 0.38
 # Ray-box intersection is closed-form in double precision; 1e-6 m leaves room for the

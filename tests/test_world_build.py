@@ -12,8 +12,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from quadbug_mj.maps import load_map
-from quadbug_mj.world import World, _as_slice, build_world
+from quadbug_mj.maps.loading import load_map
+from quadbug_mj.sim.world import World, _as_slice, build_world
 
 # the map's own options conflict with the vehicle file's on attach (MuJoCo warns,
 # keeps the map's); build_world then overrides them, which is what is tested
@@ -135,7 +135,7 @@ def test_a_model_without_the_vehicle_is_refused(tmp_path):
 def test_geoms_after_the_vehicle_are_obstacles_too(tmp_path):
     """World takes any compiled model: a body added after the vehicle (higher
     geom ids than the vehicle's range) holds obstacles like any other."""
-    from quadbug_mj.vehicle import VEHICLE_BODY, VEHICLE_XML
+    from quadbug_mj.sim.vehicle import VEHICLE_BODY, VEHICLE_XML
     path = windy_map(tmp_path)
     spec = mujoco.MjSpec.from_file(str(path))
     vehicle = mujoco.MjSpec.from_file(str(VEHICLE_XML))
@@ -173,7 +173,7 @@ def test_the_papers_ring_keeps_only_its_axis_sites_and_rangefinders(cones):
 
 def _vehicle_with_a_rangefinder(tmp_path: Path, line: str, name: str = "vehicle_extra.xml") -> Path:
     """The shipped vehicle with one more rangefinder ``line`` after ir00's."""
-    from quadbug_mj.vehicle import VEHICLE_XML
+    from quadbug_mj.sim.vehicle import VEHICLE_XML
     xml = Path(VEHICLE_XML).read_text()
     ring00 = '<rangefinder name="ir00" site="ir00" cutoff="0.4"/>'
     assert ring00 in xml

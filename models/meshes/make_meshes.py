@@ -13,7 +13,7 @@ from pathlib import Path
 
 from shapely.geometry import Polygon
 
-from quadbug_mj.meshes import prism_mesh, write_binary_stl
+from quadbug_mj.maps.meshes import prism_mesh, write_binary_stl
 
 HERE = Path(__file__).resolve().parent
 

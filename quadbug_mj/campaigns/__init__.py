@@ -10,12 +10,12 @@ Interface:
   and the figures, from the rows alone.
 """
 
-from .execute import (CampaignResult, DaskCluster, LocalPool, error_row, fly_flight, make_map,
-                      run_campaign)
-from .grid import (AXES, Axis, CampaignSpec, FlightSpec, MapSource, campaign_from_options,
-                   load_campaign_file, parse_seeds)
-from .store import CsvStore, read_rows, run_columns
-from .summary import group_stats, wilson_interval, write_plots, write_summary
+from quadbug_mj.campaigns.execute import (CampaignResult, DaskCluster, LocalPool, error_row, fly_flight,
+    make_map, run_campaign)
+from quadbug_mj.campaigns.grid import (AXES, Axis, CampaignSpec, FlightSpec, MapSource,
+    campaign_from_options, load_campaign_file, parse_seeds)
+from quadbug_mj.campaigns.store import CsvStore, read_rows, run_columns
+from quadbug_mj.campaigns.summary import group_stats, wilson_interval, write_plots, write_summary
 
 __all__ = ["AXES", "Axis", "CampaignSpec", "FlightSpec", "MapSource", "campaign_from_options",
            "load_campaign_file", "parse_seeds", "run_campaign", "LocalPool", "DaskCluster",

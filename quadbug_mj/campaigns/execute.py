@@ -32,8 +32,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-from .grid import CampaignSpec, FlightSpec
-from .store import MAP_COLUMNS, CsvStore, check_runs_file, run_columns
+from quadbug_mj.campaigns.grid import CampaignSpec, FlightSpec
+from quadbug_mj.campaigns.store import MAP_COLUMNS, CsvStore, check_runs_file, run_columns
 
 __all__ = ["MapJob", "make_map", "fly_flight", "error_row", "LocalPool", "DaskCluster", "CampaignResult",
            "run_campaign", "map_jobs", "flight_specs"]
@@ -61,8 +61,8 @@ class MapJob:
 def make_map(job: MapJob) -> dict[str, Any]:
     """Write (if generated) and load the map, compute its truth: a maps.csv row.
     Never raises: a failure is the row's ``error``."""
-    from ..generators import generate_map, map_truth
-    from ..maps import load_map
+    from quadbug_mj.maps.generators import generate_map, map_truth
+    from quadbug_mj.maps.loading import load_map
 
     row = {"map": job.label, "family": job.family or "file", "seed": job.seed, "map_file": job.map_file,
            "reachable": None, "shortest_path_m": None, "straight_m": None, "error": ""}
@@ -95,7 +95,7 @@ def _base_row(spec: FlightSpec) -> dict[str, Any]:
 def fly_flight(spec: FlightSpec) -> dict[str, Any]:
     """Fly one campaign flight and return its runs.csv row (no video, no files).
 
-    Scored on MuJoCo's true state (:class:`~quadbug_mj.flight.FlightResult`);
+    Scored on MuJoCo's true state (:class:`~quadbug_mj.mission.flight.FlightResult`);
     ``path_ratio`` = path length / the map's shortest path, for reached flights
     on reachable maps. Never raises an Exception: it becomes an "error" row.
     """
@@ -103,7 +103,7 @@ def fly_flight(spec: FlightSpec) -> dict[str, Any]:
     if spec.map_error:
         return error_row(spec, f"map not made: {spec.map_error}")
     try:
-        from ..mission import fly_mission
+        from quadbug_mj.mission.assembly import fly_mission
 
         result = fly_mission(spec.map_file, spec.mission_settings())
         d = result.extra
@@ -126,8 +126,8 @@ def fly_flight(spec: FlightSpec) -> dict[str, Any]:
 # -- where the work runs ------------------------------------------------------------
 def _warm_worker() -> None:
     """Import the flight stack once per worker process (not once per flight)."""
-    from .. import mission  # noqa: F401  (mujoco, numba kernels, planners)
-    from .. import generators  # noqa: F401
+    from quadbug_mj.mission import assembly as mission  # noqa: F401  (mujoco, numba kernels, planners)
+    from quadbug_mj.maps import generators  # noqa: F401
 
 
 def _tracked(fn: Callable, job, marker_dir: str):
@@ -304,7 +304,7 @@ def map_jobs(campaign: CampaignSpec, out_dir: Path) -> list[MapJob]:
     Raises:
         ValueError: two fixed maps with the same name (their rows could not be told apart).
     """
-    from ..maps import resolve_map_path
+    from quadbug_mj.maps.loading import resolve_map_path
 
     jobs, labels = [], {}
     for m in campaign.maps:
@@ -338,7 +338,7 @@ def flight_specs(campaign: CampaignSpec, maps: dict[str, dict[str, Any]]) -> lis
 
 
 def _fixed_label(source: str) -> str:
-    from ..maps import resolve_map_path
+    from quadbug_mj.maps.loading import resolve_map_path
     return resolve_map_path(source)[0]
 
 

@@ -3,11 +3,11 @@
 A campaign is the Cartesian product of
 
 * maps: built-in names, MJCF files, and ``gen:FAMILY`` (one generated map per
-  seed, :mod:`quadbug_mj.generators`);
+  seed, :mod:`quadbug_mj.maps.generators`);
 * seeds: ``0-99``, ``1,4,7`` or both (``0-9,20``);
 * planners;
 * every :data:`AXES` entry given several values: each axis is one option of
-  ``quadbug fly`` and one field of :class:`~quadbug_mj.mission.MissionSettings`.
+  ``quadbug fly`` and one field of :class:`~quadbug_mj.mission.assembly.MissionSettings`.
 
 New options join the grid by adding an :class:`Axis` (its field on
 MissionSettings, its flag, its type): nothing else in the campaign code names an
@@ -40,7 +40,7 @@ class Axis:
     """One sweepable option: ``name`` (the runs.csv column), ``flag`` (the CLI
     option, shared with ``quadbug fly``), ``field`` (of MissionSettings, or,
     with ``disturbance``, the parsed name of a disturbance option of
-    :mod:`quadbug_mj.disturbance_args`), ``kind`` (float or str), ``choices``
+    :mod:`quadbug_mj.cli.disturbance_args`), ``kind`` (float or str), ``choices``
     (str axes), ``zero_ok`` (0 is a value: no wind, no noise)."""
 
     name: str
@@ -147,8 +147,8 @@ class MapSource:
 def parse_map_source(text: str) -> MapSource:
     """``gen:FAMILY`` | built-in name | file; MapError/ValueError when unusable
     (a fixed map is loaded and checked here, before anything is flown)."""
-    from ..generators import FAMILIES
-    from ..maps import load_map, resolve_map_path
+    from quadbug_mj.maps.generators import FAMILIES
+    from quadbug_mj.maps.loading import load_map, resolve_map_path
 
     if text.startswith("gen:"):
         fam = text[4:]
@@ -162,7 +162,7 @@ def parse_map_source(text: str) -> MapSource:
 
 
 def _is_builtin(text: str) -> bool:
-    from ..maps import builtin_maps
+    from quadbug_mj.maps.loading import builtin_maps
     return text in builtin_maps()
 
 
@@ -172,8 +172,8 @@ def mission_settings_of(planner: str, params, seed: int):
     same builder as ``quadbug fly``'s options, so a row flies again with them)."""
     import argparse
 
-    from ..disturbance_args import disturbance_settings_from_args
-    from ..mission import MissionSettings
+    from quadbug_mj.cli.disturbance_args import disturbance_settings_from_args
+    from quadbug_mj.mission.assembly import MissionSettings
 
     fields = {AXES[k].field: v for k, v in params if not AXES[k].disturbance}
     world = {AXES[k].field: v for k, v in params if AXES[k].disturbance}
@@ -218,7 +218,7 @@ class CampaignSpec:
 
     Attributes:
         maps: the map entries.
-        planners: planner names (:data:`quadbug_mj.mission.PLANNERS`).
+        planners: planner names (:data:`quadbug_mj.mission.assembly.PLANNERS`).
         seeds: the seeds.
         axes: (axis name, values) for each swept option, in :data:`AXES` order.
     """
@@ -229,7 +229,7 @@ class CampaignSpec:
     axes: tuple[tuple[str, tuple[Any, ...]], ...] = ()
 
     def __post_init__(self) -> None:
-        from ..mission import PLANNERS, MissionSettings
+        from quadbug_mj.mission.assembly import PLANNERS, MissionSettings
 
         if not self.maps:
             raise ValueError("a campaign needs at least one map (--maps paper-2 gen:city ...)")

@@ -14,7 +14,7 @@ faults, a state source):
   estimate from the IMU and the position fix (:mod:`quadbug_mj.estimation`) or
   None for MuJoCo's exact state.
 
-The flight is scored on MuJoCo's true state (:mod:`quadbug_mj.flight` records it).
+The flight is scored on MuJoCo's true state (:mod:`quadbug_mj.mission.flight` records it).
 
 ``DisturbanceSettings()`` is the paper's calm world, and :meth:`DisturbedWorld.build`
 then returns None: the flight is the plain one, bit for bit. Every draw comes
@@ -31,19 +31,18 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from ..estimation import (ATTITUDE_DRIFT_FLOOR_RADPS, MODEL_ACCEL_SIGMA_MPS2, VERTICAL_ACCEL_FLOOR_MPS2,
-                          EstimatorSettings,
-                          InertialKalmanFilter)
-from ..dynamics import PSI, X, Y
-from ..planning.scan import RangeScan
-from ..sensing import read_scan
-from ..flight import RECORD_CHUNK_ROWS
-from .sensors import ImuNoise, InfraredFaultModel, PositionFix
-from .settings import (STATE_SOURCES, TURBULENCE_LEVELS, DisturbanceSettings, Gust, ImuSettings,
-                       InfraredFaults, PositionFixSettings, RotorFault, VehicleFaults, WindSettings,
-                       load_disturbances)
-from .vehicle import RotorActuation, apply_model_errors, check_hover_authority
-from .wind import WindField
+from quadbug_mj.estimation import (ATTITUDE_DRIFT_FLOOR_RADPS, MODEL_ACCEL_SIGMA_MPS2,
+    VERTICAL_ACCEL_FLOOR_MPS2, EstimatorSettings, InertialKalmanFilter)
+from quadbug_mj.sim.dynamics import PSI, X, Y
+from quadbug_mj.planning.scan import RangeScan
+from quadbug_mj.sim.sensing import read_scan
+from quadbug_mj.mission.flight import RECORD_CHUNK_ROWS
+from quadbug_mj.disturbances.sensors import ImuNoise, InfraredFaultModel, PositionFix
+from quadbug_mj.disturbances.settings import (STATE_SOURCES, TURBULENCE_LEVELS, DisturbanceSettings, Gust,
+    ImuSettings, InfraredFaults, PositionFixSettings, RotorFault, VehicleFaults, WindSettings,
+    load_disturbances)
+from quadbug_mj.disturbances.vehicle import RotorActuation, apply_model_errors, check_hover_authority
+from quadbug_mj.disturbances.wind import WindField
 
 __all__ = ["DisturbanceSettings", "WindSettings", "Gust", "InfraredFaults", "PositionFixSettings",
            "ImuSettings", "VehicleFaults", "RotorFault", "TURBULENCE_LEVELS", "STATE_SOURCES",

@@ -29,8 +29,8 @@ from collections import deque
 import numba
 import numpy as np
 
-from ..planning.scan import RangeScan
-from .settings import ImuSettings, InfraredFaults, PositionFixSettings
+from quadbug_mj.planning.scan import RangeScan
+from quadbug_mj.disturbances.settings import ImuSettings, InfraredFaults, PositionFixSettings
 
 __all__ = ["InfraredFaultModel", "PositionFix", "ImuNoise", "BlockDraws"]
 

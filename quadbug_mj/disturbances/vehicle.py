@@ -21,8 +21,8 @@ import math
 
 import numpy as np
 
-from ..vehicle import VehicleParams
-from .settings import VehicleFaults
+from quadbug_mj.sim.vehicle import VehicleParams
+from quadbug_mj.disturbances.settings import VehicleFaults
 
 __all__ = ["check_hover_authority", "RotorActuation", "apply_model_errors"]
 

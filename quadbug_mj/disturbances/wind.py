@@ -53,7 +53,7 @@ import numba
 import numpy as np
 from scipy.linalg import cholesky, expm, solve_continuous_lyapunov
 
-from .settings import Gust, WindSettings
+from quadbug_mj.disturbances.settings import Gust, WindSettings
 
 __all__ = ["KNOT_MPS", "W20_KNOTS", "FOOT_M", "dryden_parameters", "dryden_psd", "DrydenTurbulence",
            "wind_vector", "gust_speed", "WindField", "inertia_box_half_sizes", "inertia_box_drag"]

@@ -13,7 +13,7 @@ small autopilot's position estimator):
   mean of the body rates read at t_k and t_{k+1} (trapezoid; exact for a rate that
   changes linearly over the period). Started from the known start attitude. The
   rate states are the gyro's body rates turned into Euler rates (the one
-  conversion in :func:`quadbug_mj.dynamics.state_from_mujoco`). Why not an attitude
+  conversion in :func:`quadbug_mj.sim.dynamics.state_from_mujoco`). Why not an attitude
   Kalman filter: without a magnetometer, and under accelerations, the
   accelerometer does not observe roll and pitch on a multirotor (it reads the
   thrust, not gravity), so there is nothing to correct the integrated attitude
@@ -46,7 +46,7 @@ small autopilot's position estimator):
   stored IMU inputs carry it forward again (exact for a linear filter).
 
 Arrival with an estimated state is judged on the estimate and scored on the truth
-(:mod:`quadbug_mj.mission`).
+(:mod:`quadbug_mj.mission.assembly`).
 """
 
 from __future__ import annotations
@@ -57,8 +57,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from .._kernels import state_kernel
-from ..dynamics import state_from_mujoco
+from quadbug_mj.sim._kernels import state_kernel
+from quadbug_mj.sim.dynamics import state_from_mujoco
 
 __all__ = ["EstimatorSettings", "InertialKalmanFilter", "quat_multiply", "nees"]
 

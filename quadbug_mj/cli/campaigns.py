@@ -1,0 +1,260 @@
+"""The campaign commands of ``quadbug``: ``generate``, ``truth`` and ``sweep``.
+
+Kept apart from :mod:`quadbug_mj.cli.app` (which registers them through
+:func:`add_campaign_commands`), so the fly options and the campaign options can
+change independently.
+
+``quadbug sweep`` exit status: 0 every flight was flown (whatever the outcomes;
+the summary says how they ended), 1 some flights ended in error (their rows say
+why), 2 bad arguments, an unusable map, campaign file, output folder or
+scheduler (nothing flown), 130 interrupted (the finished rows are kept and
+summarised; the same command resumes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+__all__ = ["add_campaign_commands", "EXIT_SWEEP_ERRORS"]
+
+EXIT_SWEEP_ERRORS = 1
+DEFAULT_SWEEP_OUT = Path("renders") / "sweep"
+
+
+def _usage(exc: BaseException):
+    from quadbug_mj.cli.app import UsageError, _one_line
+    return UsageError(_one_line(exc))
+
+
+# -- quadbug generate ----------------------------------------------------------------
+def _cmd_generate(args) -> int:
+    from quadbug_mj.maps.generators import MIN_CLEARANCE_M, generate_map
+    from quadbug_mj.cli.app import ensure_writable_dir
+
+    out = Path(args.out) if args.out else Path("renders") / "maps" / f"{args.family}-{args.seed:04d}.xml"
+    if out.is_dir():
+        raise _usage(ValueError(f"--out {out} is a folder; give a file name such as {out / 'map.xml'}"))
+    ensure_writable_dir(out.parent if str(out.parent) else Path("."))
+    try:
+        spec, truth = generate_map(args.family, args.seed, out)
+    except ValueError as exc:
+        raise _usage(exc) from exc
+    _print_truth(spec, truth, MIN_CLEARANCE_M, prefix=f"wrote {out}: {len(spec.footprints)} obstacles; ")
+    return 0
+
+
+def _print_truth(spec, truth, clearance_m: float, prefix: str = "") -> None:
+    s, g = spec.start_xyz, spec.goal_xyz
+    what = (f"reachable, shortest path {truth.shortest_path_m:.3f} m" if truth.reachable
+            else "NOT reachable")
+    print(f"{prefix}start ({s[0]:g}, {s[1]:g}) -> goal ({g[0]:g}, {g[1]:g}): {what} "
+          f"(straight {truth.straight_m:.3f} m) for a disc of {truth.radius_m:.2f} m "
+          f"(vehicle radius + {clearance_m:g} m clearance)")
+
+
+def _cmd_truth(args) -> int:
+    from quadbug_mj.errors import MapError
+    from quadbug_mj.maps.generators import map_truth
+    from quadbug_mj.maps.loading import load_map
+
+    try:
+        spec = load_map(args.map)
+        truth = map_truth(spec, args.start, args.goal, clearance_m=args.clearance_m)
+    except (MapError, ValueError) as exc:
+        raise _usage(exc) from exc
+    _print_truth(spec, truth, args.clearance_m, prefix=f"{spec.name}: ")
+    return 0
+
+
+# -- quadbug sweep -------------------------------------------------------------------
+def _sweep_options(args) -> dict:
+    """Merge a --campaign file with the command line (the command line wins)."""
+    from quadbug_mj.campaigns import AXES, load_campaign_file
+
+    opts: dict = {}
+    if args.campaign:
+        try:
+            opts = load_campaign_file(args.campaign)
+        except ValueError as exc:
+            raise _usage(exc) from exc
+    for key in ("maps", "planners", "seeds", "out", "workers", "scheduler"):
+        v = getattr(args, key)
+        if v is not None:
+            opts[key] = v
+    for name in AXES:
+        v = getattr(args, name)
+        if v is not None:
+            opts[name] = v
+    if not opts.get("maps"):
+        raise _usage(ValueError("give the maps to fly: --maps paper-2 gen:city ... (or a --campaign file)"))
+    return opts
+
+
+class _SweepBar:
+    """A tqdm bar over the flights to fly, showing the running success rate."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled, self.bar, self.reached, self.done, self.errors = enabled, None, 0, 0, 0
+
+    def start(self, todo: int, resumed: int) -> None:
+        from tqdm import tqdm
+        self.bar = tqdm(total=todo, desc="sweep", unit="flight", disable=not self.enabled,
+                        initial=0, leave=True)
+        if resumed:
+            self.bar.write(f"resuming: {resumed} flights already in runs.csv")
+
+    def __call__(self, row) -> None:
+        self.done += 1
+        self.reached += row["outcome"] == "reached"
+        self.errors += row["outcome"] == "error"
+        if self.bar is not None:
+            self.bar.set_postfix(reached=f"{self.reached / self.done:.0%}", errors=self.errors, refresh=False)
+            self.bar.update(1)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _write_outputs(out: Path, rows, axis_names) -> list[str]:
+    from quadbug_mj.campaigns import write_plots, write_summary
+
+    written = [write_summary(rows, axis_names, out / "summary.md").name]
+    if rows:
+        written += [p.name for p in write_plots(rows, axis_names, out)]
+    return written
+
+
+def _cmd_sweep(args) -> int:
+    from quadbug_mj.campaigns import (AXES, DaskCluster, LocalPool, campaign_from_options, read_rows,
+        run_campaign)
+    from quadbug_mj.campaigns.store import check_runs_file, run_columns
+    from quadbug_mj.cli.app import _show_progress, ensure_writable_dir
+    from quadbug_mj.errors import MapError
+
+    opts = _sweep_options(args)
+    try:
+        campaign = campaign_from_options(
+            maps=opts["maps"], planners=opts.get("planners", ["bug2", "online-bug2"]),
+            seeds=opts.get("seeds", "0"), axes={k: opts[k] for k in AXES if k in opts})
+        if opts.get("scheduler"):
+            executor = DaskCluster(str(opts["scheduler"]))
+        else:
+            executor = LocalPool(None if opts.get("workers") is None else int(opts["workers"]))
+    except (MapError, ValueError, TypeError) as exc:
+        raise _usage(exc) from exc
+    out = Path(opts.get("out") or DEFAULT_SWEEP_OUT)
+    ensure_writable_dir(out)
+    try:
+        check_runs_file(out / "runs.csv", run_columns(campaign.axis_names))
+        if isinstance(executor, DaskCluster):
+            executor.open()
+    except ValueError as exc:
+        raise _usage(exc) from exc
+    bar = _SweepBar(_show_progress(args))
+    print(f"sweep: {campaign.size} flights ({len(campaign.maps)} map entries x {len(campaign.seeds)} seeds x "
+          f"{len(campaign.planners)} planners x {len(campaign.conditions())} conditions) on "
+          f"{executor.describe()}, into {out}{os.sep}", flush=True)
+    interrupted = False
+    result = None
+    try:
+        result = run_campaign(campaign, out, executor=executor, progress=bar, on_start=bar.start)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        bar.close()
+        if isinstance(executor, DaskCluster):
+            executor.close()
+    if result is not None:
+        rows = result.rows
+    else:  # interrupted: summarise what is on disk
+        rows = read_rows(out / "runs.csv") if (out / "runs.csv").exists() else []
+    written = _write_outputs(out, rows, campaign.axis_names)
+    n_err = sum(r["outcome"] == "error" for r in rows)
+    n_reached = sum(r["outcome"] == "reached" for r in rows)
+    flown = "" if result is None else f", {result.flown_now} flown now, {result.resumed} resumed"
+    print(f"sweep: {len(rows)} of {campaign.size} flights in runs.csv{flown}; {n_reached} reached, "
+          f"{n_err} errors; wrote {out}{os.sep}: runs.csv, maps.csv, maps/, " + ", ".join(written))
+    if interrupted:
+        print("sweep: interrupted; the finished rows are kept: run the same command to resume", file=sys.stderr)
+        return 130
+    return EXIT_SWEEP_ERRORS if n_err else 0
+
+
+_SWEEP_EPILOG = """\
+maps: built-in names (paper-1 ...), MJCF files, and gen:FAMILY (boxes, forest, city,
+rooms): one generated map per seed, written to DIR/maps/ (fly any row again with
+'quadbug fly DIR/maps/<map>.xml --planner ...').
+seeds: 0-99, 1,4,7 or 0-9,20. Every option given several values makes a grid axis.
+
+outputs (in --out DIR, default renders/sweep/):
+  runs.csv     one row per flight: map, family, planner, seed, the swept options, outcome,
+               reachable, shortest_path_m, path_length_m, path_ratio, final_error_m, contacts,
+               min_clearance_m, max_tilt_deg, sim_time_s, wall_time_s, map_file, message
+  maps.csv     each map's truth (reachable, shortest path for the vehicle radius + 0.1 m)
+  summary.md   per planner and condition: success rate on reachable maps (95 % interval),
+               false / missed "unreachable", contact rate, path ratio median and p90
+  success_vs_<option>.png, path_ratio_vs_<option>.png   and _vs_family
+The same command again resumes (finished rows are not flown again); Ctrl-C keeps them.
+
+campaign file (TOML; the command line overrides it):
+  maps = ["gen:boxes", "gen:city"]   planners = ["bug2", "online-bug2"]   seeds = "0-49"
+  sensor_range_m = [0.3, 0.4]        speed_mps = 1.0     out = "renders/my-campaign"
+
+a cluster:  dask scheduler --port 8786      (on one machine)
+            dask worker tcp://HOST:8786 --nthreads 1 --nworkers 2   (on each machine)
+            quadbug sweep ... --scheduler tcp://HOST:8786
+
+exit status: 0 every flight flown (whatever the outcomes), 1 some ended in error,
+2 bad arguments / map / campaign file / folder / scheduler (nothing flown), 130 interrupted.
+"""
+
+
+def add_campaign_commands(sub, parser_class) -> None:
+    """Register ``generate``, ``truth`` and ``sweep`` on the ``quadbug`` subparsers."""
+    from quadbug_mj.campaigns import AXES
+    from quadbug_mj.maps.generators import FAMILIES, MIN_CLEARANCE_M
+
+    gen = sub.add_parser("generate", help="write a generated map (boxes, forest, city, rooms) and its truth",
+                         description="Write one map of a family, deterministic in its seed, with start, "
+                                     "goal and sensor range; print whether the vehicle's disc (radius + "
+                                     f"{MIN_CLEARANCE_M:g} m) can reach the goal and the shortest path.")
+    gen.add_argument("family", choices=list(FAMILIES), help="the map family")
+    gen.add_argument("--seed", type=int, default=0, help="the random seed (default: 0)")
+    gen.add_argument("--out", metavar="FILE.xml",
+                     help="the MJCF file to write (default: renders/maps/<family>-<seed>.xml)")
+    gen.set_defaults(func=_cmd_generate, no_video=True)
+
+    tr = sub.add_parser("truth", help="whether any map's goal is reachable, and the shortest path",
+                        description="The geometric truth of a map: can a disc of the vehicle radius plus "
+                                    "the clearance go from start to goal, and the length of the shortest "
+                                    "such path (a visibility graph over the grown footprints).")
+    tr.add_argument("map", metavar="MAP", help="a built-in map or an MJCF file")
+    tr.add_argument("--start", nargs=3, type=float, metavar=("X", "Y", "Z"), help="default: the map's")
+    tr.add_argument("--goal", nargs=3, type=float, metavar=("X", "Y", "Z"), help="default: the map's")
+    tr.add_argument("--clearance", type=float, default=MIN_CLEARANCE_M, dest="clearance_m", metavar="M",
+                    help="clearance beyond the vehicle radius [m] (default: %(default)s)")
+    tr.set_defaults(func=_cmd_truth, no_video=True)
+
+    sw = sub.add_parser("sweep", help="fly a campaign: maps x seeds x planners x options, with statistics",
+                        description="Fly every combination of maps, seeds, planners and the options "
+                                    "given several values, on a local process pool or a Dask cluster; "
+                                    "write runs.csv, summary.md and plots. No video.",
+                        epilog=_SWEEP_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sw.add_argument("--campaign", metavar="FILE.toml", help="a TOML campaign file (keys as the options)")
+    sw.add_argument("--maps", nargs="+", metavar="MAP", help="built-in names, files, gen:FAMILY")
+    sw.add_argument("--planners", nargs="+", choices=("bug2", "online-bug2"),
+                    help="planners (default: both)")
+    sw.add_argument("--seeds", metavar="SPEC", help="seeds: 0-99, 1,4,7 (default: 0)")
+    for axis in AXES.values():
+        sw.add_argument(axis.flag, nargs="+", dest=axis.name, metavar="V",
+                        help=f"{axis.help}; several values make a grid axis")
+    sw.add_argument("--out", metavar="DIR", help="campaign folder (default: renders/sweep/)")
+    sw.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: all cores)")
+    sw.add_argument("--scheduler", metavar="ADDRESS",
+                    help="a Dask scheduler (tcp://HOST:8786 or a scheduler file .json) instead of local workers")
+    sw.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    sw.set_defaults(func=_cmd_sweep, no_video=True)

@@ -1,0 +1,86 @@
+"""The command-line options of a disturbed world, without importing MuJoCo.
+
+``quadbug fly MAP [--disturbances FILE.toml] [--seed N] [--wind MPS] [--wind-dir DEG]
+[--turbulence LEVEL] [--ir-noise M] [--ir-dropout P] [--gps-noise M]
+[--rotor-fault ROTOR FRACTION TIME]``. The file gives the whole set
+(:mod:`quadbug_mj.disturbances.settings`, ``scenarios/disturbances.toml``); each
+option given on the command line replaces the file's value. With none of them
+the flight is the paper's calm world.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+
+__all__ = ["add_disturbance_arguments", "disturbance_settings_from_args", "DISTURBANCE_DESTS"]
+
+#: The parsed names these options fill (so other commands can pass them on).
+DISTURBANCE_DESTS = ("disturbances_file", "seed", "wind_mps", "wind_from_deg", "turbulence",
+                     "ir_noise_m", "ir_dropout", "gps_noise_m", "rotor_faults")
+
+
+def add_disturbance_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the disturbance options to a parser (one block; module doc)."""
+    g = p.add_argument_group(
+        "a real world (default: the paper's calm world, exact sensors and state)",
+        "wind through MuJoCo's drag model, noisy and failing sensors, a noisy position fix "
+        "flown on a Kalman estimate, rotor faults; every draw seeded from --seed. Options "
+        "replace the values of --disturbances FILE.")
+    g.add_argument("--disturbances", metavar="FILE.toml", dest="disturbances_file",
+                   help="the whole disturbance set from a TOML file (documented example: "
+                        "scenarios/disturbances.toml)")
+    g.add_argument("--seed", type=int, metavar="N", default=None,
+                   help="seed of every random draw of the flight (default: the file's, else 0); "
+                        "the same seed flies the same flight")
+    g.add_argument("--wind", type=float, metavar="MPS", dest="wind_mps", default=None,
+                   help="mean wind speed [m/s]; turns on aerodynamic drag")
+    g.add_argument("--wind-dir", type=float, metavar="DEG", dest="wind_from_deg", default=None,
+                   help="direction the wind blows FROM, degrees clockwise from north (+y): "
+                        "270 = from the west, towards +x (default: 270)")
+    g.add_argument("--turbulence", choices=("none", "light", "moderate", "severe"), default=None,
+                   help="Dryden turbulence, MIL-HDBK-1797 low-altitude intensity (default: none)")
+    g.add_argument("--ir-noise", type=float, metavar="M", dest="ir_noise_m", default=None,
+                   help="standard deviation of the infrared readings' noise [m]")
+    g.add_argument("--ir-dropout", type=float, metavar="P", dest="ir_dropout", default=None,
+                   help="probability that an infrared reading is lost in a period (reads nothing)")
+    g.add_argument("--gps-noise", type=float, metavar="M", dest="gps_noise_m", default=None,
+                   help="standard deviation of the position fix [m]; the controller and planner "
+                        "then fly on a Kalman estimate (IMU + fix)")
+    g.add_argument("--rotor-fault", nargs=3, action="append", metavar=("ROTOR", "FRACTION", "TIME"),
+                   dest="rotor_faults", default=None,
+                   help="rotor ROTOR (1-4) keeps FRACTION (0-1) of its thrust from TIME [s] on; repeatable")
+
+
+def disturbance_settings_from_args(args: argparse.Namespace):
+    """The :class:`~quadbug_mj.disturbances.DisturbanceSettings` of the parsed options,
+    or None when none was given (ValueError naming a bad value)."""
+    from quadbug_mj.disturbances.settings import DisturbanceSettings, RotorFault, load_disturbances
+
+    get = lambda name: getattr(args, name, None)  # noqa: E731 (other commands lack the options)
+    if all(get(n) is None for n in DISTURBANCE_DESTS):
+        return None
+    s = load_disturbances(get("disturbances_file")) if get("disturbances_file") else DisturbanceSettings()
+    if get("seed") is not None:
+        s = dataclasses.replace(s, seed=get("seed"))
+    wind = {k: v for k, v in (("speed_mps", get("wind_mps")), ("from_deg", get("wind_from_deg")),
+                              ("turbulence", get("turbulence"))) if v is not None}
+    if wind:
+        s = dataclasses.replace(s, wind=dataclasses.replace(s.wind, **wind))
+    ir = {k: v for k, v in (("noise_m", get("ir_noise_m")), ("dropout", get("ir_dropout"))) if v is not None}
+    if ir:
+        s = dataclasses.replace(s, infrared=dataclasses.replace(s.infrared, **ir))
+    if get("gps_noise_m") is not None:
+        s = dataclasses.replace(s, position_fix=dataclasses.replace(s.position_fix, noise_m=get("gps_noise_m")))
+    if get("rotor_faults"):
+        faults = []
+        for rotor, fraction, time_s in get("rotor_faults"):
+            try:
+                faults.append(RotorFault(int(rotor), float(fraction), float(time_s)))
+            except ValueError as exc:
+                if "rotor fault" in str(exc):
+                    raise
+                raise ValueError(f"--rotor-fault {rotor} {fraction} {time_s}: give ROTOR (1-4) "
+                                 "FRACTION (0-1) TIME (s) as numbers") from None
+        s = dataclasses.replace(s, vehicle=dataclasses.replace(s.vehicle, rotor_faults=tuple(faults)))
+    return s

@@ -1,0 +1,220 @@
+"""The truth of a map from its geometry alone: can the vehicle get through, and how far is it?
+
+A campaign scores a planner against what the map allows, not against what another
+planner did. The vehicle is a disc of radius ``rho = R + c`` in the plane of flight:
+``R`` the vehicle's circumscribed radius (:data:`quadbug_mj.maps.loading.DEFAULT_VEHICLE_RADIUS_M`,
+arm 0.23 m + propeller 0.15 m of ``models/quadrotor.xml``) and ``c`` the planner's
+minimum clearance (:data:`MIN_CLEARANCE_M`). Its centre may go wherever it is at
+least ``rho`` from every obstacle footprint (:attr:`quadbug_mj.maps.loading.MapSpec.footprints`),
+i.e. in the free space ``F = R^2 \\ (O (+) B(rho))`` (Minkowski sum with the disc).
+
+* ``reachable``: start and goal lie in ``F`` and in the same connected component
+  of it.
+* ``shortest_path_m``: the length of the shortest path in the closure of that
+  component. In a polygonal domain it is a polyline whose inner vertices are
+  reflex vertices of the domain (Lozano-Perez & Wesley 1979), so it is the shortest
+  path in the visibility graph over {start, goal, those vertices}. It is searched
+  here with A* under the straight-line heuristic (admissible and consistent, so
+  the first time the goal is popped its distance is exact), computing a node's
+  visible neighbours only when it is expanded, and only those whose edge is
+  tangent to the corners at both of its ends (the reduced visibility graph: a
+  shortest path wraps around each corner it touches, never cuts through one).
+
+The grown footprints are shapely buffers whose arcs are polygons of
+:data:`_QUAD_SEGS` sides a quarter circle, pushed out by ``1 / cos(pi / (4 q))`` so
+that every chord lies outside the true circle: the polygonal ``F`` is inside the
+true one. ``reachable`` can then err only by saying "no" to a passage less than
+``rho (1 / cos(pi / (4 q)) - 1)`` (2.1 mm at rho = 0.43 m) wider than the disc, and
+``shortest_path_m`` over-states the true length by at most that factor (0.5 %)
+(the true shortest path scaled about each arc centre lies in the polygonal domain).
+
+Works for any map :func:`quadbug_mj.maps.loading.load_map` reads (footprints of boxes,
+cylinders, capsules, meshes, ...), generated or not. Units: metres; world xy.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Sequence
+
+import numpy as np
+
+from quadbug_mj.planning.base import PlannerSettings
+import shapely
+from shapely.geometry import LineString, Point, Polygon, box
+from shapely.ops import unary_union
+
+if TYPE_CHECKING:  # maps imports mujoco: not at import time (the CLI picks MuJoCo's GL backend first)
+    from quadbug_mj.maps.loading import MapSpec
+
+__all__ = ["MIN_CLEARANCE_M", "Truth", "map_truth", "free_space"]
+
+#: The planner's minimum clearance c_min [m] between the vehicle's circle and an
+#: obstacle: the gap a passage must leave beyond the vehicle to count as
+#: passable. The planner's own default (PlannerSettings.min_clearance_m, 0.05 m),
+#: so the truth's disc is the one the planner's "unreachable" claims about.
+MIN_CLEARANCE_M = PlannerSettings.min_clearance_m
+_QUAD_SEGS = 8
+_GROW = 1.0 / math.cos(math.pi / (4 * _QUAD_SEGS))
+_SIDE_TOL_M = 1e-9  # a vertex counts as reflex unless its turn is flat to 1 nm
+
+
+@dataclass(frozen=True)
+class Truth:
+    """What the geometry allows between a start and a goal.
+
+    Attributes:
+        reachable: a disc of ``radius_m`` can move from start to goal.
+        shortest_path_m: length of the shortest such path [m]; ``inf`` when not
+            reachable.
+        straight_m: the straight-line distance start -> goal in the plane [m].
+        radius_m: the disc's radius, vehicle radius + minimum clearance [m].
+    """
+
+    reachable: bool
+    shortest_path_m: float
+    straight_m: float
+    radius_m: float
+
+
+def free_space(footprints: Sequence[Polygon], radius_m: float, extra_xy: Sequence[Sequence[float]] = ()):
+    """(grown obstacles, free space) for a disc of ``radius_m``: the footprints grown
+    by the circumscribing buffer (module doc) and their complement within a box that
+    holds them and ``extra_xy`` with room to spare (the plane beyond it is free)."""
+    grown = unary_union([fp.buffer(radius_m * _GROW, quad_segs=_QUAD_SEGS) for fp in footprints])
+    pts = [p for p in extra_xy]
+    b = list(grown.bounds) if not grown.is_empty else [0.0, 0.0, 0.0, 0.0]
+    if pts:
+        a = np.asarray(pts, float)
+        b = [min(b[0], a[:, 0].min()), min(b[1], a[:, 1].min()),
+             max(b[2], a[:, 0].max()), max(b[3], a[:, 1].max())]
+    pad = 2.0 * radius_m + 1.0  # a lane wider than the disc all around
+    frame = box(b[0] - pad, b[1] - pad, b[2] + pad, b[3] + pad)
+    return grown, frame.difference(grown)
+
+
+def _reflex_vertices(component: Polygon) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Vertices of a free-space component where the free side turns by more than
+    180 deg (the obstacle is convex there): only these can be inner vertices of a
+    shortest path. Returns (vertices, their previous, their next ring neighbours).
+    Orientation-independent: a ring's vertex is reflex for the free side when its
+    turn is opposite to the ring's own orientation for the exterior, and the same
+    as it for a hole."""
+    out, before, after = [], [], []
+    rings = [(component.exterior, False)] + [(r, True) for r in component.interiors]
+    for ring, is_hole in rings:
+        c = np.asarray(ring.coords)[:-1, :2]
+        if len(c) < 3:
+            continue
+        prev, nxt = np.roll(c, 1, axis=0), np.roll(c, -1, axis=0)
+        cross = (c[:, 0] - prev[:, 0]) * (nxt[:, 1] - c[:, 1]) - (c[:, 1] - prev[:, 1]) * (nxt[:, 0] - c[:, 0])
+        # exterior ccw: the free side is on the left, reflex vertices turn right (cross < 0);
+        # a hole (an obstacle) seen from the free side: its convex corners are reflex
+        convex_turn = cross > _SIDE_TOL_M if ring.is_ccw else cross < -_SIDE_TOL_M
+        reflex = convex_turn if is_hole else ~convex_turn & (np.abs(cross) > _SIDE_TOL_M)
+        out.append(c[reflex])
+        before.append(prev[reflex])
+        after.append(nxt[reflex])
+    if not out:
+        z = np.zeros((0, 2))
+        return z, z, z
+    return np.concatenate(out), np.concatenate(before), np.concatenate(after)
+
+
+def _tangent(p: np.ndarray, q: np.ndarray, q_prev: np.ndarray, q_next: np.ndarray) -> np.ndarray:
+    """Whether the lines p -> q (rows) leave both ring neighbours of q on one side:
+    a shortest path can only bend at q around the corner it is tangent to (the
+    reduced visibility graph; a secant through a corner is never shorter)."""
+    d = q - p
+    a = d[:, 0] * (q_prev[:, 1] - q[:, 1]) - d[:, 1] * (q_prev[:, 0] - q[:, 0])
+    b = d[:, 0] * (q_next[:, 1] - q[:, 1]) - d[:, 1] * (q_next[:, 0] - q[:, 0])
+    return a * b >= -_SIDE_TOL_M
+
+
+def _shortest_path(component: Polygon, start: np.ndarray, goal: np.ndarray) -> float:
+    """A* over the lazily built reduced visibility graph (module doc): edges between
+    start, goal and reflex vertices that are tangent at each reflex end."""
+    shapely.prepare(component)
+    if component.covers(LineString([start, goal])):
+        return float(np.linalg.norm(goal - start))
+    v, v_prev, v_next = _reflex_vertices(component)
+    nodes = np.vstack([start, goal, v])
+    # the endpoints have no corner: any direction is "tangent" there (neighbours = themselves)
+    n_prev = np.vstack([start, goal, v_prev])
+    n_next = np.vstack([start, goal, v_next])
+    n = len(nodes)
+    h = np.linalg.norm(nodes - goal, axis=1)
+    g = np.full(n, math.inf)
+    g[0] = 0.0
+    done = np.zeros(n, bool)
+    heap = [(h[0], 0)]
+    while heap:  # bounded: each node is expanded at most once
+        _, i = heapq.heappop(heap)
+        if done[i]:
+            continue
+        if i == 1:
+            return float(g[1])
+        done[i] = True
+        cand = np.flatnonzero(~done)
+        d = np.linalg.norm(nodes[cand] - nodes[i], axis=1)
+        keep = g[i] + d < g[cand]
+        cand, d = cand[keep], d[keep]
+        pi = np.broadcast_to(nodes[i], (len(cand), 2))
+        keep = (_tangent(pi, nodes[cand], n_prev[cand], n_next[cand])
+                & _tangent(nodes[cand], pi, np.broadcast_to(n_prev[i], pi.shape),
+                           np.broadcast_to(n_next[i], pi.shape)))
+        cand, d = cand[keep], d[keep]
+        if not len(cand):
+            continue
+        segs = shapely.linestrings(np.stack([pi[:len(cand)], nodes[cand]], axis=1))
+        visible = shapely.covers(component, segs)
+        for j, dj in zip(cand[visible], d[visible]):
+            if g[i] + dj < g[j]:
+                g[j] = g[i] + dj
+                heapq.heappush(heap, (g[j] + h[j], int(j)))
+    return math.inf
+
+
+def map_truth(map_spec: "MapSpec", start_xyz: Sequence[float] | None = None,
+              goal_xyz: Sequence[float] | None = None, *,
+              vehicle_radius_m: float | None = None,
+              clearance_m: float = MIN_CLEARANCE_M) -> Truth:
+    """``reachable`` and ``shortest_path_m`` of a map (module doc).
+
+    Args:
+        map_spec: a loaded map (:func:`quadbug_mj.maps.loading.load_map`).
+        start_xyz, goal_xyz: default the map's own; only x, y are used.
+        vehicle_radius_m, clearance_m: the disc is their sum; the vehicle radius
+            defaults to :data:`quadbug_mj.maps.loading.DEFAULT_VEHICLE_RADIUS_M` (0.38 m).
+
+    Raises:
+        ValueError: no start or goal, or a radius that is not positive.
+    """
+    if vehicle_radius_m is None:
+        from quadbug_mj.maps.loading import DEFAULT_VEHICLE_RADIUS_M as vehicle_radius_m
+    start_xyz = map_spec.start_xyz if start_xyz is None else start_xyz
+    goal_xyz = map_spec.goal_xyz if goal_xyz is None else goal_xyz
+    if start_xyz is None or goal_xyz is None:
+        raise ValueError(f"map {map_spec.path}: the truth needs a start and a goal; the map has "
+                         f"none (add 'start'/'goal' numerics or pass them)")
+    radius = float(vehicle_radius_m) + float(clearance_m)
+    if not (math.isfinite(radius) and vehicle_radius_m > 0 and clearance_m >= 0):
+        raise ValueError(f"vehicle_radius_m must be > 0 and clearance_m >= 0, got "
+                         f"{vehicle_radius_m!r} and {clearance_m!r}")
+    s = np.asarray(start_xyz, float)[:2]
+    t = np.asarray(goal_xyz, float)[:2]
+    straight = float(np.linalg.norm(t - s))
+    if not map_spec.footprints:
+        return Truth(True, straight, straight, radius)
+    exact = unary_union(map_spec.footprints)
+    if exact.distance(Point(s)) < radius or exact.distance(Point(t)) < radius:
+        return Truth(False, math.inf, straight, radius)  # the disc does not fit at an end
+    _, free = free_space(map_spec.footprints, radius, [s, t])
+    parts = list(getattr(free, "geoms", [free]))
+    ps, pt = Point(s), Point(t)
+    comp = next((c for c in parts if c.covers(ps)), None)
+    if comp is None or not comp.covers(pt):
+        return Truth(False, math.inf, straight, radius)
+    return Truth(True, _shortest_path(comp, s, t), straight, radius)
