@@ -90,7 +90,7 @@ def main() -> None:
     t_folder = median_s(folder)
     added = t_physics + t_names + t_map + t_world + t_folder
     try:  # the framebuffer query of --video-size (flights with video only)
-        from quadbug_mj.cli.app import max_framebuffer_px
+        from quadbug_mj.cli.args import max_framebuffer_px
         t_gl = median_s(max_framebuffer_px)
         gl_line = f"video size vs framebuffer (video flights):    {1e3 * t_gl:8.2f} ms"
         added += t_gl

@@ -1,7 +1,7 @@
-"""``python -m quadbug_mj``: the ``quadbug`` command (:mod:`quadbug_mj.cli.app`)."""
+"""``python -m quadbug_mj``: the ``quadbug`` command (:mod:`quadbug_mj.cli`)."""
 
 import sys
 
-from quadbug_mj.cli.app import main
+from quadbug_mj.cli import main
 
 sys.exit(main())

@@ -3,6 +3,8 @@
 Each derives from a built-in exception so that callers who do not know the project
 can still catch it (``except ValueError``). Messages name the bad value, the file
 and the fix. Other modules add their exceptions here.
+
+Layer 0: every layer may import it; it imports nothing of the package.
 """
 
 from __future__ import annotations

@@ -20,34 +20,36 @@ def run(map_name: str, description: str) -> int:
     p = argparse.ArgumentParser(description=description)
     p.add_argument("--no-video", action="store_true", help="figures and result.json only")
     p.add_argument("--out", default=str(REPO / "renders"), help="parent folder (default: renders/)")
-    from quadbug_mj.cli import app as cli  # imports no mujoco: the GL backend is chosen below
-    cli._add_jobs_argument(p, "with a video, N processes render its frames while one more draws "
-                              "the figures, as 'quadbug fly --jobs N'")
+    from quadbug_mj import cli  # imports no mujoco: the GL backend is chosen below
+    from quadbug_mj.cli import args as cli_args, common, paper, to_folder
+    cli_args.add_jobs_argument(p, "with a video, N processes render its frames while one more draws "
+                                   "the figures, as 'quadbug fly --jobs N'")
     args = p.parse_args()
     video = not args.no_video
     configure_gl_backend(rendering=video)  # before mujoco is first imported
+    from quadbug_mj.errors import RenderError
     from quadbug_mj.outputs import plots
 
     root = Path(args.out)
     missions = {}
     try:
-        for planner in cli.PAPER_PLANNERS:  # validate both before flying either
+        for planner in paper.PAPER_PLANNERS:  # validate both before flying either
             ns = cli.build_parser().parse_args(["fly", map_name, "--planner", planner])
-            missions[planner] = cli.mission_from_args(ns, record_prediction=video)
+            missions[planner] = cli_args.mission_from_args(ns, record_prediction=video)
         if video:
             from quadbug_mj.outputs.render import check_rendering
             check_rendering()
-        for planner in cli.PAPER_PLANNERS:
-            cli.ensure_writable_dir(root / f"{map_name}-{planner}")
-    except (cli.UsageError, cli.RenderError) as exc:
+        for planner in paper.PAPER_PLANNERS:
+            common.ensure_writable_dir(root / f"{map_name}-{planner}")
+    except (cli.UsageError, RenderError) as exc:
         print(f"{map_name}: error: {exc}", file=sys.stderr)
         return cli.EXIT_USAGE
     codes, results = [], []
     for planner, mission in missions.items():
         out = root / f"{map_name}-{planner}"
-        code, result, d = cli.fly_to_folder(mission, out, video=video, progress=sys.stderr.isatty(),
-                                            jobs=cli._jobs_of(args))
-        print(cli.format_summary(d, out))
+        code, result, d = to_folder.fly_to_folder(mission, out, video=video, progress=sys.stderr.isatty(),
+                                                  jobs=cli_args.jobs_of(args))
+        print(to_folder.format_summary(d, out))
         codes.append(code)
         results.append(result)
     path = plots.comparison_figure(results, missions["bug2"].map_spec, root / f"{map_name}-comparison.png")

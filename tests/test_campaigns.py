@@ -20,7 +20,7 @@ import pytest
 from scipy.stats import binomtest
 
 import campaign_hooks as hooks
-from quadbug_mj.cli import app as cli
+from quadbug_mj import cli
 from quadbug_mj.campaigns import (AXES, LocalPool, campaign_from_options, parse_seeds, read_rows,
                                   run_campaign, write_summary)
 from quadbug_mj.campaigns.grid import CampaignSpec, load_campaign_file

@@ -20,7 +20,9 @@ from quadbug_mj.outputs.gl_backend import configure_gl_backend
 
 configure_gl_backend()
 
-from quadbug_mj.cli import app as cli
+from quadbug_mj import cli
+
+from quadbug_mj.cli import paper
 from quadbug_mj.outputs import tables  # noqa: E402
 from quadbug_mj.outputs.files import load_result  # noqa: E402
 from quadbug_mj.outputs.plots import FIGURE_SIZE_PX  # noqa: E402
@@ -245,9 +247,9 @@ def test_paper_no_video_tables_agree_with_result_files(tmp_path, capsys):
     stdout = capsys.readouterr().out
     assert code == cli.EXIT_REACHED, stdout
     results = {}
-    for m in cli.PAPER_MAPS:
+    for m in paper.PAPER_MAPS:
         assert (tmp_path / f"{m}-comparison.png").is_file()
-        for planner in cli.PAPER_PLANNERS:
+        for planner in paper.PAPER_PLANNERS:
             d = json.loads((tmp_path / f"{m}-{planner}" / "result.json").read_text())
             assert d["outcome"] == "reached"
             results[(m, planner)] = d

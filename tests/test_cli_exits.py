@@ -1,11 +1,11 @@
-"""Every command's unhappy paths and their exit statuses (cli.py).
+"""Every command's unhappy paths and their exit statuses (quadbug_mj/cli/).
 
 ``quadbug paper`` with one failed flight among six, with one refused before
 flying, with an incomplete output; ``quadbug fly`` ending in each outcome, a
 real unreachable goal, an unwritable result, a --json that is a folder, no
 OpenGL; ``quadbug list`` with an unusable map; interrupts and broken pipes.
 
-To stay fast the paper's six flights are short hops (``cli.mission_from_args``
+To stay fast the paper's six flights are short hops (``cli_args.mission_from_args``
 wrapped to give each map a goal 0.4 m from its start, reached in 2.7 s of
 simulated time) and their figures empty files (drawing them is tested in
 test_render.py and test_cli.py); the whole scenarios are flown by the long
@@ -29,7 +29,9 @@ from quadbug_mj.outputs.gl_backend import configure_gl_backend
 
 configure_gl_backend()
 
-from quadbug_mj.cli import app as cli
+from quadbug_mj import cli
+
+from quadbug_mj.cli import args as cli_args, common, listing, paper, to_folder
 from quadbug_mj.maps import loading as maps
 from quadbug_mj.mission import assembly as mission
 from quadbug_mj.outputs import plots  # noqa: E402
@@ -39,13 +41,13 @@ from quadbug_mj.mission.flight import Outcome  # noqa: E402
 REPO = Path(__file__).resolve().parent.parent
 # a goal 0.4 m from each paper map's start, free of obstacles (reached in 2.74 s)
 HOPS = {"paper-1": [1.4, 1.0, 5.0], "paper-2": [1.4, 1.0, 5.0], "paper-3": [1.5, 7.1, 5.0]}
-SIX = [(m, p) for m in cli.PAPER_MAPS for p in cli.PAPER_PLANNERS]
+SIX = [(m, p) for m in paper.PAPER_MAPS for p in paper.PAPER_PLANNERS]
 
 
 def short_paper(monkeypatch, *, fail=(), refuse=(), seconds=None):
     """Make ``quadbug paper`` fly hops; the flights in ``fail`` get 1 s (a
     timeout), those in ``refuse`` a goal too low (refused)."""
-    real = cli.mission_from_args
+    real = cli_args.mission_from_args
 
     def hop(ns: argparse.Namespace, *, record_prediction: bool):
         ns.goal = list(HOPS[ns.map])
@@ -57,7 +59,7 @@ def short_paper(monkeypatch, *, fail=(), refuse=(), seconds=None):
             ns.goal = HOPS[ns.map][:2] + [0.1]  # below the lowest altitude
         return real(ns, record_prediction=record_prediction)
 
-    monkeypatch.setattr(cli, "mission_from_args", hop)
+    monkeypatch.setattr(cli_args, "mission_from_args", hop)
 
 
 def outcomes(root: Path) -> dict:
@@ -86,7 +88,7 @@ def test_paper_all_six_reached_exits_0(tmp_path, monkeypatch, capsys):
     assert "paper: 6 of 6 flights reached" in out
     assert set(outcomes(tmp_path).values()) == {"reached"}
     for name in ("table2.csv", "table3.csv", "table2.md", "table3.md") + tuple(
-            f"{m}-comparison.png" for m in cli.PAPER_MAPS):
+            f"{m}-comparison.png" for m in paper.PAPER_MAPS):
         assert (tmp_path / name).is_file(), name
 
 
@@ -164,7 +166,7 @@ def test_paper_without_opengl_exits_2_and_writes_nothing(tmp_path, monkeypatch, 
     def no_gl():
         raise RenderError("MuJoCo could not create an OpenGL context; pass --no-video")
 
-    monkeypatch.setattr(cli, "_check_rendering", no_gl)
+    monkeypatch.setattr(to_folder, "check_rendering", no_gl)
     code = cli.main(["paper", "-q", "--out", str(tmp_path / "p")])
     err = capsys.readouterr().err
     assert code == cli.EXIT_USAGE and "OpenGL" in err and len(err.strip().splitlines()) == 1
@@ -211,7 +213,7 @@ def test_fly_result_that_cannot_be_written_exits_3(tmp_path, monkeypatch, capsys
     def refuse(path, text):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(cli, "_atomic_write_text", refuse)
+    monkeypatch.setattr(to_folder, "atomic_write_text", refuse)
     _quick_figures(monkeypatch)
     code = cli.main(["fly", "paper-2", "--seconds", "0.2", "--no-video", "-q", "--out", str(tmp_path / "o")])
     out = capsys.readouterr().out
@@ -247,7 +249,7 @@ def test_fly_without_opengl_exits_2_before_writing(tmp_path, monkeypatch, capsys
     def no_gl():
         raise RenderError("MuJoCo could not create an OpenGL context; pass --no-video")
 
-    monkeypatch.setattr(cli, "_check_rendering", no_gl)
+    monkeypatch.setattr(to_folder, "check_rendering", no_gl)
     code = cli.main(["fly", "paper-2", "-q", "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err
     assert code == cli.EXIT_USAGE and err.startswith("quadbug fly: error:") and "OpenGL" in err
@@ -258,7 +260,7 @@ def test_fly_without_opengl_needs_none_for_no_video(tmp_path, monkeypatch, capsy
     def no_gl():
         raise AssertionError("checked OpenGL for a --no-video flight")
 
-    monkeypatch.setattr(cli, "_check_rendering", no_gl)
+    monkeypatch.setattr(to_folder, "check_rendering", no_gl)
     _quick_figures(monkeypatch)
     code = cli.main(["fly", "paper-2", "--seconds", "0.2", "--no-video", "-q", "--out", str(tmp_path / "o")])
     assert code == cli.EXIT_NOT_REACHED
@@ -285,7 +287,7 @@ def test_interrupt_exits_130(monkeypatch, capsys):
     def interrupted(args):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cli, "_cmd_list", interrupted)
+    monkeypatch.setattr(listing, "run", interrupted)
     assert cli.main(["list"]) == 130
     assert capsys.readouterr().err.strip().startswith("quadbug list: interrupted")
 
@@ -303,9 +305,9 @@ def test_unknown_command_exits_2(capsys):
 
 def test_a_broken_pipe_ends_quietly_with_1():
     """'quadbug list | head': the reader went away. Exit 1, no traceback."""
-    code = ("import sys; from quadbug_mj.cli import app as cli\n"
+    code = ("import sys; from quadbug_mj import cli; from quadbug_mj.cli import listing\n"
             "def broken(args): raise BrokenPipeError\n"
-            "cli._cmd_list = broken\n"
+            "listing.run = broken\n"
             "sys.exit(cli.main(['list']))\n")
     p = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=120)
     assert p.returncode == 1 and p.stderr == "", p.stderr
@@ -314,7 +316,7 @@ def test_a_broken_pipe_ends_quietly_with_1():
 # ------------------------------------------------------ the small helpers
 @pytest.mark.parametrize("text, size", [("640x480", (640, 480)), ("32X32", (32, 32)), ("1280x720", (1280, 720))])
 def test_video_size_accepted(text, size):
-    assert cli._video_size(text) == size
+    assert cli_args.video_size(text) == size
 
 
 @pytest.mark.parametrize("text, fragment", [("30x32", "both numbers even and >= 32"),
@@ -323,13 +325,13 @@ def test_video_size_accepted(text, size):
                                             ("640", "expected WIDTHxHEIGHT"), ("axb", "expected WIDTHxHEIGHT")])
 def test_video_size_refused(text, fragment):
     with pytest.raises(argparse.ArgumentTypeError, match=fragment):
-        cli._video_size(text)
+        cli_args.video_size(text)
 
 
 def test_json_safe_turns_non_finite_numbers_into_null():
     v = {"a": float("nan"), "b": [1.5, float("inf"), (float("-inf"), 2)], "c": {"d": 3.0, "e": "x"}}
-    assert cli._json_safe(v) == {"a": None, "b": [1.5, None, [None, 2]], "c": {"d": 3.0, "e": "x"}}
-    json.dumps(cli._json_safe(v), allow_nan=False)
+    assert common.json_safe(v) == {"a": None, "b": [1.5, None, [None, 2]], "c": {"d": 3.0, "e": "x"}}
+    json.dumps(common.json_safe(v), allow_nan=False)
 
 
 def test_unwritable_folder_removes_the_folders_it_created(tmp_path, monkeypatch):
@@ -344,27 +346,27 @@ def test_unwritable_folder_removes_the_folders_it_created(tmp_path, monkeypatch)
     target = tmp_path / "a" / "b" / "c"
     with pytest.raises(cli.UsageError, match=r"output folder .*c is not writable \(No space left on device\); "
                                              "choose another with --out"):
-        cli.ensure_writable_dir(target)
+        common.ensure_writable_dir(target)
     assert tmp_path.is_dir() and list(tmp_path.iterdir()) == []
     (tmp_path / "keep").mkdir()
     with pytest.raises(cli.UsageError):
-        cli.ensure_writable_dir(tmp_path / "keep" / "new")
+        common.ensure_writable_dir(tmp_path / "keep" / "new")
     assert (tmp_path / "keep").is_dir() and list((tmp_path / "keep").iterdir()) == []
 
 
 def test_writable_folder_is_created_and_left_empty(tmp_path):
     target = tmp_path / "x" / "y"
-    cli.ensure_writable_dir(target)
+    common.ensure_writable_dir(target)
     assert target.is_dir() and list(target.iterdir()) == []
 
 
 def test_progress_bars_only_on_a_terminal_and_not_when_quiet(monkeypatch):
     monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
-    assert cli._show_progress(argparse.Namespace(quiet=False)) is True
-    assert cli._show_progress(argparse.Namespace(quiet=True)) is False
-    assert cli._show_progress(argparse.Namespace()) is True  # 'paper' and 'fly' have -q; others not
+    assert common.show_progress(argparse.Namespace(quiet=False)) is True
+    assert common.show_progress(argparse.Namespace(quiet=True)) is False
+    assert common.show_progress(argparse.Namespace()) is True  # 'paper' and 'fly' have -q; others not
     monkeypatch.setattr(sys.stderr, "isatty", lambda: False, raising=False)
-    assert cli._show_progress(argparse.Namespace(quiet=False)) is False
+    assert common.show_progress(argparse.Namespace(quiet=False)) is False
 
 
 def test_summary_lines():
@@ -376,7 +378,7 @@ def test_summary_lines():
                    "frames_per_second_total": 22.5},
          "outputs": {"files": {"path": "path.png", "json": "result.json"}},
          "output_errors": ["video: encoder failed"]}
-    lines = cli.format_summary(d, Path("out")).splitlines()
+    lines = to_folder.format_summary(d, Path("out")).splitlines()
     assert lines == [
         "paper-2 / online-bug2: timeout after 3.00 s simulated (0.50 s wall, 6x real time)",
         "  final position (1.000, 2.000, 5.000) m, error 0.2500 m; path 4.50 m; peak tilt 12.3 deg; "
@@ -387,7 +389,7 @@ def test_summary_lines():
         "  not settled at the goal after 3.0 s",
     ]
     d.update(outcome="reached", video=None, output_errors=[])
-    lines = cli.format_summary(d, Path("out")).splitlines()
+    lines = to_folder.format_summary(d, Path("out")).splitlines()
     assert len(lines) == 3 and lines[-1] == "  wrote out/: path.png, result.json"
 
 
@@ -400,7 +402,7 @@ def test_version_without_package_metadata(monkeypatch):
         raise importlib.metadata.PackageNotFoundError(name)
 
     monkeypatch.setattr(importlib.metadata, "version", missing)
-    assert cli._version() == __version__
+    assert common.package_version() == __version__
 
 
 def test_fly_writes_to_renders_by_default(tmp_path, monkeypatch, capsys):
@@ -410,7 +412,7 @@ def test_fly_writes_to_renders_by_default(tmp_path, monkeypatch, capsys):
     assert code == cli.EXIT_NOT_REACHED
     d = json.loads((tmp_path / "renders" / "paper-2-online-bug2" / "result.json").read_text())
     assert d["outputs"]["folder"] == str(Path("renders") / "paper-2-online-bug2")
-    assert d["quadbug_version"] == cli._version()
+    assert d["quadbug_version"] == common.package_version()
     assert d["realtime_factor_with_outputs"] == pytest.approx(d["sim_time_s"] / d["wall_time_with_outputs_s"])
     assert not list((tmp_path / "renders" / "paper-2-online-bug2").glob(".*partial"))
     assert f"wrote {Path('renders') / 'paper-2-online-bug2'}" in capsys.readouterr().out
@@ -425,7 +427,7 @@ def test_paper_interrupted_mid_flight_removes_only_that_runs_partial_outputs(tmp
 
     short_paper(monkeypatch)
     _quick_figures(monkeypatch)
-    real = cli.fly_to_folder
+    real = to_folder.fly_to_folder
     calls = []
 
     def fly(mission, out_dir, **kw):
@@ -435,7 +437,7 @@ def test_paper_interrupted_mid_flight_removes_only_that_runs_partial_outputs(tmp
             raise KeyboardInterrupt
         return real(mission, out_dir, **kw)
 
-    monkeypatch.setattr(cli, "fly_to_folder", fly)
+    monkeypatch.setattr(to_folder, "fly_to_folder", fly)
     t0 = time.perf_counter()
     code = cli.main(["paper", "--no-video", "-q", "--jobs", "1", "--out", str(tmp_path)])  # 1: the monkeypatches reach the flights
     elapsed = time.perf_counter() - t0
@@ -463,7 +465,7 @@ def test_kept_files_are_listed_eight_at_most_with_a_count_of_the_rest(tmp_path, 
         (tmp_path / n).write_text("mine")
     folder = OutputFolder(tmp_path)
     folder.lock()
-    cli._report_folder(folder, [])
+    common.report_folder(folder, [])
     out = capsys.readouterr().out.strip()
     assert out.startswith(f"kept other files in {tmp_path}")
     listed = out.split(": ", 1)[1]
@@ -500,8 +502,8 @@ def test_a_video_beyond_the_framebuffer_is_refused_with_the_largest_size_that_fi
     """A renderer of 300 px a side (stubbed: the real limit is the GPU's): the
     two views side by side may be at most 600 x 300 px; 800 x 240 (400 px a
     view) is refused (2) saying so, before any folder is made."""
-    monkeypatch.setattr(cli, "_check_rendering", lambda: None)
-    monkeypatch.setattr(cli, "max_framebuffer_px", lambda: 300)
+    monkeypatch.setattr(to_folder, "check_rendering", lambda: None)
+    monkeypatch.setattr(cli_args, "max_framebuffer_px", lambda: 300)
     code = cli.main(["fly", "paper-1", "--video-size", "800x240", "-q", "--out", str(tmp_path / "f")])
     err = capsys.readouterr().err
     assert code == cli.EXIT_USAGE
@@ -534,9 +536,9 @@ def test_an_earlier_runs_file_not_written_again_is_removed_and_named(tmp_path, c
         (tmp_path / n).write_text("old")
     folder = OutputFolder(tmp_path)
     folder.lock()
-    cli._report_folder(folder, ["result.json"])
+    common.report_folder(folder, ["result.json"])
     out = capsys.readouterr().out.strip()
-    assert out == f"removed from {tmp_path}{cli.os.sep} (an earlier run's, not written by this one): angles.png"
+    assert out == f"removed from {tmp_path}{common.os.sep} (an earlier run's, not written by this one): angles.png"
     assert not (tmp_path / "angles.png").exists() and (tmp_path / "result.json").exists()
 
 
@@ -547,11 +549,11 @@ def test_list_needs_no_opengl_even_when_mujoco_gl_names_a_missing_backend():
     is refused with the GL hint (exit 2)."""
     env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
     env["MUJOCO_GL"] = "nosuchgl"
-    run = subprocess.run([sys.executable, "-m", "quadbug_mj.cli.app", "list"], env=env, cwd=REPO,
+    run = subprocess.run([sys.executable, "-m", "quadbug_mj", "list"], env=env, cwd=REPO,
                          capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
     assert "paper-2" in run.stdout
-    run = subprocess.run([sys.executable, "-m", "quadbug_mj.cli.app", "fly", "paper-2", "--out", "/nonexistent-dir/x"],
+    run = subprocess.run([sys.executable, "-m", "quadbug_mj", "fly", "paper-2", "--out", "/nonexistent-dir/x"],
                          env=env, cwd=REPO, capture_output=True, text=True, timeout=120)
     assert run.returncode == 2
     assert "MUJOCO_GL=nosuchgl" in run.stderr and "--no-video" in run.stderr
@@ -571,15 +573,15 @@ def test_main_runs_off_the_main_thread_and_restores_the_sigint_handler(monkeypat
     worker.join(60)
     assert codes == [0]
     seen = []
-    real = cli._cmd_list
+    real = listing.run
 
     def spy(args):
         seen.append(signal.getsignal(signal.SIGINT))
         return real(args)
 
-    monkeypatch.setattr(cli, "_cmd_list", spy)  # build_parser, called by main, picks it up
+    monkeypatch.setattr(listing, "run", spy)  # build_parser, called by main, picks it up
     assert cli.main(["list"]) == 0
-    assert len(seen) == 1 and isinstance(seen[0], cli._SigintFlag)
+    assert len(seen) == 1 and isinstance(seen[0], common.SigintFlag)
     assert signal.getsignal(signal.SIGINT) is before
     capsys.readouterr()
 
@@ -587,23 +589,23 @@ def test_main_runs_off_the_main_thread_and_restores_the_sigint_handler(monkeypat
 def test_the_flight_bar_shows_the_label_and_clears_its_line_when_done(capsys):
     """On a terminal a flight shows 'fly <label>' over the simulated seconds and
     leaves no bar behind when it ends (the summary follows on a clean line)."""
-    bar = cli._FlightBar("paper-2-bug2", 3.0, True)
+    bar = to_folder.FlightBar("paper-2-bug2", 3.0, True)
     bar(1.0)
     bar(2.0)
     bar.close()
     err = capsys.readouterr().err
     assert "fly paper-2-bug2" in err   # (tqdm throttles redraws: the counts shown vary)
     assert not err.endswith("\n") and err.split("\r")[-2].strip() == "" and err.endswith("\r")
-    cli._FlightBar("hidden", 3.0, False).close()
+    to_folder.FlightBar("hidden", 3.0, False).close()
     assert capsys.readouterr().err == ""
 
 
 def test_paper_workers_render_without_progress_bars():
     from quadbug_mj.outputs.render import VideoSettings
     vs = VideoSettings(width=320, height=240, progress=True)
-    quiet = cli._without_progress(vs)
+    quiet = paper._without_progress(vs)
     assert quiet.progress is False and (quiet.width, quiet.height) == (320, 240)
-    assert vs.progress is True and cli._without_progress(None) is None
+    assert vs.progress is True and paper._without_progress(None) is None
 
 
 def test_fly_to_folder_labels_its_bar_with_the_map_and_planner_unless_told(tmp_path, monkeypatch):
@@ -619,12 +621,12 @@ def test_fly_to_folder_labels_its_bar_with_the_map_and_planner_unless_told(tmp_p
         def close(self):
             pass
 
-    monkeypatch.setattr(cli, "_FlightBar", Recorder)
+    monkeypatch.setattr(to_folder, "FlightBar", Recorder)
     for label, name in ((None, "a"), ("hop", "b")):
         m = mission.prepare_mission("paper-2", mission.MissionSettings(planner="online-bug2",
                                                                       goal_xyz=tuple(HOPS["paper-2"])))
         (tmp_path / name).mkdir()
-        code, _, _ = cli.fly_to_folder(m, tmp_path / name, video=False, label=label)
+        code, _, _ = to_folder.fly_to_folder(m, tmp_path / name, video=False, label=label)
         assert code == cli.EXIT_REACHED
     assert labels == [("paper-2-online-bug2", False), ("hop", False)]
 
@@ -632,11 +634,11 @@ def test_fly_to_folder_labels_its_bar_with_the_map_and_planner_unless_told(tmp_p
 def test_interrupted_reads_the_innermost_main_s_flag(monkeypatch):
     """main() pushes its SIGINT flag on a stack (a main() run from within another,
     e.g. by a script, has its own): 'interrupted' is the innermost run's."""
-    outer, inner = cli._SigintFlag(), cli._SigintFlag()
-    monkeypatch.setattr(cli, "_SIGINT", [outer, inner])
+    outer, inner = common.SigintFlag(), common.SigintFlag()
+    monkeypatch.setattr(common, "SIGINT_FLAGS", [outer, inner])
     outer.seen = True
-    assert cli._interrupted() is False
+    assert common.interrupted() is False
     inner.seen = True
-    assert cli._interrupted() is True
-    monkeypatch.setattr(cli, "_SIGINT", [])
-    assert cli._interrupted() is False
+    assert common.interrupted() is True
+    monkeypatch.setattr(common, "SIGINT_FLAGS", [])
+    assert common.interrupted() is False

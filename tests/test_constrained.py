@@ -682,7 +682,7 @@ def run_cli(args):
     import contextlib
     import io
 
-    from quadbug_mj.cli import app as cli
+    from quadbug_mj import cli
 
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):

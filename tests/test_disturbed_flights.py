@@ -13,7 +13,7 @@ from scipy.optimize import fsolve
 from scipy.stats import chi2
 
 from quadbug_mj.mission import references
-from quadbug_mj.cli.app import main
+from quadbug_mj.cli import main
 from quadbug_mj.control.pfc import PfcSettings, PredictiveFunctionalController
 from quadbug_mj.disturbances import (DisturbanceSettings, DisturbedWorld, ImuSettings, InfraredFaults,
                                      PositionFixSettings, RotorFault, VehicleFaults, WindSettings)

@@ -31,7 +31,7 @@ configure_gl_backend()
 
 import mujoco  # noqa: E402
 
-from quadbug_mj.cli import app as cli  # noqa: E402
+from quadbug_mj import cli  # noqa: E402
 from quadbug_mj.errors import MapError  # noqa: E402
 from quadbug_mj.mission.flight import MAX_FLIGHT_TIME_S  # noqa: E402
 from quadbug_mj.maps.loading import load_map  # noqa: E402
@@ -414,7 +414,7 @@ def test_reserved_names_are_listed(tmp_path):
 # ----------------------------------------------------------------------------- Ctrl-C
 def _spawn(args, cwd):
     env = dict(os.environ, PYTHONPATH=str(REPO), MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
-    return subprocess.Popen([sys.executable, "-m", "quadbug_mj.cli.app", *args], cwd=cwd, env=env,
+    return subprocess.Popen([sys.executable, "-m", "quadbug_mj", *args], cwd=cwd, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)  # its own process group, as a shell job
 

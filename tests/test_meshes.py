@@ -15,6 +15,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+
+from quadbug_mj.cli.mesh_args import parse_mesh_args
 import trimesh
 from shapely.geometry import Polygon
 
@@ -23,7 +25,7 @@ from quadbug_mj.errors import MapError, MeshError
 from quadbug_mj.mission.flight import Outcome
 from quadbug_mj.maps.loading import load_map
 from quadbug_mj.maps.meshes import (DecompositionSettings, MeshObstacle, cache_paths, decompose,
-                               decomposition_fidelity, footprint, mesh_edit_spec, parse_mesh_args,
+                               decomposition_fidelity, footprint, mesh_edit_spec,
                                prism_mesh, validate_mesh)
 from quadbug_mj.mission.assembly import MissionSettings, fly_mission, prepare_mission
 from quadbug_mj.sim.sensing import read_scan
@@ -445,7 +447,7 @@ def test_command_line_options_apply_to_the_preceding_mesh():
 # ----------------------------------------------------------------------------- the quadbug command
 
 def _cli():
-    cli = pytest.importorskip("quadbug_mj.cli.app")
+    cli = pytest.importorskip("quadbug_mj.cli")
     fly = next(a for a in cli.build_parser()._subparsers._group_actions[0].choices.values()
                if a.prog.endswith("fly"))
     if "--mesh" not in fly._option_string_actions:

@@ -1,4 +1,4 @@
-"""Frames rendered by worker processes (quadbug_mj.outputs.render_jobs) and ``--jobs``.
+"""Frames rendered by worker processes (quadbug_mj.outputs.render.parallel) and ``--jobs``.
 
 Independent checks: the frames the parallel path hands to the encoder are
 compared bit for bit with the serial renderer's own (frame() called in order
@@ -22,13 +22,15 @@ from quadbug_mj.outputs.gl_backend import configure_gl_backend
 
 configure_gl_backend()
 
-from quadbug_mj.cli import app as cli
-from quadbug_mj.outputs import render  # noqa: E402
+from quadbug_mj import cli
+
+from quadbug_mj.cli import args as cli_args, paper, to_folder
+from quadbug_mj.outputs.render import encoding  # noqa: E402
 from quadbug_mj.errors import RenderError  # noqa: E402
 from quadbug_mj.mission.assembly import MissionSettings, prepare_mission  # noqa: E402
 from quadbug_mj.outputs.files import load_result  # noqa: E402
 from quadbug_mj.outputs.render import FlightRenderer, VideoSettings, frame_indices, read_video_info  # noqa: E402
-from quadbug_mj.outputs.render_jobs import (BLOCK_FRAMES, RenderPool, ReplayWorld, check_jobs,  # noqa: E402
+from quadbug_mj.outputs.render.parallel import (BLOCK_FRAMES, RenderPool, ReplayWorld, check_jobs,  # noqa: E402
                                     default_jobs, frame_owner, render_video_parallel)
 
 SMALL = dict(width=160, height=120, progress=False)
@@ -55,12 +57,12 @@ def _serial_frames(result, world, settings):
 def _capture_encoder(monkeypatch):
     """Keep a copy of every frame the encoder is handed (and still encode)."""
     seen = []
-    real = render.write_video
+    real = encoding.write_video
 
     def spy(frames, path, **kw):
         return real((seen.append(f.copy()) or f for f in frames), path, **kw)
 
-    monkeypatch.setattr(render, "write_video", spy)
+    monkeypatch.setattr(encoding, "write_video", spy)  # parallel reads it from there
     return seen
 
 
@@ -133,7 +135,7 @@ def test_an_error_in_a_worker_is_a_render_error_naming_it_and_leaves_no_video(fl
     """The worker gets a ReplayWorld whose vehicle joint address is off the model
     (the parent renders with the real world): its renderer fails there, in the
     worker process, and the parent reports it."""
-    from quadbug_mj.outputs import render_jobs
+    from quadbug_mj.outputs.render import parallel as render_jobs
     mission, result = flight
     real = ReplayWorld.from_world
 
@@ -164,7 +166,7 @@ def test_fly_to_folder_with_a_failing_renderer_exits_3_with_the_figures_and_no_v
     line checks this before flying; the API does not)."""
     mission = prepare_mission("paper-2", MissionSettings(planner="bug2", max_time_s=0.5, record_prediction=True))
     bad = VideoSettings(width=2 * 40000, height=64, progress=False)
-    code, result, d = cli.fly_to_folder(mission, tmp_path, video=True, video_settings=bad, jobs=2)
+    code, result, d = to_folder.fly_to_folder(mission, tmp_path, video=True, video_settings=bad, jobs=2)
     assert code == cli.EXIT_INCOMPLETE
     assert d["outputs"]["complete"] is False
     assert any(e.startswith("video: MuJoCo cannot render") and "framebuffer" in e
@@ -199,13 +201,13 @@ WALL_CLOCK_COLUMNS = {"controller_median_ms", "controller_p99_ms"}
 def _hops(monkeypatch):
     """The paper's six flights as hops. The options are edited in the Namespace
     that ``quadbug paper`` also hands to its worker processes, so they fly the same."""
-    real = cli.mission_from_args
+    real = cli_args.mission_from_args
 
     def hop(ns, *, record_prediction):
         ns.goal = list(HOPS[ns.map])
         return real(ns, record_prediction=record_prediction)
 
-    monkeypatch.setattr(cli, "mission_from_args", hop)
+    monkeypatch.setattr(cli_args, "mission_from_args", hop)
 
 
 def _strip_wall_clock(d):
@@ -229,7 +231,7 @@ def test_paper_with_jobs_2_writes_the_tables_and_results_of_jobs_1(tmp_path, mon
         assert "paper: 6 of 6 flights reached" in stdout
         # summaries in the paper's order either way
         order = [line.split(":")[0] for line in stdout.splitlines() if " / " in line and "reached after" in line]
-        assert order == [f"{m} / {p}" for m in cli.PAPER_MAPS for p in cli.PAPER_PLANNERS]
+        assert order == [f"{m} / {p}" for m in paper.PAPER_MAPS for p in paper.PAPER_PLANNERS]
         outs[jobs] = out
     a, b = outs["1"], outs["2"]
     assert (a / "table2.csv").read_text() == (b / "table2.csv").read_text()
@@ -239,8 +241,8 @@ def test_paper_with_jobs_2_writes_the_tables_and_results_of_jobs_1(tmp_path, mon
     for ra, rb in zip(t3a, t3b):
         assert {k: v for k, v in ra.items() if k not in WALL_CLOCK_COLUMNS} == \
                {k: v for k, v in rb.items() if k not in WALL_CLOCK_COLUMNS}
-    for m in cli.PAPER_MAPS:
-        for p in cli.PAPER_PLANNERS:
+    for m in paper.PAPER_MAPS:
+        for p in paper.PAPER_PLANNERS:
             # series.npz's checksum differs (controller_time_s is wall clock): the JSON is
             # compared without it, and every array read back but that one exactly
             da = json.loads((a / f"{m}-{p}" / "result.json").read_text())
@@ -261,7 +263,7 @@ def test_paper_with_jobs_2_writes_the_tables_and_results_of_jobs_1(tmp_path, mon
 def test_a_figure_process_failure_is_reported_not_lost(flight, tmp_path):
     """No map to draw on (None): plots fails in the figure process; the parent
     gets the error text (fly_to_folder records it as 'figures: ...')."""
-    from quadbug_mj.outputs.render_jobs import FigureJob
+    from quadbug_mj.outputs.render.parallel import FigureJob
     _, result = flight
     job = FigureJob()
     job.draw(result, None, tmp_path)

@@ -24,7 +24,9 @@ from quadbug_mj.outputs.gl_backend import configure_gl_backend
 
 configure_gl_backend()
 
-from quadbug_mj.cli import app as cli
+from quadbug_mj import cli
+
+from quadbug_mj.cli import to_folder
 from quadbug_mj import disturbances
 from quadbug_mj.mission import flight
 from quadbug_mj.outputs import plots
@@ -57,7 +59,7 @@ def _no_figures(monkeypatch):
 def _fly_to(out: Path, **settings):
     out.mkdir(parents=True, exist_ok=True)
     mission = prepare_mission("paper-2", MissionSettings(**settings))
-    return cli.fly_to_folder(mission, out, video=False)
+    return to_folder.fly_to_folder(mission, out, video=False)
 
 
 @pytest.fixture(scope="module")
@@ -313,7 +315,7 @@ def test_interrupt_after_the_series_removes_it(tmp_path, monkeypatch, capsys):
         assert (path.parent / SERIES_NAME).is_file()  # written first
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cli, "_atomic_write_text", interrupted)
+    monkeypatch.setattr(to_folder, "atomic_write_text", interrupted)
     out = tmp_path / "o"
     assert cli.main(["fly", "paper-2", "--seconds", "0.2", "--no-video", "-q", "--out", str(out)]) == 130
     assert not out.exists() or list(out.iterdir()) == []

@@ -40,7 +40,7 @@ class Axis:
     """One sweepable option: ``name`` (the runs.csv column), ``flag`` (the CLI
     option, shared with ``quadbug fly``), ``field`` (of MissionSettings, or,
     with ``disturbance``, the parsed name of a disturbance option of
-    :mod:`quadbug_mj.cli.disturbance_args`), ``kind`` (float or str), ``choices``
+    :func:`quadbug_mj.disturbances.settings.settings_from_options`), ``kind`` (float or str), ``choices``
     (str axes), ``zero_ok`` (0 is a value: no wind, no noise)."""
 
     name: str
@@ -170,14 +170,12 @@ def mission_settings_of(planner: str, params, seed: int):
     """MissionSettings of one flight: the swept mission fields, and, when a
     disturbance axis is swept, its DisturbanceSettings seeded from ``seed`` (the
     same builder as ``quadbug fly``'s options, so a row flies again with them)."""
-    import argparse
-
-    from quadbug_mj.cli.disturbance_args import disturbance_settings_from_args
+    from quadbug_mj.disturbances.settings import settings_from_options
     from quadbug_mj.mission.assembly import MissionSettings
 
     fields = {AXES[k].field: v for k, v in params if not AXES[k].disturbance}
     world = {AXES[k].field: v for k, v in params if AXES[k].disturbance}
-    disturbances = (disturbance_settings_from_args(argparse.Namespace(seed=int(seed), **world))
+    disturbances = (settings_from_options(seed=int(seed), **world)
                     if world else None)
     return MissionSettings(planner=planner, disturbances=disturbances, **fields)
 

@@ -11,13 +11,12 @@ the flight is the paper's calm world.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 
 __all__ = ["add_disturbance_arguments", "disturbance_settings_from_args", "DISTURBANCE_DESTS"]
 
 #: The parsed names these options fill (so other commands can pass them on).
 DISTURBANCE_DESTS = ("disturbances_file", "seed", "wind_mps", "wind_from_deg", "turbulence",
-                     "ir_noise_m", "ir_dropout", "gps_noise_m", "rotor_faults")
+                     "ir_noise_m", "ir_dropout", "gps_noise_m", "rotor_faults")  # = settings.OPTION_NAMES
 
 
 def add_disturbance_arguments(p: argparse.ArgumentParser) -> None:
@@ -54,33 +53,9 @@ def add_disturbance_arguments(p: argparse.ArgumentParser) -> None:
 
 def disturbance_settings_from_args(args: argparse.Namespace):
     """The :class:`~quadbug_mj.disturbances.DisturbanceSettings` of the parsed options,
-    or None when none was given (ValueError naming a bad value)."""
-    from quadbug_mj.disturbances.settings import DisturbanceSettings, RotorFault, load_disturbances
+    or None when none was given (ValueError naming a bad value):
+    :func:`quadbug_mj.disturbances.settings.settings_from_options` of the options'
+    values (commands that lack an option pass None for it)."""
+    from quadbug_mj.disturbances.settings import settings_from_options
 
-    get = lambda name: getattr(args, name, None)  # noqa: E731 (other commands lack the options)
-    if all(get(n) is None for n in DISTURBANCE_DESTS):
-        return None
-    s = load_disturbances(get("disturbances_file")) if get("disturbances_file") else DisturbanceSettings()
-    if get("seed") is not None:
-        s = dataclasses.replace(s, seed=get("seed"))
-    wind = {k: v for k, v in (("speed_mps", get("wind_mps")), ("from_deg", get("wind_from_deg")),
-                              ("turbulence", get("turbulence"))) if v is not None}
-    if wind:
-        s = dataclasses.replace(s, wind=dataclasses.replace(s.wind, **wind))
-    ir = {k: v for k, v in (("noise_m", get("ir_noise_m")), ("dropout", get("ir_dropout"))) if v is not None}
-    if ir:
-        s = dataclasses.replace(s, infrared=dataclasses.replace(s.infrared, **ir))
-    if get("gps_noise_m") is not None:
-        s = dataclasses.replace(s, position_fix=dataclasses.replace(s.position_fix, noise_m=get("gps_noise_m")))
-    if get("rotor_faults"):
-        faults = []
-        for rotor, fraction, time_s in get("rotor_faults"):
-            try:
-                faults.append(RotorFault(int(rotor), float(fraction), float(time_s)))
-            except ValueError as exc:
-                if "rotor fault" in str(exc):
-                    raise
-                raise ValueError(f"--rotor-fault {rotor} {fraction} {time_s}: give ROTOR (1-4) "
-                                 "FRACTION (0-1) TIME (s) as numbers") from None
-        s = dataclasses.replace(s, vehicle=dataclasses.replace(s.vehicle, rotor_faults=tuple(faults)))
-    return s
+    return settings_from_options(**{name: getattr(args, name, None) for name in DISTURBANCE_DESTS})

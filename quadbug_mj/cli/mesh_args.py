@@ -5,17 +5,18 @@ repeatable: each ``--mesh-pos/--mesh-scale/--mesh-yaw`` applies to the preceding
 ``--mesh`` (given before any ``--mesh``, or twice for one mesh, is a usage error).
 :func:`add_mesh_arguments` adds them to a parser; the parsed ``namespace.meshes``
 is a list of dicts (path, and pos_xyz / scale / yaw_deg when given) that
-:func:`quadbug_mj.maps.meshes.mesh_obstacles_from_args` turns into
+:func:`mesh_obstacles_from_args` turns into
 :class:`~quadbug_mj.maps.meshes.MeshObstacle`. This module imports argparse only, so a
 command line can be parsed before MuJoCo's OpenGL backend is chosen
-(:mod:`quadbug_mj.cli.app`).
+(:mod:`quadbug_mj.cli`).
 """
 
 from __future__ import annotations
 
 import argparse
+from collections.abc import Sequence
 
-__all__ = ["add_mesh_arguments"]
+__all__ = ["add_mesh_arguments", "mesh_obstacles_from_args", "parse_mesh_args"]
 
 _KEYS = {"mesh_pos": "pos_xyz", "mesh_scale": "scale", "mesh_yaw": "yaw_deg"}
 
@@ -41,7 +42,7 @@ class _MeshAction(argparse.Action):
 def add_mesh_arguments(parser: argparse.ArgumentParser) -> None:
     """Add ``--mesh FILE [--mesh-pos X Y Z] [--mesh-scale S] [--mesh-yaw DEG]``
     (repeatable; each --mesh-pos/scale/yaw applies to the preceding --mesh) to a
-    parser; read them back with :func:`quadbug_mj.maps.meshes.mesh_obstacles_from_args`."""
+    parser; read them back with :func:`mesh_obstacles_from_args`."""
     group = parser.add_argument_group("mesh obstacles (repeatable; --mesh-pos/-scale/-yaw set the "
                                       "preceding --mesh)")
     group.add_argument("--mesh", dest="meshes", metavar="FILE", action=_MeshAction, default=[],
@@ -53,3 +54,23 @@ def add_mesh_arguments(parser: argparse.ArgumentParser) -> None:
                        help="uniform scale of the mesh (0.001: a file in millimetres; default 1)")
     group.add_argument("--mesh-yaw", dest="mesh_yaw", metavar="DEG", type=float, action=_MeshAction,
                        help="rotation about z through the mesh's origin [deg] (default 0)")
+
+
+def mesh_obstacles_from_args(namespace: argparse.Namespace) -> tuple:
+    """The :class:`~quadbug_mj.maps.meshes.MeshObstacle` of a namespace parsed with
+    :func:`add_mesh_arguments`.
+
+    Raises:
+        ValueError: a bad number (from :class:`~quadbug_mj.maps.meshes.MeshObstacle`).
+    """
+    from quadbug_mj.maps.meshes import MeshObstacle
+
+    return tuple(MeshObstacle(**item) for item in (getattr(namespace, "meshes", None) or []))
+
+
+def parse_mesh_args(argv: Sequence[str]) -> tuple:
+    """MeshObstacles from command-line words alone (``["--mesh", "u.stl",
+    "--mesh-pos", "5", "5", "0", ...]``); other words are an error."""
+    parser = argparse.ArgumentParser(prog="quadbug fly MAP", add_help=False)  # exits 2 on errors
+    add_mesh_arguments(parser)
+    return mesh_obstacles_from_args(parser.parse_args(list(argv)))

@@ -1,15 +1,24 @@
-"""Constrained predictive control (issue 11): rotor-thrust, increment, tilt and
-sensed-wall constraints in the PFC's optimisation, solved as a QP every step
-(:mod:`.qp`, DAQP), and the speed governor (:mod:`.governor`).
+"""Control: a controller maps (state, reference over the horizon) to rotor thrusts.
+
+Owns the paper's predictive functional control (:mod:`.pfc`: the Delta-u linear MPC
+re-linearised on the 12-state model every step, eq. 10-26), its compiled kernels
+(:mod:`._kernels`), and the constrained controller (:mod:`.constrained`: rotor-thrust,
+increment, tilt and sensed-wall constraints in the same cost, a QP every step, and
+the speed governor).
+
+May import: :mod:`quadbug_mj.errors` and :mod:`quadbug_mj.sim` (the analytic model
+it linearises). It never sees a map, a planner or MuJoCo's state directly.
 
 Interface:
 
+* :func:`make_controller` ``("constrained" | "pfc", model, pfc, constraints)``:
+  the controller a mission flies; ``"pfc"`` is the paper's unconstrained PFC with
+  its rotor clipping (:data:`CONTROLLERS`);
+* :class:`PfcSettings`, :class:`PredictiveFunctionalController`;
 * :class:`ConstrainedController` (``step(state, reference)`` like the PFC, plus
   ``observe_obstacles(points_xy)``) with :class:`ConstraintSettings`;
-* :func:`make_controller` ``("constrained" | "pfc", model, pfc, constraints)``:
-  the controller a mission flies; ``"pfc"`` is the paper's unconstrained PFC
-  with its rotor clipping;
-* :func:`govern_speed` with :class:`GovernorSettings`.
+* :func:`govern_speed` with :class:`GovernorSettings`;
+* :func:`controller_record`: what result.json says about a flight's controller.
 """
 
 from __future__ import annotations
@@ -21,7 +30,8 @@ from quadbug_mj.control.constrained.controller import (MAX_TILT_LIMIT_DEG, Const
 from quadbug_mj.control.constrained.governor import (GovernorSettings, SpeedDecision, govern_speed,
     stopping_speed_mps)
 
-__all__ = ["CONTROLLERS", "ConstrainedController", "ConstraintReport", "ConstraintSettings",
+__all__ = ["CONTROLLERS", "PfcSettings", "PredictiveFunctionalController", "controller_record",
+           "ConstrainedController", "ConstraintReport", "ConstraintSettings",
            "GovernorSettings", "MAX_TILT_LIMIT_DEG", "SpeedDecision", "govern_speed",
            "make_controller", "stopping_speed_mps"]
 

@@ -36,7 +36,7 @@ from quadbug_mj.estimation import (ATTITUDE_DRIFT_FLOOR_RADPS, MODEL_ACCEL_SIGMA
 from quadbug_mj.sim.dynamics import PSI, X, Y
 from quadbug_mj.planning.scan import RangeScan
 from quadbug_mj.sim.sensing import read_scan
-from quadbug_mj.mission.flight import RECORD_CHUNK_ROWS
+from quadbug_mj.sim.records import RECORD_CHUNK_ROWS, grown_rows
 from quadbug_mj.disturbances.sensors import ImuNoise, InfraredFaultModel, PositionFix
 from quadbug_mj.disturbances.settings import (STATE_SOURCES, TURBULENCE_LEVELS, DisturbanceSettings, Gust,
     ImuSettings, InfraredFaults, PositionFixSettings, RotorFault, VehicleFaults, WindSettings,
@@ -53,16 +53,6 @@ __all__ = ["DisturbanceSettings", "WindSettings", "Gust", "InfraredFaults", "Pos
 SMALL_YAW_ERROR_RAD = 1e-4
 IMU_ACCEL = "imu_accel"
 IMU_GYRO = "imu_gyro"
-
-
-def _doubled(a: np.ndarray, max_rows: int) -> np.ndarray:
-    """``a`` copied into zeros of twice its rows, at most ``max_rows`` (``a`` if full)."""
-    rows = min(2 * len(a), max_rows)
-    if rows <= len(a):
-        return a
-    b = np.zeros((rows,) + a.shape[1:], a.dtype)
-    b[:len(a)] = a
-    return b
 
 
 class _StateSource:
@@ -166,7 +156,7 @@ class DisturbedWorld:
             v = self.wind.velocity(time_s)
             model.opt.wind[:] = v
             if self._periods == len(self.wind_mps):
-                self.wind_mps = _doubled(self.wind_mps, self._max_steps)
+                self.wind_mps = grown_rows(self.wind_mps, min(2 * len(self.wind_mps), self._max_steps), fill=0.0)
             if self._periods < len(self.wind_mps):
                 self.wind_mps[self._periods] = v
         self._periods += 1
@@ -211,8 +201,8 @@ class DisturbedWorld:
     def _record(self, plant, x: np.ndarray) -> None:
         k = self._k
         if k == len(self.estimates):
-            self.estimates = _doubled(self.estimates, self._max_steps)
-            self.covariances = _doubled(self.covariances, self._max_steps)
+            self.estimates = grown_rows(self.estimates, min(2 * len(self.estimates), self._max_steps), fill=0.0)
+            self.covariances = grown_rows(self.covariances, min(2 * len(self.covariances), self._max_steps), fill=0.0)
         if k < len(self.estimates):
             self.estimates[k] = x
             c = self.filter.covariance_groups  # (pp, pv, pb, vv, vb, bb) a group

@@ -49,7 +49,7 @@ from typing import Any
 
 __all__ = ["TURBULENCE_LEVELS", "STATE_SOURCES", "Gust", "WindSettings", "InfraredFaults",
            "PositionFixSettings", "ImuSettings", "RotorFault", "VehicleFaults",
-           "DisturbanceSettings", "load_disturbances"]
+           "DisturbanceSettings", "load_disturbances", "OPTION_NAMES", "settings_from_options"]
 
 #: MIL-HDBK-1797 low-altitude intensity levels (W20, the wind speed at 20 ft, in knots).
 TURBULENCE_LEVELS = ("none", "light", "moderate", "severe")
@@ -406,3 +406,47 @@ def load_disturbances(path: str | Path) -> DisturbanceSettings:
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"disturbance file {p} is not valid TOML: {exc}") from None
     return DisturbanceSettings.from_mapping(data, source=str(p))
+
+
+#: The option names :func:`settings_from_options` takes (``quadbug fly``'s parsed names).
+OPTION_NAMES = ("disturbances_file", "seed", "wind_mps", "wind_from_deg", "turbulence",
+                "ir_noise_m", "ir_dropout", "gps_noise_m", "rotor_faults")
+
+
+def settings_from_options(*, disturbances_file=None, seed=None, wind_mps=None, wind_from_deg=None,
+                          turbulence=None, ir_noise_m=None, ir_dropout=None, gps_noise_m=None,
+                          rotor_faults=None) -> "DisturbanceSettings | None":
+    """The DisturbanceSettings of ``quadbug fly``'s disturbance options, or None when
+    none is given: the file's set (or the defaults), each given option replacing its
+    value. ``rotor_faults`` is a sequence of (rotor, fraction, time_s). The one builder
+    of the command line and of the campaigns' swept world (a row flies again with the
+    same options). ValueError naming a bad value."""
+    given = dict(disturbances_file=disturbances_file, seed=seed, wind_mps=wind_mps,
+                 wind_from_deg=wind_from_deg, turbulence=turbulence, ir_noise_m=ir_noise_m,
+                 ir_dropout=ir_dropout, gps_noise_m=gps_noise_m, rotor_faults=rotor_faults)
+    if all(v is None for v in given.values()):
+        return None
+    s = load_disturbances(disturbances_file) if disturbances_file else DisturbanceSettings()
+    if seed is not None:
+        s = dataclasses.replace(s, seed=seed)
+    wind = {k: v for k, v in (("speed_mps", wind_mps), ("from_deg", wind_from_deg),
+                              ("turbulence", turbulence)) if v is not None}
+    if wind:
+        s = dataclasses.replace(s, wind=dataclasses.replace(s.wind, **wind))
+    ir = {k: v for k, v in (("noise_m", ir_noise_m), ("dropout", ir_dropout)) if v is not None}
+    if ir:
+        s = dataclasses.replace(s, infrared=dataclasses.replace(s.infrared, **ir))
+    if gps_noise_m is not None:
+        s = dataclasses.replace(s, position_fix=dataclasses.replace(s.position_fix, noise_m=gps_noise_m))
+    if rotor_faults:
+        faults = []
+        for rotor, fraction, time_s in rotor_faults:
+            try:
+                faults.append(RotorFault(int(rotor), float(fraction), float(time_s)))
+            except ValueError as exc:
+                if "rotor fault" in str(exc):
+                    raise
+                raise ValueError(f"--rotor-fault {rotor} {fraction} {time_s}: give ROTOR (1-4) "
+                                 "FRACTION (0-1) TIME (s) as numbers") from None
+        s = dataclasses.replace(s, vehicle=dataclasses.replace(s.vehicle, rotor_faults=tuple(faults)))
+    return s

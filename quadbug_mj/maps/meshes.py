@@ -66,7 +66,6 @@ Units: metres, degrees only in ``yaw_deg``. Frame: world, z up.
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import importlib.metadata
 import io
@@ -85,7 +84,6 @@ from shapely.geometry import MultiPoint, Polygon
 from shapely.ops import unary_union
 
 from quadbug_mj.errors import MeshError
-from quadbug_mj.cli.mesh_args import add_mesh_arguments
 
 __all__ = [
     "MESH_FORMATS", "MAX_FACES", "MAX_EXTENT_M", "MIN_EXTENT_M",
@@ -93,8 +91,8 @@ __all__ = [
     "read_mesh", "validate_mesh", "decompose", "decomposition_fidelity",
     "mesh_edit_spec", "footprint", "triangle_footprint", "treat_map_meshes",
     "validate_map_meshes", "map_mesh_roots", "add_mesh_footprints", "footprint_polygons",
-    "write_binary_stl", "cache_paths", "add_mesh_arguments", "mesh_obstacles_from_args",
-    "parse_mesh_args", "prism_mesh",
+    "write_binary_stl", "cache_paths",
+    "prism_mesh",
 ]
 
 #: Suffix -> format: what MuJoCo 4.0.1 decodes for ``<mesh file=...>`` (its
@@ -950,22 +948,3 @@ def treat_map_meshes(spec: mujoco.MjSpec, map_path: str | os.PathLike, *,
         g.contype, g.conaffinity = 0, 0
         treated += 1
     return treated
-
-
-# ----------------------------------------------------------------------------- command line
-
-def mesh_obstacles_from_args(namespace: argparse.Namespace) -> tuple[MeshObstacle, ...]:
-    """The MeshObstacles of a namespace parsed with :func:`add_mesh_arguments`.
-
-    Raises:
-        ValueError: a bad number (from :class:`MeshObstacle`).
-    """
-    return tuple(MeshObstacle(**item) for item in (getattr(namespace, "meshes", None) or []))
-
-
-def parse_mesh_args(argv: Sequence[str]) -> tuple[MeshObstacle, ...]:
-    """MeshObstacles from command-line words alone (``["--mesh", "u.stl",
-    "--mesh-pos", "5", "5", "0", ...]``); other words are an error."""
-    parser = argparse.ArgumentParser(prog="quadbug fly MAP", add_help=False)  # exits 2 on errors
-    add_mesh_arguments(parser)
-    return mesh_obstacles_from_args(parser.parse_args(list(argv)))

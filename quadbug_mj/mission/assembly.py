@@ -43,6 +43,7 @@ from quadbug_mj.maps.meshes import (MeshObstacle, add_mesh_footprints, footprint
     mesh_edit_spec, validate_mesh)
 from quadbug_mj.planning import Bug2Planner, Mode, OnlineBug2Planner, PlannerSettings
 from quadbug_mj.sim.plant import DEFAULT_TIMESTEP_S, Plant
+from quadbug_mj.sim.records import grown_rows
 from quadbug_mj.sim.ir_ring import default_sensor_range_m
 from quadbug_mj.sim.sensing import rays_needed, read_scan
 from quadbug_mj.sim.world import World, build_world
@@ -212,13 +213,6 @@ def check_sensor_range(range_m: float, what: str) -> None:
 PLANNER_RECORD_ROWS = 4096
 
 
-def _grown_rows(a: np.ndarray, rows: int) -> np.ndarray:
-    """``a`` copied into the first rows of an uninitialised array of ``rows`` rows."""
-    b = np.empty((rows,) + a.shape[1:], a.dtype)
-    b[:len(a)] = a
-    return b
-
-
 class PlannerReference:
     """The reference source of a mission: sense, plan, lift to (x, y, z, psi).
 
@@ -254,8 +248,8 @@ class PlannerReference:
             # rows k.. are written before they are read: no fill, so memory not yet used
             # is not touched (the resident size follows the rows written)
             n = min(2 * k, self._max_steps)
-            self.scan_m = _grown_rows(self.scan_m, n)
-            self.m_lines = _grown_rows(self.m_lines, n)
+            self.scan_m = grown_rows(self.scan_m, n)
+            self.m_lines = grown_rows(self.m_lines, n)
         if k < len(self.scan_m):
             self.scan_m[k] = scan.distances_m
             self.m_lines[k, 0], self.m_lines[k, 1] = plan.m_line_xy

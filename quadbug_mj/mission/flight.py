@@ -30,15 +30,13 @@ from quadbug_mj.sim import _kernels
 from quadbug_mj.control.pfc import PredictiveFunctionalController
 from quadbug_mj.sim.dynamics import PHI, THETA, X, Y, Z, DX, DY, DZ, PSI
 from quadbug_mj.sim.plant import Plant, PlantDiverged
+from quadbug_mj.sim.records import RECORD_CHUNK_ROWS, grown_rows
 
 __all__ = ["Outcome", "Arrival", "FlightSettings", "FlightResult", "fly", "MAX_FLIGHT_TIME_S"]
 
 
 #: Longest flight (simulated seconds), 50 record rows a second.
 MAX_FLIGHT_TIME_S = 24 * 3600.0
-#: Rows the records start with (60 s at Ts = 0.02 s); they double when full, up to the
-#: time limit, so a flight's memory follows the time flown, not the limit.
-RECORD_CHUNK_ROWS = 3000
 
 
 class Outcome(str, enum.Enum):
@@ -231,15 +229,7 @@ def _jsonable(v):
 
 def _grown(records, rows: int):
     """Each record (or None) copied into a new buffer of ``rows`` rows."""
-    out = []
-    for a in records:
-        if a is None:
-            out.append(None)
-            continue
-        b = np.empty((rows,) + a.shape[1:], a.dtype)
-        b[:len(a)] = a
-        out.append(b)
-    return out
+    return [None if a is None else grown_rows(a, rows) for a in records]
 
 
 def fly(plant: Plant, controller: PredictiveFunctionalController, source,

@@ -1,105 +1,33 @@
-"""Off-screen video of a finished flight, replayed in its MuJoCo world.
+"""The two views of a flight video, drawn by MuJoCo off-screen: chase and top.
 
-:func:`render_video` replays a :class:`~quadbug_mj.mission.flight.FlightResult` in the
-:class:`~quadbug_mj.sim.world.World` it was flown in: for every video frame the
-recorded 12-state of the nearest control period is put into the free joint
-(:func:`quadbug_mj.sim.dynamics.mujoco_from_state`), ``mj_forward`` places bodies and
-sites, and ``mujoco.Renderer`` draws two views side by side:
-
-* left, a chase view: a perspective free camera behind the vehicle, looking
-  along its (smoothed) direction of travel; steeper or closer when a wall
-  stands between it and the vehicle (``mj_ray``);
-* right, a top view: an orthographic free camera straight down on the whole map
-  (x to the right, y up, like the paper's Figs. 8, 11, 14, 17, 20, 23).
-
-The top view's camera never moves, so MuJoCo draws the map in it once, without
-the vehicle (:meth:`FlightRenderer._render_top_background`); each frame copies
-that picture and draws the vehicle (rotor discs and hub, turned by its yaw) and
-the overlays into it with numpy, in exact colours: half of each frame's
-software rendering saved. In the chase view the overlays are user geoms added
-to the renderer's scene after ``update_scene`` (``mjv_initGeom`` +
-``mjv_connector``), drawn with ``emission = 1`` and no specular light so their
-colours reach the image exactly (tests look for the m-line's exact colour).
-The overlays:
-
-* the m-line (pure yellow, :data:`M_LINE_RGBA`), the planner's current one;
-* the path flown so far (blue), start (grey) and goal (dark green) markers;
-* hit points (orange) and leave points (cyan) as they happen;
-* the 32 infrared beams, red where the beam hit something within range, green
-  where it saw nothing (the recorded ``planner_series['scan_m']``);
-* the controller's predicted horizon (magenta), when the flight recorded it
-  (``MissionSettings(record_prediction=True)``);
-* in a disturbed world (:mod:`quadbug_mj.disturbances`): the state estimate the
-  controller flew on (a white dot beside the true vehicle, and a white sphere in the
-  chase view), and the wind as an arrow (pure blue, :data:`WIND_RGBA`) in the top
-  view's upper left corner, 0.5 m of map per m/s, from the recorded
-  ``disturbance_series``.
-
-Video frames sample the 50 Hz control periods at ``fps`` (default 30): frame i
-shows the period nearest to t = i / fps, for t below the flight's simulated
-time (:func:`frame_indices`). MP4 (H.264, yuv420p) through mediapy with the
-ffmpeg binary that imageio-ffmpeg ships; frame sizes are even.
-
-Lean settings, because rendering is on the CPU (field notes: 113 ms a frame with
-MuJoCo's defaults, about 7 ms without shadows and MSAA): on a *copy* of the
-model, shadows off (``shadowsize = 0``), MSAA off (``offsamples = 0``),
-reflections and skybox off, round shapes (rotor discs, arms, markers) with 16 x 8
-facets instead of MuJoCo's 28 x 16 (under half a pixel from the circle at the chase
-distance; a quarter of a frame), ground planes drawn with a 1 m grid instead of the
-map's fine one (a 0.1 m grid on a 24 m plane is 57,600 quads; drawing them tripled
-the frame time), nearest-texel texture sampling (crisp checkers; some aliasing far
-away), and the top view drawn once (above). The flown path is a simplified polyline (each
-overlay geom is a draw call). The world's own model is not changed.
-
-Frames depend on nothing but the recorded flight and the chase camera's smoothed
-pose (:meth:`FlightRenderer.chase_poses` replays it without drawing), so
-``render_video(..., jobs=N)`` draws them in N processes and streams them, in
-order, into one encoder: :mod:`quadbug_mj.outputs.render_jobs`.
-
-OpenGL: see :mod:`quadbug_mj.outputs.gl_backend`. Without a usable backend,
-:class:`~quadbug_mj.errors.RenderError` says what to install.
-
-Units: metres, seconds; frames are (height, width, 3) uint8 RGB.
+:class:`FlightRenderer` replays a finished flight in a lean copy of its world's model
+(no shadows or MSAA, coarse round shapes, a 1 m ground grid: the module doc of
+:mod:`quadbug_mj.outputs.render`) and draws one frame a video frame: the chase view
+through ``mujoco.Renderer``, the top view from a background drawn once, with the
+vehicle and the overlays (:mod:`quadbug_mj.outputs.render.overlays`) drawn into a
+copy of it with numpy.
 """
 
 from __future__ import annotations
 
 import copy
 import math
-import os
-import sys
-import time
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from quadbug_mj.errors import RenderError
 from quadbug_mj.outputs.gl_backend import gl_failure, import_mujoco, probe_context
 
 mujoco = import_mujoco()
 
+from quadbug_mj.outputs.render.overlays import (BEAM_FREE_RGBA, BEAM_HIT_RGBA, ESTIMATE_RGBA,  # noqa: E402
+                                                GOAL_RGBA, HIT_POINT_RGBA, LEAVE_POINT_RGBA, M_LINE_RGBA,
+                                                PATH_RGBA, PREDICTION_RGBA, START_RGBA, WIND_ARROW_M_PER_MPS,
+                                                WIND_RGBA, add_connector, add_sphere, draw_disc, draw_polyline,
+                                                draw_segments, simplify_polyline)
 from quadbug_mj.sim.dynamics import DX, DY, PSI as _PSI, X, Y, Z, mujoco_from_state  # noqa: E402
 
-__all__ = ["M_LINE_RGBA", "PATH_RGBA", "PREDICTION_RGBA", "BEAM_HIT_RGBA", "BEAM_FREE_RGBA",
-           "HIT_POINT_RGBA", "LEAVE_POINT_RGBA", "START_RGBA", "GOAL_RGBA", "ESTIMATE_RGBA", "WIND_RGBA",
-           "VideoSettings", "VideoStats", "FlightRenderer", "frame_indices", "render_video", "check_rendering",
-           "write_video", "read_video_info", "simplify_polyline"]
-
-# Overlay colours (RGBA, 0..1). Pure primaries where a test looks for them.
-M_LINE_RGBA = (1.0, 1.0, 0.0, 1.0)        # pure yellow
-PATH_RGBA = (0.0, 0.3, 1.0, 1.0)
-PREDICTION_RGBA = (1.0, 0.0, 1.0, 1.0)    # magenta
-BEAM_HIT_RGBA = (1.0, 0.0, 0.0, 1.0)      # red
-BEAM_FREE_RGBA = (0.0, 1.0, 0.0, 1.0)     # green
-HIT_POINT_RGBA = (1.0, 0.0, 0.0, 1.0)     # red sphere
-LEAVE_POINT_RGBA = (0.0, 1.0, 1.0, 1.0)   # cyan sphere
-START_RGBA = (0.45, 0.45, 0.45, 1.0)
-GOAL_RGBA = (0.0, 0.5, 0.0, 1.0)
-ESTIMATE_RGBA = (1.0, 1.0, 1.0, 1.0)      # white: the state estimate
-WIND_RGBA = (0.0, 0.0, 1.0, 1.0)          # pure blue: the wind arrow
-WIND_ARROW_M_PER_MPS = 0.5
+__all__ = ["VideoSettings", "FlightRenderer", "frame_indices", "check_rendering"]
 
 _GROUND_GRID_M = 1.0
 _ROUND_SLICES, _ROUND_STACKS = 16, 8
@@ -151,71 +79,6 @@ class VideoSettings:
                              "heading_time_constant_s must be > 0")
 
 
-@dataclass(frozen=True)
-class VideoStats:
-    """What :func:`render_video` wrote and how long it took."""
-
-    path: Path
-    frames: int
-    width: int
-    height: int
-    fps: float
-    render_s: float  # scene update + rendering + pixel read-back
-    encode_s: float  # handing frames to ffmpeg + waiting for it to finish
-    wall_s: float
-    jobs: int = 1    # processes that rendered the frames (1: this one)
-    workers: tuple = ()  # with jobs > 1: each worker's frames, setup_s, wall_s, cpu_s
-
-    @property
-    def render_fps(self) -> float:
-        return self.frames / self.render_s if self.render_s > 0 else math.inf
-
-    @property
-    def encode_fps(self) -> float:
-        return self.frames / self.encode_s if self.encode_s > 0 else math.inf
-
-    @property
-    def fps_total(self) -> float:
-        return self.frames / self.wall_s if self.wall_s > 0 else math.inf
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"path": str(self.path), "frames": self.frames, "width": self.width,
-                "height": self.height, "fps": self.fps, "render_s": self.render_s,
-                "encode_s": self.encode_s, "wall_s": self.wall_s,
-                "render_fps": self.render_fps, "frames_per_second_total": self.fps_total,
-                "jobs": self.jobs, "workers": [dict(w) for w in self.workers]}
-
-
-def simplify_polyline(points: np.ndarray, tolerance_m: float) -> np.ndarray:
-    """Indices of the vertices that Douglas-Peucker keeps: every point of the
-    polyline lies within ``tolerance_m`` of the simplified one. First and last
-    are always kept; indices are increasing."""
-    n = len(points)
-    if n <= 2:
-        return np.arange(n)
-    keep = np.zeros(n, bool)
-    keep[0] = keep[-1] = True
-    stack = [(0, n - 1)]
-    while stack:  # bounded: every pop either splits at a new kept vertex or ends
-        i, j = stack.pop()
-        if j <= i + 1:
-            continue
-        a, b = points[i], points[j]
-        seg = points[i + 1:j] - a
-        d = b - a
-        L2 = float(d @ d)
-        if L2 > 0:
-            t = np.clip(seg @ d / L2, 0.0, 1.0)
-            dist = np.linalg.norm(seg - t[:, None] * d, axis=1)
-        else:
-            dist = np.linalg.norm(seg, axis=1)
-        m = int(np.argmax(dist))
-        if dist[m] > tolerance_m:
-            keep[i + 1 + m] = True
-            stack.append((i, i + 1 + m))
-            stack.append((i + 1 + m, j))
-    return np.flatnonzero(keep)
-
 
 def frame_indices(n_periods: int, sample_time_s: float, fps: float) -> np.ndarray:
     """Control period shown by each video frame: frame i shows the period nearest
@@ -227,6 +90,7 @@ def frame_indices(n_periods: int, sample_time_s: float, fps: float) -> np.ndarra
     n_frames = max(1, int(math.floor(duration * fps + 1e-9)))
     t = np.arange(n_frames) / fps
     return np.minimum(np.rint(t / sample_time_s).astype(np.intp), n_periods - 1)
+
 
 
 def _smoothed_heading(result, time_constant_s: float) -> np.ndarray:
@@ -247,6 +111,7 @@ def _smoothed_heading(result, time_constant_s: float) -> np.ndarray:
             h += a * min(1.0, speed / 0.2) * (target - h)
         out[k] = h
     return out
+
 
 
 class FlightRenderer:
@@ -423,7 +288,7 @@ class FlightRenderer:
         ``periods``, in order, as :meth:`frame` called on them one after the other
         from a fresh renderer would choose them (the pose is smoothed from frame
         to frame, :meth:`_chase_pose`). Lets a worker render any subset of a
-        video's frames exactly as the serial renderer does (:mod:`quadbug_mj.outputs.render_jobs`).
+        video's frames exactly as the serial renderer does (:mod:`quadbug_mj.outputs.render.parallel`).
         Costs one ``mj_forward`` and a few ``mj_ray`` a frame, no rendering."""
         saved = self._chase_el, self._chase_dist
         self._chase_el = self._chase_dist = None
@@ -517,9 +382,9 @@ class FlightRenderer:
             v = self._path_vertices
             v = v[:np.searchsorted(v, k, side="right")]
             path = self._top_px(np.vstack([self._positions[v, :2], self._positions[k, :2]]))
-            _draw_polyline(img, path, PATH_RGBA, 3)
+            draw_polyline(img, path, PATH_RGBA, 3)
             if self._m_line is not None and k < len(self._m_line):
-                _draw_polyline(img, self._top_px(self._m_line[k]), M_LINE_RGBA, 2)
+                draw_polyline(img, self._top_px(self._m_line[k]), M_LINE_RGBA, 2)
         # the vehicle: its four rotor discs and the hub, turned by its yaw
         pos = self._positions[k]
         yaw = float(r.states[k, _PSI])
@@ -527,17 +392,17 @@ class FlightRenderer:
         arm = self.world_params_arm_m
         for dx, dy in ((-arm, 0.0), (0.0, -arm), (arm, 0.0), (0.0, arm)):
             centre = self._top_px((pos[0] + c * dx - sn * dy, pos[1] + sn * dx + c * dy))[0]
-            _draw_disc(img, centre, self.world_params_prop_m * scale, _ROTOR_TOP_RGB)
-        _draw_disc(img, self._top_px(pos[:2])[0], 0.06 * scale, _HUB_TOP_RGB)
+            draw_disc(img, centre, self.world_params_prop_m * scale, _ROTOR_TOP_RGB)
+        draw_disc(img, self._top_px(pos[:2])[0], 0.06 * scale, _HUB_TOP_RGB)
         if not s.overlays:
             return
         for key, rgba in (("start", START_RGBA), ("goal", GOAL_RGBA)):
             if key in r.extra:
-                _draw_disc(img, self._top_px(np.asarray(r.extra[key], float)[:2])[0], 0.08 * scale, rgba)
+                draw_disc(img, self._top_px(np.asarray(r.extra[key], float)[:2])[0], 0.08 * scale, rgba)
         t = r.times_s[k]
         for t_e, kind, xy in self._events:
             if t_e <= t + 1e-9 and kind in ("hit", "leave"):
-                _draw_disc(img, self._top_px(xy)[0], 0.08 * scale,
+                draw_disc(img, self._top_px(xy)[0], 0.08 * scale,
                            HIT_POINT_RGBA if kind == "hit" else LEAVE_POINT_RGBA)
         if self._scan is not None and k < len(self._scan):
             d = self.data  # posed at period k by frame()
@@ -551,13 +416,13 @@ class FlightRenderer:
             ends = origins + length[:, None] * unit
             for mask, rgba in ((~hit, BEAM_FREE_RGBA), (hit, BEAM_HIT_RGBA)):
                 if mask.any():
-                    _draw_segments(img, self._top_px(origins[mask]), self._top_px(ends[mask]), rgba, 1)
+                    draw_segments(img, self._top_px(origins[mask]), self._top_px(ends[mask]), rgba, 1)
         if r.predictions is not None and k < len(r.predictions):
             pred = r.predictions[k][:, :2]
-            _draw_polyline(img, self._top_px(np.vstack([pos[:2], pred[3::4], pred[-1:]])),
+            draw_polyline(img, self._top_px(np.vstack([pos[:2], pred[3::4], pred[-1:]])),
                            PREDICTION_RGBA, 2)
         if self._estimate is not None and k < len(self._estimate):
-            _draw_disc(img, self._top_px(self._estimate[k, [X, Y]])[0], max(0.04 * scale, 2.0), ESTIMATE_RGBA)
+            draw_disc(img, self._top_px(self._estimate[k, [X, Y]])[0], max(0.04 * scale, 2.0), ESTIMATE_RGBA)
         if self._wind is not None and k < len(self._wind):
             self._draw_wind_arrow(img, self._wind[k], scale)
 
@@ -566,15 +431,15 @@ class FlightRenderer:
         w = np.asarray(wind_mps[:2], float) * WIND_ARROW_M_PER_MPS * scale  # px, y up
         base = np.array([0.18 * self.half_width, 0.18 * self.height])
         tip = base + np.array([w[0], -w[1]])
-        _draw_disc(img, base, 3.0, WIND_RGBA)
+        draw_disc(img, base, 3.0, WIND_RGBA)
         n = float(np.hypot(*w))
         if n < 1.0:
             return
-        _draw_segments(img, base, tip, WIND_RGBA, 3)
+        draw_segments(img, base, tip, WIND_RGBA, 3)
         u = (tip - base) / n
         side = np.array([-u[1], u[0]])
         head = min(10.0, 0.4 * n)
-        _draw_segments(img, np.vstack([tip, tip]),
+        draw_segments(img, np.vstack([tip, tip]),
                        np.vstack([tip - head * u + 0.5 * head * side, tip - head * u - 0.5 * head * side]),
                        WIND_RGBA, 3)
 
@@ -590,22 +455,22 @@ class FlightRenderer:
         v = v[:np.searchsorted(v, k, side="right")]
         pts = np.vstack([self._positions[v], self._positions[k]])
         for a, b in zip(pts[:-1], pts[1:]):
-            if not _connector(scene, line, 3.0, a, b, PATH_RGBA):
+            if not add_connector(scene, line, 3.0, a, b, PATH_RGBA):
                 return
         # the m-line, a little above the flight altitude so it stays visible on the path
         if self._m_line is not None and k < len(self._m_line):
             a, b = self._m_line[k]
-            _connector(scene, line, 3.0, (a[0], a[1], z + 0.05), (b[0], b[1], z + 0.05),
+            add_connector(scene, line, 3.0, (a[0], a[1], z + 0.05), (b[0], b[1], z + 0.05),
                        M_LINE_RGBA)
         # start, goal, hit and leave points
         rad = 0.08
         for key, rgba in (("start", START_RGBA), ("goal", GOAL_RGBA)):
             if key in r.extra:
-                _sphere(scene, sphere, rad, r.extra[key], rgba)
+                add_sphere(scene, sphere, rad, r.extra[key], rgba)
         t = r.times_s[k]
         for t_e, kind, xy in self._events:
             if t_e <= t + 1e-9 and kind in ("hit", "leave"):
-                _sphere(scene, sphere, rad, (xy[0], xy[1], z),
+                add_sphere(scene, sphere, rad, (xy[0], xy[1], z),
                         HIT_POINT_RGBA if kind == "hit" else LEAVE_POINT_RGBA)
         # the beams: red where something is within range, green where free
         if self._scan is not None and k < len(self._scan):
@@ -616,16 +481,16 @@ class FlightRenderer:
             for o, u, s, c in zip(origins, dirs, self._scan[k], planar):
                 hit = s > 0 and math.isfinite(s) and c > 1e-9
                 length = s / c if hit else self._range
-                _connector(scene, line, 2.0, o, o + length * u, BEAM_HIT_RGBA if hit else BEAM_FREE_RGBA)
+                add_connector(scene, line, 2.0, o, o + length * u, BEAM_HIT_RGBA if hit else BEAM_FREE_RGBA)
         # the controller's predicted horizon (every 4th point: a smooth short arc)
         if r.predictions is not None and k < len(r.predictions):
             pred = r.predictions[k][:, :3]
             p = np.vstack([r.states[k, [X, Y, Z]], pred[3::4], pred[-1:]])
             for a, b in zip(p[:-1], p[1:]):
-                _connector(scene, line, 3.0, a, b, PREDICTION_RGBA)
+                add_connector(scene, line, 3.0, a, b, PREDICTION_RGBA)
         # the state estimate the controller flew on, beside the true vehicle
         if self._estimate is not None and k < len(self._estimate):
-            _sphere(scene, sphere, 0.04, self._estimate[k, [X, Y, Z]] + (0.0, 0.0, 0.12), ESTIMATE_RGBA)
+            add_sphere(scene, sphere, 0.04, self._estimate[k, [X, Y, Z]] + (0.0, 0.0, 0.12), ESTIMATE_RGBA)
 
     def close(self) -> None:
         """Free the GL context (also on garbage collection)."""
@@ -651,6 +516,7 @@ class FlightRenderer:
         self.close()
 
 
+
 def _cheap_texture_filtering(con, ntex: int) -> None:
     """Nearest-texel sampling, no mipmaps, no anisotropy: MuJoCo asks for
     trilinear + anisotropic filtering, which on Mesa's software renderer made the
@@ -673,109 +539,11 @@ def _cheap_texture_filtering(con, ntex: int) -> None:
         pass
 
 
-_EYE = np.eye(3).ravel()
-_ZERO3 = np.zeros(3)
-
 
 _ROTOR_TOP_RGB = (0.55, 0.75, 0.95, 1.0)
+
 _HUB_TOP_RGB = (0.2, 0.2, 0.22, 1.0)
 
-
-_RGB8: dict[tuple, np.ndarray] = {}
-
-
-def _rgb8(rgba) -> np.ndarray:
-    key = tuple(rgba)
-    c = _RGB8.get(key)
-    if c is None:
-        c = _RGB8[key] = np.round(np.asarray(key[:3], float) * 255).astype(np.uint8)
-    return c
-
-
-def _draw_segments(img: np.ndarray, a: np.ndarray, b: np.ndarray, rgba, width: int) -> None:
-    """Segments a[i] -> b[i] (pixel coordinates: column, row) of ``width`` px: one
-    sample per pixel along the longer axis (a DDA, no gaps), each widened to a
-    width x width square."""
-    a, b = np.asarray(a, float).reshape(-1, 2), np.asarray(b, float).reshape(-1, 2)
-    if not len(a):
-        return
-    n = np.ceil(np.abs(b - a).max(axis=1)).astype(int) + 1
-    seg = np.repeat(np.arange(len(a)), n)
-    t = (np.arange(seg.size) - np.repeat(np.cumsum(n) - n, n)) / np.maximum(n - 1, 1)[seg]
-    pts = a[seg] + (b - a)[seg] * t[:, None]
-    h, w = img.shape[:2]
-    color = _rgb8(rgba)
-    lo = -((width - 1) // 2)
-    c0 = np.rint(pts[:, 0]).astype(int)
-    r0 = np.rint(pts[:, 1]).astype(int)
-    if width > 1:  # the width x width square around every sample, as one index array
-        off = np.arange(lo, lo + width)
-        c0 = (c0[:, None, None] + off[None, :, None]).repeat(width, axis=2).ravel()
-        r0 = (r0[:, None, None] + off[None, None, :]).repeat(width, axis=1).ravel()
-    ok = (r0 >= 0) & (r0 < h) & (c0 >= 0) & (c0 < w)
-    img[r0[ok], c0[ok]] = color
-
-
-def _draw_polyline(img: np.ndarray, pts: np.ndarray, rgba, width: int) -> None:
-    pts = np.asarray(pts, float)
-    if len(pts) >= 2:
-        _draw_segments(img, pts[:-1], pts[1:], rgba, width)
-
-
-_DISC_STAMPS: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-
-
-def _draw_disc(img: np.ndarray, centre, radius_px: float, rgba) -> None:
-    """A filled disc (pixel coordinates: column, row), radius rounded to 1/4 px."""
-    key = max(int(round(4.0 * float(radius_px))), 4)
-    stamp = _DISC_STAMPS.get(key)
-    if stamp is None:  # the pixel offsets inside the disc, computed once per radius
-        rad = key / 4.0
-        rr, cc = np.mgrid[-int(rad) - 1:int(rad) + 2, -int(rad) - 1:int(rad) + 2]
-        inside = rr ** 2 + cc ** 2 <= rad * rad
-        stamp = _DISC_STAMPS[key] = (rr[inside], cc[inside])
-    rows = stamp[0] + int(round(float(centre[1])))
-    cols = stamp[1] + int(round(float(centre[0])))
-    h, w = img.shape[:2]
-    ok = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
-    img[rows[ok], cols[ok]] = _rgb8(rgba)
-
-
-_RGBA_CACHE: dict[tuple, np.ndarray] = {}
-
-
-def _rgba32(rgba) -> np.ndarray:
-    key = tuple(rgba)
-    a = _RGBA_CACHE.get(key)
-    if a is None:
-        a = _RGBA_CACHE[key] = np.asarray(key, np.float32)
-    return a
-
-
-def _new_geom(scene, type_: int, size, pos, rgba, emission: float = 1.0):
-    if scene.ngeom >= scene.maxgeom:
-        return None
-    g = scene.geoms[scene.ngeom]
-    mujoco.mjv_initGeom(g, type_, np.asarray(size, float), np.asarray(pos, float), _EYE, _rgba32(rgba))
-    g.emission = emission  # 1: lighting only adds, so pure colours reach the image exactly
-    g.specular = 0.0
-    g.shininess = 0.0
-    g.reflectance = 0.0
-    g.category = int(mujoco.mjtCatBit.mjCAT_DECOR)
-    scene.ngeom += 1
-    return g
-
-
-def _connector(scene, type_: int, width: float, a, b, rgba) -> bool:
-    g = _new_geom(scene, type_, _ZERO3, _ZERO3, rgba)
-    if g is None:
-        return False
-    mujoco.mjv_connector(g, type_, width, np.asarray(a, float), np.asarray(b, float))
-    return True
-
-
-def _sphere(scene, type_: int, radius: float, pos, rgba) -> bool:
-    return _new_geom(scene, type_, (radius, radius, radius), pos, rgba, emission=0.5) is not None
 
 
 def check_rendering() -> None:
@@ -787,134 +555,4 @@ def check_rendering() -> None:
         mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100).free()
 
 
-# -- video files ---------------------------------------------------------------
-def _ffmpeg() -> str:
-    import imageio_ffmpeg
-    import mediapy
-    exe = imageio_ffmpeg.get_ffmpeg_exe()
-    mediapy.set_ffmpeg(exe)
-    return exe
 
-
-def write_video(frames, path: str | Path, *, fps: float, shape: tuple[int, int],
-                crf: int = 23, preset: str = "ultrafast", count: int | None = None,
-                progress: bool = False, desc: str = "video") -> tuple[int, float, float]:
-    """Encode an iterable of (h, w, 3) uint8 frames to an MP4 at ``path``.
-
-    Writes to a temporary file beside ``path`` and renames it only when ffmpeg
-    finished and the file holds ``count`` frames (if given), so ``path`` is
-    never a half-written video.
-
-    Returns:
-        (frames written, seconds producing frames, seconds encoding).
-
-    Raises:
-        RenderError: the encoder failed or the file is incomplete.
-    """
-    import mediapy
-    from tqdm import tqdm
-
-    _ffmpeg()
-    path = Path(path)
-    tmp = path.with_name(f".{path.stem}.partial{path.suffix}")
-    n = 0
-    t_produce = t_encode = 0.0
-    bar = tqdm(total=count, desc=desc, unit="frame", disable=not progress, leave=False)
-    produce_error: BaseException | None = None
-    try:
-        writer = mediapy.VideoWriter(tmp, shape=shape, fps=fps, codec="h264", crf=crf,
-                                     ffmpeg_args=["-preset", preset])
-        with writer:
-            it = iter(frames)
-            while True:
-                t0 = time.perf_counter()
-                try:
-                    img = next(it)
-                except StopIteration:
-                    t_produce += time.perf_counter() - t0
-                    break
-                except BaseException as exc:  # the frames failed: that is the error, not the encoder's
-                    produce_error = exc
-                    break
-                t1 = time.perf_counter()
-                writer.add_image(img)
-                t2 = time.perf_counter()
-                t_produce += t1 - t0
-                t_encode += t2 - t1
-                n += 1
-                bar.update(1)
-            t3 = time.perf_counter()
-        t_encode += time.perf_counter() - t3  # closing waits for ffmpeg to finish
-    except RenderError:
-        _remove(tmp)
-        raise produce_error or sys.exc_info()[1]
-    except (RuntimeError, OSError, ValueError) as exc:
-        _remove(tmp)
-        if produce_error is not None:  # ffmpeg complaining about the frames that never came
-            raise produce_error from None
-        raise RenderError(f"encoding {path} failed: {' '.join(str(exc).split())[:400]}") from exc
-    finally:
-        bar.close()
-    if produce_error is not None:
-        _remove(tmp)
-        raise produce_error
-    if not tmp.is_file() or tmp.stat().st_size == 0:
-        _remove(tmp)
-        raise RenderError(f"encoding {path} failed: ffmpeg wrote no file")
-    if count is not None and n != count:
-        _remove(tmp)
-        raise RenderError(f"encoding {path}: {n} frames written, {count} expected")
-    os.replace(tmp, path)
-    return n, t_produce, t_encode
-
-
-def _remove(p: Path) -> None:
-    try:
-        p.unlink()
-    except FileNotFoundError:
-        pass
-
-
-def read_video_info(path: str | Path) -> dict[str, Any]:
-    """(frames, size, fps) of a video, read back with imageio-ffmpeg (mediapy's
-    reader does not work with imageio-ffmpeg's ffmpeg build, field notes)."""
-    import imageio_ffmpeg
-    gen = imageio_ffmpeg.read_frames(str(path))
-    meta = gen.__next__()
-    n = sum(1 for _ in gen)
-    return {"frames": n, "size": tuple(meta["size"]), "fps": float(meta["fps"])}
-
-
-def render_video(result, world, path: str | Path,
-                 settings: VideoSettings = VideoSettings(), *, jobs: int = 1) -> VideoStats:
-    """Render ``result`` (flown in ``world``) to an MP4 at ``path`` (module doc).
-
-    ``jobs`` > 1: the frames are drawn by that many worker processes and
-    streamed in order into the one encoder (:mod:`quadbug_mj.outputs.render_jobs`);
-    the frames are the same, bit for bit. 1: all in this process.
-
-    Raises:
-        RenderError: no OpenGL backend, a worker failed, or the encoder failed
-            (``path`` is then not written).
-        ValueError: ``jobs`` is not a whole number >= 1.
-    """
-    from quadbug_mj.outputs.render_jobs import check_jobs, render_video_parallel
-
-    if check_jobs(jobs) > 1:
-        return render_video_parallel(result, world, path, settings, jobs)
-    t0 = time.perf_counter()
-    with FlightRenderer(result, world, settings) as fr:
-        idx = frame_indices(len(result.times_s), result.sample_time_s, settings.fps)
-        buf = np.empty((fr.height, 2 * fr.half_width, 3), np.uint8)
-
-        def frames():
-            for k in idx:
-                yield fr.frame(int(k), out=buf)
-
-        n, t_render, t_encode = write_video(
-            frames(), path, fps=settings.fps, shape=(fr.height, 2 * fr.half_width),
-            crf=settings.crf, preset=settings.preset, count=len(idx),
-            progress=settings.progress, desc="render")
-    return VideoStats(path=Path(path), frames=n, width=2 * fr.half_width, height=fr.height,
-                      fps=settings.fps, render_s=t_render, encode_s=t_encode,
-                      wall_s=time.perf_counter() - t0)

@@ -1,6 +1,6 @@
 """Work off the flight's critical path: video frames and figures in worker processes.
 
-A finished flight's video is a replay (:mod:`quadbug_mj.outputs.render`): every frame is
+A finished flight's video is a replay (:mod:`quadbug_mj.outputs.render`, :mod:`.scene`): every frame is
 a function of the recorded 12-state of one control period, plus the chase
 camera's pose, which is smoothed from frame to frame. So frames can be drawn in
 any order, by any process, once the chase poses are known:
@@ -158,7 +158,7 @@ def _render_worker(worker: int, jobs: int, conn) -> None:
     try:
         t0, c0 = time.perf_counter(), time.process_time()
         from quadbug_mj.mission import flight  # noqa: F401 - what unpickling the result imports
-        from quadbug_mj.outputs.render import FlightRenderer, frame_indices
+        from quadbug_mj.outputs.render.scene import FlightRenderer, frame_indices
 
         try:
             payload = conn.recv_bytes()
@@ -304,7 +304,8 @@ class RenderPool:
 
     def render(self, result, world, path: str | Path, settings):
         """:func:`quadbug_mj.outputs.render.render_video` with this pool's workers (module doc)."""
-        from quadbug_mj.outputs.render import FlightRenderer, VideoStats, frame_indices, write_video
+        from quadbug_mj.outputs.render.encoding import VideoStats, write_video
+        from quadbug_mj.outputs.render.scene import FlightRenderer, frame_indices
 
         t0, c0 = time.perf_counter(), time.process_time()
         workers, jobs = self._workers, self.jobs
@@ -391,7 +392,7 @@ def render_video_parallel(result, world, path: str | Path, settings, jobs: int):
         RenderError: a worker failed or died, or the encoder failed; ``path`` is
             then not written.
     """
-    from quadbug_mj.outputs.render import frame_indices
+    from quadbug_mj.outputs.render.scene import frame_indices
 
     n = len(frame_indices(len(result.times_s), result.sample_time_s, settings.fps))
     jobs = min(check_jobs(jobs), max(1, math.ceil(n / BLOCK_FRAMES)))  # no idle workers

@@ -1,14 +1,9 @@
-"""The campaign commands of ``quadbug``: ``generate``, ``truth`` and ``sweep``.
+"""``quadbug sweep``: a campaign of maps x seeds x planners x options, with statistics.
 
-Kept apart from :mod:`quadbug_mj.cli.app` (which registers them through
-:func:`add_campaign_commands`), so the fly options and the campaign options can
-change independently.
-
-``quadbug sweep`` exit status: 0 every flight was flown (whatever the outcomes;
-the summary says how they ended), 1 some flights ended in error (their rows say
-why), 2 bad arguments, an unusable map, campaign file, output folder or
-scheduler (nothing flown), 130 interrupted (the finished rows are kept and
-summarised; the same command resumes).
+Exit status: 0 every flight was flown (whatever the outcomes; the summary says how
+they ended), 1 some flights ended in error (their rows say why), 2 bad arguments, an
+unusable map, campaign file, output folder or scheduler (nothing flown), 130
+interrupted (the finished rows are kept and summarised; the same command resumes).
 """
 
 from __future__ import annotations
@@ -18,59 +13,15 @@ import os
 import sys
 from pathlib import Path
 
-__all__ = ["add_campaign_commands", "EXIT_SWEEP_ERRORS"]
+from quadbug_mj.cli.common import EXIT_INTERRUPTED, ensure_writable_dir, show_progress, usage
+
+__all__ = ["add_parser", "run", "EXIT_SWEEP_ERRORS"]
 
 EXIT_SWEEP_ERRORS = 1
 DEFAULT_SWEEP_OUT = Path("renders") / "sweep"
 
 
-def _usage(exc: BaseException):
-    from quadbug_mj.cli.app import UsageError, _one_line
-    return UsageError(_one_line(exc))
-
-
-# -- quadbug generate ----------------------------------------------------------------
-def _cmd_generate(args) -> int:
-    from quadbug_mj.maps.generators import MIN_CLEARANCE_M, generate_map
-    from quadbug_mj.cli.app import ensure_writable_dir
-
-    out = Path(args.out) if args.out else Path("renders") / "maps" / f"{args.family}-{args.seed:04d}.xml"
-    if out.is_dir():
-        raise _usage(ValueError(f"--out {out} is a folder; give a file name such as {out / 'map.xml'}"))
-    ensure_writable_dir(out.parent if str(out.parent) else Path("."))
-    try:
-        spec, truth = generate_map(args.family, args.seed, out)
-    except ValueError as exc:
-        raise _usage(exc) from exc
-    _print_truth(spec, truth, MIN_CLEARANCE_M, prefix=f"wrote {out}: {len(spec.footprints)} obstacles; ")
-    return 0
-
-
-def _print_truth(spec, truth, clearance_m: float, prefix: str = "") -> None:
-    s, g = spec.start_xyz, spec.goal_xyz
-    what = (f"reachable, shortest path {truth.shortest_path_m:.3f} m" if truth.reachable
-            else "NOT reachable")
-    print(f"{prefix}start ({s[0]:g}, {s[1]:g}) -> goal ({g[0]:g}, {g[1]:g}): {what} "
-          f"(straight {truth.straight_m:.3f} m) for a disc of {truth.radius_m:.2f} m "
-          f"(vehicle radius + {clearance_m:g} m clearance)")
-
-
-def _cmd_truth(args) -> int:
-    from quadbug_mj.errors import MapError
-    from quadbug_mj.maps.generators import map_truth
-    from quadbug_mj.maps.loading import load_map
-
-    try:
-        spec = load_map(args.map)
-        truth = map_truth(spec, args.start, args.goal, clearance_m=args.clearance_m)
-    except (MapError, ValueError) as exc:
-        raise _usage(exc) from exc
-    _print_truth(spec, truth, args.clearance_m, prefix=f"{spec.name}: ")
-    return 0
-
-
-# -- quadbug sweep -------------------------------------------------------------------
-def _sweep_options(args) -> dict:
+def _options(args) -> dict:
     """Merge a --campaign file with the command line (the command line wins)."""
     from quadbug_mj.campaigns import AXES, load_campaign_file
 
@@ -79,7 +30,7 @@ def _sweep_options(args) -> dict:
         try:
             opts = load_campaign_file(args.campaign)
         except ValueError as exc:
-            raise _usage(exc) from exc
+            raise usage(exc) from exc
     for key in ("maps", "planners", "seeds", "out", "workers", "scheduler"):
         v = getattr(args, key)
         if v is not None:
@@ -89,8 +40,9 @@ def _sweep_options(args) -> dict:
         if v is not None:
             opts[name] = v
     if not opts.get("maps"):
-        raise _usage(ValueError("give the maps to fly: --maps paper-2 gen:city ... (or a --campaign file)"))
+        raise usage(ValueError("give the maps to fly: --maps paper-2 gen:city ... (or a --campaign file)"))
     return opts
+
 
 
 class _SweepBar:
@@ -119,6 +71,7 @@ class _SweepBar:
             self.bar.close()
 
 
+
 def _write_outputs(out: Path, rows, axis_names) -> list[str]:
     from quadbug_mj.campaigns import write_plots, write_summary
 
@@ -128,14 +81,14 @@ def _write_outputs(out: Path, rows, axis_names) -> list[str]:
     return written
 
 
-def _cmd_sweep(args) -> int:
+
+def run(args) -> int:
     from quadbug_mj.campaigns import (AXES, DaskCluster, LocalPool, campaign_from_options, read_rows,
         run_campaign)
     from quadbug_mj.campaigns.store import check_runs_file, run_columns
-    from quadbug_mj.cli.app import _show_progress, ensure_writable_dir
     from quadbug_mj.errors import MapError
 
-    opts = _sweep_options(args)
+    opts = _options(args)
     try:
         campaign = campaign_from_options(
             maps=opts["maps"], planners=opts.get("planners", ["bug2", "online-bug2"]),
@@ -145,7 +98,7 @@ def _cmd_sweep(args) -> int:
         else:
             executor = LocalPool(None if opts.get("workers") is None else int(opts["workers"]))
     except (MapError, ValueError, TypeError) as exc:
-        raise _usage(exc) from exc
+        raise usage(exc) from exc
     out = Path(opts.get("out") or DEFAULT_SWEEP_OUT)
     ensure_writable_dir(out)
     try:
@@ -153,8 +106,8 @@ def _cmd_sweep(args) -> int:
         if isinstance(executor, DaskCluster):
             executor.open()
     except ValueError as exc:
-        raise _usage(exc) from exc
-    bar = _SweepBar(_show_progress(args))
+        raise usage(exc) from exc
+    bar = _SweepBar(show_progress(args))
     print(f"sweep: {campaign.size} flights ({len(campaign.maps)} map entries x {len(campaign.seeds)} seeds x "
           f"{len(campaign.planners)} planners x {len(campaign.conditions())} conditions) on "
           f"{executor.describe()}, into {out}{os.sep}", flush=True)
@@ -180,8 +133,9 @@ def _cmd_sweep(args) -> int:
           f"{n_err} errors; wrote {out}{os.sep}: runs.csv, maps.csv, maps/, " + ", ".join(written))
     if interrupted:
         print("sweep: interrupted; the finished rows are kept: run the same command to resume", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     return EXIT_SWEEP_ERRORS if n_err else 0
+
 
 
 _SWEEP_EPILOG = """\
@@ -213,31 +167,9 @@ exit status: 0 every flight flown (whatever the outcomes), 1 some ended in error
 """
 
 
-def add_campaign_commands(sub, parser_class) -> None:
-    """Register ``generate``, ``truth`` and ``sweep`` on the ``quadbug`` subparsers."""
+
+def add_parser(sub) -> argparse.ArgumentParser:
     from quadbug_mj.campaigns import AXES
-    from quadbug_mj.maps.generators import FAMILIES, MIN_CLEARANCE_M
-
-    gen = sub.add_parser("generate", help="write a generated map (boxes, forest, city, rooms) and its truth",
-                         description="Write one map of a family, deterministic in its seed, with start, "
-                                     "goal and sensor range; print whether the vehicle's disc (radius + "
-                                     f"{MIN_CLEARANCE_M:g} m) can reach the goal and the shortest path.")
-    gen.add_argument("family", choices=list(FAMILIES), help="the map family")
-    gen.add_argument("--seed", type=int, default=0, help="the random seed (default: 0)")
-    gen.add_argument("--out", metavar="FILE.xml",
-                     help="the MJCF file to write (default: renders/maps/<family>-<seed>.xml)")
-    gen.set_defaults(func=_cmd_generate, no_video=True)
-
-    tr = sub.add_parser("truth", help="whether any map's goal is reachable, and the shortest path",
-                        description="The geometric truth of a map: can a disc of the vehicle radius plus "
-                                    "the clearance go from start to goal, and the length of the shortest "
-                                    "such path (a visibility graph over the grown footprints).")
-    tr.add_argument("map", metavar="MAP", help="a built-in map or an MJCF file")
-    tr.add_argument("--start", nargs=3, type=float, metavar=("X", "Y", "Z"), help="default: the map's")
-    tr.add_argument("--goal", nargs=3, type=float, metavar=("X", "Y", "Z"), help="default: the map's")
-    tr.add_argument("--clearance", type=float, default=MIN_CLEARANCE_M, dest="clearance_m", metavar="M",
-                    help="clearance beyond the vehicle radius [m] (default: %(default)s)")
-    tr.set_defaults(func=_cmd_truth, no_video=True)
 
     sw = sub.add_parser("sweep", help="fly a campaign: maps x seeds x planners x options, with statistics",
                         description="Fly every combination of maps, seeds, planners and the options "
@@ -257,4 +189,5 @@ def add_campaign_commands(sub, parser_class) -> None:
     sw.add_argument("--scheduler", metavar="ADDRESS",
                     help="a Dask scheduler (tcp://HOST:8786 or a scheduler file .json) instead of local workers")
     sw.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
-    sw.set_defaults(func=_cmd_sweep, no_video=True)
+    sw.set_defaults(func=run, no_video=True)
+    return sw
