@@ -38,7 +38,7 @@ from quadbug_mj.mission.flight import FlightSettings, fly  # noqa: E402
 from quadbug_mj.mission import assembly as mission_module  # noqa: E402
 from quadbug_mj.mission.assembly import MissionSettings, prepare_mission  # noqa: E402
 from quadbug_mj.sim.plant import Plant  # noqa: E402
-from quadbug_mj.sim import _kernels
+from quadbug_mj.control import _kernels
 from quadbug_mj.sim import plant as plant_module  # noqa: E402
 from quadbug_mj.control.constrained import controller as constrained_controller  # noqa: E402
 import mujoco  # noqa: E402

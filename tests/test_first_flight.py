@@ -18,6 +18,7 @@ import pytest
 SCRIPT = r'''
 import json, sys, time
 import numba
+from quadbug_mj.control import _kernels as control_kernels
 from quadbug_mj.sim import _kernels, sensing
 from quadbug_mj.mission import flight
 from quadbug_mj.control.constrained import _qp_kernels
@@ -25,7 +26,7 @@ from quadbug_mj.mission.assembly import MissionSettings, prepare_mission
 
 def dispatchers():
     out = {}
-    for mod in (_kernels, sensing, _qp_kernels):
+    for mod in (_kernels, control_kernels, sensing, _qp_kernels):
         for name in dir(mod):
             f = getattr(mod, name)
             if isinstance(f, numba.core.registry.CPUDispatcher):
@@ -54,7 +55,7 @@ print(json.dumps({"before": before, "at_start": at_start, "after": after,
 
 
 @pytest.mark.parametrize("controller, kernel", [
-    ("pfc", "quadbug_mj.sim._kernels.pfc_kernel"),
+    ("pfc", "quadbug_mj.control._kernels.pfc_kernel"),
     ("constrained", "quadbug_mj.control.constrained._qp_kernels.assemble_qp"),  # pfc_problem inlined in it
 ])
 def test_every_kernel_is_compiled_before_the_clock_starts(controller, kernel):

@@ -12,6 +12,7 @@ import math
 import numpy as np
 import pytest
 
+from quadbug_mj.control import _kernels as control_kernels
 from quadbug_mj.sim import _kernels
 
 
@@ -32,7 +33,7 @@ def test_apply_increment_against_numpy(du0, in_range):
     u_prev = np.array([5.2, 0.3, -0.2, 0.01])
     du = np.array([du0, 0.1, 0.05, -0.004, 9.0, 9.0])   # only the first move's four entries count
     u, thr = np.empty(4), np.empty(4)
-    ok = _kernels.apply_increment(u_prev, du, MIXER_INV, 2.0, 0.01, u, thr)
+    ok = control_kernels.apply_increment(u_prev, du, MIXER_INV, 2.0, 0.01, u, thr)
     u_ref = u_prev + du[:4]
     t_ref = MIXER_INV @ u_ref
     assert ok is in_range
@@ -51,7 +52,7 @@ def test_apply_increment_range_is_closed(u1, tol, thrust):
     """[-tol, T_max + tol] includes its ends: a thrust exactly on one is in range
     (not saturated), and clipped into [0, T_max]."""
     u, thr = np.empty(4), np.empty(4)
-    ok = _kernels.apply_increment(np.array([u1, 0.0, 0.0, 0.0]), np.zeros(4), MIXER_INV, 2.0, tol, u, thr)
+    ok = control_kernels.apply_increment(np.array([u1, 0.0, 0.0, 0.0]), np.zeros(4), MIXER_INV, 2.0, tol, u, thr)
     assert (MIXER_INV @ u == thrust).all()
     assert ok is True
     np.testing.assert_array_equal(thr, np.full(4, min(max(thrust, 0.0), 2.0)))
@@ -74,16 +75,16 @@ def test_hit_points_kernel_is_range_scan_points():
 def test_copy_finite_points_copies_a_prefix_and_checks_every_row():
     pts = np.arange(12.0).reshape(6, 2)
     out = np.zeros((4, 2))
-    assert _kernels.copy_finite_points(pts, out) == (4, True)
+    assert control_kernels.copy_finite_points(pts, out) == (4, True)
     np.testing.assert_array_equal(out, pts[:4])
     for col in (0, 1):                            # either coordinate, beyond what is copied: still refused
         bad = pts.copy()
         bad[5, col] = np.nan
-        assert _kernels.copy_finite_points(bad, np.zeros((4, 2)))[1] is False
+        assert control_kernels.copy_finite_points(bad, np.zeros((4, 2)))[1] is False
     bad = pts.copy()
     bad[1, 0] = np.inf                            # within the copied rows too
-    assert _kernels.copy_finite_points(bad, np.zeros((4, 2)))[1] is False
-    assert _kernels.copy_finite_points(pts[:2], out) == (2, True)
+    assert control_kernels.copy_finite_points(bad, np.zeros((4, 2)))[1] is False
+    assert control_kernels.copy_finite_points(pts[:2], out) == (2, True)
 
 
 def test_free_joint_state_kernel_is_state_from_mujoco_at_an_offset():

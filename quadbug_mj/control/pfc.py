@@ -49,7 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quadbug_mj.sim import _kernels
+from quadbug_mj.control import _kernels
 from quadbug_mj.sim.dynamics import DX, DY, DZ, N_INPUTS, PHI, PSI, THETA, X, Y, Z, QuadrotorModel
 
 __all__ = ["PfcSettings", "PredictiveFunctionalController", "ControlStep", "OUTPUTS"]

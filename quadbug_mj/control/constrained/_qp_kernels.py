@@ -1,7 +1,7 @@
 """Compiled assembly of the constrained Delta-u QP (see :mod:`quadbug_mj.control.constrained.qp`).
 
 One kernel builds, from the same condensed problem as the unconstrained PFC
-(:func:`quadbug_mj.sim._kernels.pfc_problem`), the QP's Hessian, linear term,
+(:func:`quadbug_mj.control._kernels.pfc_problem`), the QP's Hessian, linear term,
 constraint rows and bounds in the layout DAQP takes, solves the unconstrained
 problem by Cholesky and checks it against every constraint. Only when a
 constraint would be violated does the caller hand the QP to the solver.
@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from quadbug_mj.sim import _kernels
+from quadbug_mj.control import _kernels
 
 #: A bound that stands for "none" (DAQP treats |b| >= 1e30 as infinite).
 INF = 1e30  # pragma: no mutate (1e30 + 1 is the same double)

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from quadbug_mj.sim import _kernels
+from quadbug_mj.control import _kernels
 from quadbug_mj.control.pfc import (ZOH_ORDER, ControlStep, PfcSettings, PredictiveFunctionalController,
     check_step_arguments)
 from quadbug_mj.sim.dynamics import (DPHI, DTHETA, DX, DY, DZ, N_INPUTS, PHI, PSI, THETA, X, Y, Z,
