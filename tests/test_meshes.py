@@ -20,7 +20,7 @@ from quadbug_mj.cli.mesh_args import parse_mesh_args
 import trimesh
 from shapely.geometry import Polygon
 
-from quadbug_mj.maps import meshes as meshes_mod
+from quadbug_mj.maps.meshes import decomposition as meshes_mod
 from quadbug_mj.errors import MapError, MeshError
 from quadbug_mj.mission.flight import Outcome
 from quadbug_mj.maps.loading import load_map
