@@ -35,7 +35,7 @@ import pytest
 import shapely
 
 from quadbug_mj.planning import Bug2Planner, Mode, OnlineBug2Planner, PlannerSettings, RangeScan
-from quadbug_mj.planning.base import _CELL_M
+from quadbug_mj.planning.follow import CELL_M as _CELL_M
 
 ODD = PlannerSettings(sensor_range_m=0.3, speed_mps=0.7, max_lateral_accel_mps2=3.0, follow="right")
 
@@ -336,7 +336,7 @@ def test_fan_is_the_documented_one_most_inward_first():
     """The fan's curvatures times the standoff are those of the module
     docstring (step 4), in that order: the first clear arc is taken, so the
     order is the preference, most inward (toward the obstacle) first."""
-    from quadbug_mj.planning.base import _FAN_CURVATURE_TIMES_STANDOFF as fan
+    from quadbug_mj.planning.follow import FAN_CURVATURE_TIMES_STANDOFF as fan
 
     assert fan == (1.0, 0.6, 0.3, 0.1, 0.0, -0.3, -0.7, -1.2, -2.0, -3.0, -4.5)
     assert all(a > b for a, b in zip(fan, fan[1:]))

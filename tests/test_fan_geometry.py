@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from quadbug_mj.planning import Bug2Planner, OnlineBug2Planner, PlannerSettings
-from quadbug_mj.planning.base import _FAN_CURVATURE_TIMES_STANDOFF
+from quadbug_mj.planning.follow import FAN_CURVATURE_TIMES_STANDOFF as _FAN_CURVATURE_TIMES_STANDOFF
 
 
 @pytest.mark.parametrize("cls", [Bug2Planner, OnlineBug2Planner])

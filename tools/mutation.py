@@ -75,7 +75,12 @@ PACKAGE = "quadbug_mj"
 # "not long" everywhere: the whole-scenario flights take minutes a mutant.
 MODULES: dict[str, list[str]] = {
     # the scripted threshold tests first: they kill most planner mutants in a second
-    "planning/base.py": ["test_base_tables.py", "test_invariants.py", "test_fan_geometry.py", "test_tight_places.py", "test_planning.py"],
+    "planning/base.py": ["test_base_tables.py", "test_invariants.py", "test_tight_places.py", "test_planning.py"],
+    "planning/settings.py": ["test_base_tables.py", "test_planning.py"],
+    "planning/memory.py": ["test_base_tables.py", "test_invariants.py", "test_planning.py"],
+    "planning/motion.py": ["test_base_tables.py", "test_invariants.py", "test_tight_places.py", "test_planning.py"],
+    "planning/follow.py": ["test_base_tables.py", "test_fan_geometry.py", "test_invariants.py", "test_tight_places.py",
+                           "test_planning.py"],
     "planning/bug2.py": ["test_invariants.py", "test_tight_places.py", "test_planning.py"],
     "planning/online_bug2.py": ["test_invariants.py", "test_tight_places.py", "test_planning.py"],
     "planning/scan.py": ["test_invariants.py", "test_planning.py"],

@@ -6,7 +6,7 @@ package never imports mujoco (``sim2d`` is a pure-numpy 2-D world for tests and
 dry runs).
 """
 
-from quadbug_mj.planning.base import Mode, PlannerEvent, PlannerSettings, PlanStep
+from quadbug_mj.planning.settings import Mode, PlannerEvent, PlannerSettings, PlanStep
 from quadbug_mj.planning.bug2 import Bug2Planner
 from quadbug_mj.planning.online_bug2 import OnlineBug2Planner
 from quadbug_mj.planning.scan import RangeScan

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quadbug_mj.planning.base import Mode, PlannerEvent
+from quadbug_mj.planning.settings import Mode, PlannerEvent
 from quadbug_mj.planning.scan import RangeScan
 
 __all__ = ["Outcome", "SimResult", "World2D", "ring_directions", "run"]

@@ -41,7 +41,7 @@ from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
-from quadbug_mj.planning.base import PlannerSettings
+from quadbug_mj.planning.settings import PlannerSettings
 import shapely
 from shapely.geometry import LineString, Point, Polygon, box
 from shapely.ops import unary_union

@@ -1,0 +1,171 @@
+"""Boundary following: the fan of arcs, its look-up table, the keep-clear pass, passages.
+
+A mixin of :class:`~quadbug_mj.planning.base.BugPlannerBase` (sections "Boundary
+following", "Fan look-up table", "Keep-clear pass" and "Adaptive standoff" of its
+module doc). It reads the geometry in force (``_rho``, ``_fan``, ``_table``,
+``_follow_r``, ...) that the base puts in place. ``numpy`` only.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+
+__all__ = ["BoundaryFollowing", "fan_table", "FAN_CURVATURE_TIMES_STANDOFF", "CELL_M", "FOLLOW_EXTRA_M"]
+
+
+# Curvatures of the boundary-following fan, times the standoff; most inward
+# first (see the module docstring, step 4).
+FAN_CURVATURE_TIMES_STANDOFF = (1.0, 0.6, 0.3, 0.1, 0.0, -0.3, -0.7, -1.2, -2.0, -3.0, -4.5)
+
+
+# Cell of the fan's clearance look-up table; the followed offset curve lies
+# FOLLOW_EXTRA_M beyond the standoff so that the table, conservative by half a
+# cell diagonal twice (point to cell centre, cell centre to arc), can prove the
+# standoff for an arc running along a straight wall: 2 * 0.0071 < 0.02.
+CELL_M = 0.01
+
+
+FOLLOW_EXTRA_M = 0.02
+
+
+_KEEP_CLEAR_PASSES = 3
+
+
+# Passage detection (BugPlannerBase._passage_across): openings up to 2 (R + c)
+# plus this count (the standoff's follower needs its 2 cm offset and a table
+# cell each side, and tracks with some lag); the wall must go on 0.12 m beyond
+# the opening's edge, seen within 5 cm of that point (memory points lie every
+# few cm along a followed wall; a corner's other leg lies >= 7.6 cm off it).
+_PASSAGE_MARGIN_M = 0.1
+
+
+_PASSAGE_PROBE_M = 0.12
+
+
+_PASSAGE_NEAR_M = 0.05
+
+
+@functools.lru_cache(maxsize=16)
+def fan_table(arcs_key: tuple, half_width_m: float, cell_m: float, standoff_m: float,
+               relaxed_m: float) -> np.ndarray:
+    """Bit-mask look-up table of the fan (module docstring, "Fan look-up table").
+
+    Returns an (n*n,) int64 array over the cells centred at
+    ``(-W + ix*cell, -W + iy*cell)`` of the arc frame, index ``iy*n + ix``. Bit
+    ``j`` is set when some point of the cell may lie closer than ``standoff_m``
+    to the polyline through the reference points of arc ``j`` (distance from
+    the cell centre minus half the cell diagonal); bit ``16 + j`` the same for
+    ``relaxed_m``. The outermost ring of cells is all clear: points clipped onto
+    it lie farther than ``W - look-ahead`` (> standoff) from every arc point.
+    """
+    arcs = np.asarray(arcs_key, dtype=complex)  # (K, N)
+    n = int(round(2 * half_width_m / cell_m)) + 1
+    axis = -half_width_m + cell_m * np.arange(n)
+    cells = (axis[None, :] + 1j * axis[:, None]).ravel()  # row = iy
+    bits = np.zeros(n * n, dtype=np.int64)
+    for j in range(arcs.shape[0]):  # bounded: K candidates
+        a = arcs[j, :-1]
+        e = arcs[j, 1:] - a
+        ee = np.maximum((e * e.conj()).real, 1e-30)
+        dist = np.abs(cells - arcs[j, -1])
+        ca = cells[:, None] - a[None, :]
+        t = np.clip((ca * e.conj()[None, :]).real / ee[None, :], 0.0, 1.0)
+        dist = np.minimum(dist, np.abs(ca - t * e[None, :]).min(axis=1))
+        low = dist - cell_m * math.sqrt(0.5)
+        bits |= (low < standoff_m).astype(np.int64) << j
+        bits |= (low < relaxed_m).astype(np.int64) << (16 + j)
+    grid = bits.reshape(n, n)
+    grid[0, :] = grid[-1, :] = grid[:, 0] = grid[:, -1] = 0
+    bits.setflags(write=False)
+    return bits
+
+
+class BoundaryFollowing:
+    """Mixin: the boundary-following reference and the lap and passage tests (module doc)."""
+
+    def _boundary_reference(self, pos: complex, rel: np.ndarray, i_near: int, d_near: float):
+        """Boundary-following reference (module docstring); returns (ref, heading)."""
+        q_rel = complex(rel[i_near])
+        normal = -q_rel / d_near if d_near > 1e-9 else 1.0 + 0j  # outward, from q to the vehicle
+        tangent = normal * (-1j * self._turn)  # -90 deg for "left", +90 deg for "right"
+        base = pos + q_rel + self._follow_r * normal  # on the followed offset curve
+        # Memory in grid units of the arc frame, clipped onto the table.
+        scale = tangent.conjugate() / CELL_M
+        g = (rel * scale + ((pos - base) * scale + self._grid_offset * (1 + 1j))).view(np.float64)
+        # Clip both sides in one call: negative cells wrap to huge unsigned
+        # values, and both ends land on the (all-clear) last cell.
+        gi = np.minimum(g.astype(np.int64).view(np.uint64), self._cells - 1)
+        mask = int(np.bitwise_or.reduce(self._table.take(gi[1::2] * self._cells + gi[0::2])))
+        strict = mask & 0xFFFF
+        j = (~strict & (strict + 1)).bit_length() - 1  # first arc proven clear
+        if j < self._fan_count:
+            ref = base + self._fan[j] * tangent
+        else:  # no arc proven clear (a concave corner): best relaxed one, pushed out
+            relaxed = mask >> 16
+            j = min((~relaxed & (relaxed + 1)).bit_length() - 1, self._fan_count - 1)
+            ref = self._keep_clear(base + self._fan[j] * tangent, pos)
+        return ref, tangent
+
+    def _keep_clear(self, ref: np.ndarray, pos: complex) -> np.ndarray:
+        """Push reference points out to the standoff from their nearest remembered point."""
+        # Only points within (farthest reference point + standoff) of the
+        # vehicle can be within the standoff of a reference point; one more
+        # standoff covers points moved by the push-out itself.
+        mem = self._mem[self._dist < float(np.abs(ref - pos).max()) + 2.0 * self._rho]
+        if mem.size == 0:
+            return ref
+        for _ in range(_KEEP_CLEAR_PASSES):  # bounded: a few passes suffice between two walls
+            diff = ref[:, None] - mem[None, :]
+            dist = np.abs(diff)
+            j = dist.argmin(axis=1)
+            rows = np.arange(ref.shape[0])
+            dmin = dist[rows, j]
+            bad = np.flatnonzero(dmin < self._rho * (1.0 - 1e-9))
+            if bad.size == 0:
+                break
+            off = diff[bad, j[bad]]
+            dm = np.maximum(dmin[bad], 1e-12)
+            ref = ref.copy()
+            ref[bad] = mem[j[bad]] + off * (self._rho / dm)
+        return ref
+
+    def _passage_across(self, rel: np.ndarray, i_near: int, d_near: float) -> bool:
+        """Is there an opening next to the followed point ``q`` that only the
+        minimum standoff fits? A remembered point ``m`` with
+        ``2 (R + c_min) <= |m - q| < 2 (R + c) + 0.1 m`` whose midpoint with ``q`` is at
+        least ``R + c_min`` from every remembered point: a disc of the minimum
+        standoff fits between them (a doorway), the standoff's does not. If
+        this lap closes, a lap at the minimum standoff is owed before the
+        verdict. Pairs on one straight wall have their midpoint on the wall;
+        across a corner the wall does not go on beyond ``q`` along ``q - m``
+        (that way lies inside the wall), which the last test rejects: neither
+        counts. A false "passage" costs a lap, never a verdict."""
+        # hi: 2 (R + c) and the follow-curve offset and a table cell each side,
+        # the narrowest opening the standoff's follower is sure to pass
+        lo, hi = 2.0 * self._tight_geometry["_rho"], 2.0 * self._rho + _PASSAGE_MARGIN_M
+        q_rel = rel[i_near]
+        width = np.abs(rel - q_rel)
+        cand = np.flatnonzero((width >= lo) & (width < hi))
+        if cand.size == 0:
+            return False
+        mid = 0.5 * (rel[cand] + q_rel)  # (k,) relative to the vehicle
+        near = np.abs(mid[:, None] - rel[None, :]).min(axis=1)
+        ok = near >= 0.5 * lo
+        if not ok.any():
+            return False
+        # the wall goes on beyond q, away from m (a doorway in a wall, not a corner)
+        away = (q_rel - rel[cand[ok]]) / width[cand[ok]]
+        beyond = q_rel + _PASSAGE_PROBE_M * away
+        return bool((np.abs(beyond[:, None] - rel[None, :]).min(axis=1) < _PASSAGE_NEAR_M).any())
+
+    def _returned(self, pos: complex, heading: complex) -> bool:
+        r = self.settings.return_radius_m
+        dist = abs(pos - self._hit_c)
+        if not self._departed:
+            self._departed = dist > 2.0 * r
+            return False
+        # Same place, same direction of travel as just after the hit: a lap.
+        return dist < r and (heading * self._hit_heading.conjugate()).real > 0.0

@@ -1,0 +1,70 @@
+"""The planner's perception memory: the hits of the last scans in a ring buffer.
+
+A mixin of :class:`~quadbug_mj.planning.base.BugPlannerBase` (section "Perception
+memory" of its module doc): ``_mem`` holds ``memory_size`` complex points ``x + iy``,
+oldest overwritten first; empty slots hold a far-away sentinel (:data:`FAR_M`) so they
+never matter. :meth:`PerceptionMemory._remember` adds a scan's hits. ``numpy`` only.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from quadbug_mj.planning.scan import RangeScan
+
+__all__ = ["PerceptionMemory", "FAR_M", "as_complex"]
+
+
+FAR_M = 1.0e9  # sentinel position of empty memory slots
+
+
+_F64 = np.dtype(np.float64)
+
+
+def as_complex(xy: np.ndarray) -> np.ndarray:
+    """(n, 2) float array as an (n,) complex view x + iy (a copy only if needed)."""
+    if xy.dtype != _F64:
+        xy = np.ascontiguousarray(xy, dtype=np.float64)
+    try:
+        return xy.view(np.complex128).ravel()
+    except ValueError:  # last axis not contiguous
+        return np.ascontiguousarray(xy).view(np.complex128).ravel()
+
+
+class PerceptionMemory:
+    """Mixin: the ring buffer of remembered obstacle points (module doc)."""
+
+    def _init_memory(self, size: int) -> None:
+        self._mem = np.full(size, complex(FAR_M, FAR_M))
+        self._mem_head = 0
+        self._ring = np.arange(size)
+
+    # ----------------------------------------------------------------- public
+    @property
+    def memory_xy(self) -> np.ndarray:
+        """(k, 2) copy of the remembered obstacle points (for tests and overlays)."""
+        m = self._mem[self._mem.real < 0.5 * FAR_M]
+        return np.stack([m.real, m.imag], axis=1)
+
+    def _remember(self, scan: RangeScan) -> int:
+        d = scan.distances_m
+        idx = (d < math.inf).nonzero()[0]
+        k = idx.size
+        if k == 0:
+            return 0
+        pts = as_complex(scan.origins_xy)[idx] + d[idx] * as_complex(scan.directions_xy)[idx]
+        cap = self._mem.shape[0]
+        if k > cap:
+            pts = pts[-cap:]
+            k = cap
+        head = self._mem_head
+        end = head + k
+        if end <= cap:  # pragma: no mutate (equivalent: at end == cap the else branch fills the same slots)
+            self._mem[head:end] = pts
+        else:
+            self._mem[head:] = pts[:cap - head]
+            self._mem[:end - cap] = pts[cap - head:]
+        self._mem_head = end % cap
+        return k

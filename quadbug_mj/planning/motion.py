@@ -1,0 +1,126 @@
+"""Motion along the m-line: the free run, the leave test's table, the line reference.
+
+A mixin of :class:`~quadbug_mj.planning.base.BugPlannerBase` (section "Reference on the
+m-line (GO_TO_GOAL)" of its module doc). It reads the geometry in force
+(``_rho``, ``_rho2``, ``_corridor2``, ``_steps_m``, ``_look_m``, the leave table) that
+the base puts in place, and sets ``_side_points``. ``numpy`` only.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+
+from quadbug_mj.planning.follow import CELL_M
+
+__all__ = ["MLineMotion", "leave_table"]
+
+
+@functools.lru_cache(maxsize=16)
+def leave_table(half_width_m: float, cell_m: float, standoff_m: float, corridor_m: float,
+                 leave_free_m: float) -> np.ndarray:
+    """Look-up table of the leave test's blocking region, line frame (a quick
+    reject only: when it finds nothing the exact free run decides).
+
+    (n*n,) bool over the same kind of grid as :func:`fan_table` (``x`` along
+    the goal direction, ``y`` across): True where a remembered point would make
+    the free run shorter than ``leave_free_m``, i.e. ``x > 0``, ``|y| <
+    corridor`` and ``x - sqrt(standoff^2 - y^2) < leave_free``, tested at the
+    cell centre and its four corners (so a cell touching the region counts).
+    """
+    n = int(round(2 * half_width_m / cell_m)) + 1
+    axis = -half_width_m + cell_m * np.arange(n)
+    blocked = np.zeros((n, n), dtype=bool)
+    for dx, dy in ((0, 0), (-0.5, -0.5), (-0.5, 0.5), (0.5, -0.5), (0.5, 0.5)):  # 5 samples
+        x = axis[None, :] + dx * cell_m
+        y = axis[:, None] + dy * cell_m
+        inside = (x > 0) & (y * y < corridor_m ** 2)
+        first = x - np.sqrt(np.maximum(standoff_m ** 2 - y * y, 0.0))
+        blocked |= inside & (first < leave_free_m)
+    blocked[0, :] = blocked[-1, :] = blocked[:, 0] = blocked[:, -1] = False
+    out = blocked.ravel()
+    out.setflags(write=False)
+    return out
+
+
+class MLineMotion:
+    """Mixin: free runs along a direction and the reference on the m-line (module doc)."""
+
+    def _go_free_run(self, rel, u: complex, remaining: float, clear_way: bool) -> float:
+        """Free run along the m-line, choosing the standoff (adaptive).
+
+        At the standoff first. When that is blocked short of the goal, the
+        minimum standoff is put in force if its free run reaches the goal (the
+        final approach to a goal nearer a wall than the standoff) or, just out
+        of a tight lap, still allows progress (the way out of a passage).
+        Sets the geometry in force and ``self._side_points``.
+        """
+        if clear_way:
+            self._go_tight(False)
+            self._tight_go = False
+            return math.inf
+        self._go_tight(False)
+        free = self._free_run(rel, u)
+        if free > self._hit_gap or free >= remaining or self._tight_geometry is None:
+            if not (self._tight_go and self._side_points):
+                self._tight_go = False
+                return free
+            # out of a tight lap and still between walls closer than the
+            # standoff: stay at the minimum standoff until clear of them (a hit
+            # in here must start a lap its follower can close)
+            self._go_tight(True)
+            return self._free_run(rel, u)
+        self._go_tight(True)
+        free_t = self._free_run(rel, u)
+        # final approach: the goal is near (within look-ahead + standoff) and
+        # the minimum standoff reaches it; far goals keep the standoff (a hit)
+        if (free_t >= remaining and remaining <= self._reach_m) or (self._tight_go and free_t > self._hit_gap):
+            return free_t
+        if self._tight_go:
+            return free_t  # blocked at the minimum standoff too: the hit is a tight one
+        self._go_tight(False)
+        return self._free_run(rel, u)  # (restores _side_points of the standoff)
+
+    def _free_run_near_bound(self, q_rel: complex, u: complex) -> float:
+        """Upper bound of the free run along ``u`` from the nearest point alone
+        (scalar; spares the vectorised check when that point already blocks)."""
+        loc = q_rel * u.conjugate()
+        b2 = loc.imag * loc.imag
+        if loc.real <= 0.0 or b2 >= self._corridor2:
+            return math.inf
+        return max(0.0, loc.real - math.sqrt(max(self._rho2 - b2, 0.0)))
+
+    def _leave_blocked_by(self, rel: np.ndarray, u: complex) -> bool:
+        """Table test: does a remembered point block the first leave_free metres along u?"""
+        g = (rel * (u.conjugate() / CELL_M) + self._grid_offset * (1 + 1j)).view(np.float64)
+        gi = np.minimum(g.astype(np.int64).view(np.uint64), self._cells - 1)
+        return bool(self._leave_blocked.take(gi[1::2] * self._cells + gi[0::2]).any())
+
+    def _free_run(self, rel: np.ndarray, u: complex) -> float:
+        """Distance the centre can move along unit ``u`` keeping the standoff
+        from the remembered points in the corridor ahead. Sets
+        ``self._side_points`` when points beside the corridor lie within the
+        standoff of the line (then the keep-clear pass must run)."""
+        loc = rel * u.conjugate()  # real: along u, imag: across
+        along = loc.real
+        b2 = np.square(loc.imag)
+        first = along - np.sqrt(np.maximum(self._rho2 - b2, 0.0))
+        side = b2 >= self._corridor2
+        self._side_points = bool(((b2 < self._rho2) & side).any())
+        # Only points in the corridor and ahead block; points behind
+        # (along <= 0) never do: moving along u takes the centre away from them.
+        first[side | (along <= 0.0)] = math.inf
+        return max(0.0, float(first.min()))
+
+    def _line_reference(self, base: complex, u: complex, s_max: float) -> np.ndarray:
+        steps = self._steps_m
+        if self._ramp_phase < self._ramp_steps:
+            # distances of a speed rising linearly to v over speed_ramp_s
+            frac = np.minimum((self._ramp_phase + self._step_index) / self._ramp_steps, 1.0)
+            steps = np.cumsum(frac) * (self._v * self.settings.sample_time_s)
+            self._ramp_phase += 1.0
+        elif s_max >= self._look_m:
+            return self._steps_c * u + base
+        return (np.minimum(steps, max(s_max, 0.0)) * u) + base
