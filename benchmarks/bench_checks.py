@@ -51,7 +51,6 @@ def median_s(fn) -> float:
 def main() -> None:
     path = maps.builtin_maps()["paper-2"]
     mission = prepare_mission("paper-2")
-    world = mission.world
     start, goal = tuple(mission.start_xyz), tuple(mission.goal_xyz)
 
     def physics():
@@ -66,12 +65,11 @@ def main() -> None:
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
 
-    def map_clearance():
-        maps._check_flown_endpoints(model, data, path, [("start", start), ("goal", goal)],
-                                    maps.DEFAULT_VEHICLE_RADIUS_M)
+    spec_map = maps.load_map(path)
 
-    def world_clearance():
-        world.check_clearance([("start", start), ("goal", goal)])
+    def map_clearance():  # the one judge of the endpoints, 3-D (maps.loading.judge_endpoints)
+        maps.judge_endpoints(model, data, spec_map, [("start", start), ("goal", goal)],
+                             maps.DEFAULT_VEHICLE_RADIUS_M)
 
     tmp = Path(tempfile.mkdtemp(prefix="bench-checks-"))
 
@@ -86,9 +84,8 @@ def main() -> None:
     t_physics = 2 * max(median_s(physics) - median_s(parse_only), 0.0)
     t_names = median_s(lambda: reserved_names_used(spec))
     t_map = median_s(map_clearance)
-    t_world = median_s(world_clearance)
     t_folder = median_s(folder)
-    added = t_physics + t_names + t_map + t_world + t_folder
+    added = t_physics + t_names + t_map + t_folder
     try:  # the framebuffer query of --video-size (flights with video only)
         from quadbug_mj.cli.args import max_framebuffer_px
         t_gl = median_s(max_framebuffer_px)
@@ -99,11 +96,10 @@ def main() -> None:
     print(f"prepare_mission('paper-2'), whole:            {1e3 * t_prepare:8.2f} ms")
     print(f"  physics options replaced (x2):              {1e3 * t_physics:8.3f} ms")
     print(f"  reserved names:                             {1e3 * t_names:8.3f} ms")
-    print(f"  3-D endpoint clearance, map:                {1e3 * t_map:8.3f} ms")
-    print(f"  3-D endpoint clearance, composed world:     {1e3 * t_world:8.3f} ms")
+    print(f"  endpoints judged (3-D, once):                {1e3 * t_map:8.3f} ms")
     print(f"output folder: create, check, lock, release:  {1e3 * t_folder:8.3f} ms")
     print(gl_line)
-    print(f"added by the issue-12 checks, total:          {1e3 * added:8.2f} ms (target <= 200 ms)")
+    print(f"added by the pre-flight checks, total:         {1e3 * added:8.2f} ms (target <= 200 ms)")
 
 
 if __name__ == "__main__":

@@ -35,7 +35,7 @@ from quadbug_mj.control import ConstrainedController, ConstraintSettings  # noqa
 from quadbug_mj.control.pfc import PfcSettings, PredictiveFunctionalController  # noqa: E402
 from quadbug_mj.sim.dynamics import QuadrotorModel  # noqa: E402
 from quadbug_mj.mission.flight import FlightSettings, fly  # noqa: E402
-from quadbug_mj.mission import assembly as mission_module  # noqa: E402
+from quadbug_mj.mission import reference as mission_module  # noqa: E402
 from quadbug_mj.mission.assembly import MissionSettings, prepare_mission  # noqa: E402
 from quadbug_mj.sim.plant import Plant  # noqa: E402
 from quadbug_mj.control import _kernels

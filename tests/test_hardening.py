@@ -469,7 +469,7 @@ def test_a_user_mesh_over_the_start_is_judged_in_3d(tmp_path):
 
 def test_planner_records_grow_instead_of_allocating_the_whole_time_limit():
     """A 24 h limit is 4.3 million periods: the scan record starts at 4096 rows and doubles."""
-    from quadbug_mj.mission.assembly import PlannerReference
+    from quadbug_mj.mission.reference import PlannerReference
 
     m = prepare_mission("paper-2", MissionSettings(goal_xyz=(3, 1, 5)))
     max_steps = int(MAX_FLIGHT_TIME_S / 0.02) + 2

@@ -31,7 +31,7 @@ from quadbug_mj import disturbances
 from quadbug_mj.mission import flight
 from quadbug_mj.outputs import plots
 from quadbug_mj.mission import references  # noqa: E402
-from quadbug_mj.mission import assembly as mission_module  # noqa: E402
+from quadbug_mj.mission import reference as mission_reference  # noqa: E402
 from quadbug_mj.control.pfc import PfcSettings, PredictiveFunctionalController  # noqa: E402
 from quadbug_mj.disturbances import DisturbanceSettings, PositionFixSettings, WindSettings  # noqa: E402
 from quadbug_mj.sim.dynamics import QuadrotorModel  # noqa: E402
@@ -417,7 +417,7 @@ def test_planner_records_grow_and_equal_reserved_ones(monkeypatch):
     """The scans, modes and m-lines with 16-row first chunks against 4096-row ones (the
     whole of a 2 s flight): the same records, bit for bit."""
     def planner_series(rows):
-        monkeypatch.setattr(mission_module, "PLANNER_RECORD_ROWS", rows)
+        monkeypatch.setattr(mission_reference, "PLANNER_RECORD_ROWS", rows)
         r = prepare_mission("paper-2", MissionSettings(max_time_s=2.0)).fly()
         return r, r.extra["planner_series"]
 

@@ -45,7 +45,7 @@ Units: metres. Frame: world, z up.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -61,7 +61,8 @@ from quadbug_mj.maps.physics import RESERVED_PREFIX, enforce_project_physics, re
 
 __all__ = [
     "MAPS_DIR", "DEFAULT_VEHICLE_RADIUS_M", "ALTITUDE_BAND_HALF_HEIGHT_M",
-    "MapSpec", "MapError", "builtin_maps", "load_map", "check_endpoints",
+    "MapSpec", "MapError", "builtin_maps", "load_map", "check_endpoints", "judge_endpoints", "judge_point",
+    "MIN_ALTITUDE_M",
 ]
 
 MAPS_DIR = Path(__file__).resolve().parents[2] / "models" / "maps"
@@ -82,7 +83,9 @@ class MapSpec:
     Attributes:
         name: built-in name, or the file's stem.
         path: the MJCF file.
-        start_xyz, goal_xyz: the ``start`` / ``goal`` numerics [m], None if absent.
+        start_xyz, goal_xyz: the endpoints the map was loaded for [m]: the ``start`` /
+            ``goal`` numerics unless :func:`load_map` was given others; None if
+            neither. Both were judged in 3-D when the map was loaded.
         sensor_range_m: the ``sensor_range`` numeric [m], None if absent.
         altitude_band_m: (z_min, z_max) [m]: geoms overlapping it are obstacles.
         obstacle_names: names of the obstacle geoms (``geom<i>`` if unnamed), in
@@ -148,12 +151,14 @@ def resolve_map_path(source: str | Path) -> tuple[str, Path]:
     return path.stem, path.resolve()
 
 
-def compile_map_spec(path: Path, *, probe: bool = False) -> tuple[mujoco.MjSpec, mujoco.MjModel, tuple[str, ...]]:
+def compile_map_spec(path: Path, *, probe: bool = False, edit: Callable[[mujoco.MjSpec], None] | None = None
+                     ) -> tuple[mujoco.MjSpec, mujoco.MjModel, tuple[str, ...]]:
     """Parse and compile a map file, turning MuJoCo's errors into MapError.
 
     Names the vehicle reserves are refused, and options that would change what a
-    flight means are replaced by the project's (:mod:`quadbug_mj.maps.physics`):
-    returns (spec, model, the notices of those replacements)."""
+    flight means are replaced by the project's (:mod:`quadbug_mj.maps.physics`);
+    ``edit`` (user meshes, a caller's ``edit_spec``) changes the spec before it is
+    compiled: returns (spec, model, the notices of those replacements)."""
     try:
         spec = mujoco.MjSpec.from_file(str(path))
     except ValueError as e:
@@ -169,6 +174,8 @@ def compile_map_spec(path: Path, *, probe: bool = False) -> tuple[mujoco.MjSpec,
             f"every vehicle element '{RESERVED_PREFIX}...' and adds the frame 'vehicle_start' and the "
             "keyframe 'hover'; rename them in the map")
     notices = enforce_project_physics(spec, path)
+    if edit is not None:
+        edit(spec)
     if probe:  # a sphere that collides with nothing, for the 3-D endpoint checks (clearance.py)
         body = spec.worldbody.add_body(name=_PROBE_NAME, mocap=True, pos=[0.0, 0.0, -1e3])
         body.add_geom(name=_PROBE_NAME, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.1, 0, 0],
@@ -330,27 +337,46 @@ def _footprints(model: mujoco.MjModel, path: Path, band: tuple[float, float], da
     return tuple(names), tuple(polys)
 
 
+#: Lowest start or goal altitude [m]: the vehicle stands 0.06 m above its centre
+#: (rotor discs) and sinks while it starts; 0.5 m keeps it clear of the ground.
+MIN_ALTITUDE_M = 0.5
+
+
 def load_map(source: str | Path, *, vehicle_radius_m: float = DEFAULT_VEHICLE_RADIUS_M,
              altitude_band_m: tuple[float, float] | None = None,
-             start_xyz: Sequence[float] | None = None, goal_xyz: Sequence[float] | None = None) -> MapSpec:
-    """Load and validate a map.
+             start_xyz: Sequence[float] | None = None, goal_xyz: Sequence[float] | None = None,
+             meshes: Sequence = (), edit_spec: Callable[[mujoco.MjSpec], None] | None = None,
+             endpoints_required: bool = False) -> MapSpec:
+    """Load and validate a map, and judge the endpoints that will be flown.
+
+    This is the one place a mission's start and goal are judged (:func:`judge_endpoints`):
+    finite, at least :data:`MIN_ALTITUDE_M` high, inside the map's ``area``, apart in the
+    plane, and clear in 3-D of everything the vehicle could touch there: the map's
+    geoms, the user's ``meshes`` and the geoms ``edit_spec`` adds.
 
     Args:
         source: a built-in name (see :func:`builtin_maps`) or an MJCF file path.
-        vehicle_radius_m: the map's own start/goal must be at least this far from
-            every footprint.
+        vehicle_radius_m: the endpoints need a free sphere of this radius.
         altitude_band_m: (z_min, z_max) of the flight; default from the lower to
             the higher of the flown start and goal altitudes (5 m without them),
             widened by ``ALTITUDE_BAND_HALF_HEIGHT_M``.
         start_xyz, goal_xyz: the endpoints that will be flown, when they are not
-            the map's own (``--start``/``--goal``): these are the ones checked,
-            in 3-D (:mod:`quadbug_mj.maps.clearance`: inside, under, over, beside).
+            the map's own (``--start``/``--goal``); the spec's ``start_xyz`` /
+            ``goal_xyz`` are then these.
+        meshes: :class:`~quadbug_mj.maps.meshes.MeshObstacle` added to the map (already
+            validated): their true footprints join the map's, and the endpoints are
+            judged against them.
+        edit_spec: a change of the map's MjSpec (its geoms are judged too; not in the
+            footprints).
+        endpoints_required: a missing start or goal is an error (a mission's); else
+            the spec carries None for it (``quadbug list``).
 
     Raises:
         MapError: file missing, not XML/MJCF, does not compile (MuJoCo's message is
             quoted), bodies with joints, numerics of the wrong length or not finite,
-            a non-positive sensor range, start or goal inside or within
-            ``vehicle_radius_m`` of an obstacle.
+            a non-positive sensor range; an endpoint missing (when required), too low,
+            outside the area, inside, under, over or within ``vehicle_radius_m`` of
+            an obstacle, or start and goal at one point of the plane.
     """
     name, path = resolve_map_path(source)
     map_mj, model, notices = compile_map_spec(path, probe=True)
@@ -371,11 +397,17 @@ def load_map(source: str | Path, *, vehicle_radius_m: float = DEFAULT_VEHICLE_RA
         raise MapError(f"map {path}: sensor_range = {sensor[0]} m must be > 0")
     flown = [(label, own if given is None else given)
              for label, own, given in (("start", start, start_xyz), ("goal", goal, goal_xyz))]
+    for label, xyz in flown:
+        if xyz is None and endpoints_required:
+            option = "--start" if label == "start" else "--goal"
+            raise MapError(f"{path}: the map has no '{label}' numeric; add <numeric name=\"{label}\" "
+                           f"data=\"x y z\"/> to its <custom> or pass a {label} ({option})")
     flown = [(label, xyz) for label, xyz in flown if xyz is not None]
     for label, xyz in flown:
         v = np.asarray(xyz, dtype=float).ravel()
         if v.shape != (3,) or not np.all(np.isfinite(v)):
             raise MapError(f"map {path}: {label} {tuple(np.ravel(xyz))} must be 3 finite numbers (x, y, z) [m]")
+    flown = [(label, tuple(float(c) for c in np.ravel(xyz))) for label, xyz in flown]
     if altitude_band_m is None:  # the altitudes flown: from the start's to the goal's
         zs = [float(xyz[2]) for _, xyz in flown] or [_DEFAULT_ALTITUDE_M]
         altitude_band_m = (min(zs) - ALTITUDE_BAND_HALF_HEIGHT_M, max(zs) + ALTITUDE_BAND_HALF_HEIGHT_M)
@@ -389,41 +421,91 @@ def load_map(source: str | Path, *, vehicle_radius_m: float = DEFAULT_VEHICLE_RA
     if polys:
         b = np.array([p.bounds for p in polys])
         bounds = (float(b[:, 0].min()), float(b[:, 1].min()), float(b[:, 2].max()), float(b[:, 3].max()))
-    spec = MapSpec(name=name, path=path, start_xyz=start, goal_xyz=goal,
+    ends = dict(flown)
+    spec = MapSpec(name=name, path=path, start_xyz=ends.get("start"), goal_xyz=ends.get("goal"),
                    sensor_range_m=None if sensor is None else sensor[0],
                    altitude_band_m=band, obstacle_names=names, footprints=polys, bounds=bounds,
                    area_xy=area, follow=follow, physics_notices=notices)
-    _check_flown_endpoints(model, data, path, flown, vehicle_radius_m)
+    if meshes:
+        from quadbug_mj.maps.meshes import add_mesh_footprints
+        spec = add_mesh_footprints(spec, meshes)
+    if meshes or edit_spec is not None:  # judged on the map with them (the meshes whole, not decomposed)
+        from quadbug_mj.maps.meshes import mesh_edit_spec
+        add_meshes = mesh_edit_spec(meshes, decompose_concave=False) if meshes else None
+
+        def edit(s: mujoco.MjSpec) -> None:
+            if add_meshes is not None:
+                add_meshes(s)
+            if edit_spec is not None:
+                edit_spec(s)
+        _, model, _ = compile_map_spec(path, probe=True, edit=edit)
+        data = mujoco.MjData(model)
+        mujoco.mj_kinematics(model, data)
+    judge_endpoints(model, data, spec, flown, vehicle_radius_m)
     return spec
 
 
-def _check_flown_endpoints(model: mujoco.MjModel, data: mujoco.MjData, path: Path, flown, radius_m: float) -> None:
-    """3-D clearance of the flown endpoints (:mod:`quadbug_mj.maps.clearance`) against every
-    colliding geom of the map; a mesh by its true footprint over the endpoint's
-    z +- R (its hull would fill a concave courtyard that its convex parts leave free)."""
-    from quadbug_mj.maps.clearance import check_clearance_3d
-    from quadbug_mj.maps.meshes import footprint_polygons, triangle_footprint
+def judge_point(spec: MapSpec, label: str, xyz: Sequence[float],
+                radius_m: float = DEFAULT_VEHICLE_RADIUS_M) -> None:
+    """One point judged as an endpoint (:func:`judge_endpoints`) against the map's own
+    geoms: a world built at another start than the one its spec was loaded for."""
+    _, model, _ = compile_map_spec(spec.path, probe=True)
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    judge_endpoints(model, data, spec, [(label, tuple(float(c) for c in xyz))], radius_m)
 
+
+def judge_endpoints(model: mujoco.MjModel, data: mujoco.MjData, spec: MapSpec,
+                    endpoints: Sequence[tuple[str, Sequence[float]]], radius_m: float) -> None:
+    """The one judge of a flight's endpoints (module doc of :mod:`quadbug_mj.maps.clearance`).
+
+    ``model`` is the map compiled with the clearance probe and everything flown among
+    (user meshes, edits). Each endpoint must be at least :data:`MIN_ALTITUDE_M` high and
+    inside the map's area; the pair apart in the plane; and the sphere of ``radius_m``
+    about each clear, in 3-D, of every colliding geom: boxes, spheres, capsules,
+    ellipsoids, cylinders, planes, height fields and convex meshes by MuJoCo's own
+    distance (:func:`quadbug_mj.maps.clearance.check_clearance_3d`), concave meshes by
+    their true footprint over the endpoint's z +- R (their hull would fill a courtyard
+    that their convex parts leave free).
+    """
+    from quadbug_mj.maps.clearance import check_clearance_3d
+    from quadbug_mj.maps.meshes import footprint_polygons, mesh_is_convex, triangle_footprint
+
+    path = spec.path
+    for label, xyz in endpoints:
+        if xyz[2] < MIN_ALTITUDE_M:
+            option = "--start" if label == "start" else "--goal"
+            raise MapError(f"{path}: the {label} altitude z = {xyz[2]:g} m is below {MIN_ALTITUDE_M} m "
+                           f"({option}): the rotor discs would touch the ground; fly higher (the paper "
+                           "flies at 5 m)")
+        if spec.area_xy is not None:
+            xmin, ymin, xmax, ymax = spec.area_xy
+            if not (xmin <= xyz[0] <= xmax and ymin <= xyz[1] <= ymax):
+                raise MapError(f"{path}: the {label} {list(xyz)} lies outside the map's area "
+                               f"x {xmin:g}..{xmax:g}, y {ymin:g}..{ymax:g} m; pass a point inside it")
+    ends = dict(endpoints)
+    if "start" in ends and "goal" in ends and math.dist(ends["start"][:2], ends["goal"][:2]) < 1e-6:
+        raise MapError(f"{path}: start {list(ends['start'])} and goal {list(ends['goal'])} are the same point "
+                       "in the plane; move one of them (--start, --goal)")
     probe = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, _PROBE_NAME)
     colliding = [g for g in range(model.ngeom) if g != probe
                  and (model.geom_contype[g] or model.geom_conaffinity[g])]
     mesh = int(mujoco.mjtGeom.mjGEOM_MESH)
-
+    concave = [g for g in colliding if model.geom_type[g] == mesh and not mesh_is_convex(model, g)]
     mocap = int(model.body_mocapid[model.geom_bodyid[probe]])
 
     def place(p):
         data.mocap_pos[mocap] = p
         mujoco.mj_kinematics(model, data)
 
-    check_clearance_3d(model, data, probe, place, [g for g in colliding if model.geom_type[g] != mesh],
-                       flown, radius_m, str(path))
-    meshes = [g for g in colliding if model.geom_type[g] == mesh]
-    for label, xyz in flown if meshes else ():
+    check_clearance_3d(model, data, probe, place, [g for g in colliding if g not in concave],
+                       endpoints, radius_m, str(path))
+    for label, xyz in endpoints if concave else ():
         z = float(xyz[2])
         band = (z - radius_m, z + radius_m)
         place(np.asarray(xyz, float))
         names, polys = [], []
-        for g in meshes:
+        for g in concave:
             pts = _geom_points(model, data, g)
             m = int(model.geom_dataid[g])
             fa, fn = int(model.mesh_faceadr[m]), int(model.mesh_facenum[m])

@@ -48,7 +48,6 @@ Units: SI. Frame: world z up; free-joint quaternion w, x, y, z (MuJoCo's).
 
 from __future__ import annotations
 
-import copy
 import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -58,7 +57,7 @@ import numpy as np
 
 from quadbug_mj.sim import _kernels
 from quadbug_mj.errors import MapError
-from quadbug_mj.maps.loading import DEFAULT_VEHICLE_RADIUS_M, MapSpec, load_map
+from quadbug_mj.maps.loading import DEFAULT_VEHICLE_RADIUS_M, MapSpec, judge_point, load_map
 from quadbug_mj.maps.physics import enforce_project_physics
 from quadbug_mj.sim.plant import substeps_per_period
 from quadbug_mj.sim.vehicle import ACTUATOR_NAMES, FREE_JOINT, IR_NAMES, VEHICLE_BODY, VEHICLE_XML
@@ -214,35 +213,6 @@ class World:
         """True when the vehicle touches something."""
         return self.contacts()[0]
 
-    def check_clearance(self, endpoints: Sequence[tuple[str, Sequence[float]]],
-                        radius_m: float = DEFAULT_VEHICLE_RADIUS_M) -> None:
-        """Refuse an endpoint whose sphere of ``radius_m`` meets a colliding geom of the
-        composed world (obstacles, ground, convex parts of concave meshes, user
-        meshes), in 3-D (:func:`quadbug_mj.maps.clearance.check_clearance_3d`).
-
-        Works on a copy of the model in which the vehicle's hub is a sphere that
-        collides with nothing, so the flight's model and data are not touched.
-
-        Raises:
-            MapError: inside, under, over or too near an obstacle, with the fix.
-        """
-        from quadbug_mj.maps.clearance import check_clearance_3d
-
-        model = copy.copy(self.model)
-        hub = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, self.vehicle_name("hub"))
-        model.geom_type[hub] = mujoco.mjtGeom.mjGEOM_SPHERE
-        model.geom_pos[hub] = 0.0
-        data = mujoco.MjData(model)
-        qpos = slice(self.qpos_adr, self.qpos_adr + 7)
-
-        def place(p):
-            data.qpos[qpos] = (*p, 1.0, 0.0, 0.0, 0.0)
-            mujoco.mj_kinematics(model, data)
-
-        geoms = [g for g in sorted(self.obstacle_geom_ids | self.ground_geom_ids)
-                 if model.geom_contype[g] or model.geom_conaffinity[g]]
-        check_clearance_3d(model, data, hub, place, geoms, endpoints, radius_m, str(self.map_spec.path))
-
     def warnings(self) -> dict[str, int]:
         """MuJoCo's nonzero warning counters, by name (empty when all is well)."""
         out = {}
@@ -278,8 +248,7 @@ def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | 
                 clearance_probe_m: float = 0.25, control_period_s: float = CONTROL_PERIOD_S,
                 vehicle_radius_m: float = DEFAULT_VEHICLE_RADIUS_M,
                 edit_spec: Callable[[mujoco.MjSpec], None] | None = None,
-                vehicle_xml: str | Path = VEHICLE_XML, start_checked: bool = False,
-                sensor_cones: bool = False) -> World:
+                vehicle_xml: str | Path = VEHICLE_XML, sensor_cones: bool = False) -> World:
     """Compose a map with the vehicle at ``start_xyz`` and compile it.
 
     Args:
@@ -298,17 +267,15 @@ def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | 
             convex-collider call (cylinder-box) in every physics step: at 0.5 m,
             flying along a wall took 27 us a step instead of 11.
         control_period_s: the controller's period Ts [s].
-        vehicle_radius_m: the start must be this far from every footprint.
+        vehicle_radius_m: the start must have a free sphere of this radius.
         edit_spec: called with the map's MjSpec before the vehicle is attached
             (e.g. to add user meshes). Its geoms are obstacles for
             :meth:`World.contacts`, but not in ``map_spec.footprints``.
         vehicle_xml: the vehicle file.
-        start_checked: the caller checks the start itself on the composed world
-            (:func:`quadbug_mj.mission.assembly.prepare_mission` does, user meshes included).
 
-    The start is checked in 3-D (:meth:`World.check_clearance`) against every
-    colliding geom of the composed world; with ``edit_spec``, against the map's
-    own geoms only.
+    The start was judged when ``map_spec`` was loaded (:func:`quadbug_mj.maps.loading.load_map`:
+    in 3-D, with whatever meshes and edits it was loaded with); a ``start_xyz`` other
+    than the spec's own is judged here the same way, against the map's own geoms.
         sensor_cones: keep every ray of each sensor's cone (the MJCF's
             ``irNN_rK``); False (the paper's ring): the cones' extra rangefinders
             are removed before compiling, so only the 32 axis rays are cast.
@@ -316,8 +283,8 @@ def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | 
     Raises:
         ValueError: a timestep that does not divide the period, a missing start or
             sensor range, a non-positive probe or range.
-        MapError: a start inside, under, over or too near an obstacle, in 3-D
-            (:meth:`World.check_clearance`).
+        MapError: a start other than the spec's inside, under, over or too near an
+            obstacle, in 3-D (:func:`quadbug_mj.maps.loading.judge_endpoints`).
     """
     if not isinstance(map_spec, MapSpec):
         map_spec = load_map(map_spec)
@@ -328,10 +295,10 @@ def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | 
     start = np.asarray(start, float)
     if start.shape != (3,) or not np.all(np.isfinite(start)):
         raise MapError(f"map {map_spec.path}: start {start_xyz} must be 3 finite numbers (x, y, z) [m]")
-    if edit_spec is not None and not start_checked:
-        # the edit's geoms are the caller's (a test may place the vehicle against one on
-        # purpose): the start is judged against the map's own geoms, in 3-D
-        load_map(map_spec.path, vehicle_radius_m=vehicle_radius_m, start_xyz=start)
+    if map_spec.start_xyz is None or not np.array_equal(start, map_spec.start_xyz):
+        # judged against the map's own geoms (an edit's geoms are the caller's: a test may
+        # place the vehicle against one on purpose)
+        judge_point(map_spec, "start", start, vehicle_radius_m)
     rng = sensor_range_m if sensor_range_m is not None else map_spec.sensor_range_m
     if rng is None:  # the range belongs to the vehicle: its model's default
         rng = default_sensor_range_m(vehicle_xml)
@@ -392,8 +359,6 @@ def build_world(map_spec: MapSpec | str | Path, *, start_xyz: Sequence[float] | 
                   control_period_s=control_period_s, start_xyz=start,
                   clearance_probe_m=clearance_probe_m)
     world.physics_notices = notices
-    if edit_spec is None:
-        world.check_clearance([("start", start)], vehicle_radius_m)
     key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "hover")
     model.key_ctrl[key, world.actuator_ids] = world.hover_thrust_n
     world.reset(start)

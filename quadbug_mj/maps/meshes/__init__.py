@@ -72,7 +72,7 @@ from quadbug_mj.errors import MeshError
 from quadbug_mj.maps.meshes.decomposition import (DecompositionSettings, cache_paths, decompose,
                                                   decomposition_fidelity)
 from quadbug_mj.maps.meshes.placement import (OBSTACLE_RGBA, PART_GROUP, add_mesh_footprints, footprint,
-                                              footprint_polygons, map_mesh_roots, mesh_edit_spec,
+                                              footprint_polygons, map_mesh_roots, mesh_edit_spec, mesh_is_convex,
                                               treat_map_meshes, triangle_footprint, validate_map_meshes)
 from quadbug_mj.maps.meshes.validation import (MAX_EXTENT_M, MAX_FACES, MESH_FORMATS, MIN_EXTENT_M, MeshInfo,
                                                MeshObstacle, prism_mesh, read_mesh, validate_mesh,
@@ -82,7 +82,7 @@ __all__ = [
     "MESH_FORMATS", "MAX_FACES", "MAX_EXTENT_M", "MIN_EXTENT_M", "OBSTACLE_RGBA", "PART_GROUP",
     "MeshInfo", "MeshObstacle", "DecompositionSettings", "MeshError",
     "read_mesh", "validate_mesh", "decompose", "decomposition_fidelity",
-    "mesh_edit_spec", "footprint", "triangle_footprint", "treat_map_meshes",
+    "mesh_edit_spec", "mesh_is_convex", "footprint", "triangle_footprint", "treat_map_meshes",
     "validate_map_meshes", "map_mesh_roots", "add_mesh_footprints", "footprint_polygons",
     "write_binary_stl", "cache_paths", "prism_mesh",
 ]

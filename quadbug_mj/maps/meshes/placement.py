@@ -24,10 +24,11 @@ from shapely.ops import unary_union
 
 from quadbug_mj.errors import MeshError
 from quadbug_mj.maps.meshes.decomposition import DecompositionSettings, decompose
-from quadbug_mj.maps.meshes.validation import MeshInfo, MeshObstacle, read_mesh, validate_mesh
+from quadbug_mj.maps.meshes.validation import (MeshInfo, MeshObstacle, _hull_volume, _signed_volume, _watertight,
+                                               read_mesh, validate_mesh)
 
 __all__ = ["OBSTACLE_RGBA", "PART_GROUP", "triangle_footprint", "footprint", "footprint_polygons",
-           "add_mesh_footprints", "mesh_edit_spec", "map_mesh_roots", "validate_map_meshes",
+           "add_mesh_footprints", "mesh_edit_spec", "mesh_is_convex", "map_mesh_roots", "validate_map_meshes",
            "treat_map_meshes"]
 
 
@@ -180,13 +181,17 @@ def _add_parts(spec: mujoco.MjSpec, body, mesh_name: str, parts, scale, place: C
 
 def mesh_edit_spec(obstacles: Sequence[MeshObstacle], *,
                    settings: DecompositionSettings = DecompositionSettings(),
-                   rgba: Sequence[float] = OBSTACLE_RGBA) -> Callable[[mujoco.MjSpec], None]:
+                   rgba: Sequence[float] = OBSTACLE_RGBA,
+                   decompose_concave: bool = True) -> Callable[[mujoco.MjSpec], None]:
     """An ``edit_spec`` for :func:`quadbug_mj.sim.world.build_world` that adds the meshes.
 
     Every mesh is validated now (MeshError before any other work) and decomposed
     (or read from the cache) now if concave. Each becomes a mesh asset
     ``mesh<i>`` with ``scale`` and a world-body geom ``mesh<i>`` at ``pos_xyz`` with
     the yaw; a concave one collides through ``mesh<i>__part<k>`` (module doc).
+    ``decompose_concave=False``: every mesh is one colliding geom, nothing decomposed
+    (the endpoints' judge, :func:`quadbug_mj.maps.loading.judge_endpoints`, reads a
+    concave mesh by its true footprint).
     """
     obstacles = tuple(obstacles)
     for ob in obstacles:
@@ -194,7 +199,7 @@ def mesh_edit_spec(obstacles: Sequence[MeshObstacle], *,
             raise TypeError(f"expected MeshObstacle, got {type(ob).__name__}")
     infos = [validate_mesh(ob.path, scale=ob.scale, convex_tolerance=settings.convex_tolerance)
              for ob in obstacles]
-    parts = [None if info.convex else decompose(info.path, settings) for info in infos]
+    parts = [None if info.convex or not decompose_concave else decompose(info.path, settings) for info in infos]
     color = [float(c) for c in rgba]
 
     def edit(spec: mujoco.MjSpec) -> None:
@@ -218,6 +223,19 @@ def mesh_edit_spec(obstacles: Sequence[MeshObstacle], *,
                            name_prefix=name)
 
     return edit
+
+
+def mesh_is_convex(model: mujoco.MjModel, geom: int,
+                   convex_tolerance: float = DecompositionSettings.convex_tolerance) -> bool:
+    """Whether a compiled mesh geom is convex: watertight, and its volume within
+    ``convex_tolerance`` of its hull's (the rule of :func:`validate_mesh`)."""
+    m = int(model.geom_dataid[geom])
+    va, vn = int(model.mesh_vertadr[m]), int(model.mesh_vertnum[m])
+    fa, fn = int(model.mesh_faceadr[m]), int(model.mesh_facenum[m])
+    verts, faces = np.asarray(model.mesh_vert[va:va + vn], float), np.asarray(model.mesh_face[fa:fa + fn])
+    if not _watertight(faces):
+        return False
+    return abs(_signed_volume(verts, faces)) >= (1.0 - convex_tolerance) * _hull_volume(verts)
 
 
 def map_mesh_roots(map_path: str | os.PathLike) -> list[Path]:

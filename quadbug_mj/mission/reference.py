@@ -1,0 +1,102 @@
+"""The reference a planner gives the controller every control period.
+
+:class:`PlannerReference` senses (the ring, exact or with its faults), lets the planner
+turn (position, scan) into the next ``p`` reference points, lifts them to
+(x, y, z, psi) at the goal's altitude with yaw 0 (the paper's missions keep altitude
+and attitude, section 2-2), and records the scans, modes and m-lines for figures and
+videos; its :meth:`~PlannerReference.verdict` is the planner's "unreachable".
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+import numpy as np
+
+from quadbug_mj.mission.flight import Outcome
+from quadbug_mj.planning import Mode
+from quadbug_mj.sim import _kernels
+from quadbug_mj.sim.dynamics import X, Y
+from quadbug_mj.sim.records import grown_rows
+from quadbug_mj.sim.sensing import rays_needed, read_scan
+from quadbug_mj.sim.world import World
+
+__all__ = ["PlannerReference", "PLANNER_RECORD_ROWS"]
+
+
+#: Rows of the planner's records (scans, m-lines) before they first double.
+PLANNER_RECORD_ROWS = 4096
+
+
+class PlannerReference:
+    """The reference source of a mission: sense, plan, lift to (x, y, z, psi).
+
+    Records, per control period, the scan distances, the planner's mode and
+    m-line, for figures and videos.
+    """
+
+    def __init__(self, world: World, planner, altitude_m: float, max_steps: int,
+                 scan: Callable[[World], Any] | None = None) -> None:
+        self.world, self.planner, self.altitude_m = world, planner, altitude_m
+        # the ring as the planner gets it: exact (the paper's) or with its faults
+        self._read_scan = read_scan if scan is None else scan
+        n = planner.settings.horizon_steps
+        self._ref = np.zeros((n, 4))
+        self._ref[:, 2] = altitude_m
+        # grown by doubling up to max_steps: a 24 h limit (slow speed, big map) must not
+        # allocate 1 GB of scans before the first step of what may be a short flight
+        self._max_steps = max_steps
+        n0 = min(max_steps, PLANNER_RECORD_ROWS)
+        self.scan_m = np.full((n0, len(world.rangefinder_ids)), np.inf)
+        self.modes: list[str] = []
+        self.m_lines = np.zeros((n0, 2, 2))
+        self._k = 0
+        self._scan = None
+        self._hits_xy = np.empty((len(world.ir_site_ids), 2))
+
+    def reference(self, time_s: float, state: np.ndarray) -> np.ndarray:
+        scan = self._read_scan(self.world)
+        self._scan = scan
+        plan = self.planner.step(time_s, state[[X, Y]], scan)
+        k = self._k
+        if k == len(self.scan_m) and k < self._max_steps:
+            # rows k.. are written before they are read: no fill, so memory not yet used
+            # is not touched (the resident size follows the rows written)
+            n = min(2 * k, self._max_steps)
+            self.scan_m = grown_rows(self.scan_m, n)
+            self.m_lines = grown_rows(self.m_lines, n)
+        if k < len(self.scan_m):
+            self.scan_m[k] = scan.distances_m
+            self.m_lines[k, 0], self.m_lines[k, 1] = plan.m_line_xy
+        self.modes.append(plan.mode.value)
+        self._k += 1
+        self._ref[:, :2] = plan.reference_xy
+        return self._ref
+
+    def obstacle_points_xy(self) -> np.ndarray:
+        """(k, 2) world xy of this period's range hits (for the constrained
+        controller's wall rows)."""
+        if self._scan is None:
+            return np.zeros((0, 2))
+        scan = self._scan  # into one buffer, reused every period (the controller copies)
+        if len(self._hits_xy) < len(scan.distances_m):
+            self._hits_xy = np.empty((len(scan.distances_m), 2))
+        n = _kernels.hit_points_kernel(scan.origins_xy, scan.directions_xy, scan.distances_m, self._hits_xy)
+        return self._hits_xy[:n]
+
+    def warm_up(self) -> None:
+        """Read the sensors once (no planning): loads the compiled scan kernels
+        before the flight's clock starts."""
+        rays_needed(self.world)
+        self.world.rays_skipped = False
+        scan = read_scan(self.world)
+        _kernels.hit_points_kernel(scan.origins_xy, scan.directions_xy, scan.distances_m,
+                                   self._hits_xy.copy())
+
+    def verdict(self) -> tuple[Outcome, str] | None:
+        if self.planner.mode is Mode.UNREACHABLE:
+            ev = self.planner.events[-1]
+            return (Outcome.UNREACHABLE,
+                    f"the planner returned to its hit point at ({ev.position_xy[0]:.2f}, "
+                    f"{ev.position_xy[1]:.2f}) after following the boundary: the goal is unreachable")
+        return None
