@@ -238,6 +238,9 @@ def _leave_step(theta_deg: float, ahead_m: float | None = None):
     s = LEAVE
     start = np.array([0.5, 0.25])  # off the origin: base != 0
     planner = Bug2Planner(start, start + (4.0, 0.0), s)
+    # every remembered point on one boundary (the hit's point and q are 2 m apart): these
+    # tests are of the leave reference's shape; which points the boundary has, test_invariants
+    planner._link_m = 10.0
     first = planner.step(0.0, start, _scan([start + (s.standoff_m + 0.5 * s.effective_hit_gap_m, 0.0)]))
     assert first.mode is Mode.FOLLOW_BOUNDARY
     p = complex(*(start + (2.0, 0.0)))
@@ -289,7 +292,7 @@ def _passage(width_m: float, beyond_gap_m: float | None):
     if beyond_gap_m is not None:
         rel.append(q - 0.12 - beyond_gap_m)
     rel = np.array(rel + [complex(50.0, 50.0)] * 4)  # empty slots far away
-    return planner._passage_across(rel, 0, 0.5)
+    return planner._passage_across(rel, rel[0])
 
 
 def test_passage_is_an_opening_only_the_minimum_standoff_fits():
@@ -320,6 +323,7 @@ def test_the_lap_at_the_minimum_standoff_takes_its_own_hit_heading():
     p = np.array([1.0, 1.0])
     q = p - (0.0, 0.6)
     planner._remember(_scan([q], origin=p))
+    planner._followed[planner._new_slots] = True  # q is the followed boundary
     planner.mode = Mode.FOLLOW_BOUNDARY
     planner._hit_c, planner._departed, planner._passage_seen = complex(*p), True, True
     planner._hit_heading = complex(math.cos(math.radians(60)), math.sin(math.radians(60)))
@@ -353,7 +357,7 @@ def test_boundary_reference_on_a_remembered_point_keeps_a_unit_normal(follow):
     pos = complex(1.0, 1.0)
     rel = np.array([0j] + [complex(50.0, 50.0)] * 3)
     planner._dist = np.abs(rel)
-    ref, tangent = planner._boundary_reference(pos, rel, 0, 0.0)
+    ref, tangent = planner._boundary_reference(pos, rel, complex(rel[0]), 0.0)
     assert tangent == (-1j if follow == "left" else 1j)
     first = ref[0] - pos  # one step along the fan from the offset curve's point
     along = (first * np.conj(tangent)).real

@@ -140,17 +140,40 @@ def test_leave_also_closer_than_the_previous_leave(cls, margin):
 
 
 @pytest.mark.parametrize("cls", PLANNERS)
-def test_no_leave_while_the_way_to_the_goal_is_blocked(cls):
-    """Progress alone is not enough: a seen point straight ahead keeps the
-    vehicle on the boundary however close to the goal it is."""
+def test_no_leave_while_the_followed_boundary_blocks_the_way(cls):
+    """Progress alone is not enough: a point of the followed boundary straight ahead
+    keeps the vehicle on it however close to the goal it is. The boundary is the hit
+    point's chain of points less than 2 (R + c_min) = 0.86 m apart: the wall seen
+    beside the way at 0.7 and 1.4 m (0.65-0.7 m apart) and the point ahead, 0.76 m
+    from the last of them."""
     s = Script(cls, progress_margin_m=0.17)
     s.step(0.0, points=seen_beside(0.0))
-    s.step(2.0, points=[(2.0 + 0.62, 0.0)])  # free run 0.62 - 0.58 = 0.04 < leave_free 0.1
+    for x in (0.7, 1.4):  # the followed wall goes on beside the way (and blocks it)
+        s.step(x, points=seen_beside(x))
+    s.step(2.0, points=[(2.0 + 0.62, 0.0), (2.05, 0.5)])  # free run 0.62 - 0.58 = 0.04 < leave_free 0.1
     assert s.kinds() == ["hit"] and s.planner.mode is Mode.FOLLOW_BOUNDARY
+    assert s.planner._followed[:6].sum() == 5  # every point seen is on the followed boundary
     s.step(2.5)  # the point is 0.12 m ahead: still within the standoff of the way
     assert s.kinds() == ["hit"]
     s.step(3.2)  # now behind
     assert s.kinds() == ["hit", "leave"]
+
+
+@pytest.mark.parametrize("cls", PLANNERS)
+def test_another_obstacle_ahead_is_hit_next_not_followed(cls):
+    """A point of another obstacle ahead (2.6 m from the followed one: a passage the
+    vehicle fits through) does not keep the vehicle on the followed boundary: it
+    leaves, as Bug2 on the grown obstacles leaves one and meets the next, and hits the
+    other obstacle, closer to the goal; that one is then the followed boundary."""
+    s = Script(cls, progress_margin_m=0.17)
+    s.step(0.0, points=seen_beside(0.0))
+    s.step(2.0, points=[(2.0 + 0.62, 0.0)])
+    assert s.kinds() == ["hit", "leave"] and s.planner.mode is Mode.GO_TO_GOAL
+    s.step(2.01, points=[(2.0 + 0.62, 0.0)])  # the free run 0.03 m <= hit_gap: a hit on it
+    assert s.kinds() == ["hit", "leave", "hit"]
+    assert s.planner.events[2].distance_to_goal_m < s.planner.events[1].distance_to_goal_m
+    followed = s.planner._mem[s.planner._followed]  # the point, seen in both scans: nothing else
+    assert followed.size == 2 and np.allclose(followed, complex(*world(2.62)), atol=1e-9)
 
 
 def test_bug2_leaves_only_on_its_m_line():
@@ -298,7 +321,9 @@ def test_back_at_the_hit_point_the_other_way_is_no_verdict(cls):
     s = Script(cls, return_radius_m=0.31)
     s.step(0.0, points=seen_beside(0.0))
     s.step(-0.7)
-    s.step(-0.2, points=[(-0.2, -0.45)])  # nearest point now below: tangent +x, the hit's was -x
+    # nearest point of the boundary now below (a thin wall: (0.25, 0.2) links it to the hit's
+    # point, 0.36 and 0.79 m apart, both < 0.86): tangent +x, the hit's was -x
+    s.step(-0.2, points=[(-0.2, -0.45), (0.25, 0.2)])
     assert s.planner.mode is Mode.FOLLOW_BOUNDARY and s.kinds() == ["hit"]
 
 

@@ -65,13 +65,13 @@ def make_map(job: MapJob) -> dict[str, Any]:
     from quadbug_mj.maps.loading import load_map
 
     row = {"map": job.label, "family": job.family or "file", "seed": job.seed, "map_file": job.map_file,
-           "reachable": None, "shortest_path_m": None, "straight_m": None, "error": ""}
+           "reachable": None, "marginal": None, "shortest_path_m": None, "straight_m": None, "error": ""}
     try:
         if job.family:
             _, truth = generate_map(job.family, job.seed, job.map_file)
         else:
             truth = map_truth(load_map(job.source))
-        row.update(reachable=truth.reachable, shortest_path_m=truth.shortest_path_m,
+        row.update(reachable=truth.reachable, marginal=truth.marginal, shortest_path_m=truth.shortest_path_m,
                    straight_m=truth.straight_m)
     except Exception as exc:  # a map that cannot be made: its flights become error rows
         row["error"] = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
@@ -82,13 +82,14 @@ def error_row(spec: FlightSpec, message: str, wall_time_s: float = 0.0) -> dict[
     """The runs.csv row of a flight that ended in an error (no flight figures)."""
     return _base_row(spec) | {
         "outcome": "error", "path_length_m": None, "path_ratio": None, "final_error_m": None,
-        "contacts": None, "min_clearance_m": None, "max_tilt_deg": None, "sim_time_s": None,
+        "contacts": None, "min_clearance_m": None, "max_tilt_deg": None, "arrival_radius_m": None,
+        "goal_first_entered_s": None, "hold_error_max_m": None, "hold_mean_speed_mps": None, "sim_time_s": None,
         "wall_time_s": wall_time_s, "message": message}
 
 
 def _base_row(spec: FlightSpec) -> dict[str, Any]:
     return {"run_id": spec.run_id, "map": spec.map_label, "family": spec.family, "planner": spec.planner,
-            "seed": spec.seed, **dict(spec.params), "reachable": spec.reachable,
+            "seed": spec.seed, **dict(spec.params), "reachable": spec.reachable, "marginal": spec.marginal,
             "shortest_path_m": spec.shortest_path_m, "map_file": spec.map_file}
 
 
@@ -115,6 +116,9 @@ def fly_flight(spec: FlightSpec) -> dict[str, Any]:
             "outcome": result.outcome.value, "path_length_m": result.path_length_m, "path_ratio": ratio,
             "final_error_m": float(d["final_error_m"]), "contacts": int(result.contacts),
             "min_clearance_m": result.min_clearance_m, "max_tilt_deg": result.max_tilt_deg,
+            "arrival_radius_m": d["arrival"]["radius_m"], "goal_first_entered_s": d["goal_first_entered_s"],
+            "hold_error_max_m": d["arrival_hold"]["error_max_m"],
+            "hold_mean_speed_mps": d["arrival_hold"]["mean_speed_mps"],
             "sim_time_s": result.sim_time_s, "message": result.message}
     except Exception as exc:
         return error_row(spec, f"{type(exc).__name__}: {' '.join(str(exc).split())}",
@@ -332,7 +336,8 @@ def flight_specs(campaign: CampaignSpec, maps: dict[str, dict[str, Any]]) -> lis
                 for combo in campaign.conditions():
                     specs.append(FlightSpec(map_label=label, family=e["family"], map_file=e["map_file"],
                                             seed=seed, planner=planner, params=combo,
-                                            reachable=e["reachable"], shortest_path_m=e["shortest_path_m"],
+                                            reachable=e["reachable"], marginal=e.get("marginal"),
+                                            shortest_path_m=e["shortest_path_m"],
                                             map_error=e["error"] or ""))
     return list({s.run_id: s for s in specs}.values())
 
@@ -393,7 +398,7 @@ def _run_campaign(campaign, out, executor, flight_fn, progress, on_start) -> Cam
         if todo:
             def map_lost(job, message):
                 maps.append({"map": job.label, "family": job.family or "file", "seed": job.seed,
-                             "map_file": job.map_file, "reachable": None, "shortest_path_m": None,
+                             "map_file": job.map_file, "reachable": None, "marginal": None, "shortest_path_m": None,
                              "straight_m": None, "error": message})
             executor.run(make_map, todo, lambda job, row: maps.append(row), map_lost, out)
         entries = dict(maps.rows)

@@ -25,7 +25,7 @@ import hashlib
 import itertools
 import math
 import tomllib
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -185,8 +185,9 @@ class FlightSpec:
     """One flight of a campaign (all plain data: it travels to worker processes).
 
     ``params`` holds the swept axes as (name, value) pairs in :data:`AXES` order;
-    ``reachable`` / ``shortest_path_m`` are the map's truth, filled in once the map
-    exists; ``map_error`` is set when the map could not be made.
+    ``reachable`` / ``marginal`` / ``shortest_path_m`` are the map's truth
+    (:class:`quadbug_mj.maps.generators.Truth`), filled in once the map exists;
+    ``map_error`` is set when the map could not be made.
     """
 
     map_label: str
@@ -197,6 +198,7 @@ class FlightSpec:
     params: tuple[tuple[str, Any], ...] = ()
     reachable: bool | None = None
     shortest_path_m: float | None = None
+    marginal: bool | None = None
     map_error: str = ""
 
     @property
@@ -227,7 +229,7 @@ class CampaignSpec:
     axes: tuple[tuple[str, tuple[Any, ...]], ...] = ()
 
     def __post_init__(self) -> None:
-        from quadbug_mj.mission.assembly import PLANNERS, MissionSettings
+        from quadbug_mj.mission.assembly import PLANNERS
 
         if not self.maps:
             raise ValueError("a campaign needs at least one map (--maps paper-2 gen:city ...)")

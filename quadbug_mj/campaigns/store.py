@@ -19,10 +19,12 @@ __all__ = ["RUN_COLUMNS_HEAD", "RUN_COLUMNS_TAIL", "MAP_COLUMNS", "run_columns",
            "parse_value"]
 
 RUN_COLUMNS_HEAD = ("run_id", "map", "family", "planner", "seed")
-RUN_COLUMNS_TAIL = ("outcome", "reachable", "shortest_path_m", "path_length_m", "path_ratio",
-                    "final_error_m", "contacts", "min_clearance_m", "max_tilt_deg", "sim_time_s",
+RUN_COLUMNS_TAIL = ("outcome", "reachable", "marginal", "shortest_path_m", "path_length_m", "path_ratio",
+                    "final_error_m", "contacts", "min_clearance_m", "max_tilt_deg", "arrival_radius_m",
+                    "goal_first_entered_s", "hold_error_max_m", "hold_mean_speed_mps", "sim_time_s",
                     "wall_time_s", "map_file", "message")
-MAP_COLUMNS = ("map", "family", "seed", "map_file", "reachable", "shortest_path_m", "straight_m", "error")
+MAP_COLUMNS = ("map", "family", "seed", "map_file", "reachable", "marginal", "shortest_path_m", "straight_m",
+               "error")
 _INTS = {"seed", "contacts"}
 _TEXT = {"run_id", "map", "family", "planner", "outcome", "map_file", "message", "error", "follow"}
 

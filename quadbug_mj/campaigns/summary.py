@@ -3,6 +3,9 @@
 Per planner and condition (family and every swept value), over the rows that
 did not end in "error":
 
+* marginal maps (:class:`quadbug_mj.maps.generators.Truth`: the verdict rests on a passage
+  less than 4 cm wider than the vehicle's disc, where reached and "unreachable" are both
+  true) are counted apart and left out of the rates below; a contact counts on them too;
 * success rate among reachable maps: reached / reachable, with the Wilson score
   95 % interval ``(p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n)``,
   z = 1.959964 (Wilson 1927; it stays inside [0, 1] and is sound for small n);
@@ -10,6 +13,8 @@ did not end in "error":
 * missed "unreachable": the map is unreachable and the planner did not say so
   (it timed out, collided, or reached the goal through a gap narrower than the
   minimum clearance);
+* timeouts: flights that neither reached nor proved the goal unreachable within the
+  time limit (on a static map, a planner defect);
 * contact rate: flights with at least one contact / flights;
 * path ratio (path length / shortest path, reached flights on reachable maps):
   median and 90th percentile (linear interpolation, numpy's default).
@@ -31,8 +36,8 @@ __all__ = ["Z95", "wilson_interval", "group_stats", "write_summary", "write_plot
 
 Z95 = 1.959963984540054  # the standard normal's 97.5 % quantile
 SUMMARY_COLUMNS = ("flights", "reachable", "reached", "success", "ci95_low", "ci95_high",
-                   "false_unreachable", "missed_unreachable", "contact_rate", "path_ratio_median",
-                   "path_ratio_p90", "errors")
+                   "false_unreachable", "missed_unreachable", "timeouts", "contact_rate", "marginal",
+                   "path_ratio_median", "path_ratio_p90", "errors")
 
 
 def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
@@ -48,7 +53,8 @@ def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, floa
 
 def group_stats(rows: Sequence[dict[str, Any]]) -> dict[str, float]:
     """The summary figures of one group of runs.csv rows (module doc)."""
-    ok = [r for r in rows if r["outcome"] != "error"]
+    every = [r for r in rows if r["outcome"] != "error"]
+    ok = [r for r in every if r.get("marginal") is not True]  # marginal maps: counted apart
     reach = [r for r in ok if r["reachable"] is True]
     reached = sum(r["outcome"] == "reached" for r in reach)
     lo, hi = wilson_interval(reached, len(reach))
@@ -58,7 +64,9 @@ def group_stats(rows: Sequence[dict[str, Any]]) -> dict[str, float]:
         "success": reached / len(reach) if reach else math.nan, "ci95_low": lo, "ci95_high": hi,
         "false_unreachable": sum(r["outcome"] == "unreachable" for r in reach),
         "missed_unreachable": sum(r["reachable"] is False and r["outcome"] != "unreachable" for r in ok),
-        "contact_rate": sum((r["contacts"] or 0) > 0 for r in ok) / len(ok) if ok else math.nan,
+        "timeouts": sum(r["outcome"] == "timeout" for r in ok),
+        "contact_rate": sum((r["contacts"] or 0) > 0 for r in every) / len(every) if every else math.nan,
+        "marginal": len(every) - len(ok),
         "path_ratio_median": float(np.median(ratios)) if len(ratios) else math.nan,
         "path_ratio_p90": float(np.percentile(ratios, 90)) if len(ratios) else math.nan,
         "errors": len(rows) - len(ok),
@@ -98,7 +106,10 @@ def write_summary(rows: Sequence[dict[str, Any]], axis_names: Sequence[str], pat
              f"{len(rows)} flights ({n_err} ended in error), {len({r['map'] for r in rows})} maps. "
              "success = reached / reachable maps, with its Wilson 95 % interval (ci95_low..ci95_high); "
              "false_unreachable: 'unreachable' said on a reachable map; missed_unreachable: an "
-             "unreachable map not called so; contact_rate: flights with a contact; path ratio: path "
+             "unreachable map not called so; timeouts: neither reached nor proven unreachable; "
+             "contact_rate: flights with a contact (marginal maps included); marginal: flights on maps "
+             "whose verdict rests on a passage less than 4 cm wider than the vehicle's disc, left out "
+             "of every other column; path ratio: path "
              "length / shortest path over reached flights on reachable maps (median, 90th percentile). "
              "Error rows are counted only under errors.", ""]
     if note:
@@ -134,7 +145,9 @@ def write_plots(rows: Sequence[dict[str, Any]], axis_names: Sequence[str], out_d
                     y = np.array([s["success"] for s in stats])
                     lo = np.array([s["ci95_low"] for s in stats])
                     hi = np.array([s["ci95_high"] for s in stats])
-                    ax.errorbar(pos, y, yerr=[y - lo, hi - y], marker="o", capsize=3, label=planner[0], color=colour)
+                    # the interval's ends in floating point may cross y by 1e-16 (10 of 10: hi = 0.9999...)
+                    yerr = [np.maximum(y - lo, 0.0), np.maximum(hi - y, 0.0)]
+                    ax.errorbar(pos, y, yerr=yerr, marker="o", capsize=3, label=planner[0], color=colour)
                 else:
                     ax.plot(pos, [s["path_ratio_median"] for s in stats], marker="o", color=colour,
                             label=f"{planner[0]} median")

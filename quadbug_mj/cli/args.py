@@ -25,6 +25,8 @@ __all__ = ["PLANNERS", "add_mission_arguments", "add_sensing_arguments", "add_co
            "add_jobs_argument", "jobs_of", "add_video_arguments", "video_settings", "max_framebuffer_px",
            "check_video_limits"]
 
+#: MissionSettings' default tilt limit [deg] (--max-tilt not given).
+DEFAULT_MAX_TILT_DEG = 30.0
 #: The planners a command line may name (quadbug_mj.mission's PLANNERS, without importing it).
 PLANNERS = ("bug2", "online-bug2")
 
@@ -58,6 +60,11 @@ def add_mission_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--follow", choices=("left", "right"), default=None,
                    help="which way to turn at an obstacle (default: the map's 'follow' "
                         "choice, else left)")
+    p.add_argument("--arrival", nargs=3, type=float, metavar=("RADIUS", "SPEED", "HOLD"), default=None,
+                   help="arrival tolerance, judged on the true vehicle: within RADIUS [m] of the goal at "
+                        "under SPEED [m/s] for HOLD [s] (default: the paper's 0.01 0.01 1 in the calm "
+                        "world; in a disturbed one 1 cm + twice the fix's noise, the speed as the mean "
+                        "over the hold)")
     p.add_argument("--seconds", type=float, metavar="S", dest="max_time_s",
                    help="simulated time limit [s], 0.02 to 86400 (default: generous, from the "
                         "map's size and the speed, at most 86400)")
@@ -84,9 +91,11 @@ def add_controller_arguments(p: argparse.ArgumentParser) -> None:
                    help="constrained: the predictive controller with rotor-thrust, tilt and "
                         "sensed-wall constraints, a QP every step; pfc: the paper's unconstrained "
                         "PFC, rotor commands clipped afterwards (default: %(default)s)")
-    p.add_argument("--max-tilt", type=float, metavar="DEG", dest="max_tilt_deg", default=30.0,
-                   help="tilt limit [deg] of the constrained controller and the speed governor, "
-                        "in (0, 60] (default: %(default)g)")
+    p.add_argument("--max-tilt", type=float, metavar="DEG", dest="max_tilt_deg", default=None,
+                   help="tilt limit [deg] of the constrained controller and the speed governor, up to "
+                        "the tilt the vehicle can hold (48.2 deg for the paper's: a quarter of the thrust "
+                        "kept for attitude) (default: 30); the paper's PFC (--controller pfc) does not "
+                        "enforce it, only the governor's speed cap follows it")
 
 
 
@@ -104,11 +113,12 @@ def mission_settings_from_args(args: argparse.Namespace, *, record_prediction: b
         max_time_s=args.max_time_s,
         record_prediction=record_prediction,
         controller=args.controller,
-        max_tilt_deg=args.max_tilt_deg,
+        max_tilt_deg=DEFAULT_MAX_TILT_DEG if args.max_tilt_deg is None else args.max_tilt_deg,
         speed_governor=args.speed_governor,
         disturbances=disturbance_settings_from_args(args),
         sensor_cones=getattr(args, "sensors", "cones") == "cones",
         adaptive_standoff=getattr(args, "standoff", "adaptive") == "adaptive",
+        arrival=None if getattr(args, "arrival", None) is None else tuple(args.arrival),
     )
 
 

@@ -181,9 +181,14 @@ def report_folder(folder, written: Sequence[str]) -> None:
 
 
 
-def print_notices(mission, command: str) -> None:
+def print_notices(mission, command: str, args=None) -> None:
+    """The map's physics replaced by the project's; a tilt limit the PFC does not enforce."""
     for line in mission.world.physics_notices:
         print(f"quadbug {command}: notice: {one_line(line)}", file=sys.stderr)
+    if args is not None and getattr(args, "max_tilt_deg", None) is not None and mission.settings.controller == "pfc":
+        print(f"quadbug {command}: notice: --controller pfc does not enforce --max-tilt "
+              f"{args.max_tilt_deg:g}: the paper's PFC has no constraints (its tilt is what the flight "
+              "gives); the limit only caps the speed (the governor)", file=sys.stderr)
 
 
 

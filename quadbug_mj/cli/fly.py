@@ -104,7 +104,7 @@ def run(args) -> int:
         folder.abandon()
         remove_created(folder.created)
         raise
-    print_notices(mission, "fly")
+    print_notices(mission, "fly", args)
     try:
         code, _, d = to_folder.fly_to_folder(mission, out_dir, video=video, json_path=json_path,
                                    progress=show_progress(args), label=name, video_settings=vs,

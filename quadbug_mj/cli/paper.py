@@ -16,8 +16,8 @@ from pathlib import Path
 from quadbug_mj.cli import args as cli_args
 from quadbug_mj.cli import to_folder
 from quadbug_mj.cli.common import (DEFAULT_RENDERS, EXIT_INCOMPLETE, EXIT_NOT_REACHED, EXIT_REACHED,
-                                   UsageError, one_line, open_folder, remove_created, report_folder,
-                                   show_progress)
+                                   UsageError, one_line, open_folder, print_notices, remove_created,
+                                   report_folder, show_progress)
 from quadbug_mj.cli.disturbance_args import DISTURBANCE_DESTS, add_disturbance_arguments
 from quadbug_mj.outputs.gl_backend import configure_gl_backend, import_mujoco
 
@@ -63,6 +63,7 @@ def run(args) -> int:
                                     **{k: getattr(args, k, None) for k in DISTURBANCE_DESTS})
             missions[(m, planner)] = cli_args.mission_from_args(ns, record_prediction=video)
             namespaces[(m, planner)] = ns
+    print_notices(next(iter(missions.values())), "paper", args)  # the same world for all six
     show = show_progress(args)
     vs = cli_args.video_settings(args, show)  # --fps and --video-size checked even without video
     if video:

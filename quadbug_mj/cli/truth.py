@@ -26,13 +26,17 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 
 def print_truth(spec, truth, clearance_m: float, prefix: str = "") -> None:
+    from quadbug_mj.maps.generators.truth import MARGINAL_BAND_M
+
     s, g = spec.start_xyz, spec.goal_xyz
     what = (f"reachable, shortest path {truth.shortest_path_m:.3f} m" if truth.reachable
             else "NOT reachable")
+    if truth.marginal:
+        what += (f"; MARGINAL: a passage on the way is less than {MARGINAL_BAND_M * 100:.0f} cm wider than the "
+                 "disc, so reached and 'unreachable' are both true verdicts here")
     print(f"{prefix}start ({s[0]:g}, {s[1]:g}) -> goal ({g[0]:g}, {g[1]:g}): {what} "
           f"(straight {truth.straight_m:.3f} m) for a disc of {truth.radius_m:.2f} m "
           f"(vehicle radius + {clearance_m:g} m clearance)")
-
 
 
 def run(args) -> int:
@@ -40,9 +44,9 @@ def run(args) -> int:
     from quadbug_mj.maps.generators import map_truth
     from quadbug_mj.maps.loading import load_map
 
-    try:
-        spec = load_map(args.map)
-        truth = map_truth(spec, args.start, args.goal, clearance_m=args.clearance_m)
+    try:  # the endpoints judged as 'quadbug fly' judges them (inside, too near, outside the area, ...)
+        spec = load_map(args.map, start_xyz=args.start, goal_xyz=args.goal, endpoints_required=True)
+        truth = map_truth(spec, clearance_m=args.clearance_m)
     except (MapError, ValueError) as exc:
         raise usage(exc) from exc
     print_truth(spec, truth, args.clearance_m, prefix=f"{spec.name}: ")

@@ -27,12 +27,13 @@ from quadbug_mj.control.pfc import PfcSettings, PredictiveFunctionalController
 from quadbug_mj.sim.dynamics import QuadrotorModel
 from quadbug_mj.control.constrained.controller import (MAX_TILT_LIMIT_DEG, ConstrainedController,
     ConstraintReport, ConstraintSettings)
-from quadbug_mj.control.constrained.governor import (GovernorSettings, SpeedDecision, govern_speed,
-    stopping_speed_mps)
+from quadbug_mj.control.constrained.governor import (GovernorSettings, SpeedDecision, braking_decel_mps2,
+    govern_speed, holdable_tilt_deg, stopping_speed_mps)
 
 __all__ = ["CONTROLLERS", "PfcSettings", "PredictiveFunctionalController", "controller_record",
            "ConstrainedController", "ConstraintReport", "ConstraintSettings",
-           "GovernorSettings", "MAX_TILT_LIMIT_DEG", "SpeedDecision", "govern_speed",
+           "GovernorSettings", "MAX_TILT_LIMIT_DEG", "SpeedDecision", "braking_decel_mps2", "govern_speed",
+           "holdable_tilt_deg",
            "make_controller", "stopping_speed_mps"]
 
 #: Controller names for missions and the command line; the first is the default.

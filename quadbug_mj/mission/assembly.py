@@ -18,6 +18,7 @@ collision (a vehicle geom touched an obstacle), timeout or diverged.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -26,7 +27,7 @@ import mujoco
 import numpy as np
 import shapely
 
-from quadbug_mj.control import SpeedDecision, govern_speed, make_controller
+from quadbug_mj.control import SpeedDecision, braking_decel_mps2, govern_speed, holdable_tilt_deg, make_controller
 from quadbug_mj.control.pfc import PredictiveFunctionalController
 from quadbug_mj.disturbances import DisturbanceSettings, DisturbedWorld
 from quadbug_mj.errors import MapError
@@ -44,17 +45,53 @@ from quadbug_mj.sim.sensing import rays_needed
 from quadbug_mj.sim.world import World, build_world
 
 __all__ = ["PLANNERS", "MissionSettings", "Mission", "PlannerReference", "prepare_mission", "fly_mission",
-           "default_time_limit_s", "disturbance_record"]
+           "default_time_limit_s", "disturbance_record", "arrival_for", "PAPER_ARRIVAL"]
 
 
-#: Arrival judged on a state estimate: within 2 cm of the goal at under 5 cm/s for
-#: 1 s. The estimate's own noise (about 5 mm and 2 cm/s with a 2 cm fix) keeps it
-#: from settling in the calm band of 1 cm and 1 cm/s.
+#: The band a state estimate settles in when the controller believes it has arrived:
+#: within 2 cm of the goal at under 5 cm/s. The estimate's own noise (about 5 mm and
+#: 2 cm/s with a 2 cm fix) keeps it from settling in the calm band of 1 cm and 1 cm/s.
+#: Arrival itself is judged on the truth (:func:`arrival_for`); an estimate that has
+#: settled in this band while the truth has not ends the flight MISSED.
 ESTIMATED_ARRIVAL_RADIUS_M = 0.02
-
-
-
 ESTIMATED_ARRIVAL_SPEED_MPS = 0.05
+#: The paper's calm arrival: within 1 cm of the goal at under 1 cm/s, held 1 s.
+PAPER_ARRIVAL = (0.01, 0.01, 1.0)
+
+
+def arrival_for(goal_xyz, disturbances: DisturbanceSettings | None, estimated: bool,
+                user: tuple[float, float, float] | None = None) -> Arrival:
+    """The tolerance that judges a flight's arrival, on MuJoCo's true state.
+
+    * The paper's calm world (no disturbance): :data:`PAPER_ARRIVAL`, the speed
+      judged every period.
+    * A disturbed world: the radius is the paper's 1 cm plus two standard deviations
+      of the position fix's white noise (the part of the estimate's error the vehicle
+      cannot know: the controller settles the estimate, the truth lies about that far
+      off), the speed 1 cm/s judged as the mean velocity over the 1 s hold (in
+      turbulence the vehicle holds its place to millimetres while its instantaneous
+      speed jitters by centimetres a second). A fix whose bias walks is not in the
+      radius: the vehicle really is off the goal then, and the flight says so.
+    * ``user`` (``--arrival RADIUS SPEED HOLD``): those numbers, the speed judged as
+      the world asks (mean over the hold when disturbed).
+
+    With an estimated state the estimate's band (:data:`ESTIMATED_ARRIVAL_RADIUS_M`,
+    ``_SPEED_MPS``) is passed on, for the MISSED verdict.
+    """
+    disturbed = disturbances is not None and not disturbances.calm
+    band = (ESTIMATED_ARRIVAL_RADIUS_M, ESTIMATED_ARRIVAL_SPEED_MPS) if estimated else None
+    if user is not None:
+        radius, speed, hold = user
+        source = "user"
+    elif disturbed:
+        radius = PAPER_ARRIVAL[0] + 2.0 * disturbances.position_fix.noise_m
+        speed, hold = PAPER_ARRIVAL[1], PAPER_ARRIVAL[2]
+        source = "derived"
+    else:
+        radius, speed, hold = PAPER_ARRIVAL
+        source = "paper"
+    return Arrival(tuple(goal_xyz), radius_m=float(radius), speed_mps=float(speed), hold_s=float(hold),
+                   speed_over_hold=disturbed, estimate_band=band, source=source)
 
 
 
@@ -132,11 +169,7 @@ class Mission:
         source = PlannerReference(self.world, self.planner, float(self.goal_xyz[2]), max_steps,
                                   scan=dw.scan if dw is not None and dw.faulty_scan else None)
         estimated = dw is not None and dw.state_source is not None
-        # with an estimated state, arrival is judged on the estimate (the truth is not
-        # known on board) with a band its noise can settle in (README, "A real world")
-        arrival = (Arrival(tuple(self.goal_xyz), radius_m=ESTIMATED_ARRIVAL_RADIUS_M,
-                           speed_mps=ESTIMATED_ARRIVAL_SPEED_MPS) if estimated
-                   else Arrival(tuple(self.goal_xyz)))
+        arrival = arrival_for(self.goal_xyz, self.settings.disturbances, estimated, self.settings.arrival)
         flight = FlightSettings(max_time_s=self.max_time_s, arrival=arrival,
                                 record_prediction=self.settings.record_prediction)
         result = fly(self.plant, self.controller, source, flight, progress=progress,
@@ -269,6 +302,13 @@ def prepare_mission(map_source: str | Path | MapSpec, settings: MissionSettings 
                   prefix=world.vehicle_prefix, contact_probe=world.contacts,
                   probe_distance_m=world.clearance_probe_m)
     plant.sensor_gate = lambda: rays_needed(world)  # cast the ring only when it can hit something
+    holdable = holdable_tilt_deg(plant.params.mass_kg, plant.params.gravity_mps2, plant.params.thrust_max_n)
+    if settings.max_tilt_deg > holdable:
+        raise ValueError(
+            f"{option_label('max_tilt_deg')} = {settings.max_tilt_deg:g} deg is more than this vehicle can "
+            f"hold: holding its altitude there takes {100.0 / math.cos(math.radians(min(settings.max_tilt_deg, 89.0))) * plant.params.mass_kg * plant.params.gravity_mps2 / (4 * plant.params.thrust_max_n):.0f} % "
+            f"of its thrust, and a third must stay for attitude (quadbug_mj.control.holdable_tilt_deg); "
+            f"choose at most {math.floor(holdable * 10) / 10:g} deg")
     controller = make_controller(settings.controller, QuadrotorModel(plant.params), settings.pfc,
                                  settings.constraint_settings)
     # 5. the speed flown (the governor's cap) and the planner
@@ -278,6 +318,9 @@ def prepare_mission(map_source: str | Path | MapSpec, settings: MissionSettings 
                                 plant.params.gravity_mps2)
         if decision.capped:
             planner_settings = dataclasses.replace(planner_settings, speed_mps=decision.flown_mps)
+        if settings.controller == "constrained":  # its tilt limit: the reference accelerates and brakes within it
+            planner_settings = dataclasses.replace(planner_settings, max_accel_mps2=braking_decel_mps2(
+                settings.max_tilt_deg, plant.params.gravity_mps2))
     planner = PLANNERS[settings.planner](start[:2], goal[:2], planner_settings)
     max_time = settings.max_time_s or default_time_limit_s(
         map_spec, start, goal, planner_settings.effective_speed_mps, planner_settings.standoff_m)

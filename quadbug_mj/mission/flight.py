@@ -10,7 +10,9 @@ Every control period k:
 4. hold the rotor thrusts for Ts of physics (:meth:`Plant.step_period`), which
    checks MuJoCo's warnings and the vehicle's contacts;
 5. check how the flight ends: the source's own verdict (a planner's
-   "unreachable"), arrival (settled at the goal), a contact, the time limit.
+   "unreachable"), arrival (settled at the goal, judged on MuJoCo's true state), a
+   contact, the time limit; with an estimated state, an estimate that settled at the
+   goal while the vehicle did not (MISSED).
 
 A flight returns a :class:`FlightResult`: an :class:`Outcome`, a message, the
 time series and the summary figures; ``to_dict`` gives plain JSON types.
@@ -48,30 +50,64 @@ class Outcome(str, enum.Enum):
     COLLISION = "collision"      # a vehicle geom touched an obstacle
     TIMEOUT = "timeout"          # the time limit passed first
     DIVERGED = "diverged"        # MuJoCo warned / the state blew up
+    MISSED = "missed"            # the estimate settled at the goal, the vehicle did not
+
+
+#: How long [s] an estimate may stay settled at the goal while MuJoCo's true vehicle is
+#: not there before the flight ends MISSED (beyond the hold itself): the estimate's own
+#: error changes slowly, so a vehicle that has not arrived in this time will not.
+MISSED_AFTER_S = 5.0
 
 
 @dataclass(frozen=True)
 class Arrival:
-    """When a flight counts as arrived: within ``radius_m`` of the goal and
-    slower than ``speed_mps``, both held for ``hold_s``. The final position is
-    read at the end of that hold.
+    """When a flight counts as arrived, judged on MuJoCo's true state: within
+    ``radius_m`` of the goal and slower than ``speed_mps``, both held for ``hold_s``.
+    The final position is read at the end of that hold.
 
-    The defaults: 1 cm and 1 cm/s, held 1 s (50 control periods): the vehicle
-    has stopped within the final-error requirement (<= 0.01 m) and stays there
-    while the controller's integral action removes what offset is left.
+    The defaults are the paper's calm world: 1 cm and 1 cm/s, held 1 s (50 control
+    periods): the vehicle has stopped within the final-error requirement (<= 0.01 m)
+    and stays there while the controller's integral action removes what offset is left.
+
+    Attributes:
+        speed_over_hold: judge the speed as the mean velocity over the hold (net
+            displacement / ``hold_s``) instead of at every period: in turbulence the
+            vehicle holds its place to millimetres while its instantaneous speed
+            jitters by centimetres a second (a disturbed world's arrival).
+        estimate_band: (radius_m, speed_mps) the state estimate must hold for the
+            controller to believe it has arrived; when it has for ``hold_s`` +
+            :data:`MISSED_AFTER_S` while the truth has not, the flight ends MISSED.
+            None: the state is exact.
+        source: where the tolerance came from: "paper" (the defaults), "derived"
+            (from the disturbances, :func:`quadbug_mj.mission.assembly.arrival_for`)
+            or "user" (``--arrival``).
     """
 
     goal_xyz: tuple[float, float, float]
     radius_m: float = 0.01
     speed_mps: float = 0.01
     hold_s: float = 1.0
+    speed_over_hold: bool = False
+    estimate_band: tuple[float, float] | None = None
+    source: str = "paper"
 
     def __post_init__(self) -> None:
         g = np.asarray(self.goal_xyz, float)
         if g.shape != (3,) or not np.isfinite(g).all():
             raise ValueError(f"goal must be three finite numbers, got {self.goal_xyz!r}")
-        if not (self.radius_m > 0 and self.speed_mps > 0 and self.hold_s >= 0):
-            raise ValueError(f"Arrival needs radius_m > 0, speed_mps > 0, hold_s >= 0: {self}")
+        numbers = (self.radius_m, self.speed_mps, self.hold_s)
+        if not (all(isinstance(v, (int, float)) and math.isfinite(v) for v in numbers)
+                and self.radius_m > 0 and self.speed_mps > 0 and self.hold_s >= 0):
+            raise ValueError(f"Arrival needs finite radius_m > 0, speed_mps > 0, hold_s >= 0: {self}")
+        if self.estimate_band is not None and not (len(self.estimate_band) == 2
+                                                   and all(v > 0 for v in self.estimate_band)):
+            raise ValueError(f"Arrival.estimate_band must be (radius_m > 0, speed_mps > 0): {self}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"radius_m": self.radius_m, "speed_mps": self.speed_mps, "hold_s": self.hold_s,
+                "speed_judged": "mean over the hold" if self.speed_over_hold else "every period",
+                "judged_on": "truth", "source": self.source,
+                "estimate_band": None if self.estimate_band is None else list(self.estimate_band)}
 
 
 @dataclass(frozen=True)
@@ -279,6 +315,9 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
     goal = np.asarray(arrival.goal_xyz, float) if arrival else None
     hold_steps = int(math.ceil(arrival.hold_s / ts - 1e-9)) if arrival else 0
     settled = 0
+    est_band = arrival.estimate_band if arrival is not None and state_source is not None else None
+    est_settled, missed_steps = 0, hold_steps + int(math.ceil(MISSED_AFTER_S / ts - 1e-9))
+    first_entered_s = None
     want_pred = settings.record_prediction
 
     plant.begin_flight()
@@ -321,14 +360,33 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
         times[k] = t
         states[k] = x_true
         refs[k] = ref_prev
-        if arrival is not None:
-            dist = math.sqrt((x[X] - goal[0]) ** 2 + (x[Y] - goal[1]) ** 2 + (x[Z] - goal[2]) ** 2)
-            speed = math.sqrt(x[DX] ** 2 + x[DY] ** 2 + x[DZ] ** 2)
-            settled = settled + 1 if (dist <= arrival.radius_m and speed <= arrival.speed_mps) else 0
-            if settled > hold_steps:
+        if arrival is not None:  # on MuJoCo's true state, whatever the controller believes
+            dist = math.sqrt((x_true[X] - goal[0]) ** 2 + (x_true[Y] - goal[1]) ** 2 + (x_true[Z] - goal[2]) ** 2)
+            inside = dist <= arrival.radius_m
+            if inside and first_entered_s is None:
+                first_entered_s = t
+            if arrival.speed_over_hold:
+                slow = True  # judged once the hold is complete, on its mean velocity
+            else:
+                slow = math.sqrt(x_true[DX] ** 2 + x_true[DY] ** 2 + x_true[DZ] ** 2) <= arrival.speed_mps
+            settled = settled + 1 if (inside and slow) else 0
+            if settled > hold_steps and (not arrival.speed_over_hold or _hold_mean_speed(
+                    states, k, hold_steps, ts) <= arrival.speed_mps):
                 outcome = Outcome.REACHED
-                message = f"settled within {arrival.radius_m} m of the goal for {arrival.hold_s} s"
+                message = (f"settled within {arrival.radius_m} m of the goal at under {arrival.speed_mps} m/s "
+                           f"({'mean over the hold' if arrival.speed_over_hold else 'every period'}) "
+                           f"for {arrival.hold_s} s")
                 break
+            if est_band is not None:
+                est_dist = math.sqrt((x[X] - goal[0]) ** 2 + (x[Y] - goal[1]) ** 2 + (x[Z] - goal[2]) ** 2)
+                est_speed = math.sqrt(x[DX] ** 2 + x[DY] ** 2 + x[DZ] ** 2)
+                est_settled = est_settled + 1 if (est_dist <= est_band[0] and est_speed <= est_band[1]) else 0
+                if est_settled > missed_steps:
+                    outcome = Outcome.MISSED
+                    message = (f"the estimate settled at the goal (within {est_band[0]:g} m at under "
+                               f"{est_band[1]:g} m/s for {missed_steps * ts:.1f} s) while the vehicle was "
+                               f"{dist:.3f} m from it: the estimate is off, not the vehicle at the goal")
+                    break
         try:
             ref = source.reference(t, x)
         except ValueError as exc:
@@ -370,7 +428,7 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
     if outcome is None:
         if arrival is not None:
             outcome = Outcome.TIMEOUT
-            message = f"not settled at the goal after {settings.max_time_s} s"
+            message = f"not settled at the goal after {settings.max_time_s:.1f} s"
         else:
             outcome = Outcome.COMPLETED
             message = f"flew the reference for {settings.max_time_s} s"
@@ -384,4 +442,31 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
         saturated=sat[:k].copy(), predictions=None if preds is None else preds[:k].copy(),
         final_state=plant.state(psi_prev=x_true[PSI]), wall_time_s=wall,
         contacts=plant.contact_count, min_clearance_m=plant.min_clearance_m,
-        extra=controller_record(controller), cpu_time_s=cpu)
+        extra={**controller_record(controller), **_arrival_record(arrival, states[:k], k, hold_steps, ts,
+                                                                   first_entered_s, outcome)},
+        cpu_time_s=cpu)
+
+
+def _hold_mean_speed(states: np.ndarray, k: int, hold_steps: int, ts: float) -> float:
+    """The mean speed over the hold that ends at row k: net displacement / its time."""
+    d = states[k, [X, Y, Z]] - states[k - hold_steps, [X, Y, Z]]
+    return float(math.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)) / (hold_steps * ts)
+
+
+def _arrival_record(arrival: Arrival | None, states: np.ndarray, k: int, hold_steps: int, ts: float,
+                    first_entered_s: float | None, outcome: Outcome) -> dict[str, Any]:
+    """What result.json says about arrival: the tolerance that judged it, when the
+    true vehicle first came within its radius of the goal, and over the last hold
+    (the hold that counted, when it reached) its largest true error and speed."""
+    if arrival is None:
+        return {}
+    rows = states[max(0, k - hold_steps):k] if k else states[:0]
+    if len(rows):
+        err = np.linalg.norm(rows[:, [X, Y, Z]] - np.asarray(arrival.goal_xyz, float), axis=1)
+        speed = np.linalg.norm(rows[:, [DX, DY, DZ]], axis=1)
+        hold = {"error_max_m": float(err.max()), "speed_max_mps": float(speed.max()),
+                "mean_speed_mps": float(np.linalg.norm(rows[-1, [X, Y, Z]] - rows[0, [X, Y, Z]]))
+                / max(ts * (len(rows) - 1), ts)}
+    else:
+        hold = {"error_max_m": None, "speed_max_mps": None, "mean_speed_mps": None}
+    return {"arrival": arrival.to_dict(), "goal_first_entered_s": first_entered_s, "arrival_hold": hold}

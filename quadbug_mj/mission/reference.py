@@ -22,8 +22,6 @@ from quadbug_mj.sim.sensing import rays_needed, read_scan
 from quadbug_mj.sim.world import World
 
 __all__ = ["PlannerReference", "PLANNER_RECORD_ROWS"]
-
-
 #: Rows of the planner's records (scans, m-lines) before they first double.
 PLANNER_RECORD_ROWS = 4096
 

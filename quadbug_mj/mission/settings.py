@@ -62,6 +62,10 @@ class MissionSettings:
         adaptive_standoff: True (default): the planner flies at the minimum
             standoff R + c_min where the standoff does not fit
             (:class:`PlannerSettings`); False: the paper's fixed standoff.
+        arrival: (radius_m, speed_mps, hold_s) that judge arrival on MuJoCo's true
+            state; None: the paper's 1 cm, 1 cm/s, 1 s in the calm world, derived
+            from the disturbances in a disturbed one
+            (:func:`quadbug_mj.mission.assembly.arrival_for`).
     """
 
     planner: str = "bug2"
@@ -83,6 +87,7 @@ class MissionSettings:
     disturbances: DisturbanceSettings | None = None
     sensor_cones: bool = True
     adaptive_standoff: bool = True
+    arrival: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
         for name in ("sensor_cones", "adaptive_standoff"):
@@ -113,6 +118,8 @@ class MissionSettings:
             v = getattr(self, name)
             if v is not None:
                 object.__setattr__(self, name, _point(name, v))
+        if self.arrival is not None:
+            object.__setattr__(self, "arrival", _arrival(self.arrival))
         if not isinstance(self.record_prediction, (bool, np.bool_)):
             raise ValueError(f"record_prediction must be True or False, got {self.record_prediction!r}")
         if not isinstance(self.pfc, PfcSettings):
@@ -138,13 +145,11 @@ class MissionSettings:
 #: Command-line options of the settings' fields, so that both name the same thing.
 OPTION_OF = {"sensor_range_m": "--sensor-range", "speed_mps": "--speed", "max_time_s": "--seconds",
              "start_xyz": "--start", "goal_xyz": "--goal", "planner": "--planner", "follow": "--follow",
-             "controller": "--controller", "max_tilt_deg": "--max-tilt"}
+             "controller": "--controller", "max_tilt_deg": "--max-tilt", "arrival": "--arrival"}
 
 
 #: Allowed flight speeds [m/s] (MissionSettings.speed_mps and --speed).
 MIN_SPEED_MPS, MAX_SPEED_MPS = 0.02, 5.0
-
-
 #: Allowed sensor ranges [m]: from 5 cm (the hit gap, range / 8, is then 6 mm)
 #: to 1.5 m (the planner's hit gap must stay below its 0.25 m return radius,
 #: i.e. range < 2 m; the paper uses 0.2 and 0.4).
@@ -173,6 +178,25 @@ def _point(name: str, v) -> tuple[float, float, float]:
     out = tuple(float(x) for x in items)
     if not all(math.isfinite(x) for x in out):
         raise ValueError(f"{option_label(name)} must be three finite numbers (x, y, z) in metres, got {v!r}")
+    return out
+
+
+#: Allowed arrival tolerances (--arrival RADIUS SPEED HOLD): a radius from 1 mm (the
+#: tracker's resolution) to 1 m, a speed from 1 mm/s to 0.5 m/s (faster is not
+#: stopping), a hold from one control period to 60 s.
+ARRIVAL_LIMITS = ((0.001, 1.0), (0.001, 0.5), (0.02, 60.0))
+
+
+def _arrival(v) -> tuple[float, float, float]:
+    items = list(v) if isinstance(v, (list, tuple, np.ndarray)) else None
+    what = f"{option_label('arrival')} must be three numbers RADIUS_M SPEED_MPS HOLD_S"
+    if items is None or len(items) != 3 or any(
+            isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real) for x in items):
+        raise ValueError(f"{what}, got {v!r}")
+    out = tuple(float(x) for x in items)
+    for name, x, (lo, hi) in zip(("radius", "speed", "hold"), out, ARRIVAL_LIMITS):
+        if not (math.isfinite(x) and lo <= x <= hi):
+            raise ValueError(f"{what}: the {name} {x:g} is outside {lo:g}..{hi:g}")
     return out
 
 

@@ -147,19 +147,13 @@ from quadbug_mj.planning.scan import RangeScan
 from quadbug_mj.planning.settings import Mode, PlannerEvent, PlannerSettings, PlanStep, check_point_xy
 
 __all__ = ["BugPlannerBase", "Mode", "PlanStep", "PlannerEvent", "PlannerSettings", "check_point_xy"]
-
-
 # Module-level aliases of the modes: member access on an Enum class costs a
 # descriptor lookup, and step() tests the mode several times.
 _GO = Mode.GO_TO_GOAL
-
-
 _FOLLOW = Mode.FOLLOW_BOUNDARY
 
 
 _AT_GOAL = Mode.AT_GOAL
-
-
 _UNREACHABLE = Mode.UNREACHABLE
 
 
@@ -190,7 +184,10 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
         self._leave_free = s.effective_leave_free_m
         self._turn = 1.0 if s.follow == "left" else -1.0
         # speed ramp on the m-line (settings.speed_ramp_s): phase in control steps
-        self._ramp_steps = s.speed_ramp_s / s.sample_time_s
+        ramp_s = s.speed_ramp_s if s.max_accel_mps2 is None else max(
+            s.speed_ramp_s, s.effective_speed_mps / s.max_accel_mps2)
+        self._ramp_steps = ramp_s / s.sample_time_s
+        self._accel = s.max_accel_mps2
         self._ramp_phase = 0.0  # the start: from rest
         self._step_index = np.arange(1, self._n + 1, dtype=float)
         # Two geometries: the standoff at the flight speed, and (adaptive) the
@@ -204,6 +201,11 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
         self._use(self._nominal)
         self._reach_m = self._look_m + self._rho
         self._init_memory(s.memory_size)  # perception memory: ring buffer of complex points x + iy
+        # the followed boundary: points closer than twice the least standoff flown are one obstacle
+        self._init_followed(2.0 * (s.min_standoff_m if s.adaptive_standoff else s.standoff_m))
+        self._block_i = 0
+        self._tight_lap = False  # this lap is owed at the minimum standoff (or began there)
+        self._lap_all_tight = False  # every step of this lap so far at the minimum standoff
         # Mode machine.
         self.mode = Mode.GO_TO_GOAL
         self.events: list[PlannerEvent] = []
@@ -331,16 +333,22 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
                 if not clear_way and self._side_points:
                     ref = self._keep_clear(ref, pos)
         if self.mode is _FOLLOW:
-            ref, heading = self._boundary_reference(pos, rel, i_near, d_near)
+            self._grow_followed()
+            q_rel, d_q, d_other = self._followed_point(pos, rel, dist)
+            if self._tight_geometry is not None:  # the minimum standoff where another obstacle crowds
+                self._go_tight(self._crowding(d_other) or self._tight_lap)
+                self._lap_all_tight = self._lap_all_tight and self._tight
+            ref, heading = self._boundary_reference(pos, rel, q_rel, d_q)
             if self._tight_geometry is not None and not self._tight and not self._passage_seen:
-                self._passage_seen = self._passage_across(rel, i_near, d_near)
+                self._passage_seen = self._passage_across(rel, q_rel)
             if self._new_episode:
                 self._hit_heading = heading
                 self._new_episode = False
-            elif self._returned(pos, heading) and self._passage_seen and not self._tight:
-                # A lap at the standoff closed without a leave: the standoff does
-                # not fit somewhere. One more lap at the minimum standoff, from
-                # here; only if that one closes too is the goal unreachable.
+            elif self._returned(pos, heading) and self._passage_seen and not self._lap_all_tight:
+                # A lap not flown at the minimum standoff closed without a leave: the
+                # standoff does not fit somewhere. One more lap at the minimum standoff,
+                # from here; only if that one closes too is the goal unreachable.
+                self._tight_lap = self._lap_all_tight = True
                 self._go_tight(True)
                 self._hit_c = pos
                 self._departed = False
@@ -353,17 +361,22 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
             on_line = self._may_leave(pos)  # called every step: tracks the m-line side
             if on_line and d_goal < self._leave_below_m:
                 base, u, remaining, m_line = self._m_line(pos)
-                if clear_way:
+                # the way toward the goal must be free of the followed boundary: another
+                # obstacle just ahead is hit next (a new episode, closer to the goal), as
+                # Bug2 on the grown obstacles leaves one and meets the next
+                own = rel[self._followed]
+                if clear_way or own.size == 0:
                     free = math.inf
                 elif remaining > self._leave_free and (
-                        self._free_run_near_bound(rel[i_near], u) < self._leave_free
-                        or self._leave_blocked_by(rel, u)):
+                        self._free_run_near_bound(q_rel, u) < self._leave_free
+                        or self._leave_blocked_by(own, u)):
                     free = 0.0  # blocked before leave_free: no leave (cheap tests)
                 else:
-                    free = self._free_run(rel, u)
+                    free = self._free_run(own, u)
                 if free >= min(self._leave_free, remaining):
                     self._event(time_s, "leave", pos, d_goal)
                     self._tight_go = self._tight  # out of a tight lap: GO stays tight while needed
+                    self._crowded = self._tight_lap = False
                     self._leave_below_m = d_goal - self.settings.progress_margin_m
                     self.mode = _GO
                     # ramp from the speed already along the new m-line
@@ -408,6 +421,8 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
         self._departed = False
         self._new_episode = True
         self._passage_seen = False
+        self._seed_followed(self._block_i)  # the followed boundary: the blocking point's
+        self._tight_lap = self._lap_all_tight = self._tight  # a hit at the minimum standoff: a tight lap
         # Leave only closer than H and than the previous leave point, by delta:
         # the leave distances then strictly decrease by >= delta (termination).
         self._leave_below_m = min(self._leave_below_m, d_goal - self.settings.progress_margin_m)

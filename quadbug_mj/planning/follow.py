@@ -13,35 +13,27 @@ import math
 
 import numpy as np
 
+from quadbug_mj.planning.memory import FAR_M
+
 __all__ = ["BoundaryFollowing", "fan_table", "FAN_CURVATURE_TIMES_STANDOFF", "CELL_M", "FOLLOW_EXTRA_M"]
-
-
 # Curvatures of the boundary-following fan, times the standoff; most inward
 # first (see the module docstring, step 4).
 FAN_CURVATURE_TIMES_STANDOFF = (1.0, 0.6, 0.3, 0.1, 0.0, -0.3, -0.7, -1.2, -2.0, -3.0, -4.5)
-
-
 # Cell of the fan's clearance look-up table; the followed offset curve lies
 # FOLLOW_EXTRA_M beyond the standoff so that the table, conservative by half a
 # cell diagonal twice (point to cell centre, cell centre to arc), can prove the
 # standoff for an arc running along a straight wall: 2 * 0.0071 < 0.02.
 CELL_M = 0.01
-
-
 FOLLOW_EXTRA_M = 0.02
 
 
 _KEEP_CLEAR_PASSES = 3
-
-
 # Passage detection (BugPlannerBase._passage_across): openings up to 2 (R + c)
 # plus this count (the standoff's follower needs its 2 cm offset and a table
 # cell each side, and tracks with some lag); the wall must go on 0.12 m beyond
 # the opening's edge, seen within 5 cm of that point (memory points lie every
 # few cm along a followed wall; a corner's other leg lies >= 7.6 cm off it).
 _PASSAGE_MARGIN_M = 0.1
-
-
 _PASSAGE_PROBE_M = 0.12
 
 
@@ -83,12 +75,100 @@ def fan_table(arcs_key: tuple, half_width_m: float, cell_m: float, standoff_m: f
     return bits
 
 
-class BoundaryFollowing:
-    """Mixin: the boundary-following reference and the lap and passage tests (module doc)."""
+#: Hysteresis of the crowded follower (BoundaryFollowing._crowding): it goes to the
+#: minimum standoff when another obstacle's point comes within the standoff (+ the
+#: follow curve's 2 cm) of the vehicle, and back when that point is farther than the
+#: standoff + this: more than the 0.15 m the vehicle moves away from it by hugging the
+#: followed wall at the minimum standoff, so the two do not alternate.
+CROWD_RELEASE_M = 0.2
 
-    def _boundary_reference(self, pos: complex, rel: np.ndarray, i_near: int, d_near: float):
-        """Boundary-following reference (module docstring); returns (ref, heading)."""
-        q_rel = complex(rel[i_near])
+
+class BoundaryFollowing:
+    """Mixin: the boundary-following reference and the lap and passage tests (module doc).
+
+    The followed boundary. At a hit the point that blocked the free run is the seed;
+    the followed boundary is every remembered point linked to it by a chain of points
+    closer together than ``link_m`` = 2 (R + c_min) (twice the least standoff the
+    planner flies; 2 (R + c) with the paper's fixed standoff): a disc of that standoff
+    cannot pass between two such points, so they are one grown obstacle. Points of
+    another obstacle across a passage the vehicle fits through are never linked, so
+    they are never followed in its place; they are kept clear of, and while one lies
+    within the standoff of the vehicle the follower flies the minimum standoff at the
+    tight speed (it is *crowded*). Slots the memory writes again forget their flag; the
+    last followed point is kept as an anchor that new points link to, so a boundary
+    that left the memory for a moment is taken up again where it was.
+    """
+
+    def _init_followed(self, link_m: float) -> None:
+        self._link_m = link_m
+        self._anchor: complex | None = None
+        self._crowded = False
+
+    def _seed_followed(self, i: int) -> None:
+        """At a hit: the followed boundary is the one of remembered point ``i``."""
+        self._followed[:] = False
+        self._followed[i] = True
+        self._anchor = complex(self._mem[i])
+        self._crowded = False
+        self._flood(np.array([i]))
+
+    def _grow_followed(self) -> None:
+        """This scan's new points that link to the followed boundary (or its anchor)
+        join it, with every point they bridge to."""
+        new = self._new_slots
+        if new.size == 0:
+            return
+        seeds = self._mem[self._followed]
+        if self._anchor is not None:
+            seeds = np.append(seeds, self._anchor)
+        if seeds.size == 0:
+            return
+        near = np.abs(self._mem[new][:, None] - seeds[None, :]).min(axis=1) < self._link_m
+        joined = new[near]
+        if joined.size:
+            self._followed[joined] = True
+            self._flood(joined)
+
+    def _flood(self, frontier: np.ndarray) -> None:
+        """Flag every remembered point chained to ``frontier`` by links < link_m."""
+        f = self._followed
+        valid = self._mem.real < 0.5 * FAR_M
+        for _ in range(f.size):  # bounded: each pass flags at least one point or stops
+            todo = np.flatnonzero(~f & valid)
+            if todo.size == 0 or frontier.size == 0:
+                return
+            d = np.abs(self._mem[todo][:, None] - self._mem[frontier][None, :]).min(axis=1)
+            frontier = todo[d < self._link_m]
+            f[frontier] = True
+
+    def _followed_point(self, pos: complex, rel: np.ndarray, dist: np.ndarray) -> tuple[complex, float, float]:
+        """(q relative to the vehicle, |q|, distance to the nearest point of any other
+        obstacle): q is the nearest point of the followed boundary, else its anchor."""
+        f = self._followed
+        if f.any():
+            d_f = np.where(f, dist, math.inf)
+            i = int(d_f.argmin())
+            self._anchor = complex(self._mem[i])
+            q_rel, d_q = complex(rel[i]), float(dist[i])
+        else:  # the boundary left the memory: the last point known of it
+            q_rel = (self._anchor if self._anchor is not None else pos) - pos
+            d_q = abs(q_rel)
+        others = dist[~f]
+        d_other = float(others.min()) if others.size else math.inf
+        return q_rel, d_q, d_other
+
+    def _crowding(self, d_other: float) -> bool:
+        """Whether another obstacle is too near to follow at the standoff (class doc)."""
+        rho = self._nominal["_rho"]
+        if d_other < rho + FOLLOW_EXTRA_M:
+            self._crowded = True
+        elif d_other > rho + CROWD_RELEASE_M:
+            self._crowded = False
+        return self._crowded
+
+    def _boundary_reference(self, pos: complex, rel: np.ndarray, q_rel: complex, d_near: float):
+        """Boundary-following reference about the followed point ``q`` (module doc);
+        returns (ref, heading)."""
         normal = -q_rel / d_near if d_near > 1e-9 else 1.0 + 0j  # outward, from q to the vehicle
         tangent = normal * (-1j * self._turn)  # -90 deg for "left", +90 deg for "right"
         base = pos + q_rel + self._follow_r * normal  # on the followed offset curve
@@ -132,7 +212,7 @@ class BoundaryFollowing:
             ref[bad] = mem[j[bad]] + off * (self._rho / dm)
         return ref
 
-    def _passage_across(self, rel: np.ndarray, i_near: int, d_near: float) -> bool:
+    def _passage_across(self, rel: np.ndarray, q_rel: complex) -> bool:
         """Is there an opening next to the followed point ``q`` that only the
         minimum standoff fits? A remembered point ``m`` with
         ``2 (R + c_min) <= |m - q| < 2 (R + c) + 0.1 m`` whose midpoint with ``q`` is at
@@ -146,7 +226,6 @@ class BoundaryFollowing:
         # hi: 2 (R + c) and the follow-curve offset and a table cell each side,
         # the narrowest opening the standoff's follower is sure to pass
         lo, hi = 2.0 * self._tight_geometry["_rho"], 2.0 * self._rho + _PASSAGE_MARGIN_M
-        q_rel = rel[i_near]
         width = np.abs(rel - q_rel)
         cand = np.flatnonzero((width >= lo) & (width < hi))
         if cand.size == 0:

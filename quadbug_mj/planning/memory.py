@@ -15,8 +15,6 @@ import numpy as np
 from quadbug_mj.planning.scan import RangeScan
 
 __all__ = ["PerceptionMemory", "FAR_M", "as_complex"]
-
-
 FAR_M = 1.0e9  # sentinel position of empty memory slots
 
 
@@ -40,6 +38,10 @@ class PerceptionMemory:
         self._mem = np.full(size, complex(FAR_M, FAR_M))
         self._mem_head = 0
         self._ring = np.arange(size)
+        # per slot: the point lies on the boundary being followed (follow.py); a slot
+        # that is written again forgets it
+        self._followed = np.zeros(size, bool)
+        self._new_slots = self._ring[:0]
 
     # ----------------------------------------------------------------- public
     @property
@@ -53,6 +55,7 @@ class PerceptionMemory:
         idx = (d < math.inf).nonzero()[0]
         k = idx.size
         if k == 0:
+            self._new_slots = self._ring[:0]
             return 0
         pts = as_complex(scan.origins_xy)[idx] + d[idx] * as_complex(scan.directions_xy)[idx]
         cap = self._mem.shape[0]
@@ -67,4 +70,6 @@ class PerceptionMemory:
             self._mem[head:] = pts[:cap - head]
             self._mem[:end - cap] = pts[cap - head:]
         self._mem_head = end % cap
+        self._new_slots = self._ring.take(np.arange(head, end), mode="wrap")
+        self._followed[self._new_slots] = False
         return k

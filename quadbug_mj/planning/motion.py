@@ -112,15 +112,20 @@ class MLineMotion:
         # Only points in the corridor and ahead block; points behind
         # (along <= 0) never do: moving along u takes the centre away from them.
         first[side | (along <= 0.0)] = math.inf
-        return max(0.0, float(first.min()))
+        self._block_i = int(first.argmin())  # the point that ends the run: a hit's seed
+        return max(0.0, float(first[self._block_i]))
 
     def _line_reference(self, base: complex, u: complex, s_max: float) -> np.ndarray:
         steps = self._steps_m
+        braking = self._accel is not None and 2.0 * self._accel * max(s_max, 0.0) < self._v * self._v
         if self._ramp_phase < self._ramp_steps:
-            # distances of a speed rising linearly to v over speed_ramp_s
+            # distances of a speed rising linearly to v over the ramp
             frac = np.minimum((self._ramp_phase + self._step_index) / self._ramp_steps, 1.0)
             steps = np.cumsum(frac) * (self._v * self.settings.sample_time_s)
             self._ramp_phase += 1.0
-        elif s_max >= self._look_m:
+        elif s_max >= self._look_m and not braking:
             return self._steps_c * u + base
+        if braking:  # the speed from which the vehicle stops within s_max at max_accel
+            v_stop = math.sqrt(2.0 * self._accel * max(s_max, 0.0))
+            steps = np.minimum(steps, self._step_index * (v_stop * self.settings.sample_time_s))
         return (np.minimum(steps, max(s_max, 0.0)) * u) + base

@@ -94,6 +94,13 @@ class PlannerSettings:
             a leave can turn the path by up to 180 deg, and a reference that
             jumps to full speed the other way costs a hard tilt (0.5 s from
             rest to 1 m/s is 2 m/s^2, about 12 deg). 0 turns it off.
+        max_accel_mps2: the largest acceleration and deceleration the m-line reference
+            asks for: the ramp after the start and every leave takes at least
+            ``speed / max_accel`` and the reference slows as ``sqrt(2 max_accel s)`` over
+            the last ``s`` of its free run, so the vehicle brakes within what its tilt
+            limit allows (the mission sets it to the speed governor's braking, ``eta g
+            tan(max tilt)``, with the constrained controller). None: the paper's
+            reference, cut short at the free run at full speed.
     """
 
     sample_time_s: float = 0.02
@@ -112,6 +119,7 @@ class PlannerSettings:
     max_lateral_accel_mps2: float = 4.0
     memory_size: int = 160
     speed_ramp_s: float = 0.5
+    max_accel_mps2: float | None = None
     min_clearance_m: float = 0.05
     adaptive_standoff: bool = True
     tight_speed_mps: float | None = None
@@ -161,6 +169,8 @@ class PlannerSettings:
         if not (isinstance(self.speed_ramp_s, (int, float)) and math.isfinite(self.speed_ramp_s)
                 and self.speed_ramp_s >= 0):
             raise ValueError(f"PlannerSettings.speed_ramp_s must be >= 0 s, got {self.speed_ramp_s!r}")
+        if self.max_accel_mps2 is not None:
+            _positive("max_accel_mps2", self.max_accel_mps2, "or pass None (the paper's: no limit)")
         _positive("min_clearance_m", self.min_clearance_m, "0.05 m is the default")
         if not (self.min_clearance_m <= 0.1 and self.min_clearance_m < self.effective_clearance_m):
             raise ValueError(

@@ -27,7 +27,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["GovernorSettings", "SpeedDecision", "govern_speed"]
+__all__ = ["GovernorSettings", "SpeedDecision", "govern_speed", "holdable_tilt_deg", "braking_decel_mps2",
+           "ATTITUDE_RESERVE"]
+
+#: The share of the rotors' total thrust kept for attitude and braking corrections
+#: when the vehicle holds its altitude at the tilt limit (:func:`holdable_tilt_deg`).
+ATTITUDE_RESERVE = 1.0 / 3.0  # measured: at 45 deg (a quarter kept) a 3 m/s paper-1 flight broke its limit and touched
 
 
 @dataclass(frozen=True)
@@ -66,13 +71,19 @@ class SpeedDecision:
                 f"{max_tilt_deg:g} deg tilt")
 
 
+def braking_decel_mps2(max_tilt_deg: float, gravity_mps2: float,
+                       settings: GovernorSettings = GovernorSettings()) -> float:
+    """b = eta g tan(a): the deceleration the governor counts on at the tilt limit."""
+    return settings.braking_efficiency * gravity_mps2 * math.tan(math.radians(max_tilt_deg))
+
+
 def stopping_speed_mps(sensor_range_m: float, max_tilt_deg: float, gravity_mps2: float,
                        settings: GovernorSettings = GovernorSettings()) -> float:
     """v_max of the module docstring (0 when the range is within the margin)."""
     room = sensor_range_m - settings.stop_margin_m
     if room <= 0:
         return 0.0
-    b = settings.braking_efficiency * gravity_mps2 * math.tan(math.radians(max_tilt_deg))
+    b = braking_decel_mps2(max_tilt_deg, gravity_mps2, settings)
     tb = settings.reaction_time_s * b
     return -tb + math.sqrt(tb * tb + 2.0 * b * room)
 
@@ -90,3 +101,14 @@ def govern_speed(requested_mps: float, sensor_range_m: float, max_tilt_deg: floa
         raise ValueError(f"sensor range {sensor_range_m:g} m leaves no room to stop (the governor keeps "
                          f"{settings.stop_margin_m:g} m): use a longer range (the paper's is 0.4 m)")
     return SpeedDecision(requested_mps=float(requested_mps), cap_mps=cap, flown_mps=min(float(requested_mps), cap))
+
+
+def holdable_tilt_deg(mass_kg: float, gravity_mps2: float, thrust_max_n: float, rotors: int = 4,
+                      reserve: float = ATTITUDE_RESERVE) -> float:
+    """The largest tilt at which the vehicle holds its altitude and keeps ``reserve`` of
+    its thrust for attitude: ``m g / cos(a) <= (1 - reserve) rotors T_max``. The paper's
+    vehicle (m g = 6.38 N, 4 x 3.19 N) with a third kept: 41.4 deg. At a larger tilt a braking manoeuvre
+    takes the rotors to their limits, the attitude is no longer controlled, and the
+    vehicle flips (60 deg needs all the thrust there is)."""
+    ratio = mass_kg * gravity_mps2 / ((1.0 - reserve) * rotors * thrust_max_n)
+    return math.degrees(math.acos(ratio)) if ratio < 1.0 else 0.0

@@ -14,10 +14,14 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from quadbug_mj.maps.generators.families import (ENDPOINT_CLEARANCE_M, FAMILIES, Layout, Obstacle, layout,
     to_mjcf)
 from quadbug_mj.maps.generators.truth import MIN_CLEARANCE_M, Truth, map_truth
+
+if TYPE_CHECKING:  # loading imports mujoco: not at import time
+    from quadbug_mj.maps.loading import MapSpec
 
 __all__ = ["FAMILIES", "MIN_CLEARANCE_M", "ENDPOINT_CLEARANCE_M", "Truth", "Layout", "Obstacle",
            "layout", "to_mjcf", "map_truth", "generate_map", "map_text"]

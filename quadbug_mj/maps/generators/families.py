@@ -28,7 +28,6 @@ Units: metres, degrees only in the MJCF ``euler`` attribute.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Callable
 

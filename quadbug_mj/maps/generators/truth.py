@@ -28,6 +28,15 @@ true one. ``reachable`` can then err only by saying "no" to a passage less than
 ``shortest_path_m`` over-states the true length by at most that factor (0.5 %)
 (the true shortest path scaled about each arc centre lies in the polygonal domain).
 
+An honest margin. A verdict that rests on millimetres is not a verdict either way: the
+vehicle tracks the minimum standoff's path to within a few centimetres, so whether it
+passes a passage just wider than the disc is the tracker's luck. A map is ``marginal``
+when the disc of ``rho`` gets through but the disc of ``rho + MARGINAL_BAND_M / 2``
+does not (its narrowest passage on every way lies between ``2 rho`` and
+``2 rho + MARGINAL_BAND_M``), or when the polygonal approximation cannot tell
+(reachable with ``rho`` shrunk by the approximation's 2.1 mm, not with ``rho``). On a
+marginal map either verdict, reached or "unreachable", is true; a contact never is.
+
 Works for any map :func:`quadbug_mj.maps.loading.load_map` reads (footprints of boxes,
 cylinders, capsules, meshes, ...), generated or not. Units: metres; world xy.
 """
@@ -49,13 +58,18 @@ from shapely.ops import unary_union
 if TYPE_CHECKING:  # maps imports mujoco: not at import time (the CLI picks MuJoCo's GL backend first)
     from quadbug_mj.maps.loading import MapSpec
 
-__all__ = ["MIN_CLEARANCE_M", "Truth", "map_truth", "free_space"]
+__all__ = ["MIN_CLEARANCE_M", "MARGINAL_BAND_M", "Truth", "map_truth", "free_space"]
 
 #: The planner's minimum clearance c_min [m] between the vehicle's circle and an
 #: obstacle: the gap a passage must leave beyond the vehicle to count as
 #: passable. The planner's own default (PlannerSettings.min_clearance_m, 0.05 m),
 #: so the truth's disc is the one the planner's "unreachable" claims about.
 MIN_CLEARANCE_M = PlannerSettings.min_clearance_m
+#: Width [m] of the band of passages above 2 (R + c_min) whose verdict rests on the
+#: tracker (module doc): the vehicle at the minimum standoff's speed tracks a wall
+#: to within about 1-2 cm (docs/planners.md measures it), so a passage less than
+#: 4 cm wider than the disc may be flown or refused by a lap that grazes it.
+MARGINAL_BAND_M = 0.04
 _QUAD_SEGS = 8
 _GROW = 1.0 / math.cos(math.pi / (4 * _QUAD_SEGS))
 _SIDE_TOL_M = 1e-9  # a vertex counts as reflex unless its turn is flat to 1 nm
@@ -71,12 +85,16 @@ class Truth:
             reachable.
         straight_m: the straight-line distance start -> goal in the plane [m].
         radius_m: the disc's radius, vehicle radius + minimum clearance [m].
+        marginal: the verdict rests on a passage less than :data:`MARGINAL_BAND_M`
+            wider than the disc (module doc): reached and "unreachable" are both
+            true there.
     """
 
     reachable: bool
     shortest_path_m: float
     straight_m: float
     radius_m: float
+    marginal: bool = False
 
 
 def free_space(footprints: Sequence[Polygon], radius_m: float, extra_xy: Sequence[Sequence[float]] = ()):
@@ -211,10 +229,20 @@ def map_truth(map_spec: "MapSpec", start_xyz: Sequence[float] | None = None,
     exact = unary_union(map_spec.footprints)
     if exact.distance(Point(s)) < radius or exact.distance(Point(t)) < radius:
         return Truth(False, math.inf, straight, radius)  # the disc does not fit at an end
-    _, free = free_space(map_spec.footprints, radius, [s, t])
+    comp = _component(map_spec.footprints, radius, s, t)
+    if comp is None:  # marginal if only the approximation's few millimetres close it
+        shrunk = radius * (2.0 - _GROW)  # undoes the circumscription's push-out (module doc)
+        return Truth(False, math.inf, straight, radius,
+                     marginal=_component(map_spec.footprints, shrunk, s, t) is not None)
+    wider = _component(map_spec.footprints, radius + 0.5 * MARGINAL_BAND_M, s, t)
+    return Truth(True, _shortest_path(comp, s, t), straight, radius, marginal=wider is None)
+
+
+def _component(footprints, radius_m: float, s: np.ndarray, t: np.ndarray):
+    """The free-space component of a disc of ``radius_m`` that holds both ``s`` and
+    ``t``, or None (they are apart, or one of them is not free)."""
+    _, free = free_space(footprints, radius_m, [s, t])
     parts = list(getattr(free, "geoms", [free]))
     ps, pt = Point(s), Point(t)
     comp = next((c for c in parts if c.covers(ps)), None)
-    if comp is None or not comp.covers(pt):
-        return Truth(False, math.inf, straight, radius)
-    return Truth(True, _shortest_path(comp, s, t), straight, radius)
+    return comp if comp is not None and comp.covers(pt) else None

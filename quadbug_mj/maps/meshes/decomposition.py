@@ -25,8 +25,6 @@ from quadbug_mj.maps.meshes.validation import (CONVEX_TOLERANCE, _fail, _hull_vo
                                                _signed_volume, read_mesh)
 
 __all__ = ["DecompositionSettings", "decompose", "decomposition_fidelity", "cache_paths"]
-
-
 _CACHE_SUFFIX = ".coacd-cache"
 @dataclass(frozen=True)
 class DecompositionSettings:

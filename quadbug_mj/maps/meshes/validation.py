@@ -34,8 +34,6 @@ __all__ = ["MESH_FORMATS", "MAX_FACES", "MAX_EXTENT_M", "MIN_EXTENT_M", "CONVEX_
 
 #: A mesh whose volume is at least (1 - this) times its hull's is convex (1 %).
 CONVEX_TOLERANCE = 0.01
-
-
 #: Suffix -> format: what MuJoCo 4.0.1 decodes for ``<mesh file=...>`` (its
 #: decoders are stl, obj and msh; ``.ply``, ``.glb``, ``.off`` give "no decoder found").
 MESH_FORMATS = {".stl": "binary STL", ".obj": "Wavefront OBJ", ".msh": "MuJoCo legacy binary MSH"}

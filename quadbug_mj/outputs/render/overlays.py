@@ -147,9 +147,6 @@ def draw_disc(img: np.ndarray, centre, radius_px: float, rgba) -> None:
 _EYE = np.eye(3).ravel()
 
 _ZERO3 = np.zeros(3)
-
-
-
 _RGBA_CACHE: dict[tuple, np.ndarray] = {}
 
 

@@ -404,8 +404,8 @@ def render_video_parallel(result, world, path: str | Path, settings, jobs: int):
 def _figures_worker(conn) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        from quadbug_mj.mission import flight
-        from quadbug_mj.outputs import plots  # noqa: F401 - before the flight arrives
+        from quadbug_mj.mission import flight  # noqa: F401 - before the flight arrives
+        from quadbug_mj.outputs import plots  # noqa: F401
 
         try:
             payload = conn.recv_bytes()
