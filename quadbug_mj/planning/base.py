@@ -139,12 +139,19 @@ import math
 
 import numpy as np
 
-from quadbug_mj.planning.follow import (CELL_M, FAN_CURVATURE_TIMES_STANDOFF, FOLLOW_EXTRA_M,
+from quadbug_mj.planning.follow import (CELL_M, FAN_CURVATURE_TIMES_STANDOFF, FOLLOW_EXTRA_M, LINK_MARGIN_M,
                                         BoundaryFollowing, fan_table)
 from quadbug_mj.planning.memory import PerceptionMemory
 from quadbug_mj.planning.motion import MLineMotion, leave_table
 from quadbug_mj.planning.scan import RangeScan
 from quadbug_mj.planning.settings import Mode, PlannerEvent, PlannerSettings, PlanStep, check_point_xy
+
+#: The progress watchdog (BugPlannerBase._stalled): the vehicle has not moved more than
+#: STALL_MOVE_M in STALL_S. Boundary following moves at least 0.3 m/s (the tightest fan
+#: arc at the tight speed), 0.9 m in 3 s; a dither in a pocket the standoff does not fit
+#: spans about 0.15 m.
+STALL_S = 3.0
+STALL_MOVE_M = 0.25
 
 __all__ = ["BugPlannerBase", "Mode", "PlanStep", "PlannerEvent", "PlannerSettings", "check_point_xy"]
 # Module-level aliases of the modes: member access on an Enum class costs a
@@ -202,7 +209,7 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
         self._reach_m = self._look_m + self._rho
         self._init_memory(s.memory_size)  # perception memory: ring buffer of complex points x + iy
         # the followed boundary: points closer than twice the least standoff flown are one obstacle
-        self._init_followed(2.0 * (s.min_standoff_m if s.adaptive_standoff else s.standoff_m))
+        self._init_followed(2.0 * (s.min_standoff_m if s.adaptive_standoff else s.standoff_m) + LINK_MARGIN_M)
         self._block_i = 0
         self._tight_lap = False  # this lap is owed at the minimum standoff (or began there)
         self._lap_all_tight = False  # every step of this lap so far at the minimum standoff
@@ -219,6 +226,8 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
         self._side_points = False
         self._dist = np.full(s.memory_size, math.inf)
         self._clear_radius_m = -1.0
+        # the progress watchdog: where the vehicle was when it last moved STALL_MOVE_M
+        self._watch_c, self._watch_t = complex(self.start_xy[0], self.start_xy[1]), 0.0
 
     def _geometry(self, standoff_m: float, clearance_m: float, speed_mps: float) -> dict:
         """Everything that depends on the standoff and the speed (fan, tables)."""
@@ -323,10 +332,13 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
             self._clear_radius_m = d_near - reach
 
         ref = None
+        stalled = self._stalled(time_s, pos)
         if self.mode is _GO:
             base, u, remaining, m_line = self._m_line(pos)
             free = self._go_free_run(rel, u, remaining, clear_way)
-            if free <= self._hit_gap and free < remaining:
+            # a hit: stopped at the obstacle ahead, or stopped short of it (the controller
+            # keeps its own margin from what it senses: the vehicle stays still)
+            if (free <= self._hit_gap or (stalled and free < self._look_m)) and free < remaining:
                 self._start_episode(time_s, pos, d_goal)
             else:
                 ref = self._line_reference(base, u, min(remaining, free + ((pos - base) * u.conjugate()).real))
@@ -335,6 +347,10 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
         if self.mode is _FOLLOW:
             self._grow_followed()
             q_rel, d_q, d_other = self._followed_point(pos, rel, dist)
+            if stalled and self._tight_geometry is not None and not self._tight_lap:
+                # held still (dithering in a place the standoff does not fit): the rest of
+                # this lap at the minimum standoff
+                self._tight_lap = True
             if self._tight_geometry is not None:  # the minimum standoff where another obstacle crowds
                 self._go_tight(self._crowding(d_other) or self._tight_lap)
                 self._lap_all_tight = self._lap_all_tight and self._tight
@@ -427,6 +443,19 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
         # the leave distances then strictly decrease by >= delta (termination).
         self._leave_below_m = min(self._leave_below_m, d_goal - self.settings.progress_margin_m)
         self._on_hit(pos)
+
+    def _stalled(self, time_s: float, pos: complex) -> bool:
+        """The progress watchdog: True when the vehicle has stayed within STALL_MOVE_M of
+        one place for STALL_S (then the watch starts again from here). A planner whose
+        reference keeps the vehicle still away from the goal makes no progress; the
+        caller turns that into the move that does (a hit, a lap at the minimum standoff)."""
+        if abs(pos - self._watch_c) > STALL_MOVE_M:
+            self._watch_c, self._watch_t = pos, time_s
+            return False
+        if time_s - self._watch_t >= STALL_S:
+            self._watch_c, self._watch_t = pos, time_s
+            return True
+        return False
 
     def _hold(self, pos: complex) -> PlanStep:
         ref = np.broadcast_to(self._hold_xy, (self._n, 2)).copy()

@@ -15,7 +15,8 @@ import numpy as np
 
 from quadbug_mj.planning.memory import FAR_M
 
-__all__ = ["BoundaryFollowing", "fan_table", "FAN_CURVATURE_TIMES_STANDOFF", "CELL_M", "FOLLOW_EXTRA_M"]
+__all__ = ["BoundaryFollowing", "fan_table", "FAN_CURVATURE_TIMES_STANDOFF", "CELL_M", "FOLLOW_EXTRA_M",
+           "LINK_MARGIN_M"]
 # Curvatures of the boundary-following fan, times the standoff; most inward
 # first (see the module docstring, step 4).
 FAN_CURVATURE_TIMES_STANDOFF = (1.0, 0.6, 0.3, 0.1, 0.0, -0.3, -0.7, -1.2, -2.0, -3.0, -4.5)
@@ -75,6 +76,12 @@ def fan_table(arcs_key: tuple, half_width_m: float, cell_m: float, standoff_m: f
     return bits
 
 
+#: Obstacles closer together than 2 x (the least standoff) + this are one boundary for
+#: the follower (BoundaryFollowing): it follows its curve FOLLOW_EXTRA_M outside the
+#: standoff, so orbiting one obstacle with another 2 (R + c_min) + 2 cm away would leave
+#: the other within the standoff; 4 cm are those 2 cm each side. The truth calls the
+#: passages in this band marginal (quadbug_mj.maps.generators.truth.MARGINAL_BAND_M).
+LINK_MARGIN_M = 0.04
 #: Hysteresis of the crowded follower (BoundaryFollowing._crowding): it goes to the
 #: minimum standoff when another obstacle's point comes within the standoff (+ the
 #: follow curve's 2 cm) of the vehicle, and back when that point is farther than the
@@ -88,9 +95,10 @@ class BoundaryFollowing:
 
     The followed boundary. At a hit the point that blocked the free run is the seed;
     the followed boundary is every remembered point linked to it by a chain of points
-    closer together than ``link_m`` = 2 (R + c_min) (twice the least standoff the
-    planner flies; 2 (R + c) with the paper's fixed standoff): a disc of that standoff
-    cannot pass between two such points, so they are one grown obstacle. Points of
+    closer together than ``link_m`` = 2 (R + c_min) + :data:`LINK_MARGIN_M` (twice the
+    least standoff the planner flies; 2 (R + c) + the margin with the paper's fixed
+    standoff): a disc of that standoff cannot follow between two such points, so they
+    are one grown obstacle. Points of
     another obstacle across a passage the vehicle fits through are never linked, so
     they are never followed in its place; they are kept clear of, and while one lies
     within the standoff of the vehicle the follower flies the minimum standoff at the

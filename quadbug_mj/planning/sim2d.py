@@ -6,7 +6,11 @@ circle of radius ``vehicle_radius_m``, every 11.25 deg starting at +x, pointing
 radially outwards (the vehicle keeps its yaw at 0, as the paper's quadrotor
 does), with the :class:`RangeScan` semantics: distance from the origin to the
 nearest polygon edge along the beam, ``np.inf`` when there is none within the
-range.
+range. With ``cones=True`` each sensor is a cone as on the MuJoCo vehicle
+(``models/quadrotor.xml``): :data:`CONE_RAYS` rays from the sensor's point spread
+evenly over +-:data:`CONE_HALF_ANGLE_DEG` about the radial axis, each reaching to the
+circle ``R + range``; the sensor reports its nearest hit, distance and direction, so
+``origin + distance * direction`` is the hit point (``quadbug_mj.sim.sensing``'s rule).
 
 The vehicle is a point with a lagged tracker standing in for the PFC loop, so it
 does not follow the reference perfectly: every period ``Ts`` it wants the
@@ -34,6 +38,9 @@ from quadbug_mj.planning.scan import RangeScan
 __all__ = ["Outcome", "SimResult", "World2D", "ring_directions", "run"]
 
 BEAM_COUNT = 32
+#: The MuJoCo vehicle's infrared cones (models/quadrotor.xml: ir_cone_half_angle, ir_cone_rays).
+CONE_HALF_ANGLE_DEG = 12.0
+CONE_RAYS = 9
 LEAD = 4  # reference point the tracker aims at (0.1 s ahead at Ts = 0.02 s)
 TAU_S = 0.1
 MAX_ACCEL_MPS2 = 6.0
@@ -122,12 +129,28 @@ class World2D:
         return t
 
     def scan(self, center_xy: np.ndarray, vehicle_radius_m: float, range_m: float,
-             beam_count: int = BEAM_COUNT) -> RangeScan:
-        """The ring's :class:`RangeScan` with the vehicle centre at ``center_xy``."""
+             beam_count: int = BEAM_COUNT, cones: bool = False) -> RangeScan:
+        """The ring's :class:`RangeScan` with the vehicle centre at ``center_xy``
+        (single radial rays, or the cones of the module doc)."""
         dirs = ring_directions(beam_count)
         origins = center_xy[None, :] + vehicle_radius_m * dirs
-        return RangeScan(origins_xy=origins, directions_xy=dirs,
-                         distances_m=self.cast(origins, dirs, range_m), range_m=float(range_m))
+        if not cones:
+            return RangeScan(origins_xy=origins, directions_xy=dirs,
+                             distances_m=self.cast(origins, dirs, range_m), range_m=float(range_m))
+        delta = np.radians(np.linspace(-CONE_HALF_ANGLE_DEG, CONE_HALF_ANGLE_DEG, CONE_RAYS))
+        ang = np.arctan2(dirs[:, 1], dirs[:, 0])[:, None] + delta[None, :]  # (beams, rays)
+        ray_dirs = np.stack([np.cos(ang), np.sin(ang)], axis=-1).reshape(-1, 2)
+        ray_origins = np.repeat(origins, CONE_RAYS, axis=0)
+        # reach to the circle R + range from a point on the circle R, delta off the radial
+        r, big = vehicle_radius_m, vehicle_radius_m + range_m
+        reach = -r * np.cos(delta) + np.sqrt(big * big - (r * np.sin(delta)) ** 2)
+        t = self.cast(ray_origins, ray_dirs, float(reach.max())).reshape(-1, CONE_RAYS)
+        t[t > reach[None, :]] = np.inf
+        best = t.argmin(axis=1)
+        rows = np.arange(beam_count)
+        dist = t[rows, best]
+        out_dirs = np.where(np.isfinite(dist)[:, None], ray_dirs.reshape(-1, CONE_RAYS, 2)[rows, best], dirs)
+        return RangeScan(origins_xy=origins, directions_xy=out_dirs, distances_m=dist, range_m=float(range_m))
 
     def distance(self, points_xy: np.ndarray) -> np.ndarray:
         """(m,) signed distance from points to the obstacles (negative inside)."""
@@ -153,7 +176,7 @@ class World2D:
 
 
 def run(planner, polygons: list[np.ndarray], start_xy, goal_xy, max_time_s: float,
-        reach_tolerance_m: float = 0.05) -> SimResult:
+        reach_tolerance_m: float = 0.05, cones: bool = False) -> SimResult:
     """Fly ``planner`` in the 2-D world from start to goal.
 
     Args:
@@ -165,6 +188,8 @@ def run(planner, polygons: list[np.ndarray], start_xy, goal_xy, max_time_s: floa
         max_time_s: simulated time budget [s]; ``TIMEOUT`` after it.
         reach_tolerance_m: ``REACHED`` once the vehicle is this close to the
             goal (the flight loop, not the planner, judges arrival).
+        cones: the sensors as the MuJoCo vehicle's cones (module doc); False: the
+            paper's single rays.
 
     Returns:
         A :class:`SimResult`. The run stops at the first of: reached,
@@ -192,7 +217,7 @@ def run(planner, polygons: list[np.ndarray], start_xy, goal_xy, max_time_s: floa
         if math.hypot(*(pos - goal)) <= reach_tolerance_m:
             outcome = Outcome.REACHED
             break
-        plan = planner.step(t, pos, world.scan(pos, radius, s.sensor_range_m))
+        plan = planner.step(t, pos, world.scan(pos, radius, s.sensor_range_m, cones=cones))
         if plan.mode is Mode.UNREACHABLE:
             outcome = Outcome.UNREACHABLE
             break

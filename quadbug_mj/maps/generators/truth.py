@@ -50,6 +50,7 @@ from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
+from quadbug_mj.planning.follow import LINK_MARGIN_M
 from quadbug_mj.planning.settings import PlannerSettings
 import shapely
 from shapely.geometry import LineString, Point, Polygon, box
@@ -66,10 +67,11 @@ __all__ = ["MIN_CLEARANCE_M", "MARGINAL_BAND_M", "Truth", "map_truth", "free_spa
 #: so the truth's disc is the one the planner's "unreachable" claims about.
 MIN_CLEARANCE_M = PlannerSettings.min_clearance_m
 #: Width [m] of the band of passages above 2 (R + c_min) whose verdict rests on the
-#: tracker (module doc): the vehicle at the minimum standoff's speed tracks a wall
-#: to within about 1-2 cm (docs/planners.md measures it), so a passage less than
-#: 4 cm wider than the disc may be flown or refused by a lap that grazes it.
-MARGINAL_BAND_M = 0.04
+#: tracker (module doc): the planner follows its curve 2 cm outside the minimum standoff
+#: and treats obstacles less than 2 (R + c_min) + 4 cm apart as one boundary
+#: (quadbug_mj.planning.follow.LINK_MARGIN_M), and the vehicle tracks a wall at the
+#: tight speed to within about 1-2 cm, so a passage in this band may be flown or refused.
+MARGINAL_BAND_M = LINK_MARGIN_M
 _QUAD_SEGS = 8
 _GROW = 1.0 / math.cos(math.pi / (4 * _QUAD_SEGS))
 _SIDE_TOL_M = 1e-9  # a vertex counts as reflex unless its turn is flat to 1 nm
