@@ -8,19 +8,25 @@ from the planner's internals) what Bug2 / online-Bug2 must have done:
 
 * **memory**: after every step the remembered points are exactly the last
   ``memory_size`` hit points of the scans so far (the ring buffer);
+* **followed boundary**: after every boundary-following step the points the
+  planner follows are closed under linking: no other remembered point lies within
+  the link distance 2 (R + c_min) + 4 cm of one of them (one obstacle is followed,
+  with what lies too close to it to pass between, and nothing across a passage);
 * **leave rule**: every leave is closer to the goal than every earlier hit and
   leave point by more than ``progress_margin_m`` (the termination argument of
   ``planning/online_bug2.py``); Bug2 leaves only on its m-line (within the
   tolerance, or crossing it since the last step); the free run toward the goal
-  over the remembered points is at least ``min(leave_free, distance to goal)``;
-  so there are at most ``D / delta + 1`` hits;
+  over the followed boundary's points is at least ``min(leave_free, distance to
+  goal)`` (another obstacle ahead is hit next); so there are at most
+  ``D / delta + 1`` hits;
 * **unreachable**: declared at the *first* step of a boundary episode, after
   the vehicle has been more than ``2 return_radius_m`` from the hit point, that
   is back within ``return_radius_m`` of it moving the same way as at the hit
-  (heading = the boundary tangent from the nearest remembered point), and never
-  otherwise;
+  (heading = the boundary tangent from the nearest followed point), and never
+  otherwise; a "tight lap" event starts the lap again from its own position;
 * **standoff**: no reference point of a GO_TO_GOAL or FOLLOW_BOUNDARY step is
-  closer than the standoff to a remembered obstacle point;
+  closer than the standoff in force (the minimum standoff while the planner flies
+  it) to a remembered obstacle point;
 * **modes and events**: the mode after each step is the one the events imply;
   events sit at recorded steps with their true distance to the goal; AT_GOAL
   and UNREACHABLE hold a fixed reference.
@@ -40,6 +46,7 @@ import numpy as np
 
 from quadbug_mj.planning import Bug2Planner, Mode, OnlineBug2Planner
 from quadbug_mj.planning import sim2d
+from quadbug_mj.planning.follow import LINK_MARGIN_M
 
 _EPS = 1e-9
 
@@ -55,6 +62,8 @@ class PlannerRecorder:
         self.scan_points: list[np.ndarray] = []
         self.plans: list = []
         self.memories: list[np.ndarray] = []
+        self.followed: list[np.ndarray] = []
+        self.tight: list[bool] = []
 
     @property
     def planner(self):
@@ -83,6 +92,8 @@ class PlannerRecorder:
         self.scan_points.append(scan.points_xy.copy())
         self.plans.append(plan)
         self.memories.append(self.planner.memory_xy)
+        self.followed.append(self.planner.followed_xy)
+        self.tight.append(self.planner.tight)
         return plan
 
 
@@ -131,12 +142,16 @@ def check_planner_invariants(rec: PlannerRecorder) -> dict[str, int]:
         step_of.append(k)
         assert e.distance_to_goal_m == np.hypot(*(e.position_xy - goal)), e
     kinds = [e.kind for e in planner.events]
-    # ---- event grammar: (hit leave)* [hit] [unreachable | goal], nothing after the end
+    # ---- event grammar: (hit lap* leave)* [hit lap*] [unreachable | goal], nothing after
+    # the end; lap = "tight lap" | "stall", inside an episode only
     expect_hit = True
     for i, kind in enumerate(kinds):
         if kind in ("goal", "unreachable"):
             assert i == len(kinds) - 1, f"events after the end: {kinds}"
             assert kind == "goal" or not expect_hit, f"unreachable outside a boundary episode: {kinds}"
+            continue
+        if kind in ("tight lap", "stall"):
+            assert not expect_hit, f"{kind} outside a boundary episode: {kinds}"
             continue
         assert kind == ("hit" if expect_hit else "leave"), f"events out of order: {kinds}"
         expect_hit = not expect_hit
@@ -147,7 +162,7 @@ def check_planner_invariants(rec: PlannerRecorder) -> dict[str, int]:
     for e, k in zip(planner.events, step_of):
         ev_at.setdefault(k, []).append(e.kind)
     implied = {"hit": Mode.FOLLOW_BOUNDARY, "leave": Mode.GO_TO_GOAL, "goal": Mode.AT_GOAL,
-               "unreachable": Mode.UNREACHABLE}
+               "unreachable": Mode.UNREACHABLE, "tight lap": Mode.FOLLOW_BOUNDARY, "stall": Mode.FOLLOW_BOUNDARY}
     for k in range(n):
         for kind in ev_at.get(k, []):
             mode = implied[kind]
@@ -195,9 +210,11 @@ def check_planner_invariants(rec: PlannerRecorder) -> dict[str, int]:
             go = np.array([rec.plans[k].mode is Mode.GO_TO_GOAL for k in ks])
             rel = pos[ks] - start
             slack[go] = np.abs(rel[go, 0] * u_line[1] - rel[go, 1] * u_line[0])
-        bad = np.flatnonzero(d < rho * (1 - _EPS) - slack)
+        # the standoff in force at each step: the minimum one while the planner is tight
+        rho_k = np.where([rec.tight[k] for k in ks], s.min_standoff_m, rho)
+        bad = np.flatnonzero(d < rho_k * (1 - _EPS) - slack)
         assert not len(bad), (f"step {ks[bad[0]]}: a reference point {d[bad[0]]:.5f} m from a seen point, "
-                              f"standoff {rho} (slack {slack[bad[0]]:.5f})")
+                              f"standoff {rho_k[bad[0]]} (slack {slack[bad[0]]:.5f})")
 
     # ---- leave rule
     hits = leaves = 0
@@ -228,30 +245,44 @@ def check_planner_invariants(rec: PlannerRecorder) -> dict[str, int]:
             else:
                 u = (goal - pos[k]) / np.hypot(*(goal - pos[k]))
                 remaining = float(np.hypot(*(goal - pos[k])))
-            free = _free_run_m(rec.memories[k], pos[k], u, rho, corridor)
+            free = _free_run_m(rec.followed[k], pos[k], u, rho, corridor)
             assert free >= min(s.effective_leave_free_m, remaining) - 1e-12, (
                 f"left with the way to the goal blocked after {free:.4f} m")
     assert hits <= math.hypot(*(goal - start)) / delta + 1
+
+    # ---- the followed boundary is closed under linking, at every following step
+    link = 2.0 * (s.min_standoff_m if s.adaptive_standoff else s.standoff_m) + LINK_MARGIN_M
+    for k in range(n):
+        if rec.plans[k].mode is not Mode.FOLLOW_BOUNDARY or not len(rec.followed[k]):
+            continue
+        fol, mem = rec.followed[k], rec.memories[k]
+        near = np.linalg.norm(mem[:, None, :] - fol[None, :, :], axis=2).min(axis=1) < link
+        followed_set = {tuple(p) for p in fol}
+        missing = [tuple(p) for p, ok in zip(mem, near) if ok and tuple(p) not in followed_set]
+        assert not missing, f"step {k}: remembered points within {link} m of the followed boundary not on it: {missing[:3]}"
 
     # ---- unreachable exactly at the first step back at the hit point
     return_checks = follow_steps = 0
     bounds = [k for k in step_of] + [n]
     for i, (e, kh) in enumerate(zip(planner.events, step_of)):
-        if e.kind != "hit":
+        if e.kind not in ("hit", "tight lap"):
             continue
-        nxt = planner.events[i + 1] if i + 1 < len(planner.events) else None
-        k_end = bounds[i + 1] if nxt is not None else n - 1
+        j = i + 1  # the episode's lap ends at the next event other than a stall (H stays)
+        while j < len(planner.events) and planner.events[j].kind == "stall":
+            j += 1
+        nxt = planner.events[j] if j < len(planner.events) else None
+        k_end = bounds[j] if nxt is not None else n - 1
         if nxt is not None and nxt.kind == "goal":
             k_end -= 1  # the goal step checks nothing else
         hit_xy = e.position_xy
 
         def tangent(k):
-            mem = rec.memories[k]
+            mem = rec.followed[k] if len(rec.followed[k]) else rec.memories[k]
             q = mem[np.linalg.norm(mem - pos[k], axis=1).argmin()]
             nrm = (pos[k] - q) / np.hypot(*(pos[k] - q))
             return turn * np.array([nrm[1], -nrm[0]])  # normal * (-i turn)
 
-        t_hit = tangent(kh)
+        t_hit = tangent(kh if e.kind == "hit" else kh + 1)  # a tight lap takes the next step's
         departed = False
         declared = None
         for k in range(kh + 1, k_end + 1):

@@ -326,6 +326,7 @@ def test_the_lap_at_the_minimum_standoff_takes_its_own_hit_heading():
     planner._followed[planner._new_slots] = True  # q is the followed boundary
     planner.mode = Mode.FOLLOW_BOUNDARY
     planner._hit_c, planner._departed, planner._passage_seen = complex(*p), True, True
+    planner._lap_m = 10.0  # a lap flown
     planner._hit_heading = complex(math.cos(math.radians(60)), math.sin(math.radians(60)))
     planner.step(1.0, p, _empty_scan())
     assert planner.tight and planner.mode is Mode.FOLLOW_BOUNDARY and not planner._departed
@@ -357,7 +358,7 @@ def test_boundary_reference_on_a_remembered_point_keeps_a_unit_normal(follow):
     pos = complex(1.0, 1.0)
     rel = np.array([0j] + [complex(50.0, 50.0)] * 3)
     planner._dist = np.abs(rel)
-    ref, tangent = planner._boundary_reference(pos, rel, complex(rel[0]), 0.0)
+    ref, tangent, _ = planner._boundary_reference(pos, rel, complex(rel[0]), 0.0)
     assert tangent == (-1j if follow == "left" else 1j)
     first = ref[0] - pos  # one step along the fan from the offset curve's point
     along = (first * np.conj(tangent)).real

@@ -60,7 +60,14 @@ class Script:
 
     def __init__(self, cls, *, axis_aligned=False, **settings):
         """``axis_aligned``: the line from (0, 0) along +x, where line-frame
-        offsets are exact in floating point (for tests at a boundary)."""
+        offsets are exact in floating point (for tests at a boundary).
+
+        The scripts fly the fixed standoff unless told otherwise: their seen points
+        lie between the minimum standoff and the standoff from the line, a hit for
+        the standoff and a graze the adaptive planner passes at the minimum one
+        (test_verdicts and test_tight_places fly that); the leave and lap rules they
+        pin are the same code either way."""
+        settings.setdefault("adaptive_standoff", False)
         self.settings = PlannerSettings(**settings)
         self.start, self.u = (np.zeros(2), np.array([1.0, 0.0])) if axis_aligned else (START, U)
         self.planner = cls(self.start, self.start + 10.0 * self.u, self.settings)
@@ -247,7 +254,7 @@ def test_minimum_standoff_only_once_the_standoff_is_blocked_near_the_goal(cls):
     the standoff, though the minimum one (0.43 m < 0.5 m) would reach the goal.
     0.15 m short, the standoff is blocked (free run 0) and the minimum standoff
     reaches the goal: now it flies at the minimum standoff, with no hit."""
-    s = Script(cls, axis_aligned=True)
+    s = Script(cls, axis_aligned=True, adaptive_standoff=True)
     s.step(9.6, points=[(10.1, 0.5)])
     assert s.planner.tight is False and s.kinds() == []
     s.step(9.85)
@@ -293,6 +300,8 @@ def return_scenario(cls, follow, radius):
     s.step(-(radius - 0.01))
     assert s.planner.mode is Mode.FOLLOW_BOUNDARY
     s.step(-(2 * radius + 0.05))
+    s.step(-(2 * radius + 1.5))  # a lap's worth of path (the shortest lap is 2.4 m)
+    s.step(-(2 * radius + 0.05))
     s.step(-(radius + 0.02))
     assert s.planner.mode is Mode.FOLLOW_BOUNDARY and s.kinds() == ["hit"]
     plan = s.step(-(radius - 0.01))
@@ -303,14 +312,33 @@ def return_scenario(cls, follow, radius):
 
 
 @pytest.mark.parametrize("cls", PLANNERS)
+def test_a_return_before_a_lap_s_worth_of_path_is_no_verdict(cls):
+    """Back within the return radius moving the same way, but after a path shorter than
+    the shortest lap there is (0.9 x 2 pi (R + c_min) = 2.43 m round a point): the
+    vehicle dithered near its hit point, it went round nothing. No verdict at 2.3 m of
+    path; the same return after 2.6 m is one."""
+    def back_after(detour_m):
+        s = Script(cls, return_radius_m=0.25)
+        s.step(0.0, points=seen_beside(0.0))
+        s.step(-0.55)  # departed (more than 2 r)
+        s.step(-0.55 - detour_m)
+        s.step(-0.55)
+        return s.step(-0.2).mode, s.planner._lap_m
+    mode, path = back_after(0.5)  # 0.55 + 1.0 + 0.35 = 1.9 m, plus the hit step's
+    assert mode is Mode.FOLLOW_BOUNDARY and path < 0.9 * 2 * math.pi * 0.43
+    mode, path = back_after(0.9)
+    assert mode is Mode.UNREACHABLE and path >= 0.9 * 2 * math.pi * 0.43
+
+
+@pytest.mark.parametrize("cls", PLANNERS)
 @pytest.mark.parametrize("follow", ["left", "right"])
 @pytest.mark.parametrize("radius", [0.31, 0.25])
 def test_unreachable_at_the_first_step_back_within_the_return_radius(cls, follow, radius):
     """Class 2 of issue 14: the verdict within 5 cm instead of return_radius_m.
     Positions behind the hit point (never a leave: farther from the goal):
     near H before leaving it, out to 1.5 r and back (no verdict: departing
-    means more than 2 r), out beyond 2 r, back at r + 0.02 (no verdict) and
-    r - 0.01 (the verdict, that step)."""
+    means more than 2 r), out beyond 2 r (and 1.5 m farther: a lap's worth of
+    path), back at r + 0.02 (no verdict) and r - 0.01 (the verdict, that step)."""
     return_scenario(cls, follow, radius)
 
 

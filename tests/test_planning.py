@@ -74,12 +74,14 @@ def random_map(seed: int, count: int = 4):
 
 
 class Recorder:
-    """Wraps a planner, keeps every PlanStep and the memory it was planned from."""
+    """Wraps a planner, keeps every PlanStep, the memory it was planned from and the
+    standoff it planned at (the minimum one while the planner is tight)."""
 
     def __init__(self, planner):
         self.planner = planner
         self.settings = planner.settings
         self.steps: list[tuple[PlanStep, np.ndarray]] = []
+        self.standoffs: list[float] = []
 
     @property
     def events(self):
@@ -88,6 +90,7 @@ class Recorder:
     def step(self, time_s, position_xy, scan):
         plan = self.planner.step(time_s, position_xy, scan)
         self.steps.append((plan, self.planner.memory_xy))
+        self.standoffs.append(self.settings.min_standoff_m if self.planner.tight else self.settings.standoff_m)
         return plan
 
 
@@ -282,19 +285,19 @@ def test_box_on_the_line_is_passed(cls, follow, range_m):
 
 
 def assert_reference_keeps_standoff(rec: Recorder, s: PlannerSettings) -> int:
-    """No reference point is closer than the standoff to a remembered obstacle
-    point (1e-9 relative: the push-out is exact to rounding; the look-up table
-    proves the rest conservatively). Returns the number of boundary-following
-    steps checked."""
+    """No reference point is closer than the standoff in force (the minimum standoff
+    while the planner flies it) to a remembered obstacle point (1e-9 relative: the
+    push-out is exact to rounding; the look-up table proves the rest conservatively).
+    Returns the number of boundary-following steps checked."""
     worst = math.inf
     checked = 0
-    for plan, memory in rec.steps:
+    for (plan, memory), rho in zip(rec.steps, rec.standoffs):
         if plan.mode not in (Mode.FOLLOW_BOUNDARY, Mode.GO_TO_GOAL) or len(memory) == 0:
             continue
         checked += plan.mode is Mode.FOLLOW_BOUNDARY
         d = np.linalg.norm(plan.reference_xy[:, None, :] - memory[None, :, :], axis=2).min()
-        worst = min(worst, d)
-    assert worst >= s.standoff_m * (1 - 1e-9), worst
+        worst = min(worst, d / rho)
+    assert worst >= 1 - 1e-9, worst
     return checked
 
 

@@ -151,6 +151,9 @@ from quadbug_mj.planning.settings import Mode, PlannerEvent, PlannerSettings, Pl
 #: arc at the tight speed), 0.9 m in 3 s; a dither in a pocket the standoff does not fit
 #: spans about 0.15 m.
 STALL_S = 3.0
+#: A near miss (BugPlannerBase.step) must be at least this much closer to the goal than
+#: its hit point: the leave after a near lap then makes progress of at least half of it.
+NEAR_MISS_MIN_M = 0.01
 STALL_MOVE_M = 0.25
 
 __all__ = ["BugPlannerBase", "Mode", "PlanStep", "PlannerEvent", "PlannerSettings", "check_point_xy"]
@@ -207,11 +210,18 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
         self._passage_seen = False  # this lap passed an opening only the minimum standoff fits
         self._use(self._nominal)
         self._reach_m = self._look_m + self._rho
+        self._graze_m = (math.inf if self._tight_geometry is None else
+                         self._rho - self._tight_geometry["_rho"] + self._leave_free)
         self._init_memory(s.memory_size)  # perception memory: ring buffer of complex points x + iy
         # the followed boundary: points closer than twice the least standoff flown are one obstacle
         self._init_followed(2.0 * (s.min_standoff_m if s.adaptive_standoff else s.standoff_m) + LINK_MARGIN_M)
         self._block_i = 0
         self._tight_lap = False  # this lap is owed at the minimum standoff (or began there)
+        self._lap_m, self._lap_prev = 0.0, 0j  # the path flown since the lap began
+        # near misses: the closest point to the goal with a free way that was closer than
+        # the hit point by less than the margin (a "near lap" leaves there)
+        self._hit_d, self._near_miss_d, self._near_lap = math.inf, math.inf, False
+        self._leave_below_before = math.inf
         self._lap_all_tight = False  # every step of this lap so far at the minimum standoff
         # Mode machine.
         self.mode = Mode.GO_TO_GOAL
@@ -350,11 +360,18 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
             if stalled and self._tight_geometry is not None and not self._tight_lap:
                 # held still (dithering in a place the standoff does not fit): the rest of
                 # this lap at the minimum standoff
+                self._event(time_s, "stall", pos, d_goal)
                 self._tight_lap = True
             if self._tight_geometry is not None:  # the minimum standoff where another obstacle crowds
                 self._go_tight(self._crowding(d_other) or self._tight_lap)
-                self._lap_all_tight = self._lap_all_tight and self._tight
-            ref, heading = self._boundary_reference(pos, rel, q_rel, d_q)
+            ref, heading, crowded = self._boundary_reference(pos, rel, q_rel, d_q)
+            if crowded and not self._tight and self._tight_geometry is not None:
+                self._crowded = True  # another obstacle closes the standoff's way: the minimum's
+                self._go_tight(True)
+                ref, heading, _ = self._boundary_reference(pos, rel, q_rel, d_q)
+            self._lap_all_tight = self._lap_all_tight and self._tight
+            self._lap_m += abs(pos - self._lap_prev)
+            self._lap_prev = pos
             if self._tight_geometry is not None and not self._tight and not self._passage_seen:
                 self._passage_seen = self._passage_across(rel, q_rel)
             if self._new_episode:
@@ -364,18 +381,32 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
                 # A lap not flown at the minimum standoff closed without a leave: the
                 # standoff does not fit somewhere. One more lap at the minimum standoff,
                 # from here; only if that one closes too is the goal unreachable.
+                self._event(time_s, "tight lap", pos, d_goal)
                 self._tight_lap = self._lap_all_tight = True
                 self._go_tight(True)
+                self._lap_m, self._lap_prev = 0.0, pos
                 self._hit_c = pos
                 self._departed = False
                 self._new_episode = True
+            elif self._returned(pos, heading) and self._near_miss_d < self._hit_d and not self._near_lap:
+                # The lap closed, but it passed a point closer to the goal than the hit
+                # point (by less than the progress margin) with the way free: the m-line's
+                # chord through this grown obstacle is shorter than the margin. One more
+                # lap, leaving there (halfway between it and the hit point's distance).
+                self._event(time_s, "near lap", pos, d_goal)
+                self._near_lap = True
+                self._leave_below_m = min(self._leave_below_before, 0.5 * (self._near_miss_d + self._hit_d))
+                self._departed = False
+                self._lap_m, self._lap_prev = 0.0, pos
             elif self._returned(pos, heading):
                 self._event(time_s, "unreachable", pos, d_goal)
                 self.mode = _UNREACHABLE
                 self._hold_xy = np.array((x, y))
                 return self._hold(pos)
             on_line = self._may_leave(pos)  # called every step: tracks the m-line side
-            if on_line and d_goal < self._leave_below_m:
+            near_miss = (not self._near_lap and self._leave_below_m <= d_goal
+                         and d_goal < min(self._hit_d - NEAR_MISS_MIN_M, self._leave_below_before, self._near_miss_d))
+            if on_line and (d_goal < self._leave_below_m or near_miss):
                 base, u, remaining, m_line = self._m_line(pos)
                 # the way toward the goal must be free of the followed boundary: another
                 # obstacle just ahead is hit next (a new episode, closer to the goal), as
@@ -389,7 +420,9 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
                     free = 0.0  # blocked before leave_free: no leave (cheap tests)
                 else:
                     free = self._free_run(own, u)
-                if free >= min(self._leave_free, remaining):
+                if free >= min(self._leave_free, remaining) and near_miss:
+                    self._near_miss_d = d_goal  # closer than the hit point, not by the margin
+                elif free >= min(self._leave_free, remaining):
                     self._event(time_s, "leave", pos, d_goal)
                     self._tight_go = self._tight  # out of a tight lap: GO stays tight while needed
                     self._crowded = self._tight_lap = False
@@ -438,9 +471,12 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
         self._new_episode = True
         self._passage_seen = False
         self._seed_followed(self._block_i)  # the followed boundary: the blocking point's
+        self._lap_m, self._lap_prev = 0.0, pos
         self._tight_lap = self._lap_all_tight = self._tight  # a hit at the minimum standoff: a tight lap
         # Leave only closer than H and than the previous leave point, by delta:
         # the leave distances then strictly decrease by >= delta (termination).
+        self._leave_below_before = self._leave_below_m
+        self._hit_d, self._near_miss_d, self._near_lap = d_goal, math.inf, False
         self._leave_below_m = min(self._leave_below_m, d_goal - self.settings.progress_margin_m)
         self._on_hit(pos)
 

@@ -82,6 +82,11 @@ def fan_table(arcs_key: tuple, half_width_m: float, cell_m: float, standoff_m: f
 #: the other within the standoff; 4 cm are those 2 cm each side. The truth calls the
 #: passages in this band marginal (quadbug_mj.maps.generators.truth.MARGINAL_BAND_M).
 LINK_MARGIN_M = 0.04
+#: A return to the hit point counts as a lap only after a path of at least this share
+#: of the shortest lap (round a point obstacle at the minimum standoff, 2.7 m): the
+#: tracker cuts that circle's chords by a few per cent; a vehicle that dithers near its
+#: hit point has not been round anything.
+MIN_LAP_FRACTION = 0.9
 #: Hysteresis of the crowded follower (BoundaryFollowing._crowding): it goes to the
 #: minimum standoff when another obstacle's point comes within the standoff (+ the
 #: follow curve's 2 cm) of the vehicle, and back when that point is farther than the
@@ -176,7 +181,9 @@ class BoundaryFollowing:
 
     def _boundary_reference(self, pos: complex, rel: np.ndarray, q_rel: complex, d_near: float):
         """Boundary-following reference about the followed point ``q`` (module doc);
-        returns (ref, heading)."""
+        returns (ref, heading, crowded): ``crowded`` when an arc is proven clear of the
+        followed boundary's points but none of every point (another obstacle closes the
+        way the standoff's follower would take: the minimum standoff's is owed)."""
         normal = -q_rel / d_near if d_near > 1e-9 else 1.0 + 0j  # outward, from q to the vehicle
         tangent = normal * (-1j * self._turn)  # -90 deg for "left", +90 deg for "right"
         base = pos + q_rel + self._follow_r * normal  # on the followed offset curve
@@ -186,16 +193,19 @@ class BoundaryFollowing:
         # Clip both sides in one call: negative cells wrap to huge unsigned
         # values, and both ends land on the (all-clear) last cell.
         gi = np.minimum(g.astype(np.int64).view(np.uint64), self._cells - 1)
-        mask = int(np.bitwise_or.reduce(self._table.take(gi[1::2] * self._cells + gi[0::2])))
+        bits = self._table.take(gi[1::2] * self._cells + gi[0::2])
+        mask = int(np.bitwise_or.reduce(bits))
         strict = mask & 0xFFFF
         j = (~strict & (strict + 1)).bit_length() - 1  # first arc proven clear
         if j < self._fan_count:
-            ref = base + self._fan[j] * tangent
-        else:  # no arc proven clear (a concave corner): best relaxed one, pushed out
-            relaxed = mask >> 16
-            j = min((~relaxed & (relaxed + 1)).bit_length() - 1, self._fan_count - 1)
-            ref = self._keep_clear(base + self._fan[j] * tangent, pos)
-        return ref, tangent
+            return base + self._fan[j] * tangent, tangent, False
+        # no arc proven clear: a concave corner of the followed boundary, or another
+        # obstacle across the way; the best relaxed arc, pushed out
+        own = int(np.bitwise_or.reduce(bits[self._followed])) & 0xFFFF if self._followed.any() else 0
+        crowded = (~own & (own + 1)).bit_length() - 1 < self._fan_count
+        relaxed = mask >> 16
+        j = min((~relaxed & (relaxed + 1)).bit_length() - 1, self._fan_count - 1)
+        return self._keep_clear(base + self._fan[j] * tangent, pos), tangent, crowded
 
     def _keep_clear(self, ref: np.ndarray, pos: complex) -> np.ndarray:
         """Push reference points out to the standoff from their nearest remembered point."""
@@ -254,5 +264,7 @@ class BoundaryFollowing:
         if not self._departed:
             self._departed = dist > 2.0 * r
             return False
-        # Same place, same direction of travel as just after the hit: a lap.
-        return dist < r and (heading * self._hit_heading.conjugate()).real > 0.0
+        # Same place, same direction of travel as just after the hit, after a path at
+        # least the shortest lap there is (round a point at the minimum standoff): a lap
+        return (dist < r and (heading * self._hit_heading.conjugate()).real > 0.0
+                and self._lap_m >= MIN_LAP_FRACTION * 2.0 * math.pi * self.settings.min_standoff_m)

@@ -50,6 +50,13 @@ class PerceptionMemory:
         m = self._mem[self._mem.real < 0.5 * FAR_M]
         return np.stack([m.real, m.imag], axis=1)
 
+    @property
+    def followed_xy(self) -> np.ndarray:
+        """(k, 2) copy of the remembered points on the boundary being followed (follow.py);
+        meaningful while following."""
+        m = self._mem[(self._mem.real < 0.5 * FAR_M) & self._followed]
+        return np.stack([m.real, m.imag], axis=1)
+
     def _remember(self, scan: RangeScan) -> int:
         d = scan.distances_m
         idx = (d < math.inf).nonzero()[0]

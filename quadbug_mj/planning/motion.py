@@ -54,7 +54,9 @@ class MLineMotion:
         At the standoff first. When that is blocked short of the goal, the
         minimum standoff is put in force if its free run reaches the goal (the
         final approach to a goal nearer a wall than the standoff) or, just out
-        of a tight lap, still allows progress (the way out of a passage).
+        of a tight lap, still allows progress (the way out of a passage), or when
+        the line only grazes the obstacle (its free run at the minimum standoff is
+        at least the standoffs' difference + leave_free: it passes there).
         Sets the geometry in force and ``self._side_points``.
         """
         if clear_way:
@@ -77,6 +79,12 @@ class MLineMotion:
         # final approach: the goal is near (within look-ahead + standoff) and
         # the minimum standoff reaches it; far goals keep the standoff (a hit)
         if (free_t >= remaining and remaining <= self._reach_m) or (self._tight_go and free_t > self._hit_gap):
+            return free_t
+        # a graze: the line passes the obstacle closer than the standoff but clear of
+        # the minimum standoff, by more than the standoffs' difference plus leave_free:
+        # pass it there (the minimum standoff's world has no hit here; a hit would start
+        # a lap whose follower, crowded to the minimum standoff, never meets the line)
+        if free_t >= self._graze_m:
             return free_t
         if self._tight_go:
             return free_t  # blocked at the minimum standoff too: the hit is a tight one

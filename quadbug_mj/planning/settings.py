@@ -243,7 +243,13 @@ class PlannerEvent:
 
     Attributes:
         time_s: time of the step that made the change [s].
-        kind: ``"hit"``, ``"leave"``, ``"unreachable"`` or ``"goal"``.
+        kind: ``"hit"``, ``"leave"``, ``"unreachable"`` or ``"goal"``; while following,
+            ``"tight lap"`` (a lap at the standoff closed after a passage only the
+            minimum standoff fits: one more lap at it, from here, the new hit point) or
+            ``"stall"`` (the vehicle held still for the watchdog's time: the rest of
+            the lap at the minimum standoff) or ``"near lap"`` (the lap closed after
+            passing a point closer to the goal than the hit point by less than the
+            progress margin, with the way free: one more lap, leaving there).
         position_xy: (2,) vehicle position then [m].
         distance_to_goal_m: its distance to the goal [m].
     """
