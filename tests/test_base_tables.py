@@ -292,6 +292,7 @@ def _passage(width_m: float, beyond_gap_m: float | None):
     if beyond_gap_m is not None:
         rel.append(q - 0.12 - beyond_gap_m)
     rel = np.array(rel + [complex(50.0, 50.0)] * 4)  # empty slots far away
+    planner._followed = np.ones(len(rel), bool)  # every point on the followed boundary
     return planner._passage_across(rel, rel[0])
 
 

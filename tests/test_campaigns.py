@@ -341,7 +341,8 @@ def _parse_tables(text: str) -> list[list[dict[str, str]]]:
 def _expected(rows: list[dict]) -> dict[str, float]:
     """The summary figures, recomputed independently: scipy's Wilson interval,
     numpy percentiles, plain counting."""
-    ok = [r for r in rows if r["outcome"] != "error"]
+    every = [r for r in rows if r["outcome"] != "error"]
+    ok = [r for r in every if not r.get("marginal")]  # marginal maps: apart
     reach = [r for r in ok if r["reachable"]]
     k = sum(r["outcome"] == "reached" for r in reach)
     ci = binomtest(k, len(reach)).proportion_ci(0.95, method="wilson") if reach else None
@@ -351,7 +352,9 @@ def _expected(rows: list[dict]) -> dict[str, float]:
             "ci95_low": ci.low if ci else math.nan, "ci95_high": ci.high if ci else math.nan,
             "false_unreachable": sum(r["outcome"] == "unreachable" for r in reach),
             "missed_unreachable": sum((not r["reachable"]) and r["outcome"] != "unreachable" for r in ok),
-            "contact_rate": np.mean([r["contacts"] > 0 for r in ok]) if ok else math.nan,
+            "timeouts": sum(r["outcome"] == "timeout" for r in ok),
+            "contact_rate": np.mean([r["contacts"] > 0 for r in every]) if every else math.nan,
+            "marginal": len(every) - len(ok),
             "path_ratio_median": np.median(ratios) if ratios else math.nan,
             "path_ratio_p90": np.percentile(ratios, 90) if ratios else math.nan,
             "errors": len(rows) - len(ok)}
@@ -370,7 +373,7 @@ def _synthetic_rows(n: int = 60, seed: int = 5) -> list[dict]:
         rows.append({"run_id": f"r{i}", "map": f"m{i % 7}", "family": ["boxes", "city"][i % 2],
                      "planner": ["bug2", "online-bug2"][(i // 2) % 2], "seed": i,
                      "sensor_range_m": [0.3, 0.4][(i // 4) % 2], "outcome": str(outcome),
-                     "reachable": reachable, "path_ratio": ratio,
+                     "reachable": reachable, "marginal": bool(i % 9 == 4), "path_ratio": ratio,
                      "contacts": None if outcome == "error" else int(rng.random() < 0.2)})
     return rows
 
@@ -397,7 +400,7 @@ def test_summary_numbers_agree_with_runs_csv(source, pool_run, tmp_path):
                 if isinstance(v, float) and math.isnan(v):
                     assert got == "-", (col, line)
                 elif col in ("flights", "reachable", "reached", "false_unreachable", "missed_unreachable",
-                             "errors"):
+                             "timeouts", "marginal", "errors"):
                     assert int(got) == v, (col, line)
                 else:
                     # printed to 3 decimals: half the last digit, and a hair for the float of a tie (0.0625)
@@ -407,6 +410,23 @@ def test_summary_numbers_agree_with_runs_csv(source, pool_run, tmp_path):
     if source == "synthetic":  # the synthetic rows exercise every counter
         b = _expected(rows)
         assert b["false_unreachable"] and b["missed_unreachable"] and b["errors"] and b["contact_rate"] > 0
+        assert b["timeouts"] and b["marginal"]
+
+
+@pytest.mark.parametrize("outcome", ["reached", "unreachable"])
+def test_plots_of_a_sweep_where_everything_reached_or_everything_failed(outcome, tmp_path):
+    """10 of 10 reached: the Wilson interval's upper end is 0.99999... in floating point,
+    a hair below the rate; 0 of 10 the lower one a hair above. The error bars are drawn
+    (no negative length), every plot is written."""
+    from quadbug_mj.campaigns import write_plots
+
+    rows = [{"run_id": f"r{i}", "map": f"m{i}", "family": "boxes", "planner": "bug2", "seed": i,
+             "speed_mps": [0.5, 1.0][i % 2], "outcome": outcome, "reachable": True, "marginal": False,
+             "path_ratio": 1.2 if outcome == "reached" else None, "contacts": 0} for i in range(20)]
+    paths = write_plots(rows, ["speed_mps"], tmp_path)
+    assert {p.name for p in paths} == {"success_vs_speed_mps.png", "path_ratio_vs_speed_mps.png",
+                                       "success_vs_family.png", "path_ratio_vs_family.png"}
+    assert all(p.stat().st_size > 0 for p in paths)
 
 
 # -- the command line -------------------------------------------------------------------

@@ -733,6 +733,13 @@ def test_cli_without_governor_flies_the_speed_asked(tmp_path):
     (["--max-tilt", "nan"], "max tilt"),
     (["--max-tilt", "steep"], "--max-tilt"),
     (["--controller", "lqr"], "--controller"),
+    # more than the vehicle can hold: a third of its thrust kept for attitude (41.4 deg)
+    (["--max-tilt", "45"], "more than this vehicle can hold"),
+    (["--max-tilt", "41.5"], "choose at most 41.4 deg"),
+    (["--arrival", "0.02", "0.01"], "--arrival"),
+    (["--arrival", "0", "0.01", "1"], "the radius 0 is outside 0.001..1"),
+    (["--arrival", "0.02", "0.01", "nan"], "the hold nan is outside"),
+    (["--arrival", "0.02", "2", "1"], "the speed 2 is outside 0.001..0.5"),
 ])
 def test_cli_refuses_bad_controller_options_before_writing(tmp_path, extra, fragment):
     out = tmp_path / "never"
@@ -769,3 +776,45 @@ def test_without_the_governor_a_fast_request_hits_a_wall():
     check_invariants(r, 30.0, TILT_TOL_DEG)
     assert r.outcome is Outcome.COLLISION and r.extra["speed_mps"] == 2.0
     assert r.extra["speed_cap_mps"] is None and r.sim_time_s < 3.0
+
+
+def test_the_holdable_tilt_is_the_thrust_a_third_short():
+    """Holding altitude at tilt a takes m g / cos(a) of the rotors' 4 T_max; a third is
+    kept for attitude: cos(a) = m g / (2/3 4 T_max), 41.4 deg for the paper's vehicle, by
+    hand; a quarter kept would allow 48.2 deg, nothing kept 60 (hover at 60 deg needs all
+    the thrust there is)."""
+    from quadbug_mj.control import holdable_tilt_deg
+
+    m, g, t = PARAMS.mass_kg, PARAMS.gravity_mps2, PARAMS.thrust_max_n
+    assert holdable_tilt_deg(m, g, t) == pytest.approx(math.degrees(math.acos(m * g / (8.0 / 3.0 * t))))
+    assert holdable_tilt_deg(m, g, t) == pytest.approx(41.41, abs=0.01)
+    assert holdable_tilt_deg(m, g, t, reserve=0.25) == pytest.approx(48.2, abs=0.05)
+    assert holdable_tilt_deg(m, g, t, reserve=0.0) == pytest.approx(60.0, abs=0.05)
+    assert holdable_tilt_deg(m, g, 1.0) == 0.0  # cannot even hover
+
+
+def test_the_pfc_says_it_does_not_enforce_a_tilt_limit(tmp_path):
+    code, _, err = run_cli(HOP + ["--controller", "pfc", "--max-tilt", "20", "--out", str(tmp_path / "o")])
+    assert code == 0 and "--controller pfc does not enforce --max-tilt 20" in err
+    code, _, err = run_cli(HOP + ["--controller", "pfc", "--out", str(tmp_path / "p")])
+    assert code == 0 and "does not enforce" not in err  # no limit asked, nothing to say
+    code, _, err = run_cli(HOP + ["--max-tilt", "20", "--out", str(tmp_path / "q")])
+    assert code == 0 and "does not enforce" not in err  # the constrained controller does
+
+
+@pytest.mark.long
+@pytest.mark.parametrize("planner", ["bug2", "online-bug2"])
+@pytest.mark.parametrize("map_name", ["paper-1", "paper-2", "paper-3"])
+def test_at_the_highest_tilt_limit_and_speed_the_tilt_holds(map_name, planner):
+    """The highest allowed --max-tilt (41.4 deg) with --speed 5 (the highest) at the
+    longest range (1.5 m: the governor's highest cap, 3.84 m/s): the peak tilt of
+    MuJoCo's true state stays within the limit + TILT_TOL_DEG, the flight reaches, no
+    contact (measured: 39.8-41.2 deg; at 45 deg with a quarter kept, paper-1 broke its
+    limit and touched)."""
+    from quadbug_mj.mission.assembly import MissionSettings, fly_mission
+
+    r = fly_mission(map_name, MissionSettings(planner=planner, max_tilt_deg=41.4, speed_mps=5.0,
+                                              sensor_range_m=1.5))
+    assert r.outcome.value == "reached" and r.contacts == 0
+    assert r.extra["speed_mps"] == pytest.approx(stopping_speed_mps(1.5, 41.4, PARAMS.gravity_mps2))
+    assert r.max_tilt_deg <= 41.4 + TILT_TOL_DEG

@@ -184,3 +184,22 @@ def test_shortest_path_equals_a_brute_force_visibility_graph(family, seed, tmp_p
     assert t.shortest_path_m == pytest.approx(_brute_force_shortest(spec, RHO), rel=1e-9)
     # and the path is no shorter than the straight line
     assert t.shortest_path_m >= LineString([spec.start_xyz[:2], spec.goal_xyz[:2]]).length - 1e-9
+
+
+@pytest.mark.parametrize("door_m, reachable, marginal", [
+    (0.92, True, False),     # 6 cm wider than the disc: beyond the 4 cm band
+    (0.895, True, True),     # 3.5 cm wider: inside the band, either verdict true
+    (0.8625, False, True),   # 2.5 mm wider: the polygons call it closed, the band says marginal
+    (0.84, False, False),    # narrower than the disc: closed, whatever the tracker
+])
+def test_a_door_in_the_marginal_band_is_marginal(tmp_path, door_m, reachable, marginal):
+    """The honest margin: a passage between 2 (R + c_min) and 2 (R + c_min) + 4 cm
+    (MARGINAL_BAND_M, the planner's link margin) is marginal; one the circumscribed
+    polygons close by their 2.1 mm push-out is marginal too (reachable with the disc
+    shrunk by it); beyond the band, or narrower than the disc, the verdict is firm."""
+    from quadbug_mj.maps.generators.truth import MARGINAL_BAND_M
+    from quadbug_mj.planning.follow import LINK_MARGIN_M
+
+    assert MARGINAL_BAND_M == LINK_MARGIN_M == 0.04
+    t = map_truth(_room(tmp_path, door_m))
+    assert (t.reachable, t.marginal) == (reachable, marginal)

@@ -357,3 +357,103 @@ def test_bad_time_limit(seconds):
 
 def test_longest_time_limit_is_accepted():
     assert FlightSettings(max_time_s=24 * 3600.0).max_time_s == 86400.0
+
+
+# ------------------------------------------------------ arrival judged on the truth
+class ScriptedEstimate:
+    """A state source whose estimate is the truth shifted by ``offset`` (an estimator
+    that is off by a constant): what the controller flies on, not what is judged."""
+
+    def __init__(self, offset):
+        self.offset = np.asarray(offset, float)
+
+    def begin(self, plant):
+        return self.state(plant, None)
+
+    def state(self, plant, psi_prev):
+        x = plant.state().copy()
+        x[[X, Y, Z]] += self.offset
+        return x
+
+
+def test_an_estimate_at_the_goal_while_the_truth_is_not_ends_missed():
+    """The estimate sits at the goal, 0.5 m from the true vehicle at rest: never REACHED
+    (arrival is judged on the truth, 1 cm); MISSED once the estimate has held its band
+    (2 cm, 5 cm/s) for the hold plus MISSED_AFTER_S, at the check of period 50 + 250,
+    the message naming the true distance."""
+    from quadbug_mj.mission.flight import MISSED_AFTER_S
+
+    goal = np.array(GOAL)
+    plant = ScriptedPlant(lambda k: row(goal + [0.5, 0.0, 0.0]))  # the truth stays 0.5 m off
+    arrival = Arrival(GOAL, radius_m=0.01, speed_mps=0.01, hold_s=1.0, estimate_band=(0.02, 0.05))
+    r = fly(plant, ScriptedController(), Source(), FlightSettings(max_time_s=30.0, arrival=arrival),
+            state_source=ScriptedEstimate((-0.5, 0.0, 0.0)))
+    assert r.outcome is Outcome.MISSED
+    assert len(r.times_s) == 50 + int(round(MISSED_AFTER_S / TS))
+    assert "0.500 m from it" in r.message
+    assert r.extra["goal_first_entered_s"] is None and r.extra["arrival"]["judged_on"] == "truth"
+
+
+def test_the_truth_at_the_goal_is_reached_whatever_the_estimate_says():
+    """The truth settles 19.5 mm from the goal (a 2 cm radius) while the estimate is
+    0.3 m off: REACHED on the truth, at the same period as with an exact state."""
+    arrival = Arrival(GOAL, radius_m=0.02, speed_mps=0.01, hold_s=1.0, estimate_band=(0.02, 0.05))
+    exact = fly(ScriptedPlant(approach(30)), ScriptedController(), Source(),
+                FlightSettings(max_time_s=10.0, arrival=arrival))
+    off = fly(ScriptedPlant(approach(30)), ScriptedController(), Source(),
+              FlightSettings(max_time_s=10.0, arrival=arrival), state_source=ScriptedEstimate((0.3, 0.0, 0.0)))
+    assert exact.outcome is off.outcome is Outcome.REACHED
+    assert len(exact.times_s) == len(off.times_s) == 80
+    assert off.extra["goal_first_entered_s"] == pytest.approx(30 * TS)
+    assert off.extra["arrival_hold"]["error_max_m"] == pytest.approx(OFF_M)
+
+
+def jitter(arrive_k, amplitude_m, period_steps):
+    """OFF from the goal from arrive_k on, plus a triangle-wave jitter along x of
+    ``amplitude_m`` (speed 4 amplitude / period), as turbulence shakes a vehicle that
+    holds its place."""
+    goal = np.array(GOAL)
+
+    def path(k):
+        if k < arrive_k:
+            return row(goal + [0.5, 0.0, 0.0])
+        phase = (k - arrive_k) % period_steps / period_steps
+        tri = 4 * phase - 1 if phase < 0.5 else 3 - 4 * phase  # -1..1..-1
+        v = 4 * amplitude_m / (period_steps * TS) * (1 if phase < 0.5 else -1)
+        return row(goal + OFF + [amplitude_m * tri, 0.0, 0.0], vel=(v, 0.0, 0.0))
+    return path
+
+
+def test_jitter_holds_over_the_hold_mean_not_every_period():
+    """A vehicle 3 mm of jitter about a point 19.5 mm from the goal, at 6 cm/s: with the
+    speed judged every period (the paper's calm rule) it never arrives; judged as the
+    mean velocity over the hold (a disturbed world's) it arrives, after the hold, since
+    the jitter's net displacement over 50 periods (two whole waves) is 0."""
+    every = Arrival(GOAL, radius_m=0.025, speed_mps=0.01, hold_s=1.0)
+    mean = Arrival(GOAL, radius_m=0.025, speed_mps=0.01, hold_s=1.0, speed_over_hold=True)
+    r = fly(ScriptedPlant(jitter(30, 0.003, 25)), ScriptedController(), Source(),
+            FlightSettings(max_time_s=4.0, arrival=every))
+    assert r.outcome is Outcome.TIMEOUT
+    r = fly(ScriptedPlant(jitter(30, 0.003, 25)), ScriptedController(), Source(),
+            FlightSettings(max_time_s=4.0, arrival=mean))
+    assert r.outcome is Outcome.REACHED and len(r.times_s) == 80
+    assert "mean over the hold" in r.message
+
+
+def test_arrival_is_recorded_with_its_tolerance_and_source():
+    arrival = Arrival(GOAL, radius_m=0.03, speed_mps=0.02, hold_s=0.5, speed_over_hold=True, source="user")
+    r = fly(ScriptedPlant(approach(30)), ScriptedController(), Source(),
+            FlightSettings(max_time_s=10.0, arrival=arrival))
+    assert r.extra["arrival"] == {"radius_m": 0.03, "speed_mps": 0.02, "hold_s": 0.5,
+                                  "speed_judged": "mean over the hold", "judged_on": "truth",
+                                  "source": "user", "estimate_band": None}
+
+
+@pytest.mark.parametrize("kwargs, fragment", [
+    (dict(radius_m=float("nan")), "finite"), (dict(speed_mps=0.0), "speed_mps > 0"),
+    (dict(hold_s=-1.0), "hold_s >= 0"), (dict(estimate_band=(0.02,)), "estimate_band"),
+    (dict(estimate_band=(0.02, -1.0)), "estimate_band"),
+])
+def test_bad_arrivals_are_refused(kwargs, fragment):
+    with pytest.raises(ValueError, match=fragment):
+        Arrival(GOAL, **kwargs)

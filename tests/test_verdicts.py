@@ -167,3 +167,87 @@ def test_the_families_tempt_what_they_should():
         polys, *_ = tempting_map("poles", 1000 * seed + 7)
         gaps += [Polygon(a).distance(Polygon(b)) for a, b in zip(polys, polys[1:])]
     assert min(gaps) < LINK_M < max(gaps)
+
+
+# ------------------------------------------------------------------ MuJoCo flights
+def write_boxes_map(tmp_path: Path, rects, start, goal, name="m") -> Path:
+    """An MJCF map of axis-aligned boxes (the rects' bounds), 0-10 m high, flown at 5 m."""
+    geoms = []
+    for i, r in enumerate(rects):
+        (x0, y0), (x1, y1) = np.min(r, axis=0), np.max(r, axis=0)
+        geoms.append(f'<geom name="b{i}" type="box" pos="{(x0 + x1) / 2:.4f} {(y0 + y1) / 2:.4f} 5" '
+                     f'size="{(x1 - x0) / 2:.4f} {(y1 - y0) / 2:.4f} 5"/>')
+    path = tmp_path / f"{name}.xml"
+    path.write_text(f'''<mujoco><custom>
+  <numeric name="start" data="{start[0]} {start[1]} 5"/><numeric name="goal" data="{goal[0]} {goal[1]} 5"/>
+</custom><worldbody><geom type="plane" size="20 20 0.1"/>{"".join(geoms)}</worldbody></mujoco>''')
+    return path
+
+
+@pytest.mark.long
+@pytest.mark.parametrize("planner", ["bug2", "online-bug2"])
+def test_a_goal_shut_in_a_box_beside_the_arena_wall_is_proven_unreachable(tmp_path, planner):
+    """The issue's case on MuJoCo's plant: the goal inside a 1.5 m walled box whose outer
+    face is 1.2 m from the arena's wall. Both planners used to cross the passage to the
+    arena wall and lap the arena until the time limit (742 m, "timeout"); the follower
+    stays on the box: "unreachable" after about one lap of it, no contact."""
+    from quadbug_mj.mission.assembly import MissionSettings, fly_mission
+
+    x1 = 8.0 - 1.2 - 0.15
+    rects = ring(0.0, 0.0, 8.0, 6.0, 0.2) + ring(x1 - 1.5, 2.25, x1, 3.75)
+    path = write_boxes_map(tmp_path, rects, (1.0, 3.0), (x1 - 0.75, 3.0))
+    r = fly_mission(path, MissionSettings(planner=planner))
+    assert r.outcome.value == "unreachable", r.message
+    assert r.contacts == 0
+    box_lap = Polygon(rect(x1 - 1.5 - 0.15, 2.1, x1 + 0.15, 3.9)).buffer(S.standoff_m).length
+    assert r.path_length_m <= (x1 - 1.5 - 1.0) + 2 * box_lap  # the way there and at most two laps
+
+
+@pytest.mark.long
+def test_a_passage_beside_the_hit_obstacle_is_not_followed_across(tmp_path):
+    """A box on the line and a wall 1.0 m beside it (a passage the vehicle fits): reached,
+    within the Bug2 bound, no contact."""
+    from quadbug_mj.mission.assembly import MissionSettings, fly_mission
+
+    rects = [rect(3.0, -0.8, 4.5, 0.8), rect(2.5, 1.8, 5.5, 2.1)]
+    path = write_boxes_map(tmp_path, rects, (0.5, 0.0), (8.0, 0.2))
+    r = fly_mission(path, MissionSettings(planner="bug2", follow="left"))
+    assert r.outcome.value == "reached" and r.contacts == 0
+    bound = bug2_bound_m(rects, np.array([0.5, 0.0]), np.array([8.0, 0.2]), 0)
+    assert r.path_length_m <= bound * (1 + BOUND_SLACK_REL) + BOUND_SLACK_M
+
+
+@pytest.mark.long
+@pytest.mark.parametrize("map_name", ["paper-2", "paper-3"])
+def test_arrival_in_a_6_mps_wind_with_light_turbulence_is_reached_on_the_truth(map_name):
+    """The issue's wind: 6 m/s and light turbulence. The vehicle holds the goal to
+    millimetres but its instantaneous speed jitters by centimetres a second, so the
+    paper's every-period 1 cm/s test timed out on every such flight; judged on the
+    hold's mean velocity (the derived tolerance of a disturbed world), it arrives. The
+    true final error is within the radius (measured 4.5-8.5 mm)."""
+    from quadbug_mj.disturbances.settings import settings_from_options
+    from quadbug_mj.mission.assembly import MissionSettings, fly_mission
+
+    r = fly_mission(map_name, MissionSettings(disturbances=settings_from_options(seed=1, wind_mps=6.0,
+                                                                                 turbulence="light")))
+    assert r.outcome.value == "reached", r.message
+    a = r.extra["arrival"]
+    assert a["source"] == "derived" and a["speed_judged"] == "mean over the hold" and a["radius_m"] == 0.01
+    assert r.extra["final_error_m"] <= a["radius_m"]
+    assert r.extra["arrival_hold"]["error_max_m"] <= a["radius_m"]
+    assert r.extra["arrival_hold"]["mean_speed_mps"] <= a["speed_mps"]
+    assert r.extra["arrival_hold"]["speed_max_mps"] > a["speed_mps"]  # the jitter the old rule failed on
+
+
+@pytest.mark.long
+def test_an_estimate_that_arrives_far_from_the_truth_is_not_reached():
+    """The issue's fix: 2 cm of noise and a bias that walks 0.05 m / sqrt(s), seed 3. The
+    controller settles its estimate at the goal while the true vehicle is 0.89 m from it:
+    the flight ends "missed" (it used to report "reached" and exit 0)."""
+    from quadbug_mj.disturbances.settings import DisturbanceSettings, PositionFixSettings
+    from quadbug_mj.mission.assembly import MissionSettings, fly_mission
+
+    d = DisturbanceSettings(seed=3, position_fix=PositionFixSettings(noise_m=0.02, bias_walk_mps05=0.05))
+    r = fly_mission("paper-2", MissionSettings(disturbances=d))
+    assert r.outcome.value == "missed", r.message
+    assert r.extra["final_error_m"] > 0.5 and "the estimate is off" in r.message

@@ -53,9 +53,9 @@ class Outcome(str, enum.Enum):
     MISSED = "missed"            # the estimate settled at the goal, the vehicle did not
 
 
-#: How long [s] an estimate may stay settled at the goal while MuJoCo's true vehicle is
-#: not there before the flight ends MISSED (beyond the hold itself): the estimate's own
-#: error changes slowly, so a vehicle that has not arrived in this time will not.
+#: How long [s] after its estimate arrived (held the estimate's band for the hold) the
+#: true vehicle has to arrive before the flight ends MISSED: the estimate's own error
+#: changes slowly, so a vehicle that has not arrived in this time will not.
 MISSED_AFTER_S = 5.0
 
 
@@ -316,7 +316,7 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
     hold_steps = int(math.ceil(arrival.hold_s / ts - 1e-9)) if arrival else 0
     settled = 0
     est_band = arrival.estimate_band if arrival is not None and state_source is not None else None
-    est_settled, missed_steps = 0, hold_steps + int(math.ceil(MISSED_AFTER_S / ts - 1e-9))
+    est_settled, est_arrived_k, missed_steps = 0, -1, int(math.ceil(MISSED_AFTER_S / ts - 1e-9))
     first_entered_s = None
     want_pred = settings.record_prediction
 
@@ -381,11 +381,14 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
                 est_dist = math.sqrt((x[X] - goal[0]) ** 2 + (x[Y] - goal[1]) ** 2 + (x[Z] - goal[2]) ** 2)
                 est_speed = math.sqrt(x[DX] ** 2 + x[DY] ** 2 + x[DZ] ** 2)
                 est_settled = est_settled + 1 if (est_dist <= est_band[0] and est_speed <= est_band[1]) else 0
-                if est_settled > missed_steps:
+                if est_settled > hold_steps and est_arrived_k < 0:
+                    est_arrived_k = k  # the controller believes it has arrived
+                if est_arrived_k >= 0 and k - est_arrived_k >= missed_steps:
                     outcome = Outcome.MISSED
                     message = (f"the estimate settled at the goal (within {est_band[0]:g} m at under "
-                               f"{est_band[1]:g} m/s for {missed_steps * ts:.1f} s) while the vehicle was "
-                               f"{dist:.3f} m from it: the estimate is off, not the vehicle at the goal")
+                               f"{est_band[1]:g} m/s for {arrival.hold_s:g} s, at t = {est_arrived_k * ts:.2f} s) "
+                               f"and {MISSED_AFTER_S:g} s later the vehicle was still {dist:.3f} m from it: "
+                               "the estimate is off, not the vehicle at the goal")
                     break
         try:
             ref = source.reference(t, x)
@@ -442,7 +445,7 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
         saturated=sat[:k].copy(), predictions=None if preds is None else preds[:k].copy(),
         final_state=plant.state(psi_prev=x_true[PSI]), wall_time_s=wall,
         contacts=plant.contact_count, min_clearance_m=plant.min_clearance_m,
-        extra={**controller_record(controller), **_arrival_record(arrival, states[:k], k, hold_steps, ts,
+        extra={**controller_record(controller), **_arrival_record(arrival, states, k, hold_steps, ts,
                                                                    first_entered_s, outcome)},
         cpu_time_s=cpu)
 
@@ -460,7 +463,10 @@ def _arrival_record(arrival: Arrival | None, states: np.ndarray, k: int, hold_st
     (the hold that counted, when it reached) its largest true error and speed."""
     if arrival is None:
         return {}
-    rows = states[max(0, k - hold_steps):k] if k else states[:0]
+    # the hold that counted ends at row k (REACHED breaks after writing it); otherwise
+    # the last hold's worth of the rows flown
+    end = k + 1 if outcome is Outcome.REACHED else k
+    rows = states[max(0, end - hold_steps - 1):end]
     if len(rows):
         err = np.linalg.norm(rows[:, [X, Y, Z]] - np.asarray(arrival.goal_xyz, float), axis=1)
         speed = np.linalg.norm(rows[:, [DX, DY, DZ]], axis=1)

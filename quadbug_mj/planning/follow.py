@@ -231,8 +231,8 @@ class BoundaryFollowing:
         return ref
 
     def _passage_across(self, rel: np.ndarray, q_rel: complex) -> bool:
-        """Is there an opening next to the followed point ``q`` that only the
-        minimum standoff fits? A remembered point ``m`` with
+        """Is there an opening in the followed boundary next to ``q`` that only the
+        minimum standoff fits? A point ``m`` of the followed boundary with
         ``2 (R + c_min) <= |m - q| < 2 (R + c) + 0.1 m`` whose midpoint with ``q`` is at
         least ``R + c_min`` from every remembered point: a disc of the minimum
         standoff fits between them (a doorway), the standoff's does not. If
@@ -244,6 +244,7 @@ class BoundaryFollowing:
         # hi: 2 (R + c) and the follow-curve offset and a table cell each side,
         # the narrowest opening the standoff's follower is sure to pass
         lo, hi = 2.0 * self._tight_geometry["_rho"], 2.0 * self._rho + _PASSAGE_MARGIN_M
+        rel = rel[self._followed]  # an opening in the followed boundary (another obstacle crowds)
         width = np.abs(rel - q_rel)
         cand = np.flatnonzero((width >= lo) & (width < hi))
         if cand.size == 0:
