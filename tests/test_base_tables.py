@@ -103,23 +103,23 @@ def test_tables_outer_ring_lies_beyond_the_standoff_of_every_reference_point(set
 
 
 def _leave_blocked_by_hand(axis, cell, rho, corridor, leave_free):
-    """The leave table's docstring, one scalar sample at a time."""
+    """The leave table's docstring, one scalar corner at a time: a cell is blocked when
+    all four of its corners are."""
     n = axis.size
     out = np.zeros((n, n), bool)
     for iy in range(1, n - 1):  # the outer ring stays clear
         for ix in range(1, n - 1):
-            for dx, dy in ((0, 0), (-0.5, -0.5), (-0.5, 0.5), (0.5, -0.5), (0.5, 0.5)):
-                x, y = axis[ix] + dx * cell, axis[iy] + dy * cell
-                if x > 0 and abs(y) < corridor and x - math.sqrt(max(rho * rho - y * y, 0.0)) < leave_free:
-                    out[iy, ix] = True
-                    break
+            out[iy, ix] = all(
+                x > 0 and abs(y) < corridor and x - math.sqrt(max(rho * rho - y * y, 0.0)) < leave_free
+                for x, y in ((axis[ix] + dx * cell, axis[iy] + dy * cell)
+                             for dx, dy in ((-0.5, -0.5), (-0.5, 0.5), (0.5, -0.5), (0.5, 0.5))))
     return out
 
 
 @pytest.mark.parametrize("settings", [ODD, PlannerSettings(leave_free_m=0.12, clearance_m=0.15)],
                          ids=["odd", "leave_free_0.12"])
 def test_leave_table_is_its_docstring_with_the_free_runs_corridor(settings):
-    """The leave table against a scalar loop over its five samples a cell, with
+    """The leave table against a scalar loop over the four corners of a cell, with
     the corridor written out here from the settings: rho - clearance / 4 (the
     free run's corridor, ``_corridor2``). Exact booleans: the samples are
     whole multiples of half a cell, the same floats on both sides."""
@@ -134,13 +134,13 @@ def test_leave_table_is_its_docstring_with_the_free_runs_corridor(settings):
         assert np.array_equal(got, want), (name, int((got != want).sum()))
 
 
-def test_leave_table_covers_every_point_the_free_run_blocks():
-    """Soundness of the quick reject, against the exact free run: 4000 random
-    points (seeded) near the corridor; a point for which ``_free_run`` along +x
-    from the origin is shorter than leave_free must land on a blocked cell
-    (its cell contains the point, and a cell touching the blocking region
-    counts). The table may block more (a whole cell): only this way round
-    is checked."""
+def test_leave_table_rejects_only_leaves_the_free_run_rejects():
+    """Soundness of the quick reject, against the exact free run: 4000 random points
+    (seeded) near the corridor, points just behind the vehicle inside the standoff
+    among them; a point on a blocked cell must make ``_free_run`` along +x from the
+    origin shorter than leave_free (else a leave that was due is refused: a false
+    "unreachable" on a generated map). And the table is worth its look-up: it catches
+    most of the points that block (the cells along the region's edge are the rest)."""
     planner = Bug2Planner((0.3, -0.2), (8.0, -0.2), ODD)
     g = planner._nominal
     n, _, _ = _grid(g)
@@ -152,7 +152,10 @@ def test_leave_table_covers_every_point_the_free_run_blocks():
     gj = np.floor(pts.imag / _CELL_M + g["_grid_offset"]).astype(int)
     on_table = g["_leave_blocked"][gj * n + gi]
     assert blocked_exact.sum() > 200
-    assert on_table[blocked_exact].all()
+    assert blocked_exact[on_table].all()
+    assert on_table[blocked_exact].mean() > 0.8
+    behind = (pts.real < 0) & (pts.real > -_CELL_M) & (np.abs(pts.imag) < g["_rho"] - 0.05)
+    assert behind.sum() > 10 and not on_table[behind].any()
 
 
 def test_tables_are_read_only():
@@ -240,7 +243,7 @@ def _leave_step(theta_deg: float, ahead_m: float | None = None):
     planner = Bug2Planner(start, start + (4.0, 0.0), s)
     # every remembered point on one boundary (the hit's point and q are 2 m apart): these
     # tests are of the leave reference's shape; which points the boundary has, test_invariants
-    planner._link_m = 10.0
+    planner._link_m, planner._bridge_m = 10.0, math.inf  # (no gap between them to bridge)
     first = planner.step(0.0, start, _scan([start + (s.standoff_m + 0.5 * s.effective_hit_gap_m, 0.0)]))
     assert first.mode is Mode.FOLLOW_BOUNDARY
     p = complex(*(start + (2.0, 0.0)))
@@ -282,18 +285,19 @@ def test_leave_reference_stops_at_the_free_run():
     np.testing.assert_allclose(step.reference_xy, p + dist[:, None] * np.array([1.0, 0.0]), atol=1e-9)
 
 
-def _passage(width_m: float, beyond_gap_m: float | None):
+def _passage(width_m: float, beyond_gap_m: float | None, m_followed: bool = True, planner=None):
     """Memory (relative to the vehicle at 0): the followed point q = 0.5 i, a
     point m at ``width_m`` from q along +x, and (optionally) a wall point on
     the far side of q, ``beyond_gap_m`` from the probe point q - 0.12 (q - m)/|q - m|."""
-    planner = Bug2Planner((0.3, -0.2), (8.0, 1.0), PlannerSettings())
+    planner = planner or Bug2Planner((0.3, -0.2), (8.0, 1.0), PlannerSettings())
     q = 0.5j
     rel = [q, q + width_m]
     if beyond_gap_m is not None:
         rel.append(q - 0.12 - beyond_gap_m)
     rel = np.array(rel + [complex(50.0, 50.0)] * 4)  # empty slots far away
     planner._followed = np.ones(len(rel), bool)  # every point on the followed boundary
-    return planner._passage_across(rel, rel[0])
+    planner._followed[1] = m_followed
+    return planner._passage_across(0j, rel, rel[0])
 
 
 def test_passage_is_an_opening_only_the_minimum_standoff_fits():
@@ -310,6 +314,27 @@ def test_passage_is_an_opening_only_the_minimum_standoff_fits():
     assert _passage(1.0, 0.04)
     assert not _passage(1.0, 0.06)  # the wall ends at q: a corner, not a doorway
     assert not _passage(1.0, None)
+
+
+def test_an_opening_counts_once_its_far_side_is_on_the_followed_boundary():
+    """A doorway whose far side m is not (yet) on the followed boundary (a gap to
+    another obstacle, or the other side of a door in a wall that goes round the room)
+    is no passage now; m is kept, and the passage counts when a point joins the
+    followed boundary within 0.1 m of it (the lap linked the two sides), not when one
+    joins 0.2 m away (the memory of another place)."""
+    planner = Bug2Planner((0.3, -0.2), (8.0, 1.0), PlannerSettings())
+    assert not _passage(1.0, 0.0, m_followed=False, planner=planner)
+    np.testing.assert_allclose(planner._openings, [0.5j + 1.0])
+    assert not _passage(1.0, 0.0, m_followed=False, planner=planner)  # kept once
+    assert planner._openings.size == 1
+    planner._followed = np.zeros(planner._mem.size, bool)  # the planner's own memory again
+    for offset, confirmed in ((0.2, False), (0.08, True)):
+        slots = planner._write(np.array([0.5j + 1.0 + offset * 1j]))
+        planner._followed[slots] = True
+        planner._joined = [slots]
+        assert planner._opening_confirmed() is confirmed
+    planner._seed_followed(int(slots[0]))  # a new episode forgets them
+    assert planner._openings.size == 0
 
 
 def test_the_lap_at_the_minimum_standoff_takes_its_own_hit_heading():
@@ -366,3 +391,56 @@ def test_boundary_reference_on_a_remembered_point_keeps_a_unit_normal(follow):
     # normal = +1: the real part of the rest is the offset along it; a first step
     # of arc s = v Ts bends by at most |kappa| s^2 / 2 = (4.5 / 0.58) 0.02^2 / 2 = 1.6 mm
     assert (first - along * tangent).real == pytest.approx(s.standoff_m + 0.02, abs=2e-3)
+
+
+# -- Bug2 off its m-line; bridges across the gaps a link spans -------------------------
+def test_bug2_off_its_m_line_measures_the_free_run_on_the_m_line():
+    """Bug2's reference runs on the m-line, so its free run is the m-line's, from the
+    vehicle's projection on it (0.26 m off, as just after a leave): a point that blocks
+    only the vehicle's own parallel line is no hit (the lap it started never met the
+    m-line again: a false "unreachable"); a point that blocks only the m-line cuts the
+    reference where the standoff from it begins (by the formula of the module doc)."""
+    s = PlannerSettings()
+    rho = s.standoff_m
+    pos = np.array([1.0, -0.26])
+    # 0.39 m from the vehicle's line, 0.65 m from the m-line (y = 0)
+    planner = Bug2Planner((0.0, 0.0), (6.0, 0.0), s)
+    step = planner.step(0.0, pos, _scan([(1.4, -0.65)], origin=pos))
+    assert step.mode is Mode.GO_TO_GOAL and not planner.events
+    np.testing.assert_allclose(step.reference_xy[:, 1], 0.0, atol=1e-12)  # on the m-line
+    assert np.hypot(*(step.reference_xy - (1.4, -0.65)).T).min() >= rho
+    # 0.45 m from the m-line, 0.71 m from the vehicle's line
+    planner = Bug2Planner((0.0, 0.0), (6.0, 0.0), s)
+    step = planner.step(0.0, pos, _scan([(1.5, 0.45)], origin=pos))
+    free = 0.5 - math.sqrt(rho ** 2 - 0.45 ** 2)
+    assert step.mode is Mode.GO_TO_GOAL and free > s.effective_hit_gap_m
+    assert step.reference_xy[:, 0].max() == pytest.approx(1.0 + free, abs=1e-9)
+    assert np.hypot(*(step.reference_xy - (1.5, 0.45)).T).min() >= rho - 1e-9
+
+
+@pytest.mark.parametrize("gap_m, bridged", [(0.88, True), (0.95, False), (0.05, False)])
+def test_a_link_that_spans_a_gap_the_least_standoff_fits_is_bridged(gap_m, bridged):
+    """Two walls whose nearest points are ``gap_m`` apart. Under the link (2 (R + c_min)
+    + 4 cm = 0.90 m) they are one boundary; a gap of at least 2 (R + c_min) = 0.86 m
+    between them (a disc of the minimum standoff fits) gets a followed point at the
+    link's midpoint, so no follower slips through and orbits one wall alone. Over the
+    link: the other wall is not followed and nothing is written; a link along one wall
+    (5 cm) needs no bridge. The shut gap: every point of the segment between the two
+    nearest points lies within the minimum standoff of a remembered point."""
+    s = PlannerSettings()
+    planner = Bug2Planner((0.0, 0.0), (6.0, 0.0), s)
+    wall_a = [complex(-1.0 + 0.05 * k, 0.0) for k in range(21)]  # x in [-1, 0], y = 0
+    wall_b = [complex(gap_m + 0.05 * k, 0.0) for k in range(21)]  # from x = gap_m on
+    slots = planner._write(np.array(wall_a + wall_b))
+    planner._seed_followed(int(slots[0]))
+    before = set(planner._mem[planner._followed].tolist())
+    followed = planner._mem[planner._followed]
+    assert (np.abs(followed - complex(gap_m, 0.0)).min() < 1e-12) == (gap_m < planner._link_m)
+    new = set(followed.tolist()) - set(wall_a) - set(wall_b)
+    assert bool(new) == bridged and planner._bridged == bridged
+    if bridged:
+        (mid,) = new
+        assert mid == pytest.approx(complex(gap_m / 2, 0.0), abs=1e-12) and mid in before
+        seg = np.linspace(0.0, gap_m, 101) + 0j
+        mem = planner._mem[planner._mem.real < 1e8]
+        assert np.abs(seg[:, None] - mem[None, :]).min(axis=1).max() < s.min_standoff_m

@@ -23,7 +23,6 @@ import campaign_hooks as hooks
 from quadbug_mj import cli
 from quadbug_mj.campaigns import (AXES, LocalPool, campaign_from_options, parse_seeds, read_rows,
                                   run_campaign, write_summary)
-from quadbug_mj.campaigns.grid import CampaignSpec, load_campaign_file
 from quadbug_mj.campaigns.store import CsvStore, run_columns
 from quadbug_mj.maps.generators.truth import _GROW
 
@@ -55,7 +54,9 @@ def _check_row(r: dict) -> None:
         return
     assert r["reachable"] in (True, False) and r["sim_time_s"] > 0 and r["contacts"] >= 0
     if r["outcome"] == "reached":
-        assert r["final_error_m"] <= 0.01  # Arrival: within 1 cm, read at the end of the hold
+        # Arrival: within the radius that judged it (the paper's 1 cm unless given), read
+        # at the end of the hold, on the true state
+        assert r["final_error_m"] <= r["arrival_radius_m"] and r["hold_error_max_m"] <= r["arrival_radius_m"]
         # the truth's polygons over-state the true shortest path by at most _GROW: a flown
         # path can be shorter than the truth by at most that factor, never more
         assert r["path_ratio"] >= 1 / _GROW - 1e-9
@@ -157,6 +158,24 @@ def test_a_turbulent_sweep_draws_per_seed_and_replays_per_seed(tiny_map, tmp_pat
             {c: v for c, v in b[k].items() if c != "wall_time_s"}
     s0, s1 = sorted(a.values(), key=lambda r: r["seed"])
     assert (s0["path_length_m"], s0["sim_time_s"]) != (s1["path_length_m"], s1["sim_time_s"])
+
+
+def test_the_arrival_tolerance_is_an_axis_of_triples():
+    """--arrival R S H in a sweep: one triple for every flight, several in a campaign file;
+    kept as text in the row, given to MissionSettings as three floats, checked as fly
+    checks it."""
+    from quadbug_mj.campaigns.grid import FlightSpec
+    one = campaign_from_options(maps=["paper-2"], planners=["bug2"], seeds="0", axes={"arrival": [0.03, 0.02, 1.5]})
+    assert one.axes == (("arrival", ("0.03 0.02 1.5",)),)
+    two = campaign_from_options(maps=["paper-2"], planners=["bug2"], seeds="0",
+                                axes={"arrival": [[0.03, 0.02, 1.5], "0.05,0.01,2"]})
+    assert two.axes == (("arrival", ("0.03 0.02 1.5", "0.05 0.01 2")),) and len(two.conditions()) == 2
+    ms = FlightSpec("m", "file", "m.xml", 7, "bug2", (("arrival", "0.05 0.01 2"),)).mission_settings()
+    assert ms.arrival == (0.05, 0.01, 2.0) and ms.disturbances is None
+    for bad, fragment in (([5.0, 0.01, 1.0], "radius 5 is outside"), ([0.03, 0.02], "three numbers"),
+                          (["a", "b", "c"], "three numbers|could not convert")):
+        with pytest.raises(ValueError, match=fragment):
+            campaign_from_options(maps=["paper-2"], planners=["bug2"], seeds="0", axes={"arrival": bad})
 
 
 @pytest.mark.parametrize("kwargs, fragment", [
@@ -357,7 +376,7 @@ def _expected(rows: list[dict]) -> dict[str, float]:
             "marginal": len(every) - len(ok),
             "path_ratio_median": np.median(ratios) if ratios else math.nan,
             "path_ratio_p90": np.percentile(ratios, 90) if ratios else math.nan,
-            "errors": len(rows) - len(ok)}
+            "errors": sum(r["outcome"] == "error" for r in rows)}  # marginal rows are not errors
 
 
 def _synthetic_rows(n: int = 60, seed: int = 5) -> list[dict]:
@@ -447,8 +466,22 @@ def test_sweep_command_writes_every_output(tiny_map, tmp_path):
     assert m[0]["map"] == "tiny" and m[0]["reachable"] is True and m[0]["shortest_path_m"] > 3.5
 
 
+def test_sweep_arrival_judges_every_flight_with_the_given_tolerance(tiny_map, tmp_path):
+    """`quadbug sweep --arrival 0.04 0.02 0.5`: each row says the radius that judged it,
+    its true hold stayed inside it, and the column replays as fly's option."""
+    out = tmp_path / "arr"
+    assert cli.main(["sweep", "--maps", str(tiny_map), "--planners", "bug2", "--arrival", "0.04", "0.02", "0.5",
+                     "--workers", "1", "--out", str(out), "--quiet"]) == 0
+    rows = read_rows(out / "runs.csv")
+    assert len(rows) == 1 and rows[0]["arrival"] == "0.04 0.02 0.5" and rows[0]["arrival_radius_m"] == 0.04
+    _check_row(rows[0])
+    assert rows[0]["outcome"] == "reached" and 0.0 <= rows[0]["goal_first_entered_s"] < rows[0]["sim_time_s"]
+
+
 @pytest.mark.parametrize("argv, fragment", [
     (["sweep"], "give the maps"),
+    (["sweep", "--maps", "paper-2", "--arrival", "2", "0.01", "1"], "radius 2 is outside"),
+    (["paper", "--arrival", "0.01", "0.9", "1"], "speed 0.9 is outside"),
     (["sweep", "--maps", "nowhere.xml"], "no such file"),
     (["sweep", "--maps", "gen:hills"], "unknown generator family"),
     (["sweep", "--maps", "paper-2", "--seeds", "9-1"], "seeds"),
@@ -459,7 +492,7 @@ def test_sweep_command_writes_every_output(tiny_map, tmp_path):
 ])
 def test_bad_sweep_arguments_exit_2_before_any_work(argv, fragment, tmp_path, capsys):
     out = tmp_path / "never"
-    argv = argv + (["--out", str(out)] if argv[0] == "sweep" else [])
+    argv = argv + (["--out", str(out)] if argv[0] in ("sweep", "paper") else [])
     assert cli.main(argv) == cli.EXIT_USAGE
     assert fragment in capsys.readouterr().err
     assert not out.exists()

@@ -25,7 +25,7 @@ from hypothesis import given, settings as hyp_settings, strategies as st
 from invariants import PlannerRecorder, check_planner_invariants, checked_fly_mission, checked_run
 from quadbug_mj.planning import Bug2Planner, Mode, OnlineBug2Planner, PlannerSettings, RangeScan
 from quadbug_mj.planning.sim2d import Outcome
-from test_planning import STANDARD_CASES, box, random_map, ring_wall
+from test_planning import STANDARD_CASES, random_map, ring_wall
 
 PLANNERS = (Bug2Planner, OnlineBug2Planner)
 R = 0.38  # vehicle radius: the beams start on this circle
@@ -204,11 +204,11 @@ def test_bug2_m_line_tolerance_is_inclusive_and_crossings_need_a_sign_change():
     sign as at the hit, beyond the tolerance, is neither (whatever the distance
     along the line)."""
     s = Script(Bug2Planner, axis_aligned=True)
-    s.step(0.0, 0.03, points=seen_beside(0.0, 0.03))
+    s.step(0.0, 0.03, points=seen_beside(0.0))  # (the point blocks the m-line: Bug2's hit is the m-line's)
     s.step(1.0, 0.05)  # exactly the tolerance, same side as at the hit
     assert s.kinds() == ["hit", "leave"]
     s = Script(Bug2Planner, axis_aligned=True)
-    s.step(0.5, -0.02, points=seen_beside(0.5, -0.02))  # hit 2 cm right of the line
+    s.step(0.5, -0.02, points=seen_beside(0.5))  # hit 2 cm right of the line
     s.step(1.5, -0.3)  # farther right: no crossing, beyond the tolerance
     assert s.kinds() == ["hit"]
     s.step(1.6, 0.3)  # now crossed
@@ -533,6 +533,7 @@ def test_memory_keeps_the_last_points_seen_when_a_scan_overflows_it(cls):
     the memory holds the last 16 points seen, in any order (ring buffer,
     wrapping round), whatever the scans' sizes."""
     s = Script(cls, memory_size=16)
+    s.planner._bridge_m = math.inf  # the ring alone: no bridge across the arc it lost
     seen = []
     for k, count in enumerate((20, 5, 13)):
         ang = np.linspace(0.0, 2.0 * np.pi, count, endpoint=False) + 0.1 * k

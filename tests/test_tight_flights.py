@@ -101,8 +101,11 @@ def test_slit_is_unreachable_with_zero_contacts(tmp_path, planner):
     assert result.outcome is Outcome.UNREACHABLE, result.message
     assert result.contacts == 0
     # about one lap of the start room (0..2 x 0..4 shrunk by the standoff, 7.36 m)
-    # at 1 m/s plus the start and the approach: well under two
-    assert result.sim_time_s < 2 * 7.36 / S.effective_speed_mps
+    # at 1 m/s plus the start and the approach: well under two; online-Bug2 may owe a
+    # near lap (its lap passed a point 4.7 cm closer than the hit with the way free for
+    # a look-ahead: the rule's second lap), so under three
+    laps = 2 + (planner == "online-bug2" and "near lap" in [e["kind"] for e in result.extra["events"]])
+    assert result.sim_time_s < laps * 7.36 / S.effective_speed_mps
 
 
 @pytest.mark.long

@@ -251,3 +251,24 @@ def test_an_estimate_that_arrives_far_from_the_truth_is_not_reached():
     r = fly_mission("paper-2", MissionSettings(disturbances=d))
     assert r.outcome.value == "missed", r.message
     assert r.extra["final_error_m"] > 0.5 and "the estimate is off" in r.message
+
+
+@pytest.mark.parametrize("family, seed, planner, why", [
+    ("boxes", 5134, "bug2", "the leave table rejected the due leave: a followed point just behind"),
+    ("forest", 5027, "bug2", "Bug2 0.26 m off its m-line after a leave hit a pole the m-line clears"),
+    ("boxes", 5115, "bug2", "a stall's tight lap slipped through a 0.899 m gap and orbited one box"),
+    ("rooms", 5113, "online-bug2", "a door's far side, not yet known to be the same wall, was no passage"),
+])
+def test_generated_maps_that_once_gave_a_wrong_verdict_are_reached(tmp_path, family, seed, planner, why):
+    """Maps of the 1000-map campaign's first draw (seeds 5000-5249) that a planner got wrong,
+    each for the reason given, flown on MuJoCo's plant: the truth says reachable (and not
+    marginal), the flight reaches with no contact."""
+    from quadbug_mj.maps.generators import generate_map
+    from quadbug_mj.mission.assembly import MissionSettings, fly_mission
+
+    path = tmp_path / f"{family}-{seed}.xml"
+    _, truth = generate_map(family, seed, path)
+    assert truth.reachable and not truth.marginal
+    r = fly_mission(path, MissionSettings(planner=planner))
+    assert r.outcome.value == "reached", (why, r.message)
+    assert r.contacts == 0

@@ -41,7 +41,9 @@ class Axis:
     option, shared with ``quadbug fly``), ``field`` (of MissionSettings, or,
     with ``disturbance``, the parsed name of a disturbance option of
     :func:`quadbug_mj.disturbances.settings.settings_from_options`), ``kind`` (float or str), ``choices``
-    (str axes), ``zero_ok`` (0 is a value: no wind, no noise)."""
+    (str axes), ``zero_ok`` (0 is a value: no wind, no noise). ``kind`` tuple: a
+    triple of numbers (the arrival tolerance), kept as the text ``"R S H"`` in runs.csv
+    and the run id, and given to the field as three floats."""
 
     name: str
     flag: str
@@ -51,6 +53,10 @@ class Axis:
     choices: tuple[str, ...] = ()
     disturbance: bool = False
     zero_ok: bool = False
+
+    def field_value(self, value: Any) -> Any:
+        """The converted value as the settings field takes it."""
+        return tuple(float(x) for x in value.split()) if self.kind is tuple else value
 
     def convert(self, value: Any, where: str) -> Any:
         if self.kind is float:
@@ -64,6 +70,14 @@ class Axis:
                 kind = "non-negative" if self.zero_ok else "positive"
                 raise ValueError(f"{where}: {self.name} values must be {kind} numbers, got {value!r}")
             return v
+        if self.kind is tuple:
+            from quadbug_mj.mission.settings import check_arrival
+            items = value.replace(",", " ").split() if isinstance(value, str) else value
+            try:
+                nums = [float(x) if isinstance(x, str) else x for x in items]
+                return " ".join(f"{x:g}" for x in check_arrival(nums))
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"{where}: {exc}") from None
         v = str(value)
         if self.choices and v not in self.choices:
             raise ValueError(f"{where}: {self.name} must be one of {', '.join(self.choices)}, got {value!r}")
@@ -82,6 +96,9 @@ AXES: dict[str, Axis] = {a.name: a for a in (
     Axis("controller", "--controller", "controller", str,
          "controllers: constrained (default) or pfc (the paper's)", ("constrained", "pfc")),
     Axis("max_tilt_deg", "--max-tilt", "max_tilt_deg", float, "tilt limits [deg] (default 30)"),
+    Axis("arrival", "--arrival", "arrival", tuple,
+         "the arrival tolerance RADIUS SPEED HOLD, judged on the true vehicle (default: the paper's "
+         "in a calm world, derived from the disturbance in another)"),
     # the real world (issue 9): each flight's disturbances are seeded from its seed
     Axis("wind_mps", "--wind", "wind_mps", float, "mean wind speeds [m/s] (default 0)",
          disturbance=True, zero_ok=True),
@@ -173,7 +190,7 @@ def mission_settings_of(planner: str, params, seed: int):
     from quadbug_mj.disturbances.settings import settings_from_options
     from quadbug_mj.mission.assembly import MissionSettings
 
-    fields = {AXES[k].field: v for k, v in params if not AXES[k].disturbance}
+    fields = {AXES[k].field: AXES[k].field_value(v) for k, v in params if not AXES[k].disturbance}
     world = {AXES[k].field: v for k, v in params if AXES[k].disturbance}
     disturbances = (settings_from_options(seed=int(seed), **world)
                     if world else None)
@@ -314,7 +331,8 @@ def campaign_from_options(*, maps: Sequence[str], planners: Sequence[str], seeds
         v = (axes or {}).get(name)
         if v is None:
             continue
-        v = v if isinstance(v, (list, tuple)) else [v]
+        if not isinstance(v, (list, tuple)) or (axis.kind is tuple and v and not isinstance(v[0], (list, tuple))):
+            v = [v]  # one value (a tuple axis: one triple)
         conv = tuple(dict.fromkeys(axis.convert(x, f"{where} {axis.flag}") for x in v))
         values.append((name, conv))
     return CampaignSpec(maps=tuple(parse_map_source(str(m)) for m in maps),

@@ -69,7 +69,7 @@ def group_stats(rows: Sequence[dict[str, Any]]) -> dict[str, float]:
         "marginal": len(every) - len(ok),
         "path_ratio_median": float(np.median(ratios)) if len(ratios) else math.nan,
         "path_ratio_p90": float(np.percentile(ratios, 90)) if len(ratios) else math.nan,
-        "errors": len(rows) - len(ok),
+        "errors": len(rows) - len(every),
     }
 
 

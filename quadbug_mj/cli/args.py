@@ -20,7 +20,7 @@ from quadbug_mj.cli.disturbance_args import add_disturbance_arguments, disturban
 from quadbug_mj.cli.mesh_args import add_mesh_arguments, mesh_obstacles_from_args
 from quadbug_mj.errors import MapError
 
-__all__ = ["PLANNERS", "add_mission_arguments", "add_sensing_arguments", "add_controller_arguments",
+__all__ = ["PLANNERS", "add_mission_arguments", "add_arrival_argument", "add_sensing_arguments", "add_controller_arguments",
            "mission_settings_from_args", "edit_spec_from_args", "mission_from_args", "video_size",
            "add_jobs_argument", "jobs_of", "add_video_arguments", "video_settings", "max_framebuffer_px",
            "check_video_limits"]
@@ -60,17 +60,22 @@ def add_mission_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--follow", choices=("left", "right"), default=None,
                    help="which way to turn at an obstacle (default: the map's 'follow' "
                         "choice, else left)")
-    p.add_argument("--arrival", nargs=3, type=float, metavar=("RADIUS", "SPEED", "HOLD"), default=None,
-                   help="arrival tolerance, judged on the true vehicle: within RADIUS [m] of the goal at "
-                        "under SPEED [m/s] for HOLD [s] (default: the paper's 0.01 0.01 1 in the calm "
-                        "world; in a disturbed one 1 cm + twice the fix's noise, the speed as the mean "
-                        "over the hold)")
+    add_arrival_argument(p)
     p.add_argument("--seconds", type=float, metavar="S", dest="max_time_s",
                    help="simulated time limit [s], 0.02 to 86400 (default: generous, from the "
                         "map's size and the speed, at most 86400)")
     add_mesh_arguments(p)  # --mesh FILE [--mesh-pos X Y Z] [--mesh-scale S] [--mesh-yaw DEG]
     add_disturbance_arguments(p)  # --seed, --wind, ..., --disturbances FILE.toml
 
+
+
+def add_arrival_argument(p: argparse.ArgumentParser) -> None:
+    """--arrival RADIUS SPEED HOLD (fly and paper)."""
+    p.add_argument("--arrival", nargs=3, type=float, metavar=("RADIUS", "SPEED", "HOLD"), default=None,
+                   help="arrival tolerance, judged on the true vehicle: within RADIUS [m] of the goal at "
+                        "under SPEED [m/s] for HOLD [s] (default: the paper's 0.01 0.01 1 in the calm "
+                        "world; in a disturbed one 1 cm + twice the fix's noise, the speed as the mean "
+                        "over the hold)")
 
 
 def add_sensing_arguments(p: argparse.ArgumentParser) -> None:

@@ -37,6 +37,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     paper.add_argument("--out", metavar="DIR", help="output folder (default: renders/paper/)")
     cli_args.add_sensing_arguments(paper)
     cli_args.add_controller_arguments(paper)
+    cli_args.add_arrival_argument(paper)
     cli_args.add_video_arguments(paper)
     cli_args.add_jobs_argument(paper, "the six flights are flown N at a time in worker processes "
                                       "(each flight's outputs as with 'fly --jobs 1')")
@@ -59,7 +60,7 @@ def run(args) -> int:
                                     sensor_range_m=None, speed_mps=None, follow=None,
                                     max_time_s=None, controller=args.controller,
                                     max_tilt_deg=args.max_tilt_deg, speed_governor=True,
-                                    sensors=args.sensors, standoff=args.standoff,
+                                    sensors=args.sensors, standoff=args.standoff, arrival=args.arrival,
                                     **{k: getattr(args, k, None) for k in DISTURBANCE_DESTS})
             missions[(m, planner)] = cli_args.mission_from_args(ns, record_prediction=video)
             namespaces[(m, planner)] = ns

@@ -146,17 +146,20 @@ seeds: 0-99, 1,4,7 or 0-9,20. Every option given several values makes a grid axi
 
 outputs (in --out DIR, default renders/sweep/):
   runs.csv     one row per flight: map, family, planner, seed, the swept options, outcome,
-               reachable, shortest_path_m, path_length_m, path_ratio, final_error_m, contacts,
-               min_clearance_m, max_tilt_deg, sim_time_s, wall_time_s, map_file, message
-  maps.csv     each map's truth (reachable, shortest path for the vehicle radius + 0.1 m)
-  summary.md   per planner and condition: success rate on reachable maps (95 % interval),
-               false / missed "unreachable", contact rate, path ratio median and p90
+               reachable, marginal, shortest_path_m, path_length_m, path_ratio, final_error_m,
+               contacts, min_clearance_m, max_tilt_deg, arrival_radius_m, goal_first_entered_s,
+               hold_error_max_m, hold_mean_speed_mps, sim_time_s, wall_time_s, map_file, message
+  maps.csv     each map's truth for a disc of R + c_min (reachable, marginal, shortest path)
+  summary.md   per planner and condition: success rate on reachable, non-marginal maps (95 %
+               interval), false / missed "unreachable", timeouts, marginal maps, contact
+               rate, path ratio median and p90
   success_vs_<option>.png, path_ratio_vs_<option>.png   and _vs_family
 The same command again resumes (finished rows are not flown again); Ctrl-C keeps them.
 
 campaign file (TOML; the command line overrides it):
   maps = ["gen:boxes", "gen:city"]   planners = ["bug2", "online-bug2"]   seeds = "0-49"
   sensor_range_m = [0.3, 0.4]        speed_mps = 1.0     out = "renders/my-campaign"
+  arrival = [0.05, 0.01, 1.0]        (or a list of such triples: a grid axis)
 
 a cluster:  dask scheduler --port 8786      (on one machine)
             dask worker tcp://HOST:8786 --nthreads 1 --nworkers 2   (on each machine)
@@ -182,6 +185,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
                     help="planners (default: both)")
     sw.add_argument("--seeds", metavar="SPEC", help="seeds: 0-99, 1,4,7 (default: 0)")
     for axis in AXES.values():
+        if axis.kind is tuple:  # one triple on the command line (several in a campaign file)
+            sw.add_argument(axis.flag, nargs=3, type=float, dest=axis.name, metavar=("R", "S", "H"),
+                            help=f"{axis.help}; for every flight (a campaign file may list several)")
+            continue
         sw.add_argument(axis.flag, nargs="+", dest=axis.name, metavar="V",
                         help=f"{axis.help}; several values make a grid axis")
     sw.add_argument("--out", metavar="DIR", help="campaign folder (default: renders/sweep/)")

@@ -22,7 +22,8 @@ from quadbug_mj.mission.flight import MAX_FLIGHT_TIME_S
 from quadbug_mj.planning import Bug2Planner, OnlineBug2Planner
 from quadbug_mj.sim.plant import DEFAULT_TIMESTEP_S
 
-__all__ = ["PLANNERS", "MissionSettings", "OPTION_OF", "option_label", "MIN_SPEED_MPS", "MAX_SPEED_MPS", "MIN_SENSOR_RANGE_M",
+__all__ = ["PLANNERS", "MissionSettings", "OPTION_OF", "option_label", "check_arrival", "ARRIVAL_LIMITS",
+           "MIN_SPEED_MPS", "MAX_SPEED_MPS", "MIN_SENSOR_RANGE_M",
            "MAX_SENSOR_RANGE_M", "check_sensor_range"]
 
 
@@ -119,7 +120,7 @@ class MissionSettings:
             if v is not None:
                 object.__setattr__(self, name, _point(name, v))
         if self.arrival is not None:
-            object.__setattr__(self, "arrival", _arrival(self.arrival))
+            object.__setattr__(self, "arrival", check_arrival(self.arrival))
         if not isinstance(self.record_prediction, (bool, np.bool_)):
             raise ValueError(f"record_prediction must be True or False, got {self.record_prediction!r}")
         if not isinstance(self.pfc, PfcSettings):
@@ -187,7 +188,8 @@ def _point(name: str, v) -> tuple[float, float, float]:
 ARRIVAL_LIMITS = ((0.001, 1.0), (0.001, 0.5), (0.02, 60.0))
 
 
-def _arrival(v) -> tuple[float, float, float]:
+def check_arrival(v) -> tuple[float, float, float]:
+    """An arrival tolerance (RADIUS_M, SPEED_MPS, HOLD_S) checked against :data:`ARRIVAL_LIMITS`."""
     items = list(v) if isinstance(v, (list, tuple, np.ndarray)) else None
     what = f"{option_label('arrival')} must be three numbers RADIUS_M SPEED_MPS HOLD_S"
     if items is None or len(items) != 3 or any(

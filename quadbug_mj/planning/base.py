@@ -120,6 +120,59 @@ in force at a time:
   obstacle points lie within ``rho`` beside the line or block it at ``rho``, so
   a hit inside a passage starts a lap its follower can close.
 
+The followed boundary
+---------------------
+At a hit the remembered point that blocked the free run seeds the followed
+boundary: every remembered point chained to it by links shorter than
+``link = 2 rho_min + 0.04 m`` (``LINK_MARGIN_M``; ``2 rho + 0.04 m`` with the fixed
+standoff) belongs to it, and new points that link to it join it as they are seen
+(a flood fill over the memory, :mod:`.follow`). A disc of ``rho_min`` cannot pass
+between two such points, so they are one grown obstacle; an obstacle across a
+passage the vehicle fits through is never linked, never followed in its place
+(the follower orbits, returns and leaves on the hit obstacle only), only kept
+clear of. While such a point lies within the standoff of the vehicle the
+follower is *crowded* and flies ``rho_min`` at the tight speed; the leave test's
+free run is measured against the followed boundary (another obstacle just
+ahead is hit next, closer to the goal: Bug2 on the grown obstacles meets
+obstacles one after another), and so is the passage test.
+
+Laps, the watchdog and the verdict
+----------------------------------
+A *lap* closes when the vehicle is back within ``return_radius`` of the hit
+point, moving the same way as after the hit, after at least 0.9 of the shortest
+lap there is (``2 pi rho_min``) and after having left ``2 return_radius`` of it.
+A closed lap is, in this order:
+
+* a *tight lap* (event "tight lap") when the lap was not flown all at
+  ``rho_min`` and an opening only ``rho_min`` fits was seen: the next lap is
+  flown at ``rho_min`` from here;
+* a *near lap* (event "near lap") when the lap passed a point with the way to
+  the goal free that was closer to the goal than the hit point, but by less
+  than the progress margin (the m-line's chord through the grown obstacle is
+  shorter than delta): one more lap, leaving below halfway between that point's
+  and the hit point's distance (still below the previous leave's threshold);
+* else "unreachable".
+
+The progress watchdog: a vehicle that has not moved 0.25 m in 3 s
+(``STALL_MOVE_M``, ``STALL_S``) makes no progress. In GO_TO_GOAL, stopped short
+of an obstacle ahead, that is a hit; in FOLLOW_BOUNDARY (dithering in a pocket
+the standoff does not fit) the rest of the lap is flown at ``rho_min`` (event
+"stall"). A *graze* (GO_TO_GOAL): a line that passes an obstacle closer than
+``rho`` but clear of ``rho_min`` by at least ``rho - rho_min + leave_free`` is
+flown past at ``rho_min`` instead of starting a lap.
+
+Termination (both planners): every leave lies closer to the goal than the
+previous leave by more than delta (a near lap's threshold is the smaller of its
+halfway value and that one), so there are at most ``|start - goal| / delta + 1``
+leaves and as many episodes. An episode follows one grown obstacle (finite, the
+links never cross a passage) in one direction and closes at most three laps
+(one at the standoff, at most one tight lap, at most one near lap; a stall only
+makes the current lap tight), each at most one perimeter of that grown
+obstacle; a GO_TO_GOAL segment ends at the goal, at a hit or at a stall hit
+after at most the distance to the goal. So the planner ends at AT_GOAL or
+UNREACHABLE, and Lumelsky and Stepanov's bound (:mod:`.bug2`) grows by at most
+the perimeters of the extra laps.
+
 Speed
 -----
 About 30-45 us a step on the project machine (benchmarks/bench_planner.py):
@@ -155,6 +208,10 @@ STALL_S = 3.0
 #: its hit point: the leave after a near lap then makes progress of at least half of it.
 NEAR_MISS_MIN_M = 0.01
 STALL_MOVE_M = 0.25
+#: Bug2 farther than this from its m-line measures the free run on the m-line (from
+#: the vehicle's projection on it), where its reference runs; nearer, from the vehicle
+#: (the difference is at most this much of the standoff).
+OFF_LINE_M = 0.01
 
 __all__ = ["BugPlannerBase", "Mode", "PlanStep", "PlannerEvent", "PlannerSettings", "check_point_xy"]
 # Module-level aliases of the modes: member access on an Enum class costs a
@@ -214,7 +271,8 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
                          self._rho - self._tight_geometry["_rho"] + self._leave_free)
         self._init_memory(s.memory_size)  # perception memory: ring buffer of complex points x + iy
         # the followed boundary: points closer than twice the least standoff flown are one obstacle
-        self._init_followed(2.0 * (s.min_standoff_m if s.adaptive_standoff else s.standoff_m) + LINK_MARGIN_M)
+        least = s.min_standoff_m if s.adaptive_standoff else s.standoff_m
+        self._init_followed(2.0 * least + LINK_MARGIN_M, 2.0 * least)
         self._block_i = 0
         self._tight_lap = False  # this lap is owed at the minimum standoff (or began there)
         self._lap_m, self._lap_prev = 0.0, 0j  # the path flown since the lap began
@@ -345,17 +403,37 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
         stalled = self._stalled(time_s, pos)
         if self.mode is _GO:
             base, u, remaining, m_line = self._m_line(pos)
-            free = self._go_free_run(rel, u, remaining, clear_way)
+            along_off = ((pos - base) * u.conjugate()).real  # nonzero only beyond the segment's ends
+            proj = base + along_off * u  # the vehicle's projection on the (unbounded) line
+            if abs(pos - proj) > OFF_LINE_M:
+                # Bug2 off its m-line (just after a leave): the reference runs on the
+                # m-line, so the free run and the hit are the m-line's, measured from
+                # the vehicle's projection on it (the vehicle's own parallel line may be
+                # blocked where the m-line is not: a hit there starts a lap that never
+                # meets the m-line again)
+                rel_line = self._mem - proj
+                clear_way = float(np.abs(rel_line).min()) > reach
+                if rel is None:  # the keep-clear pass and a hit's follower need them from here
+                    rel = self._mem - pos
+                    dist = self._dist = np.abs(rel)
+                free = self._go_free_run(rel_line, u, remaining, clear_way)
+            else:
+                free = self._go_free_run(rel, u, remaining, clear_way)
+            s_max = min(remaining, free + along_off)
             # a hit: stopped at the obstacle ahead, or stopped short of it (the controller
             # keeps its own margin from what it senses: the vehicle stays still)
             if (free <= self._hit_gap or (stalled and free < self._look_m)) and free < remaining:
                 self._start_episode(time_s, pos, d_goal)
             else:
-                ref = self._line_reference(base, u, min(remaining, free + ((pos - base) * u.conjugate()).real))
+                ref = self._line_reference(base, u, s_max)
                 if not clear_way and self._side_points:
                     ref = self._keep_clear(ref, pos)
         if self.mode is _FOLLOW:
             self._grow_followed()
+            if self._bridged:  # bridge points joined the memory this step (a hit's or here)
+                self._bridged = False
+                rel = self._mem - pos
+                dist = self._dist = np.abs(rel)
             q_rel, d_q, d_other = self._followed_point(pos, rel, dist)
             if stalled and self._tight_geometry is not None and not self._tight_lap:
                 # held still (dithering in a place the standoff does not fit): the rest of
@@ -372,8 +450,10 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
             self._lap_all_tight = self._lap_all_tight and self._tight
             self._lap_m += abs(pos - self._lap_prev)
             self._lap_prev = pos
-            if self._tight_geometry is not None and not self._tight and not self._passage_seen:
-                self._passage_seen = self._passage_across(rel, q_rel)
+            if self._tight_geometry is not None and not self._passage_seen:
+                self._passage_seen = self._opening_confirmed() or (
+                    not self._tight and self._passage_across(pos, rel, q_rel))
+            self._joined.clear()
             if self._new_episode:
                 self._hit_heading = heading
                 self._new_episode = False
@@ -420,8 +500,12 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
                     free = 0.0  # blocked before leave_free: no leave (cheap tests)
                 else:
                     free = self._free_run(own, u)
-                if free >= min(self._leave_free, remaining) and near_miss:
-                    self._near_miss_d = d_goal  # closer than the hit point, not by the margin
+                if near_miss:
+                    # closer than the hit point, not by the margin; the way on free of the
+                    # followed boundary for a look-ahead (past a sliver of it the m-line cut),
+                    # not only for leave_free (a dent of it beside the hit point)
+                    if free >= min(self._look_m, remaining):
+                        self._near_miss_d = d_goal
                 elif free >= min(self._leave_free, remaining):
                     self._event(time_s, "leave", pos, d_goal)
                     self._tight_go = self._tight  # out of a tight lap: GO stays tight while needed

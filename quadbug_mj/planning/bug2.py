@@ -26,22 +26,32 @@ Algorithmica 2 (1987) 403-430), with the obstacles grown by the standoff
                 Stepanov, Bug2 test for target reachability) the goal cannot be
                 reached.
 
+The followed boundary is the hit obstacle's: remembered points chained by links
+shorter than ``2 (R + c_min) + 4 cm`` (one grown obstacle); another obstacle across
+a passage the vehicle fits through is kept clear of, never followed (section "The
+followed boundary" of :mod:`quadbug_mj.planning.base`).
+
 Adaptive standoff (``PlannerSettings.adaptive_standoff``, the default; see
 :mod:`quadbug_mj.planning.base`): where a lap at the standoff closes after an
 opening only the minimum standoff ``R + c_min`` fits was seen, one more lap is
 flown at that standoff before the verdict, so "unreachable" holds for a disc
-of radius ``R + c_min``. Termination is unchanged in kind: an episode is at
-most two laps (each of one finite grown boundary, one direction), the leave
-thresholds still fall by delta at every leave (Bug2 leaves only on the m-line,
-closer than the hit point by delta), so the number of episodes is finite.
+of radius ``R + c_min``; where the m-line's chord through the grown obstacle is
+shorter than delta, a "near lap" leaves at the point it found; a vehicle held
+still for 3 s is a hit (GO) or flies the rest of its lap at the minimum standoff
+(FOLLOW). Termination (section "Laps, the watchdog and the verdict" of
+:mod:`quadbug_mj.planning.base`): the leave thresholds still fall by delta at
+every leave (Bug2 leaves only on the m-line, closer than the hit point and the
+previous leave), an episode closes at most three laps of one finite grown
+boundary in one direction, so the planner ends at the goal or "unreachable".
 
 Path length: Lumelsky & Stepanov bound Bug2's path by
 ``D + 1/2 sum_i n_i p_i`` (D = |start - goal|, p_i the perimeter of obstacle i,
 n_i the number of m-line intersections with it); here it applies to the grown
 obstacles, which are what the vehicle's centre goes around. With the adaptive
 standoff it holds as long as no lap closes (the paper's maps); an episode that
-flies its second lap adds at most the perimeter of the boundary grown by
-``R + c_min``.
+flies a tight lap adds at most the perimeter of the boundary grown by
+``R + c_min``, a near lap one more perimeter (tests/test_verdicts.py checks
+the bound on maps built to tempt the follower).
 """
 
 from __future__ import annotations

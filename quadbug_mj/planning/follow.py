@@ -82,6 +82,20 @@ def fan_table(arcs_key: tuple, half_width_m: float, cell_m: float, standoff_m: f
 #: the other within the standoff; 4 cm are those 2 cm each side. The truth calls the
 #: passages in this band marginal (quadbug_mj.maps.generators.truth.MARGINAL_BAND_M).
 LINK_MARGIN_M = 0.04
+#: A bridge point (BoundaryFollowing._bridge) is not written where a remembered point
+#: already lies this near the midpoint of the link: a link shorter than 2 (R + c_min)
+#: + 4 cm leaves a disc of R + c_min crossing it at most 2 cm either side of the
+#: midpoint, within 0.32 m < R + c_min of that point, so the gap is shut already (and
+#: the links along one wall, or across a corner or a curve, have such a point near their
+#: midpoint: only a link across free space is bridged). At most _MAX_BRIDGES a step.
+BRIDGE_NEAR_M = 0.3
+_MAX_BRIDGES = 8
+#: A kept far side of an opening (BoundaryFollowing._passage_across) is on the followed
+#: boundary when a followed point joins this near it: the memory samples a wall end
+#: every few cm from each side, a beam's spacing is 11 cm at the standoff; at most
+#: _MAX_OPENINGS are kept a lap.
+OPENING_NEAR_M = 0.1
+_MAX_OPENINGS = 32
 #: A return to the hit point counts as a lap only after a path of at least this share
 #: of the shortest lap (round a point obstacle at the minimum standoff, 2.7 m): the
 #: tracker cuts that circle's chords by a few per cent; a vehicle that dithers near its
@@ -112,13 +126,18 @@ class BoundaryFollowing:
     that left the memory for a moment is taken up again where it was.
     """
 
-    def _init_followed(self, link_m: float) -> None:
+    def _init_followed(self, link_m: float, bridge_m: float) -> None:
         self._link_m = link_m
+        self._bridge_m = bridge_m
         self._anchor: complex | None = None
         self._crowded = False
+        self._bridged = False  # this step wrote bridge points into the memory
+        self._joined: list[np.ndarray] = []  # slots that joined the followed boundary this step
+        self._openings = np.zeros(0, complex)  # far sides of openings not yet known to be followed
 
     def _seed_followed(self, i: int) -> None:
         """At a hit: the followed boundary is the one of remembered point ``i``."""
+        self._openings = self._openings[:0]
         self._followed[:] = False
         self._followed[i] = True
         self._anchor = complex(self._mem[i])
@@ -136,23 +155,62 @@ class BoundaryFollowing:
             seeds = np.append(seeds, self._anchor)
         if seeds.size == 0:
             return
-        near = np.abs(self._mem[new][:, None] - seeds[None, :]).min(axis=1) < self._link_m
+        d = np.abs(self._mem[new][:, None] - seeds[None, :])
+        j = d.argmin(axis=1)
+        dmin = d[np.arange(new.size), j]
+        near = dmin < self._link_m
         joined = new[near]
         if joined.size:
             self._followed[joined] = True
-            self._flood(joined)
+            self._joined.append(joined)
+            wide = near & (dmin >= self._bridge_m)
+            bridges = [0.5 * (self._mem[new[wide]] + seeds[j[wide]])] if wide.any() else []
+            self._flood(joined, bridges)
 
-    def _flood(self, frontier: np.ndarray) -> None:
-        """Flag every remembered point chained to ``frontier`` by links < link_m."""
+    def _flood(self, frontier: np.ndarray, bridges: list | None = None) -> None:
+        """Flag every remembered point chained to ``frontier`` by links < link_m; a
+        link at least ``bridge_m`` long (a gap a disc of the least standoff could pass)
+        gets its midpoint written as a followed point (:meth:`_bridge`)."""
         f = self._followed
+        bridges = [] if bridges is None else bridges
         valid = self._mem.real < 0.5 * FAR_M
         for _ in range(f.size):  # bounded: each pass flags at least one point or stops
             todo = np.flatnonzero(~f & valid)
             if todo.size == 0 or frontier.size == 0:
-                return
-            d = np.abs(self._mem[todo][:, None] - self._mem[frontier][None, :]).min(axis=1)
-            frontier = todo[d < self._link_m]
+                break
+            d = np.abs(self._mem[todo][:, None] - self._mem[frontier][None, :])
+            j = d.argmin(axis=1)
+            dmin = d[np.arange(todo.size), j]
+            linked = dmin < self._link_m
+            wide = linked & (dmin >= self._bridge_m)
+            if wide.any():
+                bridges.append(0.5 * (self._mem[todo[wide]] + self._mem[frontier[j[wide]]]))
+            frontier = todo[linked]
             f[frontier] = True
+            self._joined.append(frontier)
+        if bridges:
+            self._bridge(np.concatenate(bridges))
+
+    def _bridge(self, mids: np.ndarray) -> None:
+        """Close the gaps the links span: write each midpoint as a followed point unless
+        a remembered point already lies within BRIDGE_NEAR_M of it. Two points closer
+        than the link are one boundary; a gap between them that a disc of the least
+        standoff fits (a marginal passage) would let the follower at that standoff slip
+        through and orbit one side alone, never back at its hit point. A disc of the
+        least standoff crossing the segment between the two points crosses it within
+        2 cm of the midpoint (the link is at most 4 cm longer than the disc), so within
+        0.02 m of the bridge point (or 0.32 m of the point that made one unneeded): the
+        gap is shut."""
+        keep = []
+        valid = self._mem[self._mem.real < 0.5 * FAR_M]
+        for m in mids[:_MAX_BRIDGES]:  # bounded: a few links a step span a gap
+            if (valid.size == 0 or np.abs(valid - m).min() >= BRIDGE_NEAR_M) and all(
+                    abs(m - k) >= BRIDGE_NEAR_M for k in keep):
+                keep.append(m)
+        if keep:
+            slots = self._write(np.asarray(keep, dtype=complex))
+            self._followed[slots] = True
+            self._bridged = True
 
     def _followed_point(self, pos: complex, rel: np.ndarray, dist: np.ndarray) -> tuple[complex, float, float]:
         """(q relative to the vehicle, |q|, distance to the nearest point of any other
@@ -230,9 +288,9 @@ class BoundaryFollowing:
             ref[bad] = mem[j[bad]] + off * (self._rho / dm)
         return ref
 
-    def _passage_across(self, rel: np.ndarray, q_rel: complex) -> bool:
+    def _passage_across(self, pos: complex, rel: np.ndarray, q_rel: complex) -> bool:
         """Is there an opening in the followed boundary next to ``q`` that only the
-        minimum standoff fits? A point ``m`` of the followed boundary with
+        minimum standoff fits? A remembered point ``m`` with
         ``2 (R + c_min) <= |m - q| < 2 (R + c) + 0.1 m`` whose midpoint with ``q`` is at
         least ``R + c_min`` from every remembered point: a disc of the minimum
         standoff fits between them (a doorway), the standoff's does not. If
@@ -240,11 +298,18 @@ class BoundaryFollowing:
         verdict. Pairs on one straight wall have their midpoint on the wall;
         across a corner the wall does not go on beyond ``q`` along ``q - m``
         (that way lies inside the wall), which the last test rejects: neither
-        counts. A false "passage" costs a lap, never a verdict."""
+        counts. A false "passage" costs a lap, never a verdict.
+
+        The opening must be one *in the followed boundary*: ``m`` followed too. A gap
+        to another obstacle is no reason for a second lap (the follower stays on its
+        own obstacle and flies such gaps crowded, at the minimum standoff). The two
+        sides of a door in a wall that goes round a room are one boundary, but are
+        known to be only once the lap has linked them: a far side not followed yet
+        is kept (:meth:`_opening_confirmed`) and counts when a followed point
+        joins within OPENING_NEAR_M of it during the lap."""
         # hi: 2 (R + c) and the follow-curve offset and a table cell each side,
         # the narrowest opening the standoff's follower is sure to pass
         lo, hi = 2.0 * self._tight_geometry["_rho"], 2.0 * self._rho + _PASSAGE_MARGIN_M
-        rel = rel[self._followed]  # an opening in the followed boundary (another obstacle crowds)
         width = np.abs(rel - q_rel)
         cand = np.flatnonzero((width >= lo) & (width < hi))
         if cand.size == 0:
@@ -255,9 +320,28 @@ class BoundaryFollowing:
         if not ok.any():
             return False
         # the wall goes on beyond q, away from m (a doorway in a wall, not a corner)
-        away = (q_rel - rel[cand[ok]]) / width[cand[ok]]
+        cand = cand[ok]
+        away = (q_rel - rel[cand]) / width[cand]
         beyond = q_rel + _PASSAGE_PROBE_M * away
-        return bool((np.abs(beyond[:, None] - rel[None, :]).min(axis=1) < _PASSAGE_NEAR_M).any())
+        cand = cand[np.abs(beyond[:, None] - rel[None, :]).min(axis=1) < _PASSAGE_NEAR_M]
+        if cand.size == 0:
+            return False
+        if self._followed[cand].any():
+            return True
+        far = rel[cand] + pos  # far sides on no followed boundary yet: kept for the lap
+        if self._openings.size:
+            far = far[np.abs(far[:, None] - self._openings[None, :]).min(axis=1) >= OPENING_NEAR_M]
+        self._openings = np.append(self._openings, far[:_MAX_OPENINGS - self._openings.size])
+        return False
+
+    def _opening_confirmed(self) -> bool:
+        """A kept far side of an opening (:meth:`_passage_across`) that the followed
+        boundary has reached since: this step's joined points, within OPENING_NEAR_M."""
+        if not self._joined or self._openings.size == 0:
+            return False
+        joined = self._mem[np.concatenate(self._joined)]
+        return bool(joined.size) and bool(
+            (np.abs(joined[:, None] - self._openings[None, :]).min(axis=0) < OPENING_NEAR_M).any())
 
     def _returned(self, pos: complex, heading: complex) -> bool:
         r = self.settings.return_radius_m

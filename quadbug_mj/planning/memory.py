@@ -65,6 +65,13 @@ class PerceptionMemory:
             self._new_slots = self._ring[:0]
             return 0
         pts = as_complex(scan.origins_xy)[idx] + d[idx] * as_complex(scan.directions_xy)[idx]
+        self._new_slots = self._write(pts)
+        return self._new_slots.size
+
+    def _write(self, pts: np.ndarray) -> np.ndarray:
+        """Write points into the ring (oldest overwritten first); returns their slots,
+        whose followed flags are cleared."""
+        k = pts.size
         cap = self._mem.shape[0]
         if k > cap:
             pts = pts[-cap:]
@@ -77,6 +84,6 @@ class PerceptionMemory:
             self._mem[head:] = pts[:cap - head]
             self._mem[:end - cap] = pts[cap - head:]
         self._mem_head = end % cap
-        self._new_slots = self._ring.take(np.arange(head, end), mode="wrap")
-        self._followed[self._new_slots] = False
-        return k
+        slots = self._ring.take(np.arange(head, end), mode="wrap")
+        self._followed[slots] = False
+        return slots

@@ -25,20 +25,25 @@ def leave_table(half_width_m: float, cell_m: float, standoff_m: float, corridor_
     reject only: when it finds nothing the exact free run decides).
 
     (n*n,) bool over the same kind of grid as :func:`fan_table` (``x`` along
-    the goal direction, ``y`` across): True where a remembered point would make
-    the free run shorter than ``leave_free_m``, i.e. ``x > 0``, ``|y| <
-    corridor`` and ``x - sqrt(standoff^2 - y^2) < leave_free``, tested at the
-    cell centre and its four corners (so a cell touching the region counts).
+    the goal direction, ``y`` across): True where every point of the cell would
+    make the free run shorter than ``leave_free_m``, i.e. ``x > 0``, ``|y| <
+    corridor`` and ``x - sqrt(standoff^2 - y^2) < leave_free``. The region is
+    convex (a half-plane, a band and the hypograph of a concave function), so a
+    cell whose four corners lie in it lies in it: a rejected leave is one the
+    exact free run rejects too. (A cell that only touches the region must not
+    reject: a followed point just behind the vehicle, inside the standoff,
+    refused the leave that was due, and the lap closed into a false
+    "unreachable".)
     """
     n = int(round(2 * half_width_m / cell_m)) + 1
     axis = -half_width_m + cell_m * np.arange(n)
-    blocked = np.zeros((n, n), dtype=bool)
-    for dx, dy in ((0, 0), (-0.5, -0.5), (-0.5, 0.5), (0.5, -0.5), (0.5, 0.5)):  # 5 samples
+    blocked = np.ones((n, n), dtype=bool)
+    for dx, dy in ((-0.5, -0.5), (-0.5, 0.5), (0.5, -0.5), (0.5, 0.5)):  # the 4 corners
         x = axis[None, :] + dx * cell_m
         y = axis[:, None] + dy * cell_m
         inside = (x > 0) & (y * y < corridor_m ** 2)
         first = x - np.sqrt(np.maximum(standoff_m ** 2 - y * y, 0.0))
-        blocked |= inside & (first < leave_free_m)
+        blocked &= inside & (first < leave_free_m)
     blocked[0, :] = blocked[-1, :] = blocked[:, 0] = blocked[:, -1] = False
     out = blocked.ravel()
     out.setflags(write=False)

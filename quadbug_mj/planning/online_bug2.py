@@ -26,11 +26,15 @@ one finite boundary in one direction, so within one lap (one perimeter of the
 grown obstacle) it either meets a leave point or comes back to H. Each
 GO_TO_GOAL segment ends at the goal or at a hit after at most the distance to
 the goal. Hence finitely many episodes of finite length: the planner ends at
-AT_GOAL or UNREACHABLE. With the adaptive standoff (the default) an episode
-may fly a second lap at the minimum standoff ``R + c_min`` when its first lap
-closed after an opening only that standoff fits was seen
-(:mod:`quadbug_mj.planning.base`): still one finite boundary, one direction,
-so at most two laps; the thresholds ``T_k`` are untouched.
+AT_GOAL or UNREACHABLE. The followed boundary is the hit obstacle's (points
+chained by links shorter than ``2 (R + c_min) + 4 cm``), so "one finite boundary"
+holds: another obstacle across a passage is kept clear of, never followed. With
+the adaptive standoff (the default) an episode may fly a tight lap at the
+minimum standoff ``R + c_min`` when its first lap closed after an opening only
+that standoff fits was seen, and a near lap when it passed a point closer than
+H by less than delta with the way free (:mod:`quadbug_mj.planning.base`,
+"Laps, the watchdog and the verdict"): still one finite boundary, one
+direction, at most three laps; every threshold stays below ``T_k``.
 
 Unreachability: if the vehicle comes back to H, no point of that boundary had a
 free way toward the goal while being closer than ``T_k``. For a goal outside the
