@@ -75,12 +75,14 @@ PACKAGE = "quadbug_mj"
 # "not long" everywhere: the whole-scenario flights take minutes a mutant.
 MODULES: dict[str, list[str]] = {
     # the scripted threshold tests first: they kill most planner mutants in a second
-    "planning/base.py": ["test_base_tables.py", "test_invariants.py", "test_tight_places.py", "test_planning.py"],
+    "planning/base.py": ["test_base_tables.py", "test_invariants.py", "test_tight_places.py", "test_planning.py",
+                         "test_verdicts.py"],
     "planning/settings.py": ["test_base_tables.py", "test_planning.py"],
-    "planning/memory.py": ["test_base_tables.py", "test_invariants.py", "test_planning.py"],
-    "planning/motion.py": ["test_base_tables.py", "test_invariants.py", "test_tight_places.py", "test_planning.py"],
+    "planning/memory.py": ["test_base_tables.py", "test_invariants.py", "test_planning.py", "test_verdicts.py"],
+    "planning/motion.py": ["test_base_tables.py", "test_invariants.py", "test_tight_places.py", "test_planning.py",
+                           "test_verdicts.py"],
     "planning/follow.py": ["test_base_tables.py", "test_fan_geometry.py", "test_invariants.py", "test_tight_places.py",
-                           "test_planning.py"],
+                           "test_planning.py", "test_verdicts.py"],
     "planning/bug2.py": ["test_invariants.py", "test_tight_places.py", "test_planning.py"],
     "planning/online_bug2.py": ["test_invariants.py", "test_tight_places.py", "test_planning.py"],
     "planning/scan.py": ["test_invariants.py", "test_planning.py"],
@@ -92,8 +94,12 @@ MODULES: dict[str, list[str]] = {
     "sim/world.py": ["test_world.py", "test_contacts.py", "test_world_build.py"],
     "sim/plant.py": ["test_contacts.py", "test_plant.py", "test_world.py", "test_flight.py", "test_dynamics.py"],
     "mission/flight.py": ["test_outcomes.py", "test_flight.py", "test_result_files.py"],
+    "mission/assembly.py": ["test_outcomes.py", "test_mission.py"],
+    "maps/generators/truth.py": ["test_generators.py"],
+    "campaigns/summary.py": ["test_campaigns.py"],
+    "campaigns/grid.py": ["test_campaigns.py"],
     "sim/sensing.py": ["test_sensing_kernels.py", "test_sensing.py", "test_sensing_cones.py", "test_world.py", "test_composition.py"],
-    "cli/app.py": ["test_cli_exits.py", "test_cli.py", "test_render_jobs.py"],
+    "cli/fly.py": ["test_cli_exits.py", "test_cli.py", "test_render_jobs.py"],
     # what the later rounds added on top of the core: the constrained controller, its
     # QP and kernels, the wind
     "control/constrained/controller.py": ["test_constrained.py", "test_control_limits.py"],
