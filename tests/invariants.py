@@ -143,14 +143,14 @@ def check_planner_invariants(rec: PlannerRecorder) -> dict[str, int]:
         assert e.distance_to_goal_m == np.hypot(*(e.position_xy - goal)), e
     kinds = [e.kind for e in planner.events]
     # ---- event grammar: (hit lap* leave)* [hit lap*] [unreachable | goal], nothing after
-    # the end; lap = "tight lap" | "stall", inside an episode only
+    # the end; lap = "tight lap" | "stall" | "loop" | "near lap", inside an episode only
     expect_hit = True
     for i, kind in enumerate(kinds):
         if kind in ("goal", "unreachable"):
             assert i == len(kinds) - 1, f"events after the end: {kinds}"
             assert kind == "goal" or not expect_hit, f"unreachable outside a boundary episode: {kinds}"
             continue
-        if kind in ("tight lap", "stall"):
+        if kind in ("tight lap", "stall", "loop", "near lap"):
             assert not expect_hit, f"{kind} outside a boundary episode: {kinds}"
             continue
         assert kind == ("hit" if expect_hit else "leave"), f"events out of order: {kinds}"
@@ -162,7 +162,8 @@ def check_planner_invariants(rec: PlannerRecorder) -> dict[str, int]:
     for e, k in zip(planner.events, step_of):
         ev_at.setdefault(k, []).append(e.kind)
     implied = {"hit": Mode.FOLLOW_BOUNDARY, "leave": Mode.GO_TO_GOAL, "goal": Mode.AT_GOAL,
-               "unreachable": Mode.UNREACHABLE, "tight lap": Mode.FOLLOW_BOUNDARY, "stall": Mode.FOLLOW_BOUNDARY}
+               "unreachable": Mode.UNREACHABLE, "tight lap": Mode.FOLLOW_BOUNDARY, "stall": Mode.FOLLOW_BOUNDARY,
+               "loop": Mode.FOLLOW_BOUNDARY, "near lap": Mode.FOLLOW_BOUNDARY}
     for k in range(n):
         for kind in ev_at.get(k, []):
             mode = implied[kind]
@@ -267,8 +268,8 @@ def check_planner_invariants(rec: PlannerRecorder) -> dict[str, int]:
     for i, (e, kh) in enumerate(zip(planner.events, step_of)):
         if e.kind not in ("hit", "tight lap"):
             continue
-        j = i + 1  # the episode's lap ends at the next event other than a stall (H stays)
-        while j < len(planner.events) and planner.events[j].kind == "stall":
+        j = i + 1  # the episode's lap ends at the next event other than a stall or a loop (H stays)
+        while j < len(planner.events) and planner.events[j].kind in ("stall", "loop"):
             j += 1
         nxt = planner.events[j] if j < len(planner.events) else None
         k_end = bounds[j] if nxt is not None else n - 1

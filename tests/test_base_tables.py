@@ -444,3 +444,107 @@ def test_a_link_that_spans_a_gap_the_least_standoff_fits_is_bridged(gap_m, bridg
         seg = np.linspace(0.0, gap_m, 101) + 0j
         mem = planner._mem[planner._mem.real < 1e8]
         assert np.abs(seg[:, None] - mem[None, :]).min(axis=1).max() < s.min_standoff_m
+
+
+# -- gaps under the link; loops away from the hit point; held still in GO ------------
+@pytest.mark.parametrize("theta_deg", [0.0, 37.0])
+@pytest.mark.parametrize("half_gap_m, shut", [(0.44, True), (0.465, False)])
+def test_a_gap_under_the_link_ends_the_free_run_where_the_line_crosses_it(theta_deg, half_gap_m, shut):
+    """Two points either side of the line, beside the minimum standoff's corridor (their
+    own standoff discs leave the line free). 0.88 m apart (under the link, 0.90 m) the
+    follower treats the gap as shut, so the free run ends the standoff before the line
+    crosses their segment: at x = 1.5 + 0.1 * 0.5 = 1.55 by the similar triangles of a
+    segment from (1.5, +g) to (1.6, -g), minus rho_min; its seed is the nearer point.
+    0.93 m apart (over the link) nothing ends it. In a frame turned by theta."""
+    s = PlannerSettings()
+    planner = Bug2Planner((0.0, 0.0), (6.0, 0.0), s)
+    planner._go_tight(True)
+    rho = planner._rho
+    assert rho == pytest.approx(s.min_standoff_m) and half_gap_m ** 2 >= planner._corridor2
+    u = complex(math.cos(math.radians(theta_deg)), math.sin(math.radians(theta_deg)))
+    pts = np.array([complex(1.5, half_gap_m), complex(1.6, -half_gap_m)]) * u
+    assert (abs(pts[0] - pts[1]) < planner._link_m) == shut
+    run = planner._free_run(pts, u)
+    if shut:
+        assert run == pytest.approx(1.55 - rho, abs=1e-12)
+        assert planner._block_i == 0
+    else:
+        assert run == math.inf
+
+
+def _lap_along(planner, points):
+    """Feed the lap test a path (complex points) as the follower would: the lap's path
+    length accumulates; returns the lap length at the first loop, else None."""
+    prev = points[0]
+    for k in range(1, len(points)):
+        p = points[k]
+        planner._lap_m += abs(p - prev)
+        heading = p - prev
+        prev = p
+        if planner._looped(p, heading):
+            return planner._lap_m
+    return None
+
+
+@pytest.mark.parametrize("radius_m", [1.0, 0.3])
+def test_a_loop_away_from_the_hit_point_is_seen_after_the_shortest_lap(radius_m):
+    """Round a circle 5 m from the hit point, 2 mm steps. A crumb every 0.25 m; a pass
+    within the return radius (0.25 m) of a crumb laid at least 0.9 * 2 pi rho_min
+    (2.43 m) of path before, moving the same way, is a loop. Radius 1 m: seen on
+    the second pass at the first crumb due past its start, within one crumb spacing
+    before 2 pi. Radius 0.3 m (1.88 m round, under the shortest lap): not on the
+    second pass, on the third (by 2 * 1.88 m)."""
+    s = PlannerSettings()
+    planner = Bug2Planner((0.0, 0.0), (6.0, 0.0), s)
+    planner._hit_c, planner._lap_m = 0j, 0.0
+    planner._reset_crumbs()
+    t = np.arange(0.0, 4 * 2 * math.pi * max(radius_m, 0.5), 0.002 / radius_m)
+    circle = 5.0 + radius_m * np.exp(1j * t)
+    lap = _lap_along(planner, circle)
+    perimeter = 2 * math.pi * radius_m
+    shortest = 0.9 * 2 * math.pi * s.min_standoff_m
+    passes = math.ceil(shortest / perimeter)  # revisits before the first crumb is old enough
+    assert lap is not None
+    assert passes * perimeter - 2 * s.return_radius_m - 0.25 <= lap <= passes * perimeter + 0.25 + 0.01
+
+
+def test_a_path_back_the_other_way_or_past_the_hit_point_is_no_loop():
+    """Out along a line and back along it (a U-turn: the way back moves the other way)
+    is no loop; nor are passes round the hit point within 2 return radii of it (no
+    crumbs are laid there: passing there is a lap, the lap test's to judge)."""
+    s = PlannerSettings()
+    planner = Bug2Planner((0.0, 0.0), (6.0, 0.0), s)
+    planner._hit_c, planner._lap_m = 0j, 0.0
+    planner._reset_crumbs()
+    out = np.linspace(0.0, 4.0, 2001) + 0.0j
+    assert _lap_along(planner, np.concatenate([out, out[::-1]])) is None
+    planner._lap_m = 0.0
+    planner._reset_crumbs()
+    r = 2 * s.return_radius_m - 0.01  # a circle within 2 return radii of the hit point
+    t = np.arange(0.0, 3 * 2 * math.pi, 0.01)
+    assert _lap_along(planner, r * np.exp(1j * t)) is None
+    planner._lap_m = 0.0
+    planner._reset_crumbs()
+    assert _lap_along(planner, (r + 0.02) * np.exp(1j * t)) is not None  # just outside: crumbs
+
+
+@pytest.mark.parametrize("side_m, held", [(0.6, True), (None, False)])
+def test_held_still_in_go_beside_an_obstacle_is_a_hit(side_m, held):
+    """The vehicle does not move for 3.1 s (the watchdog's 3 s) while its reference runs
+    on: with a point beside the way (outside the corridor, within look-ahead + standoff)
+    that is a hit on that point, an episode of following at the minimum standoff (held
+    still is a stall for the follower too); in free space nothing happens
+    (the planner has nothing to follow there)."""
+    s = PlannerSettings()
+    planner = Bug2Planner((0.0, 0.0), (6.0, 0.0), s)
+    pos = np.array([0.0, 0.0])
+    for k in range(156):  # 3.1 s at 0.02 s
+        scan = _scan([(0.3, side_m)]) if side_m is not None else _empty_scan()
+        if side_m is not None:
+            assert 0.3 ** 2 + side_m ** 2 <= planner._reach_m ** 2 and side_m ** 2 >= planner._corridor2
+        step = planner.step(0.02 * k, pos, scan)
+    kinds = [e.kind for e in planner.events]
+    assert (kinds[:1] == ["hit"]) == held and (step.mode is Mode.FOLLOW_BOUNDARY) == held
+    if held:  # held still: the lap starts at the minimum standoff too (the same step's stall)
+        assert kinds == ["hit", "stall"] and planner._tight_lap
+        assert [e.time_s for e in planner.events] == pytest.approx([3.0, 3.0], abs=0.021)

@@ -107,7 +107,10 @@ at the flight speed and, with ``adaptive_standoff``, the minimum standoff
 ``rho_min = R + c_min`` at ``tight_speed_mps`` (half the flight speed). One is
 in force at a time:
 
-* GO_TO_GOAL runs at ``rho``; when that free run is blocked short of the goal,
+* GO_TO_GOAL runs at ``rho`` (its free run also ends the standoff before the
+  line crosses the segment between two remembered points closer than the
+  follower's link: a gap the follower treats as shut is a wall for the m-line
+  too); when that free run is blocked short of the goal,
   ``rho_min`` is put in force if its free run reaches a goal within look-ahead
   + standoff (a *final approach* to a goal nearer a wall than ``rho``).
 * FOLLOW_BOUNDARY runs at ``rho`` and watches for an opening in the followed
@@ -155,9 +158,16 @@ A closed lap is, in this order:
 
 The progress watchdog: a vehicle that has not moved 0.25 m in 3 s
 (``STALL_MOVE_M``, ``STALL_S``) makes no progress. In GO_TO_GOAL, stopped short
-of an obstacle ahead, that is a hit; in FOLLOW_BOUNDARY (dithering in a pocket
-the standoff does not fit) the rest of the lap is flown at ``rho_min`` (event
-"stall"). A *graze* (GO_TO_GOAL): a line that passes an obstacle closer than
+of an obstacle ahead, that is a hit, and so it is held still with the way free
+but a remembered point within look-ahead + standoff (the controller's wall margin
+holds it: the hit's seed is that point); in FOLLOW_BOUNDARY (dithering in a
+pocket the standoff does not fit) the rest of the lap is flown at ``rho_min``
+(event "stall"). A *loop* (event "loop", :meth:`.follow.BoundaryFollowing._looped`):
+the follower back within ``return_radius`` of its own path of this lap, away from
+the hit point and moving the same way, after at least the shortest lap since (a
+bay whose mouth ``rho`` does not fit turns it round inside for ever): the rest of
+the lap at ``rho_min``, once a lap, still to the same hit point (a cycle away from
+it proves nothing about the goal). A *graze* (GO_TO_GOAL): a line that passes an obstacle closer than
 ``rho`` but clear of ``rho_min`` by at least ``rho - rho_min + leave_free`` is
 flown past at ``rho_min`` instead of starting a lap.
 
@@ -166,8 +176,8 @@ previous leave by more than delta (a near lap's threshold is the smaller of its
 halfway value and that one), so there are at most ``|start - goal| / delta + 1``
 leaves and as many episodes. An episode follows one grown obstacle (finite, the
 links never cross a passage) in one direction and closes at most three laps
-(one at the standoff, at most one tight lap, at most one near lap; a stall only
-makes the current lap tight), each at most one perimeter of that grown
+(one at the standoff, at most one tight lap, at most one near lap; a stall or a
+loop only makes the current lap tight), each at most one perimeter of that grown
 obstacle; a GO_TO_GOAL segment ends at the goal, at a hit or at a stall hit
 after at most the distance to the goal. So the planner ends at AT_GOAL or
 UNREACHABLE, and Lumelsky and Stepanov's bound (:mod:`.bug2`) grows by at most
@@ -281,6 +291,7 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
         self._hit_d, self._near_miss_d, self._near_lap = math.inf, math.inf, False
         self._leave_below_before = math.inf
         self._lap_all_tight = False  # every step of this lap so far at the minimum standoff
+        self._lap_looped = False  # this lap has looped once (BoundaryFollowing._looped)
         # Mode machine.
         self.mode = Mode.GO_TO_GOAL
         self.events: list[PlannerEvent] = []
@@ -422,7 +433,12 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
             s_max = min(remaining, free + along_off)
             # a hit: stopped at the obstacle ahead, or stopped short of it (the controller
             # keeps its own margin from what it senses: the vehicle stays still)
-            if (free <= self._hit_gap or (stalled and free < self._look_m)) and free < remaining:
+            # held still with the way ahead free beside an obstacle (the controller keeps
+            # its wall margin where the planner's reference passes): a hit on the nearest
+            held = stalled and free >= self._look_m and d_near <= reach and remaining > self._look_m
+            if held:
+                self._block_i = i_near
+            if ((free <= self._hit_gap or (stalled and free < self._look_m)) and free < remaining) or held:
                 self._start_episode(time_s, pos, d_goal)
             else:
                 ref = self._line_reference(base, u, s_max)
@@ -468,6 +484,18 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
                 self._hit_c = pos
                 self._departed = False
                 self._new_episode = True
+                self._reset_crumbs()
+                self._lap_looped = False
+            elif (not self._lap_looped and not self._lap_all_tight and self._tight_geometry is not None
+                    and self._looped(pos, heading)):
+                # Back on this lap's own path away from the hit point: a cycle the standoff
+                # turns the follower round in (a bay whose mouth it does not fit). The rest
+                # of the lap at the minimum standoff, still to the hit point: a cycle there
+                # is no proof about the goal (it may circle a cavity of the followed
+                # boundary the vehicle squeezed into while crowded), so no new hit point.
+                self._event(time_s, "loop", pos, d_goal)
+                self._tight_lap = self._lap_looped = True
+                self._go_tight(True)
             elif self._returned(pos, heading) and self._near_miss_d < self._hit_d and not self._near_lap:
                 # The lap closed, but it passed a point closer to the goal than the hit
                 # point (by less than the progress margin) with the way free: the m-line's
@@ -478,6 +506,7 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
                 self._leave_below_m = min(self._leave_below_before, 0.5 * (self._near_miss_d + self._hit_d))
                 self._departed = False
                 self._lap_m, self._lap_prev = 0.0, pos
+                self._reset_crumbs()
             elif self._returned(pos, heading):
                 self._event(time_s, "unreachable", pos, d_goal)
                 self.mode = _UNREACHABLE
@@ -556,6 +585,8 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
         self._passage_seen = False
         self._seed_followed(self._block_i)  # the followed boundary: the blocking point's
         self._lap_m, self._lap_prev = 0.0, pos
+        self._reset_crumbs()
+        self._lap_looped = False  # at most one loop a lap (BoundaryFollowing._looped)
         self._tight_lap = self._lap_all_tight = self._tight  # a hit at the minimum standoff: a tight lap
         # Leave only closer than H and than the previous leave point, by delta:
         # the leave distances then strictly decrease by >= delta (termination).

@@ -101,6 +101,11 @@ _MAX_OPENINGS = 32
 #: tracker cuts that circle's chords by a few per cent; a vehicle that dithers near its
 #: hit point has not been round anything.
 MIN_LAP_FRACTION = 0.9
+#: The loop test (BoundaryFollowing._looped): a crumb of the lap's path every this much
+#: of it (the return radius: a pass within it of a crumb is a pass within twice of the
+#: path), at most _MAX_CRUMBS a lap (1 km of path; later crumbs are not laid).
+CRUMB_M = 0.25
+_MAX_CRUMBS = 4096
 #: Hysteresis of the crowded follower (BoundaryFollowing._crowding): it goes to the
 #: minimum standoff when another obstacle's point comes within the standoff (+ the
 #: follow curve's 2 cm) of the vehicle, and back when that point is farther than the
@@ -134,6 +139,11 @@ class BoundaryFollowing:
         self._bridged = False  # this step wrote bridge points into the memory
         self._joined: list[np.ndarray] = []  # slots that joined the followed boundary this step
         self._openings = np.zeros(0, complex)  # far sides of openings not yet known to be followed
+        self._crumbs = np.zeros(_MAX_CRUMBS, complex)  # the lap's path, every CRUMB_M (_looped)
+        self._crumb_heads = np.zeros(_MAX_CRUMBS, complex)
+        self._crumb_laps = np.zeros(_MAX_CRUMBS)
+        self._crumb_count = 0
+        self._crumb_due_m = 0.0
 
     def _seed_followed(self, i: int) -> None:
         """At a hit: the followed boundary is the one of remembered point ``i``."""
@@ -342,6 +352,36 @@ class BoundaryFollowing:
         joined = self._mem[np.concatenate(self._joined)]
         return bool(joined.size) and bool(
             (np.abs(joined[:, None] - self._openings[None, :]).min(axis=0) < OPENING_NEAR_M).any())
+
+    def _reset_crumbs(self) -> None:
+        """A new lap (a hit, a tight lap, a near lap): no crumbs yet."""
+        self._crumb_count = 0
+        self._crumb_due_m = 0.0
+
+    def _looped(self, pos: complex, heading: complex) -> bool:
+        """Whether the follower is back on a stretch of this lap's path away from the
+        hit point, moving the same way, after at least the shortest lap there is since:
+        a cycle that does not pass the hit point (it never closes the lap and never
+        meets the m-line: a bay whose mouth the standoff does not fit turns the follower
+        round inside it). Lays a crumb every CRUMB_M of the lap's path; tested when one
+        is due, against the crumbs laid farther than 2 return radii from the hit point
+        (a pass by the hit point is a lap, :meth:`_returned`)."""
+        if self._lap_m < self._crumb_due_m:
+            return False
+        self._crumb_due_m = self._lap_m + CRUMB_M
+        n = self._crumb_count
+        r = self.settings.return_radius_m
+        if n:
+            old = self._crumb_laps[:n] <= self._lap_m - MIN_LAP_FRACTION * 2.0 * math.pi * self.settings.min_standoff_m
+            if old.any():
+                near = np.abs(self._crumbs[:n] - pos) < r
+                ahead = (self._crumb_heads[:n] * heading.conjugate()).real > 0.0
+                if (old & near & ahead).any():
+                    return True
+        if n < _MAX_CRUMBS and abs(pos - self._hit_c) > 2.0 * r:
+            self._crumbs[n], self._crumb_heads[n], self._crumb_laps[n] = pos, heading, self._lap_m
+            self._crumb_count = n + 1
+        return False
 
     def _returned(self, pos: complex, heading: complex) -> bool:
         r = self.settings.return_radius_m

@@ -113,7 +113,9 @@ class MLineMotion:
 
     def _free_run(self, rel: np.ndarray, u: complex) -> float:
         """Distance the centre can move along unit ``u`` keeping the standoff
-        from the remembered points in the corridor ahead. Sets
+        from the remembered points in the corridor ahead, and the standoff from
+        where it would cross the segment between two points closer than the link
+        (``_link_m``: a gap the follower treats as shut). Sets
         ``self._side_points`` when points beside the corridor lie within the
         standoff of the line (then the keep-clear pass must run)."""
         loc = rel * u.conjugate()  # real: along u, imag: across
@@ -126,7 +128,31 @@ class MLineMotion:
         # (along <= 0) never do: moving along u takes the centre away from them.
         first[side | (along <= 0.0)] = math.inf
         self._block_i = int(first.argmin())  # the point that ends the run: a hit's seed
-        return max(0.0, float(first[self._block_i]))
+        run = float(first[self._block_i])
+        # A gap between two points closer than the link is shut (they are one grown
+        # obstacle for the follower, and the controller keeps more than half of it from
+        # each): the line crossing their segment ends the run as a point there would.
+        link = self._link_m
+        near = np.flatnonzero((np.abs(loc.imag) < link) & (along > -link) & (along < run + self._rho + link))
+        if near.size > 1:
+            c = loc[near]
+            left = c.imag > 0.0
+            if left.any() and not left.all():
+                a, b = c[left], c[~left]
+                d = np.abs(a[:, None] - b[None, :])
+                ia, ib = np.nonzero(d < link)
+                if ia.size:
+                    pa, pb = a[ia], b[ib]
+                    cross = pa.real + (pb.real - pa.real) * (pa.imag / (pa.imag - pb.imag))
+                    ahead = cross > 0.0
+                    if ahead.any():
+                        k = int(np.where(ahead, cross, math.inf).argmin())
+                        gap_run = float(cross[k]) - self._rho
+                        if gap_run < run:
+                            run = gap_run  # the seed: the link's end nearer the vehicle
+                            ends = (near[left][ia[k]], near[~left][ib[k]])
+                            self._block_i = int(min(ends, key=lambda i: abs(rel[i])))
+        return max(0.0, run)
 
     def _line_reference(self, base: complex, u: complex, s_max: float) -> np.ndarray:
         steps = self._steps_m

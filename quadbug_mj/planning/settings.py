@@ -249,7 +249,9 @@ class PlannerEvent:
             ``"stall"`` (the vehicle held still for the watchdog's time: the rest of
             the lap at the minimum standoff) or ``"near lap"`` (the lap closed after
             passing a point closer to the goal than the hit point by less than the
-            progress margin, with the way free: one more lap, leaving there).
+            progress margin, with the way free: one more lap, leaving there) or
+            ``"loop"`` (the follower came back onto its own path of this lap away from
+            the hit point: the rest of the lap at the minimum standoff).
         position_xy: (2,) vehicle position then [m].
         distance_to_goal_m: its distance to the goal [m].
     """
