@@ -262,7 +262,7 @@ def check_planner_invariants(rec: PlannerRecorder) -> dict[str, int]:
         missing = [tuple(p) for p, ok in zip(mem, near) if ok and tuple(p) not in followed_set]
         assert not missing, f"step {k}: remembered points within {link} m of the followed boundary not on it: {missing[:3]}"
 
-    # ---- unreachable exactly at the first step back at the hit point
+    # ---- unreachable exactly at the first step back at the hit point (its closest approach)
     return_checks = follow_steps = 0
     bounds = [k for k in step_of] + [n]
     for i, (e, kh) in enumerate(zip(planner.events, step_of)):
@@ -286,19 +286,22 @@ def check_planner_invariants(rec: PlannerRecorder) -> dict[str, int]:
         t_hit = tangent(kh if e.kind == "hit" else kh + 1)  # a tight lap takes the next step's
         departed = False
         declared = None
+        before = math.inf
         for k in range(kh + 1, k_end + 1):
             follow_steps += 1
             dist = float(np.hypot(*(pos[k] - hit_xy)))
+            before, nearer = dist, dist < before - _EPS  # a lap closes at the closest approach
             if not departed:
                 departed = dist > 2.0 * r
                 continue
             return_checks += 1
             dot = float(tangent(k) @ t_hit)
-            clearly = dist < r - _EPS and dot > _EPS
+            clearly = dist < r - _EPS and dot > _EPS and not nearer
             maybe = dist < r + _EPS and dot > -_EPS
             if nxt is not None and nxt.kind == "unreachable" and k == k_end:
                 assert maybe, (f"unreachable declared {dist:.4f} m from the hit point (return radius {r}) "
                                f"with heading product {dot:.3f}")
+                assert not nearer, f"unreachable declared {dist:.4f} m from the hit point while still nearing it"
                 declared = k
             else:
                 assert not clearly, (

@@ -353,6 +353,7 @@ def test_the_lap_at_the_minimum_standoff_takes_its_own_hit_heading():
     planner.mode = Mode.FOLLOW_BOUNDARY
     planner._hit_c, planner._departed, planner._passage_seen = complex(*p), True, True
     planner._lap_m = 10.0  # a lap flown
+    planner._return_d = 0.0  # the step before was as near: the closest approach is here
     planner._hit_heading = complex(math.cos(math.radians(60)), math.sin(math.radians(60)))
     planner.step(1.0, p, _empty_scan())
     assert planner.tight and planner.mode is Mode.FOLLOW_BOUNDARY and not planner._departed
@@ -418,19 +419,23 @@ def test_bug2_off_its_m_line_measures_the_free_run_on_the_m_line():
     assert np.hypot(*(step.reference_xy - (1.5, 0.45)).T).min() >= rho - 1e-9
 
 
-@pytest.mark.parametrize("gap_m, bridged", [(0.88, True), (0.95, False), (0.05, False)])
+@pytest.mark.parametrize("gap_m, bridged", [(0.88, True), (0.82, True), (0.78, False), (0.95, False),
+                                            (0.05, False)])
 def test_a_link_that_spans_a_gap_the_least_standoff_fits_is_bridged(gap_m, bridged):
     """Two walls whose nearest points are ``gap_m`` apart. Under the link (2 (R + c_min)
-    + 4 cm = 0.90 m) they are one boundary; a gap of at least 2 (R + c_min) = 0.86 m
-    between them (a disc of the minimum standoff fits) gets a followed point at the
-    link's midpoint, so no follower slips through and orbits one wall alone. Over the
-    link: the other wall is not followed and nothing is written; a link along one wall
-    (5 cm) needs no bridge. The shut gap: every point of the segment between the two
-    nearest points lies within the minimum standoff of a remembered point."""
+    + 4 cm = 0.90 m) they are one boundary; a gap of at least 2 (0.43 - 0.05 / 4 - 0.02)
+    = 0.795 m between them (the fan's relaxed standoff less the tracker's cut fits) gets
+    a followed point at the link's midpoint, so no follower slips through and orbits one
+    wall alone; 0.78 m needs none. Over the link: the other wall is not followed and
+    nothing is written; a link along one wall (5 cm) needs no bridge. The shut gap:
+    every point of the segment between the two nearest points lies within the minimum
+    standoff of a remembered point."""
     s = PlannerSettings()
     planner = Bug2Planner((0.0, 0.0), (6.0, 0.0), s)
     wall_a = [complex(-1.0 + 0.05 * k, 0.0) for k in range(21)]  # x in [-1, 0], y = 0
-    wall_b = [complex(gap_m + 0.05 * k, 0.0) for k in range(21)]  # from x = gap_m on
+    # from x = gap_m on, 0.2 m apart: only its first point lies within the link of wall_a
+    # (the bridge is the one link across the gap, none to its farther points)
+    wall_b = [complex(gap_m + 0.2 * k, 0.0) for k in range(6)]
     slots = planner._write(np.array(wall_a + wall_b))
     planner._seed_followed(int(slots[0]))
     before = set(planner._mem[planner._followed].tolist())
@@ -528,18 +533,20 @@ def test_a_path_back_the_other_way_or_past_the_hit_point_is_no_loop():
     assert _lap_along(planner, (r + 0.02) * np.exp(1j * t)) is not None  # just outside: crumbs
 
 
-@pytest.mark.parametrize("side_m, held", [(0.6, True), (None, False)])
-def test_held_still_in_go_beside_an_obstacle_is_a_hit(side_m, held):
-    """The vehicle does not move for 3.1 s (the watchdog's 3 s) while its reference runs
-    on: with a point beside the way (outside the corridor, within look-ahead + standoff)
-    that is a hit on that point, an episode of following at the minimum standoff (held
-    still is a stall for the follower too); in free space nothing happens
-    (the planner has nothing to follow there)."""
+@pytest.mark.parametrize("side_m, creep_m, held", [(0.6, 0.0, True), (0.6, 0.04, True), (0.6, 0.1, False),
+                                                   (None, 0.0, False)])
+def test_held_still_in_go_beside_an_obstacle_is_a_hit(side_m, creep_m, held):
+    """The vehicle moves ``creep_m`` in 3.1 s (the watchdog's 3 s) while its reference
+    runs on: with a point beside the way (outside the corridor, within look-ahead +
+    standoff) and under HELD_MOVE_M (5 cm) moved, that is a hit on that point, an episode
+    of following at the minimum standoff (held still is a stall for the follower too);
+    creeping 10 cm is slow progress, no hit; in free space nothing happens (the planner
+    has nothing to follow there)."""
     s = PlannerSettings()
     planner = Bug2Planner((0.0, 0.0), (6.0, 0.0), s)
-    pos = np.array([0.0, 0.0])
     for k in range(156):  # 3.1 s at 0.02 s
-        scan = _scan([(0.3, side_m)]) if side_m is not None else _empty_scan()
+        pos = np.array([creep_m * k / 150, 0.0])
+        scan = _scan([(0.3, side_m)], origin=pos) if side_m is not None else _empty_scan()
         if side_m is not None:
             assert 0.3 ** 2 + side_m ** 2 <= planner._reach_m ** 2 and side_m ** 2 >= planner._corridor2
         step = planner.step(0.02 * k, pos, scan)
@@ -548,3 +555,20 @@ def test_held_still_in_go_beside_an_obstacle_is_a_hit(side_m, held):
     if held:  # held still: the lap starts at the minimum standoff too (the same step's stall)
         assert kinds == ["hit", "stall"] and planner._tight_lap
         assert [e.time_s for e in planner.events] == pytest.approx([3.0, 3.0], abs=0.021)
+
+
+def test_a_lap_closes_at_its_closest_approach_to_the_hit_point():
+    """Back towards the hit point H along a straight line through it, moving the way the
+    vehicle moved after the hit, after a lap's worth of path: the lap does not close
+    while each step comes nearer H (the door beside H not yet seen whole), and closes at
+    the first step no nearer than the one before: the step past H, where the distance
+    grows again, 1 cm beyond H here."""
+    planner = Bug2Planner((0.3, -0.2), (8.0, -0.2), PlannerSettings())
+    planner._hit_c, planner._departed, planner._lap_m = 1.0 + 1.0j, True, 10.0
+    planner._hit_heading = 1.0 + 0.0j
+    xs = np.arange(-0.2, 0.2001, 0.01)  # from 0.2 m before H to 0.2 m past it, 1 cm steps
+    closed = [x for x in xs if planner._returned(complex(1.0 + x, 1.0), 1.0 + 0.0j)]
+    assert closed[0] == pytest.approx(0.01, abs=1e-9)
+    planner._return_d = math.inf
+    planner._hit_heading = -1.0 + 0.0j  # the other way: never
+    assert not any(planner._returned(complex(1.0 + x, 1.0), 1.0 + 0.0j) for x in xs)

@@ -304,10 +304,12 @@ def return_scenario(cls, follow, radius):
     s.step(-(2 * radius + 0.05))
     s.step(-(radius + 0.02))
     assert s.planner.mode is Mode.FOLLOW_BOUNDARY and s.kinds() == ["hit"]
-    plan = s.step(-(radius - 0.01))
+    s.step(-(radius - 0.01))
+    assert s.planner.mode is Mode.FOLLOW_BOUNDARY and s.kinds() == ["hit"]  # still nearing H
+    plan = s.step(-(radius - 0.005))  # no nearer than the step before: the closest approach
     assert plan.mode is Mode.UNREACHABLE and s.kinds() == ["hit", "unreachable"]
     ev = s.planner.events[1]
-    np.testing.assert_allclose(ev.position_xy, world(-(radius - 0.01)), atol=1e-12)
+    np.testing.assert_allclose(ev.position_xy, world(-(radius - 0.005)), atol=1e-12)
     np.testing.assert_array_equal(plan.reference_xy, np.broadcast_to(ev.position_xy, (20, 2)))
 
 
@@ -323,7 +325,8 @@ def test_a_return_before_a_lap_s_worth_of_path_is_no_verdict(cls):
         s.step(-0.55)  # departed (more than 2 r)
         s.step(-0.55 - detour_m)
         s.step(-0.55)
-        return s.step(-0.2).mode, s.planner._lap_m
+        s.step(-0.2)
+        return s.step(-0.21).mode, s.planner._lap_m  # the closest approach was the step before
     mode, path = back_after(0.5)  # 0.55 + 1.0 + 0.35 = 1.9 m, plus the hit step's
     assert mode is Mode.FOLLOW_BOUNDARY and path < 0.9 * 2 * math.pi * 0.43
     mode, path = back_after(0.9)
@@ -338,7 +341,8 @@ def test_unreachable_at_the_first_step_back_within_the_return_radius(cls, follow
     Positions behind the hit point (never a leave: farther from the goal):
     near H before leaving it, out to 1.5 r and back (no verdict: departing
     means more than 2 r), out beyond 2 r (and 1.5 m farther: a lap's worth of
-    path), back at r + 0.02 (no verdict) and r - 0.01 (the verdict, that step)."""
+    path), back at r + 0.02 (no verdict), r - 0.01 (no verdict: still nearing H)
+    and r - 0.005 (the verdict, that step: the closest approach was passed)."""
     return_scenario(cls, follow, radius)
 
 
@@ -421,6 +425,19 @@ class ForgetsLeave:
         self._leave_below_m = d_goal - self.settings.progress_margin_m
 
 
+class ReturnsWhileNearing:
+    """The verdict at the first step back within the return radius, still nearing the
+    hit point (the rule before the closest approach: a door beside H not seen whole)."""
+
+    def _returned(self, pos, heading):
+        r = self.settings.return_radius_m
+        dist = abs(pos - self._hit_c)
+        if not self._departed:
+            self._departed = dist > 2.0 * r
+            return False
+        return dist < r and (heading * self._hit_heading.conjugate()).real > 0.0 and self._lap_m > 2.5
+
+
 class ReturnsAt5cm:
     """The unreachable verdict only within 5 cm of the hit point."""
 
@@ -454,7 +471,16 @@ def test_scripted_tests_fail_on_the_planted_bugs(cls):
 def test_checker_catches_an_unreachable_verdict_at_5cm_on_a_flight(follow):
     start, goal = np.array([0.0, 0.0]), np.array([5.0, 0.5])
     planner = planted(ReturnsAt5cm, Bug2Planner)(start, goal, PlannerSettings(follow=follow, **NON_DEFAULT))
-    with pytest.raises(AssertionError, match="no unreachable verdict"):
+    # caught at the first step clearly back (or, where its 5 cm fall before the closest
+    # approach, at its verdict while still nearing the hit point)
+    with pytest.raises(AssertionError, match="no unreachable verdict|still nearing"):
+        checked_run(planner, ring_wall(5.0, 0.5, 3.0, 0.2), start, goal, max_time_s=40.0)
+
+
+def test_checker_catches_an_unreachable_verdict_while_still_nearing_the_hit_point():
+    start, goal = np.array([0.0, 0.0]), np.array([5.0, 0.5])
+    planner = planted(ReturnsWhileNearing, Bug2Planner)(start, goal, PlannerSettings(**NON_DEFAULT))
+    with pytest.raises(AssertionError, match="still nearing"):
         checked_run(planner, ring_wall(5.0, 0.5, 3.0, 0.2), start, goal, max_time_s=40.0)
 
 

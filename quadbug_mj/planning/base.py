@@ -143,7 +143,9 @@ Laps, the watchdog and the verdict
 ----------------------------------
 A *lap* closes when the vehicle is back within ``return_radius`` of the hit
 point, moving the same way as after the hit, after at least 0.9 of the shortest
-lap there is (``2 pi rho_min``) and after having left ``2 return_radius`` of it.
+lap there is (``2 pi rho_min``) and after having left ``2 return_radius`` of it,
+at the closest approach (the first such step no nearer than the one before: a
+door beside the hit point is then seen whole before the lap closes).
 A closed lap is, in this order:
 
 * a *tight lap* (event "tight lap") when the lap was not flown all at
@@ -203,7 +205,7 @@ import math
 import numpy as np
 
 from quadbug_mj.planning.follow import (CELL_M, FAN_CURVATURE_TIMES_STANDOFF, FOLLOW_EXTRA_M, LINK_MARGIN_M,
-                                        BoundaryFollowing, fan_table)
+                                        TRACK_CUT_M, BoundaryFollowing, fan_table)
 from quadbug_mj.planning.memory import PerceptionMemory
 from quadbug_mj.planning.motion import MLineMotion, leave_table
 from quadbug_mj.planning.scan import RangeScan
@@ -218,6 +220,10 @@ STALL_S = 3.0
 #: its hit point: the leave after a near lap then makes progress of at least half of it.
 NEAR_MISS_MIN_M = 0.01
 STALL_MOVE_M = 0.25
+#: Held still (a GO_TO_GOAL stall with the way free, BugPlannerBase.step): moved less than
+#: this in the watchdog's STALL_S. Creeping along a wall at the controller's margin moves
+#: more (0.4 m in 3 s seen on paper-1); a vehicle the controller holds moves millimetres.
+HELD_MOVE_M = 0.05
 #: Bug2 farther than this from its m-line measures the free run on the m-line (from
 #: the vehicle's projection on it), where its reference runs; nearer, from the vehicle
 #: (the difference is at most this much of the standoff).
@@ -282,7 +288,9 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
         self._init_memory(s.memory_size)  # perception memory: ring buffer of complex points x + iy
         # the followed boundary: points closer than twice the least standoff flown are one obstacle
         least = s.min_standoff_m if s.adaptive_standoff else s.standoff_m
-        self._init_followed(2.0 * least + LINK_MARGIN_M, 2.0 * least)
+        # bridged from twice the fan's relaxed standoff (rho - c/4) less the tracker's cut
+        relaxed = least - 0.25 * (s.min_clearance_m if s.adaptive_standoff else s.effective_clearance_m)
+        self._init_followed(2.0 * least + LINK_MARGIN_M, 2.0 * (relaxed - TRACK_CUT_M))
         self._block_i = 0
         self._tight_lap = False  # this lap is owed at the minimum standoff (or began there)
         self._lap_m, self._lap_prev = 0.0, 0j  # the path flown since the lap began
@@ -307,6 +315,7 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
         self._clear_radius_m = -1.0
         # the progress watchdog: where the vehicle was when it last moved STALL_MOVE_M
         self._watch_c, self._watch_t = complex(self.start_xy[0], self.start_xy[1]), 0.0
+        self._stall_moved_m = 0.0  # how far the vehicle moved in the watchdog's last stall
 
     def _geometry(self, standoff_m: float, clearance_m: float, speed_mps: float) -> dict:
         """Everything that depends on the standoff and the speed (fan, tables)."""
@@ -435,7 +444,8 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
             # keeps its own margin from what it senses: the vehicle stays still)
             # held still with the way ahead free beside an obstacle (the controller keeps
             # its wall margin where the planner's reference passes): a hit on the nearest
-            held = stalled and free >= self._look_m and d_near <= reach and remaining > self._look_m
+            held = (stalled and self._stall_moved_m < HELD_MOVE_M and free >= self._look_m
+                    and d_near <= reach and remaining > self._look_m)
             if held:
                 self._block_i = i_near
             if ((free <= self._hit_gap or (stalled and free < self._look_m)) and free < remaining) or held:
@@ -470,10 +480,11 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
                 self._passage_seen = self._opening_confirmed() or (
                     not self._tight and self._passage_across(pos, rel, q_rel))
             self._joined.clear()
+            back = not self._new_episode and self._returned(pos, heading)  # once a step (it keeps state)
             if self._new_episode:
                 self._hit_heading = heading
                 self._new_episode = False
-            elif self._returned(pos, heading) and self._passage_seen and not self._lap_all_tight:
+            elif back and self._passage_seen and not self._lap_all_tight:
                 # A lap not flown at the minimum standoff closed without a leave: the
                 # standoff does not fit somewhere. One more lap at the minimum standoff,
                 # from here; only if that one closes too is the goal unreachable.
@@ -496,7 +507,7 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
                 self._event(time_s, "loop", pos, d_goal)
                 self._tight_lap = self._lap_looped = True
                 self._go_tight(True)
-            elif self._returned(pos, heading) and self._near_miss_d < self._hit_d and not self._near_lap:
+            elif back and self._near_miss_d < self._hit_d and not self._near_lap:
                 # The lap closed, but it passed a point closer to the goal than the hit
                 # point (by less than the progress margin) with the way free: the m-line's
                 # chord through this grown obstacle is shorter than the margin. One more
@@ -507,7 +518,7 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
                 self._departed = False
                 self._lap_m, self._lap_prev = 0.0, pos
                 self._reset_crumbs()
-            elif self._returned(pos, heading):
+            elif back:
                 self._event(time_s, "unreachable", pos, d_goal)
                 self.mode = _UNREACHABLE
                 self._hold_xy = np.array((x, y))
@@ -604,6 +615,7 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
             self._watch_c, self._watch_t = pos, time_s
             return False
         if time_s - self._watch_t >= STALL_S:
+            self._stall_moved_m = abs(pos - self._watch_c)
             self._watch_c, self._watch_t = pos, time_s
             return True
         return False

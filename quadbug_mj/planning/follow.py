@@ -82,10 +82,18 @@ def fan_table(arcs_key: tuple, half_width_m: float, cell_m: float, standoff_m: f
 #: the other within the standoff; 4 cm are those 2 cm each side. The truth calls the
 #: passages in this band marginal (quadbug_mj.maps.generators.truth.MARGINAL_BAND_M).
 LINK_MARGIN_M = 0.04
+#: A link at least 2 (rho_min - c_min / 4 - TRACK_CUT_M) long (0.795 m by default) gets a
+#: bridge point (BoundaryFollowing._bridge): the fan proves its arcs clear at the relaxed
+#: standoff rho - c / 4 where the standoff's are not, and the tracker cuts a curve by up
+#: to 2 cm, so the vehicle can slip between two points that far apart (a 0.85 m link
+#: between infrared-cone points, whose surfaces were 0.904 m apart, was slipped through
+#: round one pole and the lap closed on it: a false "unreachable").
+TRACK_CUT_M = 0.02
 #: A bridge point (BoundaryFollowing._bridge) is not written where a remembered point
 #: already lies this near the midpoint of the link: a link shorter than 2 (R + c_min)
-#: + 4 cm leaves a disc of R + c_min crossing it at most 2 cm either side of the
-#: midpoint, within 0.32 m < R + c_min of that point, so the gap is shut already (and
+#: + 4 cm leaves a disc of the bridged radius (rho_min - c_min / 4 - TRACK_CUT_M =
+#: 0.3975 m) crossing it at most 5 cm either side of the midpoint, within 0.35 m of that
+#: point, so the gap is shut already (and
 #: the links along one wall, or across a corner or a curve, have such a point near their
 #: midpoint: only a link across free space is bridged). At most _MAX_BRIDGES a step.
 BRIDGE_NEAR_M = 0.3
@@ -144,6 +152,7 @@ class BoundaryFollowing:
         self._crumb_laps = np.zeros(_MAX_CRUMBS)
         self._crumb_count = 0
         self._crumb_due_m = 0.0
+        self._return_d = math.inf  # the last step's distance to the hit point (_returned)
 
     def _seed_followed(self, i: int) -> None:
         """At a hit: the followed boundary is the one of remembered point ``i``."""
@@ -204,9 +213,9 @@ class BoundaryFollowing:
     def _bridge(self, mids: np.ndarray) -> None:
         """Close the gaps the links span: write each midpoint as a followed point unless
         a remembered point already lies within BRIDGE_NEAR_M of it. Two points closer
-        than the link are one boundary; a gap between them that a disc of the least
-        standoff fits (a marginal passage) would let the follower at that standoff slip
-        through and orbit one side alone, never back at its hit point. A disc of the
+        than the link are one boundary; a gap between them that the follower fits at
+        its relaxed standoff less the tracker's cut (``bridge_m``, TRACK_CUT_M) would let
+        it slip through and orbit one side alone, never back at its hit point. A disc of the
         least standoff crossing the segment between the two points crosses it within
         2 cm of the midpoint (the link is at most 4 cm longer than the disc), so within
         0.02 m of the bridge point (or 0.32 m of the point that made one unneeded): the
@@ -384,12 +393,16 @@ class BoundaryFollowing:
         return False
 
     def _returned(self, pos: complex, heading: complex) -> bool:
+        """Whether the lap closes here: within the return radius of the hit point, moving
+        the same way as just after the hit, after a path of at least the shortest lap
+        there is (round a point at the minimum standoff), at the closest approach (the
+        first such step no nearer the hit point than the one before: a door beside the
+        hit point is seen whole, both sides in the memory, before the lap closes)."""
         r = self.settings.return_radius_m
         dist = abs(pos - self._hit_c)
+        before, self._return_d = self._return_d, dist
         if not self._departed:
             self._departed = dist > 2.0 * r
             return False
-        # Same place, same direction of travel as just after the hit, after a path at
-        # least the shortest lap there is (round a point at the minimum standoff): a lap
-        return (dist < r and (heading * self._hit_heading.conjugate()).real > 0.0
+        return (dist < r and dist >= before and (heading * self._hit_heading.conjugate()).real > 0.0
                 and self._lap_m >= MIN_LAP_FRACTION * 2.0 * math.pi * self.settings.min_standoff_m)
