@@ -246,9 +246,13 @@ def check_planner_invariants(rec: PlannerRecorder) -> dict[str, int]:
             else:
                 u = (goal - pos[k]) / np.hypot(*(goal - pos[k]))
                 remaining = float(np.hypot(*(goal - pos[k])))
-            free = _free_run_m(rec.followed[k], pos[k], u, rho, corridor)
+            # at the standoff in force after the leave (a way blocked at the standoff is
+            # tried at the minimum one, and GO_TO_GOAL then flies at the minimum)
+            rho_l, corridor_l = ((s.min_standoff_m, s.min_standoff_m - 0.25 * s.min_clearance_m)
+                                 if rec.tight[k] else (rho, corridor))
+            free = _free_run_m(rec.followed[k], pos[k], u, rho_l, corridor_l)
             assert free >= min(s.effective_leave_free_m, remaining) - 1e-12, (
-                f"left with the way to the goal blocked after {free:.4f} m")
+                f"left with the way to the goal blocked after {free:.4f} m (standoff {rho_l})")
     assert hits <= math.hypot(*(goal - start)) / delta + 1
 
     # ---- the followed boundary is closed under linking, at every following step

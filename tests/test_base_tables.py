@@ -232,13 +232,16 @@ def test_reference_keeps_the_standoff_from_a_point_seen_long_before(cls):
 LEAVE = PlannerSettings(sensor_range_m=0.4, speed_ramp_s=0.3)  # 15 ramp steps < N = 20
 
 
-def _leave_step(theta_deg: float, ahead_m: float | None = None):
+def _leave_step(theta_deg: float, ahead_m: float | None = None, q_m: float = 0.6,
+                settings: PlannerSettings = LEAVE, tight_before_m: float | None = None):
     """A Bug2 hit at the start, then one step at P on the m-line 2 m on, whose
     nearest memory point q makes the followed tangent point theta from the
     m-line direction (tangent = normal * (-i) when following left, normal
-    from q to P): q = P - 0.6 i e^{i theta}. Optionally a point ahead on the
-    line, ``ahead_m`` beyond the standoff. Returns (planner, P, step)."""
-    s = LEAVE
+    from q to P): q = P - q_m i e^{i theta}. Optionally a point ahead on the
+    line, ``ahead_m`` beyond the standoff; optionally the follower flew the minimum
+    standoff ``tight_before_m`` of path before P (state set by hand: the crowded stretch
+    of a lap is seconds of flight). Returns (planner, P, step)."""
+    s = settings
     start = np.array([0.5, 0.25])  # off the origin: base != 0
     planner = Bug2Planner(start, start + (4.0, 0.0), s)
     # every remembered point on one boundary (the hit's point and q are 2 m apart): these
@@ -247,10 +250,12 @@ def _leave_step(theta_deg: float, ahead_m: float | None = None):
     first = planner.step(0.0, start, _scan([start + (s.standoff_m + 0.5 * s.effective_hit_gap_m, 0.0)]))
     assert first.mode is Mode.FOLLOW_BOUNDARY
     p = complex(*(start + (2.0, 0.0)))
-    q = p - 0.6j * complex(math.cos(math.radians(theta_deg)), math.sin(math.radians(theta_deg)))
+    q = p - 1j * q_m * complex(math.cos(math.radians(theta_deg)), math.sin(math.radians(theta_deg)))
     pts = [(q.real, q.imag)]
     if ahead_m is not None:
         pts.append((p.real + s.standoff_m + ahead_m, p.imag))
+    if tight_before_m is not None:  # the odometer reads 2 m more at P
+        planner._tight_at_m = planner._follow_m + 2.0 - tight_before_m
     step = planner.step(0.02, np.array((p.real, p.imag)), _scan(pts, origin=(p.real, p.imag)))
     return planner, np.array((p.real, p.imag)), step
 
@@ -283,6 +288,47 @@ def test_leave_reference_stops_at_the_free_run():
     k = np.arange(1, s.horizon_steps + 1)
     dist = np.minimum(k * s.effective_speed_mps * s.sample_time_s, 0.2)
     np.testing.assert_allclose(step.reference_xy, p + dist[:, None] * np.array([1.0, 0.0]), atol=1e-9)
+
+
+@pytest.mark.parametrize("ahead_m, beside_m, adaptive, tight_before_m, leaves", [
+    (0.2, 0.45, True, 0.3, True), (0.2, 0.45, False, 0.3, False), (0.2, 0.40, True, 0.3, False),
+    (0.2, 0.56, True, 0.3, True), (0.4, 0.45, True, 0.3, False), (0.2, 0.45, True, 1.2, False),
+    (0.2, 0.45, True, None, False)])
+def test_a_leave_blocked_at_the_standoff_is_tried_at_the_minimum_when_hugging(
+        ahead_m, beside_m, adaptive, tight_before_m, leaves):
+    """At the m-line crossing the followed wall point q lies ``ahead_m`` ahead and
+    ``beside_m`` beside the line. Range 0.4 m: standoff 0.58 m, corridor 0.58 - 0.2 / 4
+    = 0.53 m; minimum 0.43 m, corridor 0.43 - 0.05 / 4 = 0.4175 m; hugging below
+    (0.58 + 0.43) / 2 = 0.505 m from q. At (0.2, 0.45), 0.49 m from the vehicle, q is in
+    the standoff's corridor and blocks it within leave_free (0.2 - sqrt(0.58^2 - 0.45^2)
+    = -0.17 m < 0.1) and lies beside the minimum's corridor: the adaptive planner tries
+    the minimum and leaves, GO_TO_GOAL held at the minimum standoff; the fixed standoff
+    has no minimum to try (no leave). At (0.2, 0.40) q is in the minimum's corridor too
+    (0.2 - sqrt(0.43^2 - 0.40^2) = 0.04 m < 0.1: no leave); at (0.2, 0.56) beside the
+    standoff's (a leave at the standoff, GO not held tight). At (0.4, 0.45), 0.60 m off,
+    the follower keeps the standoff (0.4 - 0.37 = 0.03 m < 0.1: blocked there) and is not
+    hugging: it follows on, no leave at the minimum. Hugging means within 1 m of path
+    (HUG_AFTER_TIGHT_M) of flying the minimum standoff: 0.3 m before, as just out of a
+    crowded gap; not 1.2 m before, nor never in this flight (a follower that drifted in at
+    a corner). Every reference point keeps the standoff in force."""
+    s = PlannerSettings(sensor_range_m=0.4, speed_ramp_s=0.3, adaptive_standoff=adaptive)
+    assert (s.standoff_m - s.effective_clearance_m / 4, s.min_standoff_m - s.min_clearance_m / 4,
+            (s.standoff_m + s.min_standoff_m) / 2) == pytest.approx((0.53, 0.4175, 0.505))
+    q_m = math.hypot(ahead_m, beside_m)
+    theta_deg = math.degrees(math.atan2(ahead_m, beside_m))  # q = P + q_m (sin theta, -cos theta)
+    planner, p, step = _leave_step(theta_deg, q_m=q_m, settings=s, tight_before_m=tight_before_m)
+    left = planner.events[-1].kind == "leave"
+    assert left == leaves and (step.mode is Mode.GO_TO_GOAL) == leaves
+    if leaves:
+        tight = beside_m < 0.53
+        assert planner._tight_go == tight and planner.tight == tight
+        rho = s.min_standoff_m if tight else s.standoff_m
+        q = p + (ahead_m, -beside_m)
+        assert np.linalg.norm(step.reference_xy - q, axis=1).min() >= rho - 1e-9
+        if tight:  # beside the corridor and over the minimum: nothing to keep clear of
+            np.testing.assert_allclose(step.reference_xy[:, 1], p[1], atol=1e-9)
+    else:
+        assert step.mode is Mode.FOLLOW_BOUNDARY
 
 
 def _passage(width_m: float, beyond_gap_m: float | None, m_followed: bool = True, planner=None):

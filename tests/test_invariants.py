@@ -425,29 +425,30 @@ class ForgetsLeave:
         self._leave_below_m = d_goal - self.settings.progress_margin_m
 
 
-class ReturnsWhileNearing:
+class _PlantedReturn:
+    """A lap test of its own: departed beyond 2 r as the planner's, then ``_closes``."""
+
+    def _returned(self, pos, heading):
+        dist = abs(pos - self._hit_c)
+        if not self._departed:
+            self._departed = dist > 2.0 * self.settings.return_radius_m
+            return False
+        return self._closes(dist) and (heading * self._hit_heading.conjugate()).real > 0.0
+
+
+class ReturnsWhileNearing(_PlantedReturn):
     """The verdict at the first step back within the return radius, still nearing the
     hit point (the rule before the closest approach: a door beside H not seen whole)."""
 
-    def _returned(self, pos, heading):
-        r = self.settings.return_radius_m
-        dist = abs(pos - self._hit_c)
-        if not self._departed:
-            self._departed = dist > 2.0 * r
-            return False
-        return dist < r and (heading * self._hit_heading.conjugate()).real > 0.0 and self._lap_m > 2.5
+    def _closes(self, dist):
+        return dist < self.settings.return_radius_m and self._lap_m > 2.5
 
 
-class ReturnsAt5cm:
+class ReturnsAt5cm(_PlantedReturn):
     """The unreachable verdict only within 5 cm of the hit point."""
 
-    def _returned(self, pos, heading):
-        r = self.settings.return_radius_m
-        dist = abs(pos - self._hit_c)
-        if not self._departed:
-            self._departed = dist > 2.0 * r
-            return False
-        return dist < 0.05 and (heading * self._hit_heading.conjugate()).real > 0.0
+    def _closes(self, dist):
+        return dist < 0.05
 
 
 def planted(bug, cls):

@@ -137,7 +137,13 @@ clear of. While such a point lies within the standoff of the vehicle the
 follower is *crowded* and flies ``rho_min`` at the tight speed; the leave test's
 free run is measured against the followed boundary (another obstacle just
 ahead is hit next, closer to the goal: Bug2 on the grown obstacles meets
-obstacles one after another), and so is the passage test.
+obstacles one after another), and so is the passage test. A leave blocked at
+``rho`` is tried at ``rho_min`` (the vehicle may hug the boundary closer than
+``rho``, just out of a crowded place): when the vehicle is nearer the followed
+boundary than ``(rho + rho_min) / 2`` within ``HUG_AFTER_TIGHT_M`` of path of its
+last step at ``rho_min``, and the way is blocked at ``rho``, it is tested at
+``rho_min``; a leave there flies GO_TO_GOAL at ``rho_min`` while walls
+are near (beside the line or within ``rho`` of the vehicle).
 
 Laps, the watchdog and the verdict
 ----------------------------------
@@ -224,6 +230,11 @@ STALL_MOVE_M = 0.25
 #: this in the watchdog's STALL_S. Creeping along a wall at the controller's margin moves
 #: more (0.4 m in 3 s seen on paper-1); a vehicle the controller holds moves millimetres.
 HELD_MOVE_M = 0.05
+#: A follower nearer its boundary than halfway between the two standoffs within this much
+#: path of its last step at the minimum standoff is hugging it, just out of a crowded
+#: place (the tracker takes the 0.15 m back out to the standoff within about 1 s, 1 m at
+#: the flight speed): a leave blocked at the standoff is tried at the minimum there.
+HUG_AFTER_TIGHT_M = 1.0
 #: Bug2 farther than this from its m-line measures the free run on the m-line (from
 #: the vehicle's projection on it), where its reference runs; nearer, from the vehicle
 #: (the difference is at most this much of the standoff).
@@ -280,6 +291,11 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
                                 if s.adaptive_standoff else None)
         self._tight = False
         self._tight_go = False  # GO_TO_GOAL may stay at the minimum standoff (out of a passage)
+        # closer to the followed boundary than halfway between the two standoffs: hugging it
+        # at the minimum (a leave blocked at the standoff is tried at the minimum there)
+        self._hug_m = 0.5 * (s.standoff_m + s.min_standoff_m)
+        self._follow_m = 0.0  # path flown while following, all episodes (an odometer)
+        self._tight_at_m = -math.inf  # the odometer at the last following step at the minimum
         self._passage_seen = False  # this lap passed an opening only the minimum standoff fits
         self._use(self._nominal)
         self._reach_m = self._look_m + self._rho
@@ -474,8 +490,12 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
                 self._go_tight(True)
                 ref, heading, _ = self._boundary_reference(pos, rel, q_rel, d_q)
             self._lap_all_tight = self._lap_all_tight and self._tight
-            self._lap_m += abs(pos - self._lap_prev)
+            moved = abs(pos - self._lap_prev)
+            self._lap_m += moved
+            self._follow_m += moved
             self._lap_prev = pos
+            if self._tight:
+                self._tight_at_m = self._follow_m
             if self._tight_geometry is not None and not self._passage_seen:
                 self._passage_seen = self._opening_confirmed() or (
                     not self._tight and self._passage_across(pos, rel, q_rel))
@@ -532,14 +552,20 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
                 # obstacle just ahead is hit next (a new episode, closer to the goal), as
                 # Bug2 on the grown obstacles leaves one and meets the next
                 own = rel[self._followed]
-                if clear_way or own.size == 0:
-                    free = math.inf
-                elif remaining > self._leave_free and (
-                        self._free_run_near_bound(q_rel, u) < self._leave_free
-                        or self._leave_blocked_by(own, u)):
-                    free = 0.0  # blocked before leave_free: no leave (cheap tests)
-                else:
-                    free = self._free_run(own, u)
+                free = self._leave_run(clear_way, own, q_rel, u, remaining)
+                retry = (not self._tight and self._tight_geometry is not None and d_q < self._hug_m
+                         and self._follow_m - self._tight_at_m < HUG_AFTER_TIGHT_M)
+                if retry and free < min(self._look_m if near_miss else self._leave_free, remaining):
+                    # blocked at the standoff with the vehicle hugging the boundary closer
+                    # than that (just out of a crowded place): the way is tested at the
+                    # minimum standoff too, the one the verdict is for; a leave there flies
+                    # GO_TO_GOAL at the minimum standoff while walls are near (a false
+                    # "unreachable" closed a lap past a crossing whose way was free at the
+                    # minimum). A follower at the standoff follows on to a leave there.
+                    self._go_tight(True)
+                    free = self._leave_run(clear_way, own, q_rel, u, remaining)
+                    if free < min(self._look_m if near_miss else self._leave_free, remaining):
+                        self._go_tight(False)
                 if near_miss:
                     # closer than the hit point, not by the margin; the way on free of the
                     # followed boundary for a look-ahead (past a sliver of it the m-line cut),
@@ -565,6 +591,17 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
                         m_line_xy=m_line)
 
     # ------------------------------------------------------- subclass hooks
+    def _leave_run(self, clear_way: bool, own: np.ndarray, q_rel: complex, u: complex,
+                   remaining: float) -> float:
+        """The leave test's free run along ``u`` against the followed boundary's points
+        ``own`` at the geometry in force (0 when the cheap tests already block it)."""
+        if clear_way or own.size == 0:
+            return math.inf
+        if remaining > self._leave_free and (self._free_run_near_bound(q_rel, u) < self._leave_free
+                                             or self._leave_blocked_by(own, u)):
+            return 0.0  # blocked before leave_free: no leave (cheap tests)
+        return self._free_run(own, u)
+
     def _m_line(self, pos: complex):
         """Return (base point, unit direction, length base->goal, (start_xy, goal_xy)); complex points."""
         raise NotImplementedError

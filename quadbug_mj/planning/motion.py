@@ -71,12 +71,14 @@ class MLineMotion:
         self._go_tight(False)
         free = self._free_run(rel, u)
         if free > self._hit_gap or free >= remaining or self._tight_geometry is None:
-            if not (self._tight_go and self._side_points):
+            if not (self._tight_go and (self._side_points or float(np.abs(rel).min()) < self._rho)):
                 self._tight_go = False
                 return free
-            # out of a tight lap and still between walls closer than the
-            # standoff: stay at the minimum standoff until clear of them (a hit
-            # in here must start a lap its follower can close)
+            # out of a tight lap (or a leave the minimum standoff allowed) and still
+            # between walls closer than the standoff, beside the line or behind the
+            # vehicle: stay at the minimum standoff until clear of them (a hit in here
+            # must start a lap its follower can close; the reference's first points
+            # keep the minimum from a wall just behind)
             self._go_tight(True)
             return self._free_run(rel, u)
         self._go_tight(True)
