@@ -107,6 +107,29 @@ def test_grid_is_the_product_and_run_ids_are_unique(tiny_map):
     assert (m.planner, m.sensor_range_m, m.speed_mps) == ("online-bug2", s.params[0][1], 0.5)
 
 
+def test_a_noisy_condition_judges_marginal_with_the_band_its_noise_widens(tmp_path):
+    """One map whose only door is 0.92 m (6 cm over the disc's 0.86 m): firm in the calm
+    condition (the 4 cm band), marginal at 1 cm of infrared noise (4 + 6 cm), as the
+    truth with that noise says; maps.csv's calm truth is what the calm rows carry."""
+    from quadbug_mj.campaigns.execute import flight_specs, make_map, map_jobs
+    h, lo, hi = 0.05, 5 - 0.46, 5 + 0.46
+    geoms = (f'<geom type="box" pos="5 3 5" size="2 {h} 5"/><geom type="box" pos="5 7 5" size="2 {h} 5"/>'
+             f'<geom type="box" pos="3 5 5" size="{h} 2 5"/>'
+             f'<geom type="box" pos="7 {(3 + lo) / 2} 5" size="{h} {(lo - 3) / 2} 5"/>'
+             f'<geom type="box" pos="7 {(hi + 7) / 2} 5" size="{h} {(7 - hi) / 2} 5"/>')
+    path = tmp_path / "door.xml"
+    path.write_text(f"""<mujoco><custom><numeric name="start" data="5 5 5"/><numeric name="goal" data="10 5 5"/>
+      </custom><worldbody>{geoms}</worldbody></mujoco>""")
+    c = campaign_from_options(maps=[str(path)], planners=["bug2"], seeds="0",
+                              axes={"ir_noise_m": [0.0, 0.01]})
+    (job,) = map_jobs(c, tmp_path)
+    row = make_map(job)
+    assert row["reachable"] is True and row["marginal"] is False and not row["error"]
+    specs = {dict(s.params)["ir_noise_m"]: s for s in flight_specs(c, {job.label: row})}
+    assert (specs[0.0].marginal, specs[0.01].marginal) == (False, True)
+    assert specs[0.01].reachable is True
+
+
 def test_every_axis_is_a_mission_settings_field_and_a_fly_option():
     from dataclasses import fields
     from quadbug_mj.cli.disturbance_args import DISTURBANCE_DESTS

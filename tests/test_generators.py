@@ -138,6 +138,26 @@ def _room(tmp_path, door_m: float):
     return _map(tmp_path, geoms, start=(5, 5, 5), goal=(10, 5, 5), name=f"room{door_m}")
 
 
+@pytest.mark.parametrize("door_m, noise_m, marginal", [
+    (0.92, 0.0, False), (0.92, 0.01, True),    # 6 cm over the disc: firm calm, marginal at 1 cm noise
+    (0.97, 0.01, False),                       # 11 cm over: beyond 4 cm + 6 x 1 cm
+    (0.95, 0.005, False), (0.895, 0.005, True),  # 0.5 cm: a band of 7 cm
+    (0.82, 0.01, True), (0.79, 0.01, False),   # shut: within 3 cm below the disc, or farther
+])
+def test_noisy_readings_widen_the_marginal_band_by_six_sigma(tmp_path, door_m, noise_m, marginal):
+    """With infrared noise sigma the band is 4 cm + 2 x 3 sigma (each side of a passage may
+    be read 3 sigma off its surface): above the disc's 0.86 m up to 0.86 + 0.04 + 6 sigma,
+    and, for a shut door, 3 sigma of radius below it (0.86 - 0.06 = 0.80 m at 1 cm). The
+    reachability is the disc's, noise or not."""
+    from quadbug_mj.maps.generators import marginal_band_m
+
+    assert marginal_band_m(0.01) == pytest.approx(0.10) and marginal_band_m() == 0.04
+    t = map_truth(_room(tmp_path, door_m), ir_noise_m=noise_m)
+    assert t.reachable == (door_m > 2 * RHO * _GROW) and t.marginal == marginal
+    with pytest.raises(ValueError, match="ir_noise_m"):
+        map_truth(_room(tmp_path, door_m), ir_noise_m=-0.01)
+
+
 def test_door_just_wider_than_the_disc_is_passable_and_just_narrower_is_not(tmp_path):
     # the disc needs 2 rho = 2 (0.38 + 0.05) = 0.86 m; the circumscribed polygons 2 rho _GROW = 0.8642 m
     assert 2 * RHO * _GROW < 0.9 and 2 * RHO > 0.84

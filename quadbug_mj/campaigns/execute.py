@@ -326,8 +326,22 @@ def map_jobs(campaign: CampaignSpec, out_dir: Path) -> list[MapJob]:
 
 
 def flight_specs(campaign: CampaignSpec, maps: dict[str, dict[str, Any]]) -> list[FlightSpec]:
-    """Every flight of the campaign, with its map's truth (``maps``: maps.csv rows by label)."""
+    """Every flight of the campaign, with its map's truth (``maps``: maps.csv rows by label).
+    A condition with noisy infrared readings judges ``marginal`` with the band that noise
+    widens (:func:`quadbug_mj.maps.generators.marginal_band_m`); maps.csv holds the calm one."""
     specs = []
+    noisy: dict[tuple[str, float], bool | None] = {}
+
+    def marginal(label: str, e: dict[str, Any], combo) -> bool | None:
+        noise = float(dict(combo).get("ir_noise_m") or 0.0)
+        if noise <= 0.0 or e["reachable"] is None or e["error"]:
+            return e.get("marginal")
+        if (label, noise) not in noisy:
+            from quadbug_mj.maps.generators import map_truth
+            from quadbug_mj.maps.loading import load_map
+            noisy[label, noise] = map_truth(load_map(e["map_file"]), ir_noise_m=noise).marginal
+        return noisy[label, noise]
+
     for m in campaign.maps:
         for seed in campaign.seeds:
             label = f"{m.family}-{seed:04d}" if m.generated else _fixed_label(m.source)
@@ -336,7 +350,7 @@ def flight_specs(campaign: CampaignSpec, maps: dict[str, dict[str, Any]]) -> lis
                 for combo in campaign.conditions():
                     specs.append(FlightSpec(map_label=label, family=e["family"], map_file=e["map_file"],
                                             seed=seed, planner=planner, params=combo,
-                                            reachable=e["reachable"], marginal=e.get("marginal"),
+                                            reachable=e["reachable"], marginal=marginal(label, e, combo),
                                             shortest_path_m=e["shortest_path_m"],
                                             map_error=e["error"] or ""))
     return list({s.run_id: s for s in specs}.values())

@@ -4,8 +4,8 @@ Per planner and condition (family and every swept value), over the rows that
 did not end in "error":
 
 * marginal maps (:class:`quadbug_mj.maps.generators.Truth`: the verdict rests on a passage
-  less than 4 cm wider than the vehicle's disc, where reached and "unreachable" are both
-  true) are counted apart and left out of the rates below; a contact counts on them too;
+  less than 4 cm wider than the vehicle's disc, 6 sigma of the infrared noise more in a
+  noisy condition, where reached and "unreachable" are both true) are counted apart and left out of the rates below; a contact counts on them too;
 * success rate among reachable maps: reached / reachable, with the Wilson score
   95 % interval ``(p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n)``,
   z = 1.959964 (Wilson 1927; it stays inside [0, 1] and is sound for small n);
@@ -108,7 +108,8 @@ def write_summary(rows: Sequence[dict[str, Any]], axis_names: Sequence[str], pat
              "false_unreachable: 'unreachable' said on a reachable map; missed_unreachable: an "
              "unreachable map not called so; timeouts: neither reached nor proven unreachable; "
              "contact_rate: flights with a contact (marginal maps included); marginal: flights on maps "
-             "whose verdict rests on a passage less than 4 cm wider than the vehicle's disc, left out "
+             "whose verdict rests on a passage less than 4 cm wider than the vehicle's disc (6 sigma of "
+             "the infrared noise more in a noisy condition), left out "
              "of every other column; path ratio: path "
              "length / shortest path over reached flights on reachable maps (median, 90th percentile). "
              "Error rows are counted only under errors.", ""]

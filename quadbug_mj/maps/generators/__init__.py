@@ -18,12 +18,12 @@ from typing import TYPE_CHECKING
 
 from quadbug_mj.maps.generators.families import (ENDPOINT_CLEARANCE_M, FAMILIES, Layout, Obstacle, layout,
     to_mjcf)
-from quadbug_mj.maps.generators.truth import MIN_CLEARANCE_M, Truth, map_truth
+from quadbug_mj.maps.generators.truth import MIN_CLEARANCE_M, Truth, map_truth, marginal_band_m
 
 if TYPE_CHECKING:  # loading imports mujoco: not at import time
     from quadbug_mj.maps.loading import MapSpec
 
-__all__ = ["FAMILIES", "MIN_CLEARANCE_M", "ENDPOINT_CLEARANCE_M", "Truth", "Layout", "Obstacle",
+__all__ = ["FAMILIES", "MIN_CLEARANCE_M", "marginal_band_m", "ENDPOINT_CLEARANCE_M", "Truth", "Layout", "Obstacle",
            "layout", "to_mjcf", "map_truth", "generate_map", "map_text"]
 
 

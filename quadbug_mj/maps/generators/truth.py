@@ -36,6 +36,12 @@ does not (its narrowest passage on every way lies between ``2 rho`` and
 ``2 rho + MARGINAL_BAND_M``), or when the polygonal approximation cannot tell
 (reachable with ``rho`` shrunk by the approximation's 2.1 mm, not with ``rho``). On a
 marginal map either verdict, reached or "unreachable", is true; a contact never is.
+In a world whose infrared readings are noisy the remembered points themselves lie off
+the surfaces, so two walls a little farther apart than the planner's link can be read
+as nearer (and a shut gap as wider): the band widens by :data:`NOISE_SIGMAS` standard
+deviations of the readings' noise on each side, above the disc and below it (:func:`marginal_band_m`; measured on 20 maps in a 4 m/s wind with
+1 cm infrared and 2 cm fix noise: 99.9 % of the remembered points within 3.2 cm of the
+surface, none farther than 4.6 cm; in the calm world all within 1 mm).
 
 Works for any map :func:`quadbug_mj.maps.loading.load_map` reads (footprints of boxes,
 cylinders, capsules, meshes, ...), generated or not. Units: metres; world xy.
@@ -59,7 +65,8 @@ from shapely.ops import unary_union
 if TYPE_CHECKING:  # maps imports mujoco: not at import time (the CLI picks MuJoCo's GL backend first)
     from quadbug_mj.maps.loading import MapSpec
 
-__all__ = ["MIN_CLEARANCE_M", "MARGINAL_BAND_M", "Truth", "map_truth", "free_space"]
+__all__ = ["MIN_CLEARANCE_M", "MARGINAL_BAND_M", "NOISE_SIGMAS", "Truth", "map_truth", "marginal_band_m",
+           "free_space"]
 
 #: The planner's minimum clearance c_min [m] between the vehicle's circle and an
 #: obstacle: the gap a passage must leave beyond the vehicle to count as
@@ -72,6 +79,9 @@ MIN_CLEARANCE_M = PlannerSettings.min_clearance_m
 #: (quadbug_mj.planning.follow.LINK_MARGIN_M), and the vehicle tracks a wall at the
 #: tight speed to within about 1-2 cm, so a passage in this band may be flown or refused.
 MARGINAL_BAND_M = LINK_MARGIN_M
+#: Standard deviations of the infrared noise that each side of a passage may be read off
+#: its surface by (:func:`marginal_band_m`).
+NOISE_SIGMAS = 3.0
 _QUAD_SEGS = 8
 _GROW = 1.0 / math.cos(math.pi / (4 * _QUAD_SEGS))
 _SIDE_TOL_M = 1e-9  # a vertex counts as reflex unless its turn is flat to 1 nm
@@ -87,9 +97,9 @@ class Truth:
             reachable.
         straight_m: the straight-line distance start -> goal in the plane [m].
         radius_m: the disc's radius, vehicle radius + minimum clearance [m].
-        marginal: the verdict rests on a passage less than :data:`MARGINAL_BAND_M`
-            wider than the disc (module doc): reached and "unreachable" are both
-            true there.
+        marginal: the verdict rests on a passage less than the marginal band
+            (:func:`marginal_band_m`: :data:`MARGINAL_BAND_M` calm) wider than the disc
+            (module doc): reached and "unreachable" are both true there.
     """
 
     reachable: bool
@@ -197,10 +207,23 @@ def _shortest_path(component: Polygon, start: np.ndarray, goal: np.ndarray) -> f
     return math.inf
 
 
+def marginal_band_m(ir_noise_m: float = 0.0) -> float:
+    """The band of passage widths above the disc's whose verdict is either way (module
+    doc): :data:`MARGINAL_BAND_M`, plus :data:`NOISE_SIGMAS` standard deviations of the
+    infrared noise ``ir_noise_m`` on each side (0.04 m calm, 0.10 m at 1 cm).
+
+    Raises:
+        ValueError: a noise that is negative or not finite.
+    """
+    if not (math.isfinite(ir_noise_m) and ir_noise_m >= 0.0):
+        raise ValueError(f"ir_noise_m must be a finite number >= 0, got {ir_noise_m!r}")
+    return MARGINAL_BAND_M + 2.0 * NOISE_SIGMAS * float(ir_noise_m)
+
+
 def map_truth(map_spec: "MapSpec", start_xyz: Sequence[float] | None = None,
               goal_xyz: Sequence[float] | None = None, *,
               vehicle_radius_m: float | None = None,
-              clearance_m: float = MIN_CLEARANCE_M) -> Truth:
+              clearance_m: float = MIN_CLEARANCE_M, ir_noise_m: float = 0.0) -> Truth:
     """``reachable`` and ``shortest_path_m`` of a map (module doc).
 
     Args:
@@ -208,10 +231,13 @@ def map_truth(map_spec: "MapSpec", start_xyz: Sequence[float] | None = None,
         start_xyz, goal_xyz: default the map's own; only x, y are used.
         vehicle_radius_m, clearance_m: the disc is their sum; the vehicle radius
             defaults to :data:`quadbug_mj.maps.loading.DEFAULT_VEHICLE_RADIUS_M` (0.38 m).
+        ir_noise_m: the infrared readings' noise (standard deviation) of the world the
+            verdict is for: it widens the marginal band (:func:`marginal_band_m`).
 
     Raises:
         ValueError: no start or goal, or a radius that is not positive.
     """
+    band = marginal_band_m(ir_noise_m)
     if vehicle_radius_m is None:
         from quadbug_mj.maps.loading import DEFAULT_VEHICLE_RADIUS_M as vehicle_radius_m
     start_xyz = map_spec.start_xyz if start_xyz is None else start_xyz
@@ -233,10 +259,12 @@ def map_truth(map_spec: "MapSpec", start_xyz: Sequence[float] | None = None,
         return Truth(False, math.inf, straight, radius)  # the disc does not fit at an end
     comp = _component(map_spec.footprints, radius, s, t)
     if comp is None:  # marginal if only the approximation's few millimetres close it
-        shrunk = radius * (2.0 - _GROW)  # undoes the circumscription's push-out (module doc)
+        # undoes the circumscription's push-out (module doc), and the noise's share of the
+        # band below the disc (a shut gap read as wider)
+        shrunk = radius * (2.0 - _GROW) - 0.5 * (band - MARGINAL_BAND_M)
         return Truth(False, math.inf, straight, radius,
                      marginal=_component(map_spec.footprints, shrunk, s, t) is not None)
-    wider = _component(map_spec.footprints, radius + 0.5 * MARGINAL_BAND_M, s, t)
+    wider = _component(map_spec.footprints, radius + 0.5 * band, s, t)
     return Truth(True, _shortest_path(comp, s, t), straight, radius, marginal=wider is None)
 
 
