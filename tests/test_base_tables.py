@@ -527,6 +527,38 @@ def test_no_link_needing_a_bridge_is_made_across_the_vehicle(grow, here, linked)
     assert set(wall_a) <= followed  # wall a itself is linked along its own points (5 cm)
 
 
+@pytest.mark.parametrize("b_m, looped, kept", [(0.449, True, True), (0.41, True, True),
+                                               (0.399, True, False), (0.449, False, False)])
+def test_after_a_loop_the_follower_keeps_its_side_across_a_channel(b_m, looped, kept):
+    """The vehicle in a channel: followed point A 0.452 m to its south, followed on the
+    last step; followed point B ``b_m`` to its north (180 deg round, past the 120 deg of
+    SIDE_FLIP_COS). After a loop, B nearer by 3 mm or 4.2 cm: A is kept (SIDE_HYST_M =
+    5 cm); by 5.3 cm: B is taken. Before a loop the nearest is taken. A point 90 deg
+    round (a corner, not across) is taken when nearer, whatever the hysteresis; a new
+    episode has no side yet."""
+    from quadbug_mj.planning.follow import SIDE_FLIP_COS, SIDE_HYST_M
+    assert (SIDE_FLIP_COS, SIDE_HYST_M) == (-0.5, 0.05)
+    pos = 1.0 + 1.0j
+
+    def nearest(points):
+        planner = Bug2Planner((0.0, 0.0), (6.0, 0.0), PlannerSettings())
+        slots = planner._write(np.array(points) + pos)
+        planner._followed[slots] = True
+        planner._side = -1j  # A's direction, the last step's
+        planner._lap_looped = looped
+        rel = planner._mem - pos
+        q, _, _ = planner._followed_point(pos, rel, np.abs(rel))
+        return planner, q
+
+    planner, q = nearest([-0.452j, b_m * 1j])
+    assert q == pytest.approx(-0.452j if kept else b_m * 1j, abs=1e-12)
+    assert planner._side == pytest.approx(-1j if kept else 1j, abs=1e-12)
+    planner, q = nearest([-0.452j, 0.40 + 0j])
+    assert q == pytest.approx(0.40, abs=1e-12)  # 90 deg round: the nearest, as always
+    planner._seed_followed(0)
+    assert planner._side == 0
+
+
 # -- gaps under the link; loops away from the hit point; held still in GO ------------
 @pytest.mark.parametrize("theta_deg", [0.0, 37.0])
 @pytest.mark.parametrize("half_gap_m, shut", [(0.44, True), (0.465, False)])

@@ -125,6 +125,19 @@ MIN_LAP_FRACTION = 0.9
 #: path), at most _MAX_CRUMBS a lap (1 km of path; later crumbs are not laid).
 CRUMB_M = 0.25
 _MAX_CRUMBS = 4096
+#: After a loop (the follower back on its own path, event "loop") the follower keeps the
+#: side it follows (BoundaryFollowing._followed_point): a nearest followed point more
+#: than 120 deg round from the last step's (SIDE_FLIP_COS: across the vehicle, in a
+#: channel between two parts of one boundary) is taken only when it is nearer than the
+#: kept side's nearest point by SIDE_HYST_M. In a channel a little wider than the link
+#: the two sides lie within millimetres of each other from its middle, and a follower
+#: that took the nearer each step turned back at each end of a channel round a pocket
+#: of three poles for ever (0.452 against 0.453 m, a timeout); 5 cm are the follow
+#: curve's 2 cm and the tracker's 2-3 cm. Before a loop the nearest is taken: turning
+#: back at the mouth of a notch whose far end is bridged is the merged boundary's way
+#: (kept sides went in to the bridge, which the memory then forgot).
+SIDE_FLIP_COS = -0.5
+SIDE_HYST_M = 0.05
 #: Hysteresis of the crowded follower (BoundaryFollowing._crowding): it goes to the
 #: minimum standoff when another obstacle's point comes within the standoff (+ the
 #: follow curve's 2 cm) of the vehicle, and back when that point is farther than the
@@ -156,6 +169,7 @@ class BoundaryFollowing:
         self._anchor: complex | None = None
         self._crowded = False
         self._here = complex(math.inf, math.inf)  # the vehicle's position this step (_across)
+        self._side = 0j  # unit vector to the followed point of the last step (_followed_point)
         self._bridged = False  # this step wrote bridge points into the memory
         self._joined: list[np.ndarray] = []  # slots that joined the followed boundary this step
         self._openings = np.zeros(0, complex)  # far sides of openings not yet known to be followed
@@ -172,6 +186,7 @@ class BoundaryFollowing:
         self._followed[:] = False
         self._followed[i] = True
         self._anchor = complex(self._mem[i])
+        self._side = 0j  # no side followed yet this episode (_followed_point)
         self._crowded = False
         self._flood(np.array([i]))
 
@@ -266,6 +281,17 @@ class BoundaryFollowing:
         if f.any():
             d_f = np.where(f, dist, math.inf)
             i = int(d_f.argmin())
+            side = self._side
+            if self._lap_looped and side != 0 and (rel[i] * side.conjugate()).real < SIDE_FLIP_COS * dist[i]:
+                # after a loop, the nearest point across the vehicle from the side it
+                # followed (a channel between two parts of the boundary): that side is kept
+                # while its nearest point is within SIDE_HYST_M of the other's
+                kept = np.where((rel * side.conjugate()).real > 0.0, d_f, math.inf)
+                j = int(kept.argmin())
+                if kept[j] < dist[i] + SIDE_HYST_M:
+                    i = j
+            if dist[i] > 0.0:
+                self._side = complex(rel[i]) / float(dist[i])
             self._anchor = complex(self._mem[i])
             q_rel, d_q = complex(rel[i]), float(dist[i])
         else:  # the boundary left the memory: the last point known of it
