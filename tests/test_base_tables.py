@@ -497,68 +497,6 @@ def test_a_link_that_spans_a_gap_the_least_standoff_fits_is_bridged(gap_m, bridg
         assert np.abs(seg[:, None] - mem[None, :]).min(axis=1).max() < s.min_standoff_m
 
 
-@pytest.mark.parametrize("grow", [False, True], ids=["flood", "joining"])
-@pytest.mark.parametrize("here, linked", [(0.425 + 0.05j, False), (0.425 - 0.29j, False),
-                                          (0.425 + 0.31j, True), (-0.4 + 0.45j, True)])
-def test_no_link_needing_a_bridge_is_made_across_the_vehicle(grow, here, linked):
-    """Two walls 0.85 m apart (a link that needs a bridge, 0.795-0.90 m). With the vehicle
-    within ACROSS_M (0.3 m) of the segment between their nearest points (5 cm, 29 cm off
-    it) it is in the gap already: the far wall does not join the followed boundary
-    through that link and no bridge is written on or beside it; 31 cm off the segment,
-    or beside wall a away from the gap, the link and its bridge are made. Whether the
-    far wall joins by the hit's flood over the memory or as new points seen next to a
-    followed boundary."""
-    from quadbug_mj.planning.follow import ACROSS_M
-    assert ACROSS_M == 0.3
-    planner = Bug2Planner((0.0, 0.0), (6.0, 0.0), PlannerSettings())
-    wall_a = [complex(-1.0 + 0.05 * k, 0.0) for k in range(21)]  # x in [-1, 0], y = 0
-    wall_b = [complex(0.85 + 0.2 * k, 0.0) for k in range(6)]  # only 0.85 + 0j links to wall_a
-    planner._here = here
-    if grow:
-        slots_a = planner._write(np.array(wall_a))
-        planner._seed_followed(int(slots_a[0]))
-        planner._new_slots = planner._write(np.array(wall_b))
-        planner._grow_followed()
-    else:
-        slots = planner._write(np.array(wall_a + wall_b))
-        planner._seed_followed(int(slots[0]))
-    followed = set(planner._mem[planner._followed].tolist())
-    assert (0.85 + 0j in followed) == linked and planner._bridged == linked
-    assert set(wall_a) <= followed  # wall a itself is linked along its own points (5 cm)
-
-
-@pytest.mark.parametrize("b_m, looped, kept", [(0.449, True, True), (0.41, True, True),
-                                               (0.399, True, False), (0.449, False, False)])
-def test_after_a_loop_the_follower_keeps_its_side_across_a_channel(b_m, looped, kept):
-    """The vehicle in a channel: followed point A 0.452 m to its south, followed on the
-    last step; followed point B ``b_m`` to its north (180 deg round, past the 120 deg of
-    SIDE_FLIP_COS). After a loop, B nearer by 3 mm or 4.2 cm: A is kept (SIDE_HYST_M =
-    5 cm); by 5.3 cm: B is taken. Before a loop the nearest is taken. A point 90 deg
-    round (a corner, not across) is taken when nearer, whatever the hysteresis; a new
-    episode has no side yet."""
-    from quadbug_mj.planning.follow import SIDE_FLIP_COS, SIDE_HYST_M
-    assert (SIDE_FLIP_COS, SIDE_HYST_M) == (-0.5, 0.05)
-    pos = 1.0 + 1.0j
-
-    def nearest(points):
-        planner = Bug2Planner((0.0, 0.0), (6.0, 0.0), PlannerSettings())
-        slots = planner._write(np.array(points) + pos)
-        planner._followed[slots] = True
-        planner._side = -1j  # A's direction, the last step's
-        planner._lap_looped = looped
-        rel = planner._mem - pos
-        q, _, _ = planner._followed_point(pos, rel, np.abs(rel))
-        return planner, q
-
-    planner, q = nearest([-0.452j, b_m * 1j])
-    assert q == pytest.approx(-0.452j if kept else b_m * 1j, abs=1e-12)
-    assert planner._side == pytest.approx(-1j if kept else 1j, abs=1e-12)
-    planner, q = nearest([-0.452j, 0.40 + 0j])
-    assert q == pytest.approx(0.40, abs=1e-12)  # 90 deg round: the nearest, as always
-    planner._seed_followed(0)
-    assert planner._side == 0
-
-
 # -- gaps under the link; loops away from the hit point; held still in GO ------------
 @pytest.mark.parametrize("theta_deg", [0.0, 37.0])
 @pytest.mark.parametrize("half_gap_m, shut", [(0.44, True), (0.465, False)])

@@ -98,17 +98,6 @@ TRACK_CUT_M = 0.02
 #: midpoint: only a link across free space is bridged). At most _MAX_BRIDGES a step.
 BRIDGE_NEAR_M = 0.3
 _MAX_BRIDGES = 8
-#: A link that would need a bridge is not made while the vehicle is between its two
-#: points, its centre within this of their segment (BoundaryFollowing._across): the
-#: vehicle is in that gap already, so the disc fits there as measured, and a bridge
-#: written onto it would shut the gap behind it, the follower passing on round one side
-#: alone, never back at its hit point (a 0.95 m street whose noisy points came 0.896 m
-#: apart with the vehicle 3 cm off their segment, then another pair 0.26 m behind it
-#: once the next hit's boundary was flooded: a false "unreachable"). Points across a
-#: gap are seen one side at a time (a 0.4 m sensor does not reach both sides of a
-#: 0.8 m gap at once), so the far side of a gap the vehicle approaches is read well
-#: before it is within this of the segment (the regression maps of the verdict tests).
-ACROSS_M = 0.3
 #: A kept far side of an opening (BoundaryFollowing._passage_across) is on the followed
 #: boundary when a followed point joins this near it: the memory samples a wall end
 #: every few cm from each side, a beam's spacing is 11 cm at the standoff; at most
@@ -125,19 +114,6 @@ MIN_LAP_FRACTION = 0.9
 #: path), at most _MAX_CRUMBS a lap (1 km of path; later crumbs are not laid).
 CRUMB_M = 0.25
 _MAX_CRUMBS = 4096
-#: After a loop (the follower back on its own path, event "loop") the follower keeps the
-#: side it follows (BoundaryFollowing._followed_point): a nearest followed point more
-#: than 120 deg round from the last step's (SIDE_FLIP_COS: across the vehicle, in a
-#: channel between two parts of one boundary) is taken only when it is nearer than the
-#: kept side's nearest point by SIDE_HYST_M. In a channel a little wider than the link
-#: the two sides lie within millimetres of each other from its middle, and a follower
-#: that took the nearer each step turned back at each end of a channel round a pocket
-#: of three poles for ever (0.452 against 0.453 m, a timeout); 5 cm are the follow
-#: curve's 2 cm and the tracker's 2-3 cm. Before a loop the nearest is taken: turning
-#: back at the mouth of a notch whose far end is bridged is the merged boundary's way
-#: (kept sides went in to the bridge, which the memory then forgot).
-SIDE_FLIP_COS = -0.5
-SIDE_HYST_M = 0.05
 #: Hysteresis of the crowded follower (BoundaryFollowing._crowding): it goes to the
 #: minimum standoff when another obstacle's point comes within the standoff (+ the
 #: follow curve's 2 cm) of the vehicle, and back when that point is farther than the
@@ -168,8 +144,6 @@ class BoundaryFollowing:
         self._bridge_m = bridge_m
         self._anchor: complex | None = None
         self._crowded = False
-        self._here = complex(math.inf, math.inf)  # the vehicle's position this step (_across)
-        self._side = 0j  # unit vector to the followed point of the last step (_followed_point)
         self._bridged = False  # this step wrote bridge points into the memory
         self._joined: list[np.ndarray] = []  # slots that joined the followed boundary this step
         self._openings = np.zeros(0, complex)  # far sides of openings not yet known to be followed
@@ -186,7 +160,6 @@ class BoundaryFollowing:
         self._followed[:] = False
         self._followed[i] = True
         self._anchor = complex(self._mem[i])
-        self._side = 0j  # no side followed yet this episode (_followed_point)
         self._crowded = False
         self._flood(np.array([i]))
 
@@ -205,15 +178,11 @@ class BoundaryFollowing:
         j = d.argmin(axis=1)
         dmin = d[np.arange(new.size), j]
         near = dmin < self._link_m
-        wide = near & (dmin >= self._bridge_m)
-        if wide.any():  # no link across the vehicle (ACROSS_M)
-            w = np.flatnonzero(wide)
-            across = self._across(self._mem[new[w]], seeds[j[w]])
-            near[w[across]] = wide[w[across]] = False
         joined = new[near]
         if joined.size:
             self._followed[joined] = True
             self._joined.append(joined)
+            wide = near & (dmin >= self._bridge_m)
             bridges = [0.5 * (self._mem[new[wide]] + seeds[j[wide]])] if wide.any() else []
             self._flood(joined, bridges)
 
@@ -233,10 +202,6 @@ class BoundaryFollowing:
             dmin = d[np.arange(todo.size), j]
             linked = dmin < self._link_m
             wide = linked & (dmin >= self._bridge_m)
-            if wide.any():  # no link across the vehicle (ACROSS_M)
-                w = np.flatnonzero(wide)
-                across = self._across(self._mem[todo[w]], self._mem[frontier[j[w]]])
-                linked[w[across]] = wide[w[across]] = False
             if wide.any():
                 bridges.append(0.5 * (self._mem[todo[wide]] + self._mem[frontier[j[wide]]]))
             frontier = todo[linked]
@@ -244,14 +209,6 @@ class BoundaryFollowing:
             self._joined.append(frontier)
         if bridges:
             self._bridge(np.concatenate(bridges))
-
-    def _across(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Whether the vehicle (``self._here``) lies within ACROSS_M of each segment a-b."""
-        if not math.isfinite(self._here.real):  # no step yet (the memory filled by hand)
-            return np.zeros(a.size, bool)
-        ab = b - a
-        t = np.clip(((self._here - a) * ab.conjugate()).real / np.maximum(np.abs(ab) ** 2, 1e-18), 0.0, 1.0)
-        return np.abs(a + t * ab - self._here) < ACROSS_M
 
     def _bridge(self, mids: np.ndarray) -> None:
         """Close the gaps the links span: write each midpoint as a followed point unless
@@ -281,17 +238,6 @@ class BoundaryFollowing:
         if f.any():
             d_f = np.where(f, dist, math.inf)
             i = int(d_f.argmin())
-            side = self._side
-            if self._lap_looped and side != 0 and (rel[i] * side.conjugate()).real < SIDE_FLIP_COS * dist[i]:
-                # after a loop, the nearest point across the vehicle from the side it
-                # followed (a channel between two parts of the boundary): that side is kept
-                # while its nearest point is within SIDE_HYST_M of the other's
-                kept = np.where((rel * side.conjugate()).real > 0.0, d_f, math.inf)
-                j = int(kept.argmin())
-                if kept[j] < dist[i] + SIDE_HYST_M:
-                    i = j
-            if dist[i] > 0.0:
-                self._side = complex(rel[i]) / float(dist[i])
             self._anchor = complex(self._mem[i])
             q_rel, d_q = complex(rel[i]), float(dist[i])
         else:  # the boundary left the memory: the last point known of it
