@@ -410,6 +410,44 @@ def test_the_lap_at_the_minimum_standoff_takes_its_own_hit_heading():
     assert planner.hit_point_xy.tolist() == p.tolist()  # the hit point of the tight lap: where it began
 
 
+@pytest.mark.parametrize("before_m", [math.inf, 5.26])
+def test_a_near_lap_leaves_halfway_between_the_near_miss_and_the_hit(before_m):
+    """A lap closes (back at its hit point, a lap flown, no opening seen) after passing a
+    point 5.25 m from the goal with the way free, the hit point 5.31 m: a near lap (event
+    "near lap"), whose leave threshold is halfway, 5.28 m, or the previous leave's
+    threshold when that is lower (5.26 m: every leave stays below the one before). State
+    set by hand as in the tight-lap test; one wall point 0.6 m below the vehicle."""
+    planner = Bug2Planner((0.3, -0.2), (8.0, -0.2), PlannerSettings())
+    p = np.array([1.0, 1.0])
+    planner._remember(_scan([p - (0.0, 0.6)], origin=p))
+    planner._followed[planner._new_slots] = True
+    planner.mode = Mode.FOLLOW_BOUNDARY
+    planner._hit_c, planner._departed, planner._passage_seen = complex(*p), True, False
+    planner._lap_m, planner._return_d = 10.0, 0.0
+    planner._hit_heading = complex(math.cos(math.radians(60)), math.sin(math.radians(60)))
+    planner._hit_d, planner._near_miss_d, planner._leave_below_before = 5.31, 5.25, before_m
+    planner.step(1.0, p, _empty_scan())
+    assert [e.kind for e in planner.events] == ["near lap"] and planner._near_lap
+    assert planner._leave_below_m == pytest.approx(min(before_m, 5.28), abs=1e-12)
+    assert planner.mode is Mode.FOLLOW_BOUNDARY and not planner._departed and planner._lap_m == 0.0
+
+
+def test_the_line_reference_brakes_to_stop_at_the_free_run():
+    """With max_accel a (2 m/s^2 here), a free run s_max shorter than the braking distance
+    v^2 / 2a (0.7^2 / 4 = 0.12 m > 0.05 m) caps the reference's speed at sqrt(2 a s_max)
+    = 0.447 m/s: point k at min(k Ts v_stop, s_max); past the ramp. By hand from the
+    kinematics of a stop within s_max."""
+    s = PlannerSettings(speed_mps=0.7, max_accel_mps2=2.0)
+    planner = Bug2Planner((0.0, 0.0), (6.0, 0.0), s)
+    planner._ramp_phase = planner._ramp_steps  # the ramp is over
+    u = complex(math.cos(0.3), math.sin(0.3))
+    ref = planner._line_reference(0.5 + 0.2j, u, 0.05)
+    k = np.arange(1, s.horizon_steps + 1)
+    want = np.minimum(k * s.sample_time_s * math.sqrt(2 * 2.0 * 0.05), 0.05)
+    np.testing.assert_allclose(((ref - (0.5 + 0.2j)) * u.conjugate()).real, want, atol=1e-12)
+    np.testing.assert_allclose(((ref - (0.5 + 0.2j)) * u.conjugate()).imag, 0.0, atol=1e-12)
+
+
 def test_fan_is_the_documented_one_most_inward_first():
     """The fan's curvatures times the standoff are those of the module
     docstring (step 4), in that order: the first clear arc is taken, so the

@@ -5,7 +5,8 @@ did not end in "error":
 
 * marginal maps (:class:`quadbug_mj.maps.generators.Truth`: the verdict rests on a passage
   less than 4 cm wider than the vehicle's disc, 6 sigma of the infrared noise more in a
-  noisy condition, where reached and "unreachable" are both true) are counted apart and left out of the rates below; a contact counts on them too;
+  noisy condition, where reached and "unreachable" are both true) are counted apart and
+  left out of the rates below; a contact counts on them too;
 * success rate among reachable maps: reached / reachable, with the Wilson score
   95 % interval ``(p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n)``,
   z = 1.959964 (Wilson 1927; it stays inside [0, 1] and is sound for small n);

@@ -553,9 +553,10 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
                 # Bug2 on the grown obstacles leaves one and meets the next
                 own = rel[self._followed]
                 free = self._leave_run(clear_way, own, q_rel, u, remaining)
+                need = min(self._look_m if near_miss else self._leave_free, remaining)
                 retry = (not self._tight and self._tight_geometry is not None and d_q < self._hug_m
                          and self._follow_m - self._tight_at_m < HUG_AFTER_TIGHT_M)
-                if retry and free < min(self._look_m if near_miss else self._leave_free, remaining):
+                if retry and free < need:
                     # blocked at the standoff with the vehicle hugging the boundary closer
                     # than that (just out of a crowded place): the way is tested at the
                     # minimum standoff too, the one the verdict is for; a leave there flies
@@ -564,15 +565,15 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
                     # minimum). A follower at the standoff follows on to a leave there.
                     self._go_tight(True)
                     free = self._leave_run(clear_way, own, q_rel, u, remaining)
-                    if free < min(self._look_m if near_miss else self._leave_free, remaining):
+                    if free < need:
                         self._go_tight(False)
                 if near_miss:
                     # closer than the hit point, not by the margin; the way on free of the
                     # followed boundary for a look-ahead (past a sliver of it the m-line cut),
                     # not only for leave_free (a dent of it beside the hit point)
-                    if free >= min(self._look_m, remaining):
+                    if free >= need:
                         self._near_miss_d = d_goal
-                elif free >= min(self._leave_free, remaining):
+                elif free >= need:
                     self._event(time_s, "leave", pos, d_goal)
                     self._tight_go = self._tight  # out of a tight lap: GO stays tight while needed
                     self._crowded = self._tight_lap = False

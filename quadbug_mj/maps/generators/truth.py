@@ -39,9 +39,10 @@ marginal map either verdict, reached or "unreachable", is true; a contact never 
 In a world whose infrared readings are noisy the remembered points themselves lie off
 the surfaces, so two walls a little farther apart than the planner's link can be read
 as nearer (and a shut gap as wider): the band widens by :data:`NOISE_SIGMAS` standard
-deviations of the readings' noise on each side, above the disc and below it (:func:`marginal_band_m`; measured on 20 maps in a 4 m/s wind with
-1 cm infrared and 2 cm fix noise: 99.9 % of the remembered points within 3.2 cm of the
-surface, none farther than 4.6 cm; in the calm world all within 1 mm).
+deviations of the readings' noise on each side, above the disc and below it
+(:func:`marginal_band_m`; measured on 20 maps in a 4 m/s wind with 1 cm infrared and
+2 cm fix noise: 99.9 % of the remembered points within 3.2 cm of the surface, none
+farther than 4.6 cm; in the calm world all within 1 mm).
 
 Works for any map :func:`quadbug_mj.maps.loading.load_map` reads (footprints of boxes,
 cylinders, capsules, meshes, ...), generated or not. Units: metres; world xy.
