@@ -542,3 +542,6 @@ def test_generate_and_truth_commands(tmp_path, capsys):
     assert got in text
     assert cli.main(["truth", str(out), "--clearance", "5"]) == 0  # a huge disc cannot pass
     assert "NOT reachable" in capsys.readouterr().out
+    for bad in ("-0.01", "nan"):  # refused before the map is judged, naming the option
+        assert cli.main(["truth", str(out), "--ir-noise", bad]) == 2
+        assert "--ir-noise must be" in capsys.readouterr().err

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-from quadbug_mj.cli.common import usage
+import math
+
+from quadbug_mj.cli.common import UsageError, usage
 
 __all__ = ["add_parser", "run", "print_truth"]
 
@@ -48,6 +50,9 @@ def run(args) -> int:
     from quadbug_mj.maps.generators import map_truth
     from quadbug_mj.maps.loading import load_map
 
+    if not (math.isfinite(args.ir_noise_m) and args.ir_noise_m >= 0.0):
+        raise UsageError(f"--ir-noise must be a finite number of metres >= 0 (a standard deviation), "
+                         f"got {args.ir_noise_m!r}")
     try:  # the endpoints judged as 'quadbug fly' judges them (inside, too near, outside the area, ...)
         spec = load_map(args.map, start_xyz=args.start, goal_xyz=args.goal, endpoints_required=True)
         truth = map_truth(spec, clearance_m=args.clearance_m, ir_noise_m=args.ir_noise_m)
