@@ -331,6 +331,25 @@ def test_a_leave_blocked_at_the_standoff_is_tried_at_the_minimum_when_hugging(
         assert step.mode is Mode.FOLLOW_BOUNDARY
 
 
+def test_go_stays_at_the_minimum_while_the_wall_it_left_is_within_the_standoff():
+    """After a leave at the minimum standoff (q 0.2 m ahead, 0.45 m beside, as above), two
+    steps on the m-line with nothing new seen: 0.4 m on, q lies 0.2 m behind, 0.49 m from
+    the vehicle, inside the standoff (0.58 m) though neither ahead nor beside the line's
+    corridor: GO stays at the minimum standoff and its reference keeps that from q; 1.2 m
+    on (q 1.04 m off) it is back at the standoff."""
+    s = PlannerSettings(sensor_range_m=0.4, speed_ramp_s=0.3)
+    theta_deg = math.degrees(math.atan2(0.2, 0.45))
+    planner, p, step = _leave_step(theta_deg, q_m=math.hypot(0.2, 0.45), settings=s, tight_before_m=0.3)
+    assert planner.events[-1].kind == "leave" and planner.tight
+    q = p + (0.2, -0.45)
+    for on_m, tight in ((0.4, True), (1.2, False)):
+        pos = p + (on_m, 0.0)
+        step = planner.step(0.04 + on_m, pos, _empty_scan())
+        assert step.mode is Mode.GO_TO_GOAL and planner.tight == tight, on_m
+        rho = s.min_standoff_m if tight else s.standoff_m
+        assert np.linalg.norm(step.reference_xy - q, axis=1).min() >= rho - 1e-9  # round-off
+
+
 def _passage(width_m: float, beyond_gap_m: float | None, m_followed: bool = True, planner=None):
     """Memory (relative to the vehicle at 0): the followed point q = 0.5 i, a
     point m at ``width_m`` from q along +x, and (optionally) a wall point on
@@ -444,8 +463,9 @@ def test_the_line_reference_brakes_to_stop_at_the_free_run():
     ref = planner._line_reference(0.5 + 0.2j, u, 0.05)
     k = np.arange(1, s.horizon_steps + 1)
     want = np.minimum(k * s.sample_time_s * math.sqrt(2 * 2.0 * 0.05), 0.05)
-    np.testing.assert_allclose(((ref - (0.5 + 0.2j)) * u.conjugate()).real, want, atol=1e-12)
-    np.testing.assert_allclose(((ref - (0.5 + 0.2j)) * u.conjugate()).imag, 0.0, atol=1e-12)
+    rel = (ref - (0.5 + 0.2j)) * u.conjugate()  # along and across u (1e-12: round-off)
+    np.testing.assert_allclose(rel.real, want, atol=1e-12)
+    np.testing.assert_allclose(rel.imag, 0.0, atol=1e-12)
 
 
 def test_fan_is_the_documented_one_most_inward_first():

@@ -232,8 +232,9 @@ STALL_MOVE_M = 0.25
 HELD_MOVE_M = 0.05
 #: A follower nearer its boundary than halfway between the two standoffs within this much
 #: path of its last step at the minimum standoff is hugging it, just out of a crowded
-#: place (the tracker takes the 0.15 m back out to the standoff within about 1 s, 1 m at
-#: the flight speed): a leave blocked at the standoff is tried at the minimum there.
+#: place: a leave blocked at the standoff is tried at the minimum there. Measured on 40
+#: generated maps (seeds 20000-20009 of each family, Bug2): back beyond halfway within
+#: 0.40 m of path (median), 0.55 m at most of 26 returns; 1 m is about twice that.
 HUG_AFTER_TIGHT_M = 1.0
 #: Bug2 farther than this from its m-line measures the free run on the m-line (from
 #: the vehicle's projection on it), where its reference runs; nearer, from the vehicle
@@ -448,13 +449,14 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
                 # blocked where the m-line is not: a hit there starts a lap that never
                 # meets the m-line again)
                 rel_line = self._mem - proj
-                clear_way = float(np.abs(rel_line).min()) > reach
+                d_line = float(np.abs(rel_line).min())  # from the projection, where the reference starts
+                clear_way = d_line > reach
                 if rel is None:  # the keep-clear pass and a hit's follower need them from here
                     rel = self._mem - pos
                     dist = self._dist = np.abs(rel)
-                free = self._go_free_run(rel_line, u, remaining, clear_way)
+                free = self._go_free_run(rel_line, u, remaining, clear_way, d_line)
             else:
-                free = self._go_free_run(rel, u, remaining, clear_way)
+                free = self._go_free_run(rel, u, remaining, clear_way, d_near)
             s_max = min(remaining, free + along_off)
             # a hit: stopped at the obstacle ahead, or stopped short of it (the controller
             # keeps its own margin from what it senses: the vehicle stays still)
@@ -592,17 +594,6 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
                         m_line_xy=m_line)
 
     # ------------------------------------------------------- subclass hooks
-    def _leave_run(self, clear_way: bool, own: np.ndarray, q_rel: complex, u: complex,
-                   remaining: float) -> float:
-        """The leave test's free run along ``u`` against the followed boundary's points
-        ``own`` at the geometry in force (0 when the cheap tests already block it)."""
-        if clear_way or own.size == 0:
-            return math.inf
-        if remaining > self._leave_free and (self._free_run_near_bound(q_rel, u) < self._leave_free
-                                             or self._leave_blocked_by(own, u)):
-            return 0.0  # blocked before leave_free: no leave (cheap tests)
-        return self._free_run(own, u)
-
     def _m_line(self, pos: complex):
         """Return (base point, unit direction, length base->goal, (start_xy, goal_xy)); complex points."""
         raise NotImplementedError

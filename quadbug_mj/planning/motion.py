@@ -53,7 +53,7 @@ def leave_table(half_width_m: float, cell_m: float, standoff_m: float, corridor_
 class MLineMotion:
     """Mixin: free runs along a direction and the reference on the m-line (module doc)."""
 
-    def _go_free_run(self, rel, u: complex, remaining: float, clear_way: bool) -> float:
+    def _go_free_run(self, rel, u: complex, remaining: float, clear_way: bool, d_near: float) -> float:
         """Free run along the m-line, choosing the standoff (adaptive).
 
         At the standoff first. When that is blocked short of the goal, the
@@ -62,7 +62,9 @@ class MLineMotion:
         of a tight lap, still allows progress (the way out of a passage), or when
         the line only grazes the obstacle (its free run at the minimum standoff is
         at least the standoffs' difference + leave_free: it passes there).
-        Sets the geometry in force and ``self._side_points``.
+        Sets the geometry in force and ``self._side_points``. ``d_near``: the nearest
+        remembered point's distance from where the reference starts (the vehicle, or
+        Bug2's projection on its m-line), computed by the step.
         """
         if clear_way:
             self._go_tight(False)
@@ -71,7 +73,7 @@ class MLineMotion:
         self._go_tight(False)
         free = self._free_run(rel, u)
         if free > self._hit_gap or free >= remaining or self._tight_geometry is None:
-            if not (self._tight_go and (self._side_points or float(np.abs(rel).min()) < self._rho)):
+            if not (self._tight_go and (self._side_points or d_near < self._rho)):
                 self._tight_go = False
                 return free
             # out of a tight lap (or a leave the minimum standoff allowed) and still
@@ -155,6 +157,17 @@ class MLineMotion:
                             ends = (near[left][ia[k]], near[~left][ib[k]])
                             self._block_i = int(min(ends, key=lambda i: abs(rel[i])))
         return max(0.0, run)
+
+    def _leave_run(self, clear_way: bool, own: np.ndarray, q_rel: complex, u: complex,
+                   remaining: float) -> float:
+        """The leave test's free run along ``u`` against the followed boundary's points
+        ``own`` at the geometry in force (0 when the cheap tests already block it)."""
+        if clear_way or own.size == 0:
+            return math.inf
+        if remaining > self._leave_free and (self._free_run_near_bound(q_rel, u) < self._leave_free
+                                             or self._leave_blocked_by(own, u)):
+            return 0.0  # blocked before leave_free: no leave (cheap tests)
+        return self._free_run(own, u)
 
     def _line_reference(self, base: complex, u: complex, s_max: float) -> np.ndarray:
         steps = self._steps_m
