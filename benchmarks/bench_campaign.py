@@ -1,4 +1,4 @@
-"""Speed of a campaign (issue 10): the sweep's own overhead, and the speed-up of workers.
+"""Speed of a campaign: the sweep's own overhead, the speed-up of workers, a resume.
 
 Prints:
 * a paper-2 flight (Bug2) flown in this process: the reference time t_f;
@@ -6,16 +6,20 @@ Prints:
   once): campaigns of N1 and N2 such flights on one worker give the cost per
   flight (the slope: pickling a spec and a row, the CSV row, the progress
   callback) and the fixed cost of a campaign (the intercept: spawning the pool,
-  each worker importing the flight stack, the map phase). Target: fixed / N +
-  per flight < 10 % of t_f, from the N it prints on;
-* the same N flights on 1 and on 2 workers: the speed-up. Target: >= 1.7x on
-  two cores.
+  each worker's start, the map phase). Target: fixed / N + per flight < 5 % of
+  t_f, from the N it prints on;
+* the same N flights on 1 and on 2 workers: the speed-up. Target: >= 1.8x on
+  two cores over 12 flights;
+* a resume that flies nothing, of a folder of 1000 rows: in this process
+  (run_campaign) and as the command a user types (quadbug sweep, a new process:
+  the interpreter, the imports, the campaign checked, the folder read). Target:
+  < 1 s.
 
 The machine is shared: run it when it is otherwise idle, and read the load
 average it prints. The flights are the same paper-2 flight under N seeds (the
 flights draw nothing from their seed yet), so each flight costs the same.
 
-    OPENBLAS_NUM_THREADS=1 python benchmarks/bench_campaign.py [--flights 16] [--repeats 3]
+    OPENBLAS_NUM_THREADS=1 python benchmarks/bench_campaign.py [--flights 12] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -32,15 +36,15 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 def no_flight(spec):
     """A flight that flies nothing: its row at once (the sweep's own cost alone)."""
-    from quadbug_mj.campaigns.execute import _base_row
-    return _base_row(spec) | {"outcome": "reached", "path_length_m": 1.0, "path_ratio": 1.0,
-                              "final_error_m": 0.0, "contacts": 0, "min_clearance_m": 0.1,
-                              "max_tilt_deg": 0.0, "sim_time_s": 1.0, "wall_time_s": 0.0, "message": ""}
+    from quadbug_mj.campaigns.execute import error_row
+    return error_row(spec, "") | {"outcome": "reached", "path_length_m": 1.0, "path_ratio": 1.0,
+                                  "final_error_m": 0.0, "contacts": 0, "min_clearance_m": 0.1,
+                                  "max_tilt_deg": 0.0, "sim_time_s": 1.0}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--flights", type=int, default=16, help="flights in the timed campaigns (default 16)")
+    ap.add_argument("--flights", type=int, default=12, help="flights in the timed campaigns (default 12)")
     ap.add_argument("--repeats", type=int, default=3, help="1-vs-2-worker pairs to time (default 3)")
     args = ap.parse_args()
     from quadbug_mj.campaigns import LocalPool, campaign_from_options, fly_flight, run_campaign
@@ -77,8 +81,8 @@ def main() -> None:
     print(f"sweep cost per flight {per * 1e3:.2f} ms ({per / t_f:.2%} of t_f); fixed cost of a campaign "
           f"{fixed:.2f} s (from {n1} and {n2} empty flights)")
     for n in (20, 100, 400):
-        print(f"  overhead with {n} flights: {(fixed / n + per) / t_f:.1%} of a paper-2 flight (target < 10 %)")
-    print(f"  below 10 % from N = {math.ceil(fixed / max(1e-9, 0.1 * t_f - per))} flights")
+        print(f"  overhead with {n} flights: {(fixed / n + per) / t_f:.1%} of a paper-2 flight (target < 5 %)")
+    print(f"  below 5 % from N = {math.ceil(fixed / max(1e-9, 0.05 * t_f - per))} flights")
     n = args.flights
     ratios = []
     for rep in range(args.repeats):  # alternate 1 and 2 workers: a drift in the machine's load hits both
@@ -87,8 +91,36 @@ def main() -> None:
         ratios.append(wall / wall2)
         print(f"{n} paper-2 flights: 1 worker {wall:.2f} s (the flights themselves {fl:.2f} s), "
               f"2 workers {wall2:.2f} s: speed-up {wall / wall2:.2f}x")
-    print(f"speed-up, median of {len(ratios)}: {statistics.median(ratios):.2f}x (target >= 1.7x on two idle cores)")
+    print(f"speed-up, median of {len(ratios)}: {statistics.median(ratios):.2f}x (target >= 1.8x on two idle cores)")
+    resume_1000()
     print(f"load average {os.getloadavg()[0]:.1f} at the end")
+
+
+def resume_1000() -> None:
+    """A folder of 1000 rows (paper-2 x 500 seeds x 2 planners, empty flights), resumed."""
+    import subprocess
+    import sys
+
+    from quadbug_mj.campaigns import LocalPool, campaign_from_options, run_campaign
+
+    kw = dict(maps=["paper-2"], planners=["bug2", "online-bug2"], seeds="0-499")
+    with tempfile.TemporaryDirectory() as d:
+        c = campaign_from_options(**kw)
+        run_campaign(c, d, executor=LocalPool(2), flight_fn=no_flight)
+        argv = [sys.executable, "-m", "quadbug_mj", "sweep", "--maps", "paper-2", "--seeds", "0-499", "--out", d, "-q"]
+        subprocess.run(argv, check=True, capture_output=True)  # draws the report once
+        lib, cmd = [], []
+        for _ in range(3):
+            t = time.perf_counter()
+            res = run_campaign(campaign_from_options(**kw), d, executor=LocalPool(2), flight_fn=no_flight)
+            lib.append(time.perf_counter() - t)
+            assert res.flown_now == 0 and len(res.rows) == 1000
+            t = time.perf_counter()
+            out = subprocess.run(argv, check=True, capture_output=True, text=True).stdout
+            cmd.append(time.perf_counter() - t)
+            assert "0 flown now" in out and "already drawn" in out
+    print(f"resume of 1000 rows, nothing to fly: run_campaign {statistics.median(lib):.3f} s, "
+          f"'quadbug sweep' (a new process) {statistics.median(cmd):.3f} s (medians of 3; target < 1 s)")
 
 
 if __name__ == "__main__":

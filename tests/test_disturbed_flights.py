@@ -258,13 +258,13 @@ def test_a_rotor_at_70_percent_from_mid_flight_is_survived(planner):
 
 # -- the command line --------------------------------------------------------------------------
 @pytest.mark.parametrize("args, message", [
-    (["--ir-noise", "-0.01"], "infrared.noise_m"),
+    (["--ir-noise", "-0.01"], "--ir-noise -0.01"),
     (["--ir-dropout", "1.5"], "probability lies in [0, 1]"),
-    (["--gps-noise", "-1"], "position_fix.noise_m"),
+    (["--gps-noise", "-1"], "--gps-noise -1"),
     (["--rotor-fault", "5", "0.7", "3"], "the rotors are 1-4"),
     (["--rotor-fault", "1", "0.3", "3"], "too little to hover"),
     (["--rotor-fault", "one", "0.7", "3"], "ROTOR (1-4) FRACTION (0-1) TIME (s)"),
-    (["--wind", "-2"], "wind.speed_mps"),
+    (["--wind", "-2"], "--wind -2"),
     (["--seed", "-1"], "seed"),
     (["--disturbances", "nope.toml"], "cannot be read"),
 ])

@@ -4,8 +4,9 @@
 ``DIR/maps/``; the truth of each map computed once, :func:`make_map`), then
 flies every flight not yet in ``DIR/runs.csv`` (:func:`fly_flight`), on
 
-* :class:`LocalPool`: a ``ProcessPoolExecutor`` of ``workers`` spawned
-  processes (each imports the flight stack once, at start). A worker that dies
+* :class:`LocalPool`: a ``ProcessPoolExecutor`` of ``workers`` processes,
+  forked on Linux from this one once it has imported the flight stack (spawned
+  elsewhere, each importing the stack once, at start). A worker that dies
   (a crash, the OOM killer, ``os._exit``) breaks the pool: the flights that were
   in progress then (each worker marks its flight in ``DIR/.inflight/``) are flown
   again one at a time in a fresh pool, the others in a fresh pool as before; a
@@ -18,13 +19,20 @@ A flight that raises becomes an "error" row with the exception's message
 (:func:`fly_flight` catches it in the worker), and the campaign goes on. Rows are
 written as they arrive, so Ctrl-C keeps every finished one, and running the same
 command again flies only what is missing.
+
+The folder is locked for the campaign (the lock ``quadbug fly`` takes,
+:class:`quadbug_mj.outputs.files.OutputFolder`): a second campaign or a flight
+started into it is refused, naming the first one's pid.
 """
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import math
 import multiprocessing
 import os
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -35,11 +43,16 @@ from typing import Any, Callable, Sequence
 from quadbug_mj.campaigns.grid import CampaignSpec, FlightSpec
 from quadbug_mj.campaigns.store import MAP_COLUMNS, CsvStore, check_runs_file, run_columns
 
-__all__ = ["MapJob", "make_map", "fly_flight", "error_row", "LocalPool", "DaskCluster", "CampaignResult",
+__all__ = ["MapJob", "campaign_folder", "make_map", "fly_flight", "error_row", "LocalPool", "DaskCluster", "CampaignResult",
            "run_campaign", "map_jobs", "flight_specs"]
 
 #: A flight whose worker process died this many times becomes an error row.
 MAX_WORKER_LOSSES = 2
+#: Workers are forked from this process on Linux (they start with the flight stack
+#: this process imported, in milliseconds, where a spawned one imports it again for a
+#: second); spawned elsewhere (fork is unsafe on macOS). A campaign makes no OpenGL
+#: context and starts no thread before its pool, which is what makes the fork safe.
+_FORK = sys.platform == "linux" and "fork" in multiprocessing.get_all_start_methods()
 
 
 @dataclass(frozen=True)
@@ -162,6 +175,9 @@ class LocalPool:
         return f"a local pool of {self.workers} process{'es' if self.workers > 1 else ''}"
 
     def _new_pool(self, n: int) -> ProcessPoolExecutor:
+        if _FORK:  # the stack imported here once; every worker starts with it (no second import)
+            _warm_worker()
+            return ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("fork"))
         return ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"),
                                    initializer=_warm_worker)
 
@@ -259,10 +275,20 @@ class DaskCluster:
             return self
         try:
             if str(self.address).endswith(".json"):
+                # Dask waits for a scheduler file to appear, for ever: a missing one is refused here
+                if not Path(self.address).is_file():
+                    raise ValueError(f"--scheduler {self.address}: no such scheduler file; give the file that "
+                                     "'dask scheduler --scheduler-file FILE.json' wrote, or tcp://HOST:8786")
                 self._client = Client(scheduler_file=self.address, timeout="20s")
             else:
                 self._client = Client(self.address, timeout="20s")
-        except (OSError, TimeoutError, ValueError) as exc:
+        except ValueError as exc:
+            if str(exc).startswith("--scheduler"):
+                raise
+            raise ValueError(f"--scheduler {self.address}: cannot connect to a Dask scheduler there "
+                             f"({' '.join(str(exc).split())}); start one with 'dask scheduler' and "
+                             f"give its address (tcp://HOST:8786)") from exc
+        except (OSError, TimeoutError) as exc:
             raise ValueError(f"--scheduler {self.address}: cannot connect to a Dask scheduler there "
                              f"({' '.join(str(exc).split())}); start one with 'dask scheduler' and "
                              f"give its address (tcp://HOST:8786)") from exc
@@ -325,16 +351,19 @@ def map_jobs(campaign: CampaignSpec, out_dir: Path) -> list[MapJob]:
     return list({j.label: j for j in jobs}.values())
 
 
-def flight_specs(campaign: CampaignSpec, maps: dict[str, dict[str, Any]]) -> list[FlightSpec]:
+def flight_specs(campaign: CampaignSpec, maps: dict[str, dict[str, Any]],
+                 done: set[str] | frozenset[str] = frozenset()) -> list[FlightSpec]:
     """Every flight of the campaign, with its map's truth (``maps``: maps.csv rows by label).
     A condition with noisy infrared readings judges ``marginal`` with the band that noise
-    widens (:func:`quadbug_mj.maps.generators.marginal_band_m`); maps.csv holds the calm one."""
+    widens (:func:`quadbug_mj.maps.generators.marginal_band_m`); maps.csv holds the calm one.
+    That judgement (a truth computed again) is made only for flights whose run_id is
+    not in ``done`` (their rows hold it already): a resume stays a read of the folder."""
     specs = []
     noisy: dict[tuple[str, float], bool | None] = {}
 
-    def marginal(label: str, e: dict[str, Any], combo) -> bool | None:
+    def marginal(label: str, e: dict[str, Any], combo, run_id: str) -> bool | None:
         noise = float(dict(combo).get("ir_noise_m") or 0.0)
-        if noise <= 0.0 or e["reachable"] is None or e["error"]:
+        if noise <= 0.0 or e["reachable"] is None or e["error"] or run_id in done:
             return e.get("marginal")
         if (label, noise) not in noisy:
             from quadbug_mj.maps.generators import map_truth
@@ -348,11 +377,12 @@ def flight_specs(campaign: CampaignSpec, maps: dict[str, dict[str, Any]]) -> lis
             e = maps[label]
             for planner in campaign.planners:
                 for combo in campaign.conditions():
-                    specs.append(FlightSpec(map_label=label, family=e["family"], map_file=e["map_file"],
-                                            seed=seed, planner=planner, params=combo,
-                                            reachable=e["reachable"], marginal=marginal(label, e, combo),
-                                            shortest_path_m=e["shortest_path_m"],
-                                            map_error=e["error"] or ""))
+                    spec = FlightSpec(map_label=label, family=e["family"], map_file=e["map_file"],
+                                      seed=seed, planner=planner, params=combo,
+                                      reachable=e["reachable"], marginal=e.get("marginal"),
+                                      shortest_path_m=e["shortest_path_m"], map_error=e["error"] or "")
+                    judged = marginal(label, e, combo, spec.run_id)
+                    specs.append(spec if judged == spec.marginal else dataclasses.replace(spec, marginal=judged))
     return list({s.run_id: s for s in specs}.values())
 
 
@@ -379,7 +409,8 @@ class CampaignResult:
 def run_campaign(campaign: CampaignSpec, out_dir: str | Path, *, executor=None,
                  flight_fn: Callable[[FlightSpec], dict] = fly_flight,
                  progress: Callable[[dict[str, Any]], None] | None = None,
-                 on_start: Callable[[int, int], None] | None = None) -> CampaignResult:
+                 on_start: Callable[[int, int], None] | None = None,
+                 on_notice: Callable[[str], None] | None = None) -> CampaignResult:
     """Make the maps, fly every flight not yet in ``out_dir/runs.csv``, append rows.
 
     Args:
@@ -390,23 +421,63 @@ def run_campaign(campaign: CampaignSpec, out_dir: str | Path, *, executor=None,
             inject faults through it).
         progress: called with every new row, in the parent process.
         on_start: called with (flights to fly now, flights already done).
+        on_notice: called with each sentence the campaign has to say before flying
+            (a torn row repaired); default: none said.
 
     Raises:
-        ValueError: the folder holds another campaign's runs.csv.
+        ValueError: the folder holds another campaign's runs.csv, or another
+            campaign or flight is running in it (its pid named); nothing done.
     """
     executor = executor or LocalPool()
+    out = Path(out_dir)
     try:
-        return _run_campaign(campaign, Path(out_dir), executor, flight_fn, progress, on_start)
+        check_runs_file(out / "runs.csv", run_columns(campaign.axis_names))  # another campaign's folder
+        with campaign_folder(out):  # a second campaign into the folder is refused here, before any work
+            return _run_campaign(campaign, out, executor, flight_fn, progress, on_start,
+                                 on_notice or (lambda text: None))
     finally:
         executor.close()  # a LocalPool's processes; a Dask client only if the executor opened it
 
 
-def _run_campaign(campaign, out, executor, flight_fn, progress, on_start) -> CampaignResult:
+_HELD: dict[Path, int] = {}  # the campaign folders this process holds locked, and how many times
+
+
+@contextlib.contextmanager
+def campaign_folder(out_dir: str | Path):
+    """Hold a campaign folder's lock (created if missing) for the block: the lock
+    ``quadbug fly`` takes. Re-entrant within a process (a command that holds it
+    while it flies and then writes the summary calls :func:`run_campaign` inside).
+
+    Raises:
+        ValueError: another process holds it (its pid named, and the fix).
+    """
+    from quadbug_mj.outputs.files import OutputFolder
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    key = out.resolve()
+    folder = None
+    if key not in _HELD:
+        folder = OutputFolder(out, "--out")
+        folder.lock()
+    _HELD[key] = _HELD.get(key, 0) + 1
+    try:
+        yield out
+    finally:
+        _HELD[key] -= 1
+        if not _HELD[key]:
+            del _HELD[key]
+            if folder is not None:
+                folder.release()
+
+
+def _run_campaign(campaign, out, executor, flight_fn, progress, on_start, on_notice) -> CampaignResult:
     columns = run_columns(campaign.axis_names)
-    check_runs_file(out / "runs.csv", columns)  # another campaign's folder: refused before any work
     (out / "maps").mkdir(parents=True, exist_ok=True)
     jobs = map_jobs(campaign, out)
     with CsvStore(out / "maps.csv", MAP_COLUMNS, key="map") as maps:
+        for text in maps.repairs:
+            on_notice(text)
         todo = [j for j in jobs if j.label not in maps or not Path(maps.rows[j.label]["map_file"]).is_file()
                 or maps.rows[j.label]["error"]]
         if todo:
@@ -416,8 +487,10 @@ def _run_campaign(campaign, out, executor, flight_fn, progress, on_start) -> Cam
                              "straight_m": None, "error": message})
             executor.run(make_map, todo, lambda job, row: maps.append(row), map_lost, out)
         entries = dict(maps.rows)
-    specs = flight_specs(campaign, entries)
     with CsvStore(out / "runs.csv", columns, key="run_id") as runs:
+        for text in runs.repairs:
+            on_notice(text)
+        specs = flight_specs(campaign, entries, done=set(runs.rows))
         todo = [s for s in specs if s.run_id not in runs]
         resumed = len(specs) - len(todo)
         if on_start is not None:

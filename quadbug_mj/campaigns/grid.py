@@ -21,18 +21,22 @@ seed for fixed maps until they do.
 
 from __future__ import annotations
 
+import collections
 import hashlib
 import itertools
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
 
 __all__ = ["Axis", "AXES", "MapSource", "CampaignSpec", "FlightSpec", "parse_seeds", "parse_map_source",
-           "load_campaign_file", "MAX_SEEDS"]
+           "load_campaign_file", "MAX_SEEDS", "MAX_FLIGHTS"]
 
 MAX_SEEDS = 100_000  # a bound on a seed list: a typo like 0-1e9 is refused, not expanded
+#: A bound on a campaign's flights: a million rows is a runs.csv of about 400 MB, and
+#: at about a second a flight two weeks of one 2-core machine. More is a count problem.
+MAX_FLIGHTS = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -69,7 +73,7 @@ class Axis:
             if not (math.isfinite(v) and (v >= 0 if self.zero_ok else v > 0)):
                 kind = "non-negative" if self.zero_ok else "positive"
                 raise ValueError(f"{where}: {self.name} values must be {kind} numbers, got {value!r}")
-            return v
+            return self._world_checked(v, where)
         if self.kind is tuple:
             from quadbug_mj.mission.settings import check_arrival
             items = value.replace(",", " ").split() if isinstance(value, str) else value
@@ -81,7 +85,20 @@ class Axis:
         v = str(value)
         if self.choices and v not in self.choices:
             raise ValueError(f"{where}: {self.name} must be one of {', '.join(self.choices)}, got {value!r}")
-        return v
+        return self._world_checked(v, where)
+
+    def _world_checked(self, value: Any, where: str) -> Any:
+        """A disturbance axis' value as ``quadbug fly``'s option takes it, or a ValueError
+        naming ``where`` and the axis (not the setting it replaces); other axes: the value."""
+        if not self.disturbance:
+            return value
+        from quadbug_mj.disturbances.settings import name_option, settings_from_options
+        try:
+            settings_from_options(**{self.field: value})
+        except ValueError as exc:
+            what = name_option(str(exc), {self.field: self.name})
+            raise ValueError(f"{where}: not a valid flight: {what}") from None
+        return value
 
 
 AXES: dict[str, Axis] = {a.name: a for a in (
@@ -116,12 +133,8 @@ AXES: dict[str, Axis] = {a.name: a for a in (
 )}
 
 
-def parse_seeds(text: str | int | Sequence[int]) -> tuple[int, ...]:
-    """``"0-99"``, ``"1,4,7"``, ``"0-9,20"`` (or ints) -> sorted unique seeds.
-
-    Raises:
-        ValueError: naming the bad piece and the accepted forms.
-    """
+def _seed_items(text: str | int | Sequence[int]) -> list[int]:
+    """Every seed ``text`` names, in order, repeats kept (:func:`parse_seeds`)."""
     if isinstance(text, bool):
         raise ValueError(f"seeds: expected e.g. '0-99' or '1,4,7', got {text!r}")
     if isinstance(text, int):
@@ -130,22 +143,38 @@ def parse_seeds(text: str | int | Sequence[int]) -> tuple[int, ...]:
         items = [t.strip() for t in text.split(",")]
     else:
         items = [str(t) for t in text]
-    seeds: set[int] = set()
+    seeds: list[int] = []
     for t in items:
         try:
-            if "-" in t:
+            if "-" in t.lstrip("-"):
                 a, b = (int(x) for x in t.split("-"))
-                if a > b or b - a + 1 > MAX_SEEDS:
+                if a > b:
                     raise ValueError
-                seeds.update(range(a, b + 1))
             else:
-                seeds.add(int(t))
+                a = b = int(t)
+            if a < 0:
+                raise ValueError
         except ValueError:
             raise ValueError(f"seeds: {t!r} is not a seed or a range; write e.g. '0-99', '1,4,7' or "
-                             f"'0-9,20' (non-negative, at most {MAX_SEEDS} seeds)") from None
-    if not seeds or min(seeds) < 0 or len(seeds) > MAX_SEEDS:
+                             f"'0-9,20' (whole numbers >= 0)") from None
+        if len(seeds) + (b - a + 1) > MAX_SEEDS:  # counted before anything is expanded
+            raise ValueError(f"seeds: {text!r} names more than {MAX_SEEDS} seeds, the most one campaign takes; "
+                             "split them over several campaign folders (--seeds 0-49999, then 50000-99999, "
+                             "...) and report them together with 'quadbug report DIR1 DIR2 ...'")
+        seeds.extend(range(a, b + 1))
+    if not seeds:
         raise ValueError(f"seeds: {text!r} gives no usable seeds; write e.g. '0-99' or '1,4,7'")
-    return tuple(sorted(seeds))
+    return seeds
+
+
+def parse_seeds(text: str | int | Sequence[int]) -> tuple[int, ...]:
+    """``"0-99"``, ``"1,4,7"``, ``"0-9,20"`` (or ints) -> sorted unique seeds.
+
+    Raises:
+        ValueError: naming the bad piece and the accepted forms, or a count over
+            :data:`MAX_SEEDS` (counted before it is expanded).
+    """
+    return tuple(sorted(set(_seed_items(text))))
 
 
 @dataclass(frozen=True)
@@ -244,6 +273,7 @@ class CampaignSpec:
     planners: tuple[str, ...] = ("bug2", "online-bug2")
     seeds: tuple[int, ...] = (0,)
     axes: tuple[tuple[str, tuple[Any, ...]], ...] = ()
+    notes: tuple[str, ...] = field(default=(), compare=False)  # what the options' cleaning did
 
     def __post_init__(self) -> None:
         from quadbug_mj.mission.assembly import PLANNERS
@@ -264,6 +294,13 @@ class CampaignSpec:
         for n, values in self.axes:
             if not values:
                 raise ValueError(f"option {n} needs at least one value")
+        n_cond = math.prod(len(v) for _, v in self.axes)
+        if self.size > MAX_FLIGHTS:
+            raise ValueError(
+                f"{self.size} flights ({len(self.maps)} map entries x {len(self.seeds)} seeds x "
+                f"{len(self.planners)} planners x {n_cond} conditions) are more than the {MAX_FLIGHTS} one "
+                "campaign folder holds; split the seeds over several folders and report them together "
+                "with 'quadbug report DIR1 DIR2 ...'")
         for combo in self.conditions():  # every combination makes valid settings
             for p in self.planners:
                 try:
@@ -282,10 +319,56 @@ class CampaignSpec:
 
     @property
     def size(self) -> int:
-        return len(self.maps) * len(self.seeds) * len(self.planners) * len(self.conditions())
+        return len(self.maps) * len(self.seeds) * len(self.planners) * math.prod(len(v) for _, v in self.axes)
 
 
 _TOML_KEYS = {"maps", "planners", "seeds", "out", "workers", "scheduler"} | set(AXES)
+
+
+def _is_whole(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _check_campaign_values(data: dict[str, Any], where: str) -> None:
+    """Each key of a campaign file of the type it takes, each axis value valid: a
+    ValueError naming ``where`` (the file), the key and an example."""
+    from quadbug_mj.mission.assembly import PLANNERS
+
+    def texts(v: Any) -> list | None:  # a text or a list of non-empty texts
+        items = v if isinstance(v, list) else [v]
+        return items if all(isinstance(x, str) and x for x in items) else None
+
+    if "maps" in data and texts(data["maps"]) is None:
+        raise ValueError(f"{where}: maps = {data['maps']!r} must be a map or a list of maps in quotes, "
+                         'e.g. maps = ["paper-2", "gen:city"]')
+    if "planners" in data:
+        items = texts(data["planners"])
+        if items is None or not set(items) <= set(PLANNERS):
+            raise ValueError(f"{where}: planners = {data['planners']!r} must be a list of planners from "
+                             f"{', '.join(PLANNERS)}, e.g. planners = [\"bug2\"]")
+    if "seeds" in data:
+        v = data["seeds"]
+        if not (isinstance(v, str) or _is_whole(v)
+                or (isinstance(v, list) and all(isinstance(x, str) or _is_whole(x) for x in v))):
+            raise ValueError(f"{where}: seeds = {v!r} must be a text such as \"0-99\" or \"1,4,7\", a whole "
+                             "number or a list of whole numbers")
+        try:
+            parse_seeds(v)
+        except ValueError as exc:
+            raise ValueError(f"{where}: {exc}") from None
+    for key, example in (("out", '"renders/my-campaign"'), ("scheduler", '"tcp://HOST:8786"')):
+        if key in data and not (isinstance(data[key], str) and data[key]):
+            raise ValueError(f"{where}: {key} = {data[key]!r} must be a text in quotes, e.g. {key} = {example}")
+    if "workers" in data and not (_is_whole(data["workers"]) and data["workers"] >= 1):
+        raise ValueError(f"{where}: workers = {data['workers']!r} must be a whole number of worker "
+                         "processes >= 1, e.g. workers = 4")
+    for name, axis in AXES.items():
+        if name in data:
+            v = data[name]
+            if not isinstance(v, list) or (axis.kind is tuple and v and not isinstance(v[0], list)):
+                v = [v]  # one value (a tuple axis: one triple)
+            for x in v:
+                axis.convert(x, where)
 
 
 def load_campaign_file(path: str | Path) -> dict[str, Any]:
@@ -294,26 +377,30 @@ def load_campaign_file(path: str | Path) -> dict[str, Any]:
     Relative map paths and ``out`` are relative to the file.
 
     Raises:
-        ValueError: unreadable file, bad TOML, unknown key (named, with the known ones).
+        ValueError: unreadable file, not UTF-8, bad TOML, unknown key (named, with the
+            known ones), a value of the wrong type or out of range (named, with the file).
     """
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_bytes().decode("utf-8"))
     except OSError as exc:
         raise ValueError(f"campaign file {path}: cannot be read ({exc.strerror or exc}); give an existing "
                          f"TOML file") from exc
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"campaign file {path} is not valid UTF-8 (byte 0x{exc.object[exc.start]:02x} at "
+                         f"position {exc.start}); save it as UTF-8") from None
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"campaign file {path}: not valid TOML ({exc}); fix the line it names") from exc
     unknown = sorted(set(data) - _TOML_KEYS)
     if unknown:
         raise ValueError(f"campaign file {path}: unknown keys {unknown}; the keys are "
                          f"{', '.join(sorted(_TOML_KEYS))}")
+    _check_campaign_values(data, f"campaign file {path}")
     base = path.resolve().parent
     if "maps" in data:
         maps = data["maps"] if isinstance(data["maps"], list) else [data["maps"]]
         fixed = []
         for m in maps:
-            m = str(m)
             if not m.startswith("gen:") and not _is_builtin(m) and not Path(m).is_absolute():
                 m = str(base / m)
             fixed.append(m)
@@ -335,9 +422,32 @@ def campaign_from_options(*, maps: Sequence[str], planners: Sequence[str], seeds
             v = [v]  # one value (a tuple axis: one triple)
         conv = tuple(dict.fromkeys(axis.convert(x, f"{where} {axis.flag}") for x in v))
         values.append((name, conv))
-    return CampaignSpec(maps=tuple(parse_map_source(str(m)) for m in maps),
-                        planners=tuple(dict.fromkeys(str(p) for p in planners)),
-                        seeds=parse_seeds(seeds), axes=tuple(values))
+    notes = []
+    sources: dict[tuple[str, str], list[str]] = {}  # one entry a map, whatever it was called
+    parsed: dict[tuple[str, str], MapSource] = {}
+    for m in maps:
+        src = parse_map_source(str(m))
+        key = ("gen", src.family) if src.generated else ("file", str(_resolved(src.source)))
+        parsed.setdefault(key, src)
+        sources.setdefault(key, []).append(str(m))
+    for names in sources.values():
+        if len(names) > 1:
+            notes.append(f"--maps names one map {len(names)} times ({', '.join(names)}): flown once")
+    seed_list = _seed_items(seeds)
+    if len(set(seed_list)) < len(seed_list):
+        twice = sorted(s for s, n in collections.Counter(seed_list).items() if n > 1)
+        notes.append(f"--seeds names {len(twice)} seed{'s' if len(twice) > 1 else ''} more than once "
+                     f"({', '.join(map(str, twice[:10]))}{', ...' if len(twice) > 10 else ''}): each flown once")
+    planner_list = [str(p) for p in planners]
+    if len(set(planner_list)) < len(planner_list):
+        notes.append(f"--planners names a planner more than once ({' '.join(planner_list)}): each flown once")
+    return CampaignSpec(maps=tuple(parsed.values()), planners=tuple(dict.fromkeys(planner_list)),
+                        seeds=tuple(sorted(set(seed_list))), axes=tuple(values), notes=tuple(notes))
+
+
+def _resolved(source: str) -> Path:
+    from quadbug_mj.maps.loading import resolve_map_path
+    return Path(resolve_map_path(source)[1]).resolve()
 
 
 __all__ += ["campaign_from_options"]

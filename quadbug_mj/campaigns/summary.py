@@ -26,6 +26,7 @@ than one value, and against the map family, one line per planner.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from collections import defaultdict
 from pathlib import Path
@@ -33,7 +34,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-__all__ = ["Z95", "wilson_interval", "group_stats", "write_summary", "write_plots", "SUMMARY_COLUMNS"]
+__all__ = ["Z95", "wilson_interval", "group_stats", "write_summary", "write_plots", "SUMMARY_COLUMNS",
+           "plot_names", "write_report", "report_is_current", "REPORT_STAMP"]
 
 Z95 = 1.959963984540054  # the standard normal's 97.5 % quantile
 SUMMARY_COLUMNS = ("flights", "reachable", "reached", "success", "ci95_low", "ci95_high",
@@ -126,6 +128,17 @@ def write_summary(rows: Sequence[dict[str, Any]], axis_names: Sequence[str], pat
     return path
 
 
+def _plot_axes(rows, axis_names) -> list[str]:
+    return [a for a in axis_names if len({r[a] for r in rows}) > 1] + ["family"]
+
+
+def plot_names(rows: Sequence[dict[str, Any]], axis_names: Sequence[str]) -> list[str]:
+    """The file names :func:`write_plots` writes for these rows (none for no rows)."""
+    if not rows:
+        return []
+    return [f"{what}_vs_{x}.png" for x in _plot_axes(rows, axis_names) for what in ("success", "path_ratio")]
+
+
 def write_plots(rows: Sequence[dict[str, Any]], axis_names: Sequence[str], out_dir: Path) -> list[Path]:
     """success_vs_<X>.png and path_ratio_vs_<X>.png for every swept option X with
     several values, and for X = family; one line (with the 95 % interval on the
@@ -135,7 +148,7 @@ def write_plots(rows: Sequence[dict[str, Any]], axis_names: Sequence[str], out_d
     import matplotlib.pyplot as plt
 
     out = []
-    for x in [a for a in axis_names if len({r[a] for r in rows}) > 1] + ["family"]:
+    for x in _plot_axes(rows, axis_names):
         xs = sorted({r[x] for r in rows}, key=lambda v: (isinstance(v, str), v))
         for what in ("success", "path_ratio"):
             fig, ax = plt.subplots(figsize=(6, 4))
@@ -169,3 +182,52 @@ def write_plots(rows: Sequence[dict[str, Any]], axis_names: Sequence[str], out_d
             plt.close(fig)
             out.append(p)
     return out
+
+
+#: A campaign folder's record of what its report was drawn from (hidden; JSON).
+REPORT_STAMP = ".report.json"
+
+
+def _stamp(rows, out_dir: Path, names: Sequence[str]) -> dict[str, Any]:
+    runs = Path(out_dir) / "runs.csv"
+    st = runs.stat() if runs.is_file() else None
+    ids = hashlib.sha1("\n".join(sorted(str(r["run_id"]) for r in rows)).encode()).hexdigest()
+    return {"rows": len(rows), "run_ids_sha1": ids, "runs_csv": [st.st_size, st.st_mtime_ns] if st else None,
+            "files": sorted(names)}
+
+
+def report_is_current(rows: Sequence[dict[str, Any]], out_dir: Path, parquet: bool) -> bool:
+    """Whether ``out_dir``'s summary.md, plots (and runs.parquet when ``parquet``) were
+    drawn from exactly these rows of the runs.csv there as it is now (its size and
+    mtime, the run_ids): a resume that flew nothing need not draw them again."""
+    import json
+
+    try:
+        stamp = json.loads((Path(out_dir) / REPORT_STAMP).read_text())
+    except (OSError, ValueError):
+        return False
+    names = set(stamp.get("files") or [])
+    want = {"summary.md", *(["runs.parquet"] if parquet else [])}
+    return (want <= names and all((Path(out_dir) / n).is_file() for n in names)
+            and stamp == _stamp(rows, out_dir, stamp["files"]))
+
+
+def write_report(rows: Sequence[dict[str, Any]], columns: Sequence[str], out_dir: Path) -> list[str]:
+    """summary.md, the plots and runs.parquet (when pyarrow is installed) of these
+    rows, into ``out_dir``, from the rows alone (so a merged campaign reports the
+    same way); then the stamp that :func:`report_is_current` reads. The names written."""
+    from quadbug_mj.campaigns.store import axis_names_of, write_parquet
+
+    out_dir = Path(out_dir)
+    axis_names = axis_names_of(columns)
+    written = [write_summary(rows, axis_names, out_dir / "summary.md").name]
+    if rows:
+        written += [p.name for p in write_plots(rows, axis_names, out_dir)]
+    pq = write_parquet(rows, columns, out_dir / "runs.parquet")
+    if pq is not None:
+        written.append(pq.name)
+    import json
+    tmp = out_dir / f".{REPORT_STAMP}.partial"
+    tmp.write_text(json.dumps(_stamp(rows, out_dir, written)))
+    tmp.replace(out_dir / REPORT_STAMP)
+    return written

@@ -5,7 +5,7 @@ statuses and the text the commands print. May import every layer below it; no
 library module imports it.
 
 * :mod:`.fly`, :mod:`.paper`, :mod:`.listing` (``list``), :mod:`.generate`,
-  :mod:`.truth`, :mod:`.sweep`: one command each (``add_parser(sub)``, ``run(args)``);
+  :mod:`.truth`, :mod:`.sweep`, :mod:`.report`: one command each (``add_parser(sub)``, ``run(args)``);
 * :mod:`.args`, :mod:`.mesh_args`, :mod:`.disturbance_args`: the shared argument
   groups, and the mission the arguments describe;
 * :mod:`.to_folder`: one flight's outputs in a folder (``fly`` and ``paper``);
@@ -30,7 +30,7 @@ import sys
 import threading
 from typing import Sequence
 
-from quadbug_mj.cli import fly, generate, listing, paper, sweep, truth
+from quadbug_mj.cli import fly, generate, listing, paper, report, sweep, truth
 from quadbug_mj.cli.common import (EXIT_INCOMPLETE, EXIT_INTERRUPTED, EXIT_NOT_REACHED, EXIT_REACHED,
                                    EXIT_USAGE, SIGINT_FLAGS, Parser, SigintFlag, UsageError, one_line,
                                    package_version)
@@ -41,7 +41,7 @@ __all__ = ["main", "build_parser", "UsageError", "EXIT_REACHED", "EXIT_NOT_REACH
            "EXIT_INCOMPLETE", "EXIT_INTERRUPTED"]
 
 #: The commands, in the order 'quadbug --help' lists them.
-COMMANDS = (fly, paper, listing, generate, truth, sweep)
+COMMANDS = (fly, paper, listing, generate, truth, sweep, report)
 
 _DESCRIPTION = """\
 Quadrotor obstacle avoidance in MuJoCo: 32 infrared rangefinders feed Bug2 or
@@ -63,6 +63,8 @@ examples:
   quadbug generate city --seed 3 --out city3.xml  a generated map, and whether its goal is reachable
   quadbug sweep --maps gen:boxes gen:city --seeds 0-99 --sensor-range 0.3 0.4 --out renders/sweep
                                                 a campaign: runs.csv, summary.md, plots (see 'sweep --help')
+  quadbug report renders/sweep-a renders/sweep-b --out renders/merged
+                                                one report of two campaign folders
 
 exit status: 0 reached (and every output written), 1 the flight ended otherwise,
 2 bad arguments / unusable map / unwritable or busy folder / no OpenGL (nothing written),

@@ -12,11 +12,18 @@ from __future__ import annotations
 
 import argparse
 
-__all__ = ["add_disturbance_arguments", "disturbance_settings_from_args", "DISTURBANCE_DESTS"]
+__all__ = ["add_disturbance_arguments", "disturbance_settings_from_args", "DISTURBANCE_DESTS",
+           "DISTURBANCE_FLAGS"]
 
 #: The parsed names these options fill (so other commands can pass them on).
 DISTURBANCE_DESTS = ("disturbances_file", "seed", "wind_mps", "wind_from_deg", "turbulence",
                      "ir_noise_m", "ir_dropout", "gps_noise_m", "rotor_faults")  # = settings.OPTION_NAMES
+#: The flag of each parsed name: what an error names when the bad value came from the
+#: command line (a value from --disturbances FILE is named by the file and its key).
+DISTURBANCE_FLAGS = {"disturbances_file": "--disturbances", "seed": "--seed", "wind_mps": "--wind",
+                     "wind_from_deg": "--wind-dir", "turbulence": "--turbulence", "ir_noise_m": "--ir-noise",
+                     "ir_dropout": "--ir-dropout", "gps_noise_m": "--gps-noise",
+                     "rotor_faults": "--rotor-fault"}
 
 
 def add_disturbance_arguments(p: argparse.ArgumentParser) -> None:
@@ -53,9 +60,14 @@ def add_disturbance_arguments(p: argparse.ArgumentParser) -> None:
 
 def disturbance_settings_from_args(args: argparse.Namespace):
     """The :class:`~quadbug_mj.disturbances.DisturbanceSettings` of the parsed options,
-    or None when none was given (ValueError naming a bad value):
-    :func:`quadbug_mj.disturbances.settings.settings_from_options` of the options'
-    values (commands that lack an option pass None for it)."""
-    from quadbug_mj.disturbances.settings import settings_from_options
+    or None when none was given (ValueError naming a bad value, by its flag when the
+    command line gave it): :func:`quadbug_mj.disturbances.settings.settings_from_options`
+    of the options' values (commands that lack an option pass None for it)."""
+    from quadbug_mj.disturbances.settings import name_option, settings_from_options
 
-    return settings_from_options(**{name: getattr(args, name, None) for name in DISTURBANCE_DESTS})
+    values = {name: getattr(args, name, None) for name in DISTURBANCE_DESTS}
+    try:
+        return settings_from_options(**values)
+    except ValueError as exc:
+        given = {name: DISTURBANCE_FLAGS[name] for name, v in values.items() if v is not None}
+        raise ValueError(name_option(str(exc), given)) from None

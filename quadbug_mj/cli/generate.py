@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from quadbug_mj.cli.common import ensure_writable_dir, usage
+from quadbug_mj.cli.common import UsageError, ensure_writable_dir, remove_created, usage
 from quadbug_mj.cli.truth import print_truth
 
 __all__ = ["add_parser", "run"]
@@ -32,10 +32,13 @@ def run(args) -> int:
     out = Path(args.out) if args.out else Path("renders") / "maps" / f"{args.family}-{args.seed:04d}.xml"
     if out.is_dir():
         raise usage(ValueError(f"--out {out} is a folder; give a file name such as {out / 'map.xml'}"))
-    ensure_writable_dir(out.parent if str(out.parent) else Path("."))
+    if out.suffix != ".xml":  # MuJoCo reads an MJCF file by its extension (not .XML)
+        raise UsageError(f"--out {args.out}: a generated map is an MJCF file; give a name ending .xml")
+    created = ensure_writable_dir(out.parent if str(out.parent) else Path("."))
     try:
         spec, truth = generate_map(args.family, args.seed, out)
     except ValueError as exc:
+        remove_created(created)  # nothing left behind: generate_map writes the file last
         raise usage(exc) from exc
     print_truth(spec, truth, MIN_CLEARANCE_M, prefix=f"wrote {out}: {len(spec.footprints)} obstacles; ")
     return 0

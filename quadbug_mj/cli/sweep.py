@@ -9,6 +9,7 @@ interrupted (the finished rows are kept and summarised; the same command resumes
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 from pathlib import Path
@@ -52,7 +53,9 @@ class _SweepBar:
         self.enabled, self.bar, self.reached, self.done, self.errors = enabled, None, 0, 0, 0
 
     def start(self, todo: int, resumed: int) -> None:
+        import tqdm as tqdm_module
         from tqdm import tqdm
+        tqdm_module.tqdm.monitor_interval = 0  # no monitor thread: a pool made later forks this process
         self.bar = tqdm(total=todo, desc="sweep", unit="flight", disable=not self.enabled,
                         initial=0, leave=True)
         if resumed:
@@ -72,19 +75,47 @@ class _SweepBar:
 
 
 
-def _write_outputs(out: Path, rows, axis_names) -> list[str]:
-    from quadbug_mj.campaigns import write_plots, write_summary
+def _write_outputs(out: Path, rows, columns) -> list[str]:
+    """summary.md, the plots and runs.parquet, unless those there were drawn from
+    exactly these rows (a resume that flew nothing: no plots drawn again)."""
+    import importlib.util
 
-    written = [write_summary(rows, axis_names, out / "summary.md").name]
-    if rows:
-        written += [p.name for p in write_plots(rows, axis_names, out)]
-    return written
+    from quadbug_mj.campaigns.summary import report_is_current, write_report
 
+    if report_is_current(rows, out, parquet=importlib.util.find_spec("pyarrow") is not None):
+        return []
+    return write_report(rows, columns, out)
+
+
+
+def _fly_and_summarise(campaign, out: Path, executor, bar, start):
+    """Fly what is missing, then write summary.md and the plots: (result or None
+    when interrupted, every row, the names written)."""
+    from quadbug_mj.campaigns import DaskCluster, read_rows, run_campaign
+    from quadbug_mj.campaigns.store import run_columns
+
+    result = None
+    try:
+        result = run_campaign(campaign, out, executor=executor, progress=bar, on_start=start,
+                              on_notice=lambda text: print(f"quadbug sweep: notice: {text}", file=sys.stderr))
+    except KeyboardInterrupt:
+        pass
+    except ValueError as exc:  # raised before any flight (two maps of one name)
+        raise usage(exc) from exc
+    finally:
+        bar.close()
+        if isinstance(executor, DaskCluster):
+            executor.close()
+    if result is not None:
+        rows = result.rows
+    else:  # interrupted: summarise what is on disk
+        rows = read_rows(out / "runs.csv") if (out / "runs.csv").exists() else []
+    return result, rows, _write_outputs(out, rows, run_columns(campaign.axis_names))
 
 
 def run(args) -> int:
-    from quadbug_mj.campaigns import (AXES, DaskCluster, LocalPool, campaign_from_options, read_rows,
-        run_campaign)
+    from quadbug_mj.campaigns import AXES, DaskCluster, LocalPool, campaign_from_options
+    from quadbug_mj.campaigns.execute import campaign_folder
     from quadbug_mj.campaigns.store import check_runs_file, run_columns
     from quadbug_mj.errors import MapError
 
@@ -101,36 +132,32 @@ def run(args) -> int:
         raise usage(exc) from exc
     out = Path(opts.get("out") or DEFAULT_SWEEP_OUT)
     ensure_writable_dir(out)
-    try:
-        check_runs_file(out / "runs.csv", run_columns(campaign.axis_names))
-        if isinstance(executor, DaskCluster):
-            executor.open()
-    except ValueError as exc:
-        raise usage(exc) from exc
     bar = _SweepBar(show_progress(args))
-    print(f"sweep: {campaign.size} flights ({len(campaign.maps)} map entries x {len(campaign.seeds)} seeds x "
-          f"{len(campaign.planners)} planners x {len(campaign.conditions())} conditions) on "
-          f"{executor.describe()}, into {out}{os.sep}", flush=True)
-    interrupted = False
-    result = None
-    try:
-        result = run_campaign(campaign, out, executor=executor, progress=bar, on_start=bar.start)
-    except KeyboardInterrupt:
-        interrupted = True
-    finally:
-        bar.close()
-        if isinstance(executor, DaskCluster):
-            executor.close()
-    if result is not None:
-        rows = result.rows
-    else:  # interrupted: summarise what is on disk
-        rows = read_rows(out / "runs.csv") if (out / "runs.csv").exists() else []
-    written = _write_outputs(out, rows, campaign.axis_names)
+
+    def start(todo: int, resumed: int) -> None:
+        print(f"sweep: {campaign.size} flights ({len(campaign.maps)} map entries x {len(campaign.seeds)} seeds x "
+              f"{len(campaign.planners)} planners x {len(campaign.conditions())} conditions) on "
+              f"{executor.describe()}, into {out}{os.sep}", flush=True)
+        bar.start(todo, resumed)
+
+    with contextlib.ExitStack() as held:
+        try:  # refused before any work: the folder in use (its pid), another campaign's, no scheduler
+            held.enter_context(campaign_folder(out))  # held until the summary is written
+            check_runs_file(out / "runs.csv", run_columns(campaign.axis_names))
+            if isinstance(executor, DaskCluster):
+                executor.open()
+        except ValueError as exc:
+            raise usage(exc) from exc
+        for text in campaign.notes:
+            print(f"quadbug sweep: notice: {text}", file=sys.stderr)
+        result, rows, written = _fly_and_summarise(campaign, out, executor, bar, start)
+    interrupted = result is None
     n_err = sum(r["outcome"] == "error" for r in rows)
     n_reached = sum(r["outcome"] == "reached" for r in rows)
     flown = "" if result is None else f", {result.flown_now} flown now, {result.resumed} resumed"
+    report = ", ".join(written) if written else "(summary.md and the plots were already drawn from these rows)"
     print(f"sweep: {len(rows)} of {campaign.size} flights in runs.csv{flown}; {n_reached} reached, "
-          f"{n_err} errors; wrote {out}{os.sep}: runs.csv, maps.csv, maps/, " + ", ".join(written))
+          f"{n_err} errors; wrote {out}{os.sep}: runs.csv, maps.csv, maps/, {report}")
     if interrupted:
         print("sweep: interrupted; the finished rows are kept: run the same command to resume", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -154,7 +181,12 @@ outputs (in --out DIR, default renders/sweep/):
                interval), false / missed "unreachable", timeouts, marginal maps, contact
                rate, path ratio median and p90
   success_vs_<option>.png, path_ratio_vs_<option>.png   and _vs_family
+  runs.parquet runs.csv typed, for pandas / polars / DuckDB (with pyarrow installed:
+               pip install 'quadbug_mj[parquet]')
 The same command again resumes (finished rows are not flown again); Ctrl-C keeps them.
+The folder is locked while a sweep runs: a second sweep or a 'quadbug fly' into it is
+refused. 'quadbug report DIR [DIR ...]' draws summary.md and the plots again from the
+rows alone (several folders: one campaign merged).
 
 campaign file (TOML; the command line overrides it):
   maps = ["gen:boxes", "gen:city"]   planners = ["bug2", "online-bug2"]   seeds = "0-49"

@@ -49,7 +49,8 @@ from typing import Any
 
 __all__ = ["TURBULENCE_LEVELS", "STATE_SOURCES", "Gust", "WindSettings", "InfraredFaults",
            "PositionFixSettings", "ImuSettings", "RotorFault", "VehicleFaults",
-           "DisturbanceSettings", "load_disturbances", "OPTION_NAMES", "settings_from_options"]
+           "DisturbanceSettings", "load_disturbances", "OPTION_NAMES", "OPTION_KEYS", "MAX_GUSTS",
+           "settings_from_options", "name_option"]
 
 #: MIL-HDBK-1797 low-altitude intensity levels (W20, the wind speed at 20 ft, in knots).
 TURBULENCE_LEVELS = ("none", "light", "moderate", "severe")
@@ -57,6 +58,18 @@ TURBULENCE_LEVELS = ("none", "light", "moderate", "severe")
 #: the Kalman filter's estimate, or "auto": the estimate whenever the position
 #: fix or the IMU is not exact.
 STATE_SOURCES = ("auto", "truth", "estimate")
+#: The most [[wind.gusts]] a flight may have: a gust a minute over the longest flight
+#: the tool allows (mission.flight.MAX_FLIGHT_TIME_S, 24 h), or a gust a second over
+#: 24 minutes, more than any map's default time limit (paper-1..3: 4-10 minutes).
+#: Every gust is a pass over each 20 s block of the wind and a record in result.json:
+#: 300 000 gusts made a 22.7 MB result.json and a flight at real time.
+MAX_GUSTS = 24 * 60
+
+
+def _check_gust_count(n: int) -> None:
+    if n > MAX_GUSTS:
+        raise ValueError(f"wind.gusts has {n} gusts, more than the {MAX_GUSTS} a flight may have "
+                         "(a gust a minute over the longest flight, 24 h); give fewer [[wind.gusts]]")
 
 
 def _number(owner: str, name: str, value, *, lo: float | None = None, hi: float | None = None,
@@ -145,6 +158,7 @@ class WindSettings:
         if self.altitude_m is not None:
             _number("wind", "altitude_m", self.altitude_m, lo=0.0, lo_open=True)
         object.__setattr__(self, "gusts", tuple(self.gusts))
+        _check_gust_count(len(self.gusts))
         for g in self.gusts:
             if not isinstance(g, Gust):
                 raise ValueError(f"wind.gusts must hold Gust entries, got {g!r}")
@@ -366,6 +380,8 @@ class DisturbanceSettings:
                     if not isinstance(items, list):
                         raise ValueError(f"{source}: {section}.{key} must be an array of tables "
                                          f"([[{section}.{key}]])")
+                    if klass is WindSettings and key == "gusts":
+                        _check_gust_count(len(items))  # before building them
                     kw[key] = tuple(take(f"{section}.{key}", sub_klass, it) for it in items)
             if klass is InfraredFaults and "stuck" in kw:
                 kw["stuck"] = tuple(tuple(s) if isinstance(s, list) else s for s in kw["stuck"])
@@ -397,10 +413,13 @@ def load_disturbances(path: str | Path) -> DisturbanceSettings:
     """Read a TOML file of disturbance settings (module doc); ValueError naming the file."""
     p = Path(path)
     try:
-        text = p.read_text()
+        text = p.read_bytes().decode("utf-8")
     except OSError as exc:
         raise ValueError(f"disturbance file {p} cannot be read ({exc.strerror or exc}); "
                          "pass an existing TOML file, e.g. scenarios/disturbances.toml") from None
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"disturbance file {p} is not valid UTF-8 (byte 0x{exc.object[exc.start]:02x} "
+                         f"at position {exc.start}); save it as UTF-8") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -411,6 +430,22 @@ def load_disturbances(path: str | Path) -> DisturbanceSettings:
 #: The option names :func:`settings_from_options` takes (``quadbug fly``'s parsed names).
 OPTION_NAMES = ("disturbances_file", "seed", "wind_mps", "wind_from_deg", "turbulence",
                 "ir_noise_m", "ir_dropout", "gps_noise_m", "rotor_faults")
+#: The setting each option replaces, as the message of a bad value names it.
+OPTION_KEYS = {"seed": "seed", "wind_mps": "wind.speed_mps", "wind_from_deg": "wind.from_deg",
+               "turbulence": "wind.turbulence", "ir_noise_m": "infrared.noise_m",
+               "ir_dropout": "infrared.dropout", "gps_noise_m": "position_fix.noise_m",
+               "rotor_faults": "vehicle.rotor_faults"}
+
+
+def name_option(message: str, labels: dict[str, str]) -> str:
+    """``message`` (of :func:`settings_from_options`'s ValueError) naming ``labels[option]``
+    (e.g. the flag the user typed) instead of the setting that option replaces."""
+    for option, label in labels.items():
+        key = OPTION_KEYS.get(option)
+        for head in ((f"{key} = ", f"{key} ") if key else ()):
+            if message.startswith(head):
+                return f"{label} {message[len(head):]}"
+    return message
 
 
 def settings_from_options(*, disturbances_file=None, seed=None, wind_mps=None, wind_from_deg=None,
@@ -444,9 +479,11 @@ def settings_from_options(*, disturbances_file=None, seed=None, wind_mps=None, w
             try:
                 faults.append(RotorFault(int(rotor), float(fraction), float(time_s)))
             except ValueError as exc:
-                if "rotor fault" in str(exc):
-                    raise
-                raise ValueError(f"--rotor-fault {rotor} {fraction} {time_s}: give ROTOR (1-4) "
-                                 "FRACTION (0-1) TIME (s) as numbers") from None
+                msg = str(exc)
+                if msg.startswith("rotor fault"):  # the fault's values, not its settings' names
+                    msg = msg.removeprefix("rotor fault").lstrip(":. ")
+                else:
+                    msg = "give ROTOR (1-4) FRACTION (0-1) TIME (s) as numbers"
+                raise ValueError(f"--rotor-fault {rotor} {fraction} {time_s}: {msg}") from None
         s = dataclasses.replace(s, vehicle=dataclasses.replace(s.vehicle, rotor_faults=tuple(faults)))
     return s

@@ -132,7 +132,7 @@ class FlightSettings:
     def __post_init__(self) -> None:
         if not (math.isfinite(self.max_time_s) and 0 < self.max_time_s <= MAX_FLIGHT_TIME_S):
             raise ValueError(f"max_time_s must be a positive number of seconds up to {MAX_FLIGHT_TIME_S:g} "
-                             f"(24 h), got {self.max_time_s}")
+                             f"(24 h), got {self.max_time_s:g}")
 
 
 @dataclass
@@ -373,9 +373,10 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
             if settled > hold_steps and (not arrival.speed_over_hold or _hold_mean_speed(
                     states, k, hold_steps, ts) <= arrival.speed_mps):
                 outcome = Outcome.REACHED
-                message = (f"settled within {arrival.radius_m} m of the goal at under {arrival.speed_mps} m/s "
+                message = (f"settled within {round(arrival.radius_m, 6)} m of the goal at under "
+                           f"{round(arrival.speed_mps, 6)} m/s "
                            f"({'mean over the hold' if arrival.speed_over_hold else 'every period'}) "
-                           f"for {arrival.hold_s} s")
+                           f"for {round(arrival.hold_s, 6)} s")
                 break
             if est_band is not None:
                 est_dist = math.sqrt((x[X] - goal[0]) ** 2 + (x[Y] - goal[1]) ** 2 + (x[Z] - goal[2]) ** 2)
@@ -434,7 +435,7 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
             message = f"not settled at the goal after {settings.max_time_s:.1f} s"
         else:
             outcome = Outcome.COMPLETED
-            message = f"flew the reference for {settings.max_time_s} s"
+            message = f"flew the reference for {round(settings.max_time_s, 6)} s"
     # rows 0..k-1 are complete control periods (state, reference, input)
     from quadbug_mj.control import controller_record  # (constrained imports control, as this module does)
 

@@ -11,8 +11,9 @@ Interface:
 
 from __future__ import annotations
 
+import dataclasses
 import os
-import tempfile
+import secrets
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -32,26 +33,44 @@ def map_text(family: str, seed: int) -> str:
     return to_mjcf(layout(family, seed))
 
 
+def _new_file(folder: Path, name: str) -> tuple[int, Path]:
+    """A new hidden file beside ``name`` in ``folder``, open for writing, its mode
+    0o666 less the umask as open() makes it (mkstemp's 0o600 keeps a Dask worker
+    running as another user from reading the map)."""
+    while True:
+        tmp = folder / f".{name}.{secrets.token_hex(4)}.partial.xml"  # .xml: MuJoCo reads it by the name
+        try:
+            return os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666), tmp
+        except FileExistsError:
+            continue
+
+
 def generate_map(family: str, seed: int, path: str | Path) -> tuple["MapSpec", Truth]:
     """Write the map of ``family`` for ``seed`` to ``path`` (atomically: a reader
-    never sees half a file, and two processes writing the same map agree), load it
-    back and compute its truth from the file's geometry.
+    never sees half a file, and two processes writing the same map agree; the file
+    appears only once it has loaded and its truth is computed) and return it loaded
+    with its truth, computed from the file's geometry.
 
     Raises:
-        ValueError: bad family or seed. OSError: the folder cannot be written.
+        ValueError: bad family or seed, a path not ending .xml. OSError: the folder
+            cannot be written.
     """
-    text = map_text(family, seed)
     path = Path(path)
+    if path.suffix != ".xml":
+        raise ValueError(f"map file {path}: a generated map is an MJCF file; give a name ending .xml")
+    text = map_text(family, seed)
+    from quadbug_mj.maps.loading import load_map  # here: maps imports mujoco (the CLI sets its GL backend first)
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
+    fd, tmp = _new_file(path.parent, path.name)
     try:
         with os.fdopen(fd, "w") as f:
             f.write(text)
+        spec = load_map(tmp)
+        truth = map_truth(spec)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
-    from quadbug_mj.maps.loading import load_map  # here: maps imports mujoco (the CLI sets its GL backend first)
-    spec = load_map(path)
-    return spec, map_truth(spec)
+    return dataclasses.replace(spec, name=path.stem, path=path.resolve()), truth

@@ -1,0 +1,303 @@
+"""A campaign folder as a dataset (quadbug_mj.campaigns.store, .execute, .summary;
+quadbug sweep and quadbug report): rows written whole and torn ones repaired, the
+folder's lock shared with 'quadbug fly', the grid's repeats and counts said and
+bounded, runs.parquet read back, summary.md redrawn byte for byte from the rows, a
+resume that draws nothing again.
+
+The flights are the 3.5 m hop of tests/test_campaigns.py (seconds each); the store
+tests write rows by hand.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from quadbug_mj import cli
+from quadbug_mj.campaigns import LocalPool, campaign_from_options, read_rows, run_campaign
+from quadbug_mj.campaigns.execute import DaskCluster, campaign_folder
+from quadbug_mj.campaigns.grid import MAX_FLIGHTS, MAX_SEEDS, CampaignSpec, MapSource, parse_seeds
+from quadbug_mj.campaigns.store import MAX_TEXT_CHARS, CsvStore, merge_runs, run_columns, write_parquet
+from quadbug_mj.campaigns.summary import REPORT_STAMP
+
+from test_campaigns import TINY, _check_row
+
+COLS = ("k", "x", "reachable", "message")
+
+
+@pytest.fixture(scope="module")
+def tiny_map(tmp_path_factory) -> Path:
+    p = tmp_path_factory.mktemp("maps") / "tiny.xml"
+    p.write_text(TINY)
+    return p
+
+
+def _store_with_two_rows(path: Path) -> None:
+    with CsvStore(path, COLS, key="k") as s:
+        s.append({"k": "a", "x": 0.5, "reachable": True, "message": "first"})
+        s.append({"k": "b", "x": 1.5, "reachable": False, "message": "second"})
+
+
+# -- the store ----------------------------------------------------------------------------
+def test_a_last_row_without_its_line_end_is_dropped_named_and_the_next_row_stands_alone(tmp_path):
+    """A row is written with its line end in one write, so a last line without one was
+    cut short, however many fields it happens to hold (here all four: the torn cell is
+    the message). Reading it as a row would glue the next append onto it."""
+    p = tmp_path / "s.csv"
+    _store_with_two_rows(p)
+    p.write_bytes(p.read_bytes()[:-1])  # the newline lost, every field still there
+    with CsvStore(p, COLS, key="k") as s:
+        assert set(s.rows) == {"a"}
+        assert len(s.repairs) == 1 and "cut short" in s.repairs[0] and "s.csv" in s.repairs[0]
+        s.append({"k": "c", "x": 2.5, "reachable": None, "message": "third"})
+    assert p.read_text().splitlines() == ["k,x,reachable,message", "a,0.5,true,first", "c,2.5,,third"]
+    assert [r["k"] for r in read_rows(p)] == ["a", "c"]
+    assert CsvStore(p, COLS, key="k").repairs == []  # repaired on disk: nothing to say the next time
+
+
+def test_a_row_with_too_few_fields_and_a_row_written_twice_are_repaired(tmp_path):
+    p = tmp_path / "s.csv"
+    _store_with_two_rows(p)
+    with open(p, "a") as f:
+        f.write("c,2.5\n")  # too few fields (a hand edit, or a torn line followed by more rows)
+        f.write("a,0.75,true,again\n")  # the same key twice: the later row is the one kept
+    s = CsvStore(p, COLS, key="k")
+    s.close()
+    assert set(s.rows) == {"a", "b"} and s.rows["a"]["x"] == 0.75
+    assert any("2 fields, not 4" in t for t in s.repairs) and any("written twice" in t for t in s.repairs)
+    assert len(p.read_text().splitlines()) == 3  # header + one row a key
+
+
+def test_a_short_write_is_an_error_and_the_torn_row_is_repaired_on_reopening(tmp_path, monkeypatch):
+    """A full disk writes part of a row: append raises (the row is not in the store) and
+    the next open drops what reached the file."""
+    import quadbug_mj.campaigns.store as store
+
+    p = tmp_path / "s.csv"
+    _store_with_two_rows(p)
+    s = CsvStore(p, COLS, key="k")
+    real_write = os.write
+    monkeypatch.setattr(store.os, "write", lambda fd, data: real_write(fd, data[: len(data) // 2]))
+    with pytest.raises(OSError, match="could not be written whole"):
+        s.append({"k": "c", "x": 2.5, "reachable": True, "message": "a row cut in half by a full disk"})
+    monkeypatch.setattr(store.os, "write", real_write)
+    s.close()
+    again = CsvStore(p, COLS, key="k")
+    again.close()
+    assert set(again.rows) == {"a", "b"} and again.repairs
+
+
+def test_a_long_message_is_cut_to_the_bound_and_says_how_much_was_cut(tmp_path):
+    p = tmp_path / "s.csv"
+    text = "word " * 3000  # 15 000 characters, as an exception's repr of a big array can be
+    with CsvStore(p, COLS, key="k") as s:
+        s.append({"k": "a", "x": 0.5, "reachable": True, "message": text})
+    cell = read_rows(p)[0]["message"]
+    kept = " ".join(text.split())[:MAX_TEXT_CHARS]
+    assert cell == f"{kept} [... {len(' '.join(text.split())) - MAX_TEXT_CHARS} more characters]"
+    assert len(p.read_text().splitlines()) == 2  # still one line a row
+
+
+def test_runs_parquet_reads_back_as_the_csv_rows_typed(tmp_path):
+    pq = pytest.importorskip("pyarrow.parquet")
+    cols = run_columns(["sensor_range_m", "follow"])
+    rows = []
+    for i in range(5):
+        r = {c: None for c in cols}
+        r.update(run_id=f"id{i}", map="m", family="boxes", planner="bug2", seed=i, sensor_range_m=0.25 + i,
+                 follow=["left", "right"][i % 2], outcome="reached", reachable=i != 3, marginal=False,
+                 contacts=i, path_length_m=1.0 + i / 3, message=f"m{i}", map_file="f.xml")
+        rows.append(r)
+    rows[2]["path_length_m"] = None
+    p = tmp_path / "runs.csv"
+    with CsvStore(p, cols, key="run_id") as s:
+        s.extend(rows)
+    csv_rows = read_rows(p)
+    table = pq.read_table(write_parquet(csv_rows, cols, tmp_path / "runs.parquet"))
+    assert table.column_names == list(cols)
+    assert str(table.schema.field("seed").type) == "int64" and str(table.schema.field("reachable").type) == "bool"
+    assert str(table.schema.field("sensor_range_m").type) == "double"
+    assert str(table.schema.field("follow").type) == "string"
+    assert table.to_pylist() == csv_rows  # every cell, None for an empty one
+
+
+# -- the grid: repeats said, counts bounded ------------------------------------------------
+def test_one_map_named_three_ways_and_a_repeated_seed_fly_once_and_are_said(tiny_map):
+    rel = os.path.relpath(tiny_map)
+    c = campaign_from_options(maps=[str(tiny_map), rel, str(tiny_map)], planners=["bug2", "bug2"],
+                              seeds="0,0,3")
+    assert len(c.maps) == 1 and c.seeds == (0, 3) and c.planners == ("bug2",) and c.size == 2
+    text = " | ".join(c.notes)
+    assert "one map 3 times" in text and rel in text and "seed more than once (0)" in text
+    assert "planner more than once" in text
+    assert campaign_from_options(maps=[str(tiny_map)], planners=["bug2"], seeds="0-2").notes == ()
+
+
+def test_a_seed_range_beyond_the_bound_is_a_count_problem_said_before_it_is_expanded():
+    t = time.perf_counter()
+    with pytest.raises(ValueError, match=f"more than {MAX_SEEDS} seeds.*split them"):
+        parse_seeds("0-99999999999")  # expanded, a list of 1e11 ints would not fit in memory
+    assert time.perf_counter() - t < 5.0  # generous: it is refused by a count, not by running out
+    assert len(parse_seeds(f"0-{MAX_SEEDS - 1}")) == MAX_SEEDS  # the bound itself is allowed
+
+
+def test_a_campaign_of_more_flights_than_the_bound_is_refused_naming_its_factors(tiny_map):
+    seeds = tuple(range(MAX_SEEDS))
+    ranges = tuple(0.2 + 0.01 * i for i in range(MAX_FLIGHTS // (2 * MAX_SEEDS) + 1))
+    with pytest.raises(ValueError, match=rf"{2 * MAX_SEEDS * len(ranges)} flights \(1 map entries x "
+                                         rf"{MAX_SEEDS} seeds x 2 planners x {len(ranges)} conditions\)"):
+        CampaignSpec(maps=(MapSource(str(tiny_map)),), planners=("bug2", "online-bug2"), seeds=seeds,
+                     axes=(("sensor_range_m", ranges),))
+
+
+def test_a_scheduler_file_that_does_not_exist_is_refused_at_once(tmp_path):
+    pytest.importorskip("distributed")
+    t = time.perf_counter()
+    with pytest.raises(ValueError, match="no such scheduler file"):
+        DaskCluster(str(tmp_path / "nowhere.json")).open()
+    assert time.perf_counter() - t < 10.0  # Dask's own wait for the file has no end
+
+
+# -- the folder's lock -------------------------------------------------------------------
+def _quadbug(*argv, **kw):
+    env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
+    return subprocess.Popen([sys.executable, "-m", "quadbug_mj", *argv], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env, **kw)
+
+
+def test_a_sweep_or_a_flight_into_a_folder_a_campaign_holds_is_refused_with_its_pid(tiny_map, tmp_path):
+    out = tmp_path / "held"
+    with campaign_folder(out):
+        with campaign_folder(out):  # re-entrant in one process: run_campaign inside a command's hold
+            pass
+        for argv in (["sweep", "--maps", str(tiny_map), "--out", str(out), "-q"],
+                     ["fly", str(tiny_map), "--no-video", "--out", str(out)]):
+            p = _quadbug(*argv)
+            _, err = p.communicate(timeout=120)
+            assert p.returncode == 2, err
+            assert f"in use by another quadbug run (pid {os.getpid()})" in err
+        assert not (out / "runs.csv").exists() and not (out / "result.json").exists()
+    assert not (out / ".quadbug.lock").exists()  # released: the next run may use it
+
+
+@pytest.mark.long
+def test_two_sweeps_started_together_fly_everything_once(tiny_map, tmp_path):
+    out = tmp_path / "race"
+    argv = ["sweep", "--maps", str(tiny_map), "--planners", "bug2", "online-bug2", "--workers", "1",
+            "--out", str(out), "-q"]
+    first = _quadbug(*argv)
+    deadline = time.monotonic() + 60
+    while not (out / ".quadbug.lock").exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    second = _quadbug(*argv)
+    _, err2 = second.communicate(timeout=120)
+    out1, err1 = first.communicate(timeout=300)
+    assert first.returncode == 0, err1
+    assert second.returncode == 2 and f"(pid {first.pid})" in err2
+    rows = read_rows(out / "runs.csv")
+    assert len(rows) == 2 and len({r["run_id"] for r in rows}) == 2
+    for r in rows:
+        _check_row(r)
+
+
+# -- reports -------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def two_folders(tiny_map, tmp_path_factory):
+    """One campaign split over two folders by sensor range (three flights in all)."""
+    root = tmp_path_factory.mktemp("split")
+    for name, ranges in (("a", ["0.3", "0.4"]), ("b", ["0.35"])):
+        assert cli.main(["sweep", "--maps", str(tiny_map), "--planners", "bug2", "--sensor-range", *ranges,
+                         "--workers", "2", "--out", str(root / name), "--quiet"]) == 0
+    return root
+
+
+def test_report_redraws_summary_md_byte_for_byte_from_runs_csv(two_folders, tmp_path, capsys):
+    import shutil
+
+    d = tmp_path / "a"
+    shutil.copytree(two_folders / "a", d)
+    before = (d / "summary.md").read_bytes()
+    for name in ("summary.md", "success_vs_sensor_range_m.png", "runs.parquet", REPORT_STAMP):
+        (d / name).unlink(missing_ok=True)
+    assert cli.main(["report", str(d)]) == 0
+    assert (d / "summary.md").read_bytes() == before
+    assert (d / "success_vs_sensor_range_m.png").stat().st_size > 0
+    assert "wrote" in capsys.readouterr().out
+
+
+def test_report_merges_folders_into_one_campaign(two_folders, tmp_path, capsys):
+    from quadbug_mj.campaigns import write_summary
+
+    out = tmp_path / "merged"
+    assert cli.main(["report", str(two_folders / "a"), str(two_folders / "b"), "--out", str(out)]) == 0
+    rows = read_rows(out / "runs.csv")
+    assert {r["sensor_range_m"] for r in rows} == {0.3, 0.35, 0.4} and len(rows) == 3
+    for r in rows:
+        _check_row(r)
+    oracle = write_summary(read_rows(two_folders / "a" / "runs.csv") + read_rows(two_folders / "b" / "runs.csv"),
+                           ["sensor_range_m"], tmp_path / "oracle.md")  # the two folders' rows together
+    assert (out / "summary.md").read_bytes() == oracle.read_bytes()
+    capsys.readouterr()
+    # the same folder twice: its flights kept once, said
+    assert cli.main(["report", str(two_folders / "a"), str(two_folders / "a"), "--out", str(tmp_path / "m2")]) == 0
+    assert "already in an earlier folder" in capsys.readouterr().err
+    assert len(read_rows(tmp_path / "m2" / "runs.csv")) == 2
+
+
+def test_report_refuses_what_is_not_one_campaign(two_folders, tiny_map, tmp_path, capsys):
+    other = tmp_path / "other"  # sweeps no option: other columns
+    assert cli.main(["sweep", "--maps", str(tiny_map), "--planners", "bug2", "--workers", "1",
+                     "--out", str(other), "--quiet"]) == 0
+    capsys.readouterr()
+    cases = [(["report", str(two_folders / "a"), str(other), "--out", str(tmp_path / "x")], "not one campaign"),
+             (["report", str(tmp_path / "empty")], "no runs.csv"),
+             (["report", str(two_folders / "a"), str(two_folders / "b")], "--out"),
+             (["report", str(two_folders / "a"), "--out", str(other)], "another campaign")]
+    (tmp_path / "empty").mkdir()
+    for argv, fragment in cases:
+        assert cli.main(argv) == cli.EXIT_USAGE, argv
+        assert fragment in capsys.readouterr().err, argv
+    assert not (tmp_path / "x").exists()
+    with pytest.raises(ValueError, match="not one campaign"):
+        merge_runs([two_folders / "a", other])
+
+
+def test_a_resume_that_flies_nothing_draws_nothing_again_until_the_rows_change(two_folders, tiny_map, tmp_path,
+                                                                              capsys):
+    import shutil
+
+    d = tmp_path / "a"
+    shutil.copytree(two_folders / "a", d)
+    argv = ["sweep", "--maps", str(tiny_map), "--planners", "bug2", "--sensor-range", "0.3", "0.4",
+            "--workers", "1", "--out", str(d), "--quiet"]
+    png = d / "success_vs_sensor_range_m.png"
+    stamp = png.stat().st_mtime_ns
+    capsys.readouterr()
+    assert cli.main(argv) == 0
+    assert "already drawn from these rows" in capsys.readouterr().out and png.stat().st_mtime_ns == stamp
+    # a row torn off the end: repaired, flown again, drawn again
+    p = d / "runs.csv"
+    p.write_bytes(p.read_bytes()[:-1])
+    assert cli.main(argv) == 0
+    out, err = capsys.readouterr()
+    assert "cut short" in err and "1 flown now" in out and "summary.md" in out
+    assert png.stat().st_mtime_ns > stamp
+    assert len(read_rows(p)) == 2
+
+
+def test_a_sweep_where_every_flight_fails_exits_0_with_its_plots(tiny_map, tmp_path):
+    """0 of 2 reached (a time limit no flight can meet: every one a timeout): the Wilson
+    interval's lower end is a hair above 0 in floating point; the plots are drawn."""
+    out = tmp_path / "fail"
+    assert cli.main(["sweep", "--maps", str(tiny_map), "--planners", "bug2", "online-bug2", "--seconds", "0.5",
+                     "--workers", "2", "--out", str(out), "--quiet"]) == 0
+    rows = read_rows(out / "runs.csv")
+    assert [r["outcome"] for r in rows] == ["timeout", "timeout"]
+    assert (out / "success_vs_family.png").stat().st_size > 0 and (out / "path_ratio_vs_family.png").is_file()
+    assert "| 0.000 |" in (out / "summary.md").read_text()
