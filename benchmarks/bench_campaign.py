@@ -92,8 +92,34 @@ def main() -> None:
         print(f"{n} paper-2 flights: 1 worker {wall:.2f} s (the flights themselves {fl:.2f} s), "
               f"2 workers {wall2:.2f} s: speed-up {wall / wall2:.2f}x")
     print(f"speed-up, median of {len(ratios)}: {statistics.median(ratios):.2f}x (target >= 1.8x on two idle cores)")
+    cold(n, t_f, args.repeats)
     resume_1000()
     print(f"load average {os.getloadavg()[0]:.1f} at the end")
+
+
+def cold(n: int, t_f: float, repeats: int) -> None:
+    """The same N flights as the command a user types (a new process each time: the
+    interpreter, the imports, the campaign checked, each worker loading the numba
+    kernels from their cache on its first flight), on 1 and on 2 workers."""
+    import subprocess
+    import sys
+
+    ratios, fixed = [], []
+    for _ in range(repeats):
+        walls = {}
+        for w in (1, 2):
+            with tempfile.TemporaryDirectory() as d:
+                argv = [sys.executable, "-m", "quadbug_mj", "sweep", "--maps", "paper-2", "--planners", "bug2",
+                        "--seeds", f"0-{n - 1}", "--workers", str(w), "--out", d, "-q"]
+                t = time.perf_counter()
+                subprocess.run(argv, check=True, capture_output=True)
+                walls[w] = time.perf_counter() - t
+        ratios.append(walls[1] / walls[2])
+        fixed.append(walls[1] - n * t_f)
+    f = statistics.median(fixed)
+    print(f"{n} paper-2 flights as 'quadbug sweep' (a new process): speed-up {statistics.median(ratios):.2f}x "
+          f"(median of {repeats}); its fixed cost {f:.2f} s (1 worker's wall less {n} in-process flights), "
+          f"below 5 % of a flight from N = {math.ceil(f / (0.05 * t_f))} flights")
 
 
 def resume_1000() -> None:
