@@ -52,3 +52,14 @@ def die_always(spec, *, planner: str, sensor_range_m: float):
     if spec.planner == planner and dict(spec.params).get("sensor_range_m") == sensor_range_m:
         os._exit(17)
     return fly_flight(spec)
+
+
+#: Set by a test in its own process before a campaign: a worker forked from that process
+#: starts with the value set, a spawned one (a fresh interpreter) with this default.
+PARENT_STATE = "a fresh interpreter"
+
+
+def report_state(spec):
+    """No flight: a row whose message is the state this worker started with, and its pid."""
+    from quadbug_mj.campaigns.execute import error_row
+    return error_row(spec, f"{PARENT_STATE} pid {os.getpid()}")

@@ -55,6 +55,7 @@ def test_a_last_row_without_its_line_end_is_dropped_named_and_the_next_row_stand
     with CsvStore(p, COLS, key="k") as s:
         assert set(s.rows) == {"a"}
         assert len(s.repairs) == 1 and "cut short" in s.repairs[0] and "s.csv" in s.repairs[0]
+        assert "'b,1.5,false,second'" in s.repairs[0]  # the torn text quoted, from its first byte
         s.append({"k": "c", "x": 2.5, "reachable": None, "message": "third"})
     assert p.read_text().splitlines() == ["k,x,reachable,message", "a,0.5,true,first", "c,2.5,,third"]
     assert [r["k"] for r in read_rows(p)] == ["a", "c"]
@@ -94,14 +95,34 @@ def test_a_short_write_is_an_error_and_the_torn_row_is_repaired_on_reopening(tmp
 
 
 def test_a_long_message_is_cut_to_the_bound_and_says_how_much_was_cut(tmp_path):
+    """The documented bound, 500 characters (docs/campaigns.md): 500 kept whole, 501 cut."""
+    assert MAX_TEXT_CHARS == 500
     p = tmp_path / "s.csv"
     text = "word " * 3000  # 15 000 characters, as an exception's repr of a big array can be
+    exact, over = "x" * 500, "y" * 501
     with CsvStore(p, COLS, key="k") as s:
         s.append({"k": "a", "x": 0.5, "reachable": True, "message": text})
-    cell = read_rows(p)[0]["message"]
-    kept = " ".join(text.split())[:MAX_TEXT_CHARS]
-    assert cell == f"{kept} [... {len(' '.join(text.split())) - MAX_TEXT_CHARS} more characters]"
-    assert len(p.read_text().splitlines()) == 2  # still one line a row
+        s.append({"k": "b", "x": 0.5, "reachable": True, "message": exact})
+        s.append({"k": "c", "x": 0.5, "reachable": True, "message": over})
+    rows = {r["k"]: r["message"] for r in read_rows(p)}
+    one_line = " ".join(text.split())  # 14 999 characters
+    assert rows["a"] == f"{one_line[:500]} [... {len(one_line) - 500} more characters]"
+    assert rows["b"] == exact and rows["c"] == "y" * 500 + " [... 1 more characters]"
+    assert len(p.read_text().splitlines()) == 4  # still one line a row
+
+
+def test_an_empty_file_is_a_new_store_not_another_campaigns(tmp_path):
+    """A runs.csv of 0 bytes (a machine that stopped right after creating it) is taken
+    as new: its header is written and rows follow it."""
+    from quadbug_mj.campaigns.store import check_runs_file
+
+    p = tmp_path / "s.csv"
+    p.write_bytes(b"")
+    check_runs_file(p, COLS)  # no error: nothing in it belongs to another campaign
+    with CsvStore(p, COLS, key="k") as s:
+        assert s.repairs == []
+        s.append({"k": "a", "x": 0.5, "reachable": True, "message": "m"})
+    assert p.read_text().splitlines() == ["k,x,reachable,message", "a,0.5,true,m"]
 
 
 def test_runs_parquet_reads_back_as_the_csv_rows_typed(tmp_path):
@@ -137,6 +158,19 @@ def test_one_map_named_three_ways_and_a_repeated_seed_fly_once_and_are_said(tiny
     assert "one map 3 times" in text and rel in text and "seed more than once (0)" in text
     assert "planner more than once" in text
     assert campaign_from_options(maps=[str(tiny_map)], planners=["bug2"], seeds="0-2").notes == ()
+    two = campaign_from_options(maps=[str(tiny_map), rel], planners=["bug2"], seeds="0")
+    assert len(two.maps) == 1 and two.notes == (f"--maps names one map 2 times ({tiny_map}, {rel}): flown once",)
+
+
+def test_a_run_id_is_the_one_earlier_folders_hold():
+    """Resume matches rows by run_id: a folder written by an earlier version resumes only
+    if the id of a flight never changes. Pinned: the first 16 hex digits of the SHA-1 of
+    'map|planner|seed|option=value...', as the folders written since campaigns began."""
+    from quadbug_mj.campaigns.grid import FlightSpec
+
+    spec = FlightSpec(map_label="tiny", family="file", map_file="x", seed=7, planner="bug2",
+                      params=(("sensor_range_m", 0.3),))
+    assert spec.run_id == "db9c363f1a3fad82"
 
 
 def test_a_seed_range_beyond_the_bound_is_a_count_problem_said_before_it_is_expanded():
@@ -145,6 +179,9 @@ def test_a_seed_range_beyond_the_bound_is_a_count_problem_said_before_it_is_expa
         parse_seeds("0-99999999999")  # expanded, a list of 1e11 ints would not fit in memory
     assert time.perf_counter() - t < 5.0  # generous: it is refused by a count, not by running out
     assert len(parse_seeds(f"0-{MAX_SEEDS - 1}")) == MAX_SEEDS  # the bound itself is allowed
+    assert len(parse_seeds(f"50000-{50000 + MAX_SEEDS - 1}")) == MAX_SEEDS  # counted b - a + 1, not from 0
+    with pytest.raises(ValueError, match="more than"):
+        parse_seeds(f"0-9,50000-{50000 + MAX_SEEDS - 10}")  # 10 + 99 991: the pieces add up
 
 
 def test_a_campaign_of_more_flights_than_the_bound_is_refused_naming_its_factors(tiny_map):
@@ -225,10 +262,17 @@ def test_report_redraws_summary_md_byte_for_byte_from_runs_csv(two_folders, tmp_
     before = (d / "summary.md").read_bytes()
     for name in ("summary.md", "success_vs_sensor_range_m.png", "runs.parquet", REPORT_STAMP):
         (d / name).unlink(missing_ok=True)
+    runs = (d / "runs.csv").stat().st_mtime_ns
     assert cli.main(["report", str(d)]) == 0
     assert (d / "summary.md").read_bytes() == before
     assert (d / "success_vs_sensor_range_m.png").stat().st_size > 0
-    assert "wrote" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "wrote" in out and "runs.csv" not in out  # the folder's own rows are not written again
+    assert (d / "runs.csv").stat().st_mtime_ns == runs
+    with campaign_folder(d):  # a campaign running there (this process): a report is refused
+        p = _quadbug("report", str(d))
+        _, err = p.communicate(timeout=120)
+    assert p.returncode == 2 and f"in use by another quadbug run (pid {os.getpid()})" in err
 
 
 def test_report_merges_folders_into_one_campaign(two_folders, tmp_path, capsys):
@@ -243,7 +287,7 @@ def test_report_merges_folders_into_one_campaign(two_folders, tmp_path, capsys):
     oracle = write_summary(read_rows(two_folders / "a" / "runs.csv") + read_rows(two_folders / "b" / "runs.csv"),
                            ["sensor_range_m"], tmp_path / "oracle.md")  # the two folders' rows together
     assert (out / "summary.md").read_bytes() == oracle.read_bytes()
-    capsys.readouterr()
+    assert "already in an earlier folder" not in capsys.readouterr().err  # no flight in both
     # the same folder twice: its flights kept once, said
     assert cli.main(["report", str(two_folders / "a"), str(two_folders / "a"), "--out", str(tmp_path / "m2")]) == 0
     assert "already in an earlier folder" in capsys.readouterr().err
@@ -281,12 +325,14 @@ def test_a_resume_that_flies_nothing_draws_nothing_again_until_the_rows_change(t
     capsys.readouterr()
     assert cli.main(argv) == 0
     assert "already drawn from these rows" in capsys.readouterr().out and png.stat().st_mtime_ns == stamp
-    # a row torn off the end: repaired, flown again, drawn again
+    # a row torn off the end of each file: repaired, said, flown again, drawn again
+    for name in ("runs.csv", "maps.csv"):
+        (d / name).write_bytes((d / name).read_bytes()[:-1])
     p = d / "runs.csv"
-    p.write_bytes(p.read_bytes()[:-1])
     assert cli.main(argv) == 0
     out, err = capsys.readouterr()
-    assert "cut short" in err and "1 flown now" in out and "summary.md" in out
+    assert "runs.csv: its last row was cut short" in err and "maps.csv: its last row was cut short" in err
+    assert "1 flown now" in out and "summary.md" in out
     assert png.stat().st_mtime_ns > stamp
     assert len(read_rows(p)) == 2
 
@@ -301,3 +347,17 @@ def test_a_sweep_where_every_flight_fails_exits_0_with_its_plots(tiny_map, tmp_p
     assert [r["outcome"] for r in rows] == ["timeout", "timeout"]
     assert (out / "success_vs_family.png").stat().st_size > 0 and (out / "path_ratio_vs_family.png").is_file()
     assert "| 0.000 |" in (out / "summary.md").read_text()
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="workers are forked on Linux only")
+def test_workers_are_forked_from_the_campaigns_process_on_linux(tiny_map, tmp_path, monkeypatch):
+    """A forked worker starts with this process's state (its imports, the kernels it has
+    loaded: no second import); a spawned one would start from a fresh interpreter."""
+    import campaign_hooks as hooks
+
+    monkeypatch.setattr(hooks, "PARENT_STATE", "this test's process")
+    c = campaign_from_options(maps=[str(tiny_map)], planners=["bug2", "online-bug2"], seeds="0-1")
+    res = run_campaign(c, tmp_path / "f", executor=LocalPool(2), flight_fn=hooks.report_state)
+    messages = [r["message"] for r in res.rows]
+    assert len(messages) == 4 and all(m.startswith("this test's process pid ") for m in messages)
+    assert str(os.getpid()) not in {m.rsplit(" ", 1)[1] for m in messages}  # flown in other processes

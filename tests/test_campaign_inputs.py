@@ -248,3 +248,24 @@ def test_a_generated_map_has_the_mode_the_umask_gives(tmp_path, umask, mode):
     assert stat.S_IMODE((tmp_path / "m.xml").stat().st_mode) == mode
     assert spec.path == (tmp_path / "m.xml").resolve() and spec.name == "m" and truth.straight_m > 0
     assert [p.name for p in tmp_path.iterdir()] == ["m.xml"]  # no partial file left
+
+
+# -- quadbug truth judges the endpoints it is given ---------------------------------------
+@pytest.mark.parametrize("argv, fragment", [
+    (["--goal", "3.25", "3.1", "5"], "inside obstacle 'rect_1'"),
+    (["--start", "1", "1", "5", "--goal", "1", "1", "5"], "the same point"),
+    (["--goal", "30", "3", "5"], "outside the map's area"),
+])
+def test_truth_refuses_the_endpoints_fly_refuses(argv, fragment, capsys):
+    assert cli.main(["truth", "paper-2", *argv]) == 2
+    assert fragment in capsys.readouterr().err
+
+
+def test_truth_prints_and_judges_the_goal_it_was_given(capsys):
+    """The given goal, not the map's (9, 9): paper-2's (7, 3) lies in open floor in a
+    straight line from the start (1, 1), so the shortest path is the straight line,
+    sqrt(6^2 + 2^2) = 6.325 m, an answer worked by hand."""
+    assert cli.main(["truth", "paper-2", "--goal", "7", "3", "5"]) == 0
+    out = capsys.readouterr().out
+    assert "goal (7, 3)" in out and "(9, 9)" not in out
+    assert "shortest path 6.325 m (straight 6.325 m)" in out

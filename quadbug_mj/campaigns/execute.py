@@ -165,7 +165,7 @@ class LocalPool:
     """Processes on this machine (module doc). ``workers`` default: all cores."""
 
     def __init__(self, workers: int | None = None) -> None:
-        n = (os.cpu_count() or 1) if workers is None else workers
+        n = (os.cpu_count() or 1) if workers is None else workers  # pragma: no mutate (the 1 is for a platform that cannot count its cores)
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise ValueError(f"workers must be a positive whole number, got {workers!r}")
         self.workers = n
@@ -512,7 +512,7 @@ def _run_campaign(campaign, out, executor, flight_fn, progress, on_start, on_not
     return CampaignResult(rows=rows, flown_now=len(todo), resumed=resumed, columns=columns)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True)  # pragma: no mutate (frozen or not: a job is never changed or hashed)
 class _FlightJob:
     spec: FlightSpec
     fn: Callable

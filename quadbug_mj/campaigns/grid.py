@@ -273,7 +273,7 @@ class CampaignSpec:
     planners: tuple[str, ...] = ("bug2", "online-bug2")
     seeds: tuple[int, ...] = (0,)
     axes: tuple[tuple[str, tuple[Any, ...]], ...] = ()
-    notes: tuple[str, ...] = field(default=(), compare=False)  # what the options' cleaning did
+    notes: tuple[str, ...] = field(default=(), compare=False)  # pragma: no mutate (what the options' cleaning did; equality is never asked of a spec)
 
     def __post_init__(self) -> None:
         from quadbug_mj.mission.assembly import PLANNERS
@@ -434,8 +434,8 @@ def campaign_from_options(*, maps: Sequence[str], planners: Sequence[str], seeds
         if len(names) > 1:
             notes.append(f"--maps names one map {len(names)} times ({', '.join(names)}): flown once")
     seed_list = _seed_items(seeds)
-    if len(set(seed_list)) < len(seed_list):
-        twice = sorted(s for s, n in collections.Counter(seed_list).items() if n > 1)
+    if len(set(seed_list)) < len(seed_list):  # pragma: no mutate (!= is the same: a set is never longer)
+        twice = sorted(s for s, n in collections.Counter(seed_list).items() if n > 1)  # pragma: no mutate (n != 1: a count is >= 1)
         notes.append(f"--seeds names {len(twice)} seed{'s' if len(twice) > 1 else ''} more than once "
                      f"({', '.join(map(str, twice[:10]))}{', ...' if len(twice) > 10 else ''}): each flown once")
     planner_list = [str(p) for p in planners]

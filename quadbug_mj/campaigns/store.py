@@ -78,7 +78,7 @@ def _read(path: Path) -> tuple[list[str], list[dict[str, Any]], list[str]]:
     if data and not data.endswith(b"\n"):  # every row is written with its line end in one write
         cut = data.rfind(b"\n") + 1
         if cut > 0:  # (a header alone without its line end is only a header)
-            torn.append(f"its last row was cut short (no line end: {data[cut:cut + 40].decode(errors='replace')!r})")
+            torn.append(f"its last row was cut short (no line end: {data[cut:cut + 40].decode(errors='replace').rstrip()!r})")
             data = data[:cut]
     lines = data.decode("utf-8", errors="replace").splitlines(keepends=True)
     reader = csv.reader(lines)
