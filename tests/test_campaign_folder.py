@@ -123,6 +123,11 @@ def test_an_empty_file_is_a_new_store_not_another_campaigns(tmp_path):
         assert s.repairs == []
         s.append({"k": "a", "x": 0.5, "reachable": True, "message": "m"})
     assert p.read_text().splitlines() == ["k,x,reachable,message", "a,0.5,true,m"]
+    one = tmp_path / "one.csv"
+    one.write_bytes(b"x")  # one byte is already something: another file's, kept and refused
+    with pytest.raises(ValueError, match="another campaign"):
+        CsvStore(one, COLS, key="k")
+    assert one.read_bytes() == b"x"
 
 
 def test_runs_parquet_reads_back_as_the_csv_rows_typed(tmp_path):
