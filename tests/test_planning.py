@@ -487,3 +487,22 @@ def test_online_m_line_direction_is_a_unit_vector_even_at_the_goal():
         base, u, length, _ = planner._m_line(pos)
         assert abs(u) == pytest.approx(1.0, abs=1e-12)  # round-off of one division
         assert base == pos and length == pytest.approx(abs(complex(*goal) - pos), abs=1e-15)
+
+
+def test_bug2_leaves_on_the_m_lines_extension_beyond_the_goal_back_towards_it():
+    """A boundary round a goal beside a thin pole crosses the m-line's line only beyond
+    the goal (forest seed 17006 of the 1000-map campaign: a false "unreachable").
+    Hand-worked, start (0, 0), goal (6, 0): at (6.25, -0.01) then (6.25, 0.01) the vehicle
+    crossed the line 0.25 m beyond the goal; the leave's line runs from the projection
+    (6.25, 0) back along -x for 0.25 m, to the goal. On the segment it is the m-line
+    from the projection, 3.5 m to go from (2.5, 0)."""
+    p = Bug2Planner(np.array([0.0, 0.0]), np.array([6.0, 0.0]), PlannerSettings(m_line_tolerance_m=0.005))
+    assert not p._may_leave(complex(6.25, -0.01))  # 1 cm off the line, the tolerance 5 mm: not yet
+    assert p._may_leave(complex(6.25, 0.01))  # crossed since the last step
+    base, u, remaining, _ = p._leave_line(complex(6.25, 0.01))
+    assert base == pytest.approx(complex(6.25, 0.0)) and u == pytest.approx(-1.0)
+    assert remaining == pytest.approx(0.25)
+    base, u, remaining, _ = p._leave_line(complex(2.5, 0.3))
+    assert base == pytest.approx(complex(2.5, 0.0)) and u == pytest.approx(1.0) and remaining == pytest.approx(3.5)
+    p._prev_offset_m = -0.01
+    assert p._may_leave(complex(-1.0, 0.01))  # behind the start a crossing too (never closer: refused later)

@@ -264,10 +264,11 @@ def test_an_estimate_that_arrives_far_from_the_truth_is_not_reached():
     ("rooms", 7246, "bug2", "the lap closed over a door beside the hit point before its far side was seen again"),
     ("forest", 9017, "bug2", "the follower slipped through a 0.85 m link between cone points round one pole"),
     ("boxes", 11140, "bug2", "at the crossing just out of a crowded gap the standoff blocked the leave the minimum fits"),
+    ("forest", 17006, "bug2", "the lap round a pole 0.61 m from the goal crossed the m-line only beyond the goal"),
 ])
 def test_generated_maps_that_once_gave_a_wrong_verdict_are_reached(tmp_path, family, seed, planner, why):
     """Maps of the 1000-map campaign's draws (seeds 5000-5249, 7000-7249, 9000-9249,
-    11000-11249) that a planner got wrong, each for the reason given, flown on MuJoCo's plant: the truth says reachable (and not
+    11000-11249, 17000-17249) that a planner got wrong, each for the reason given, flown on MuJoCo's plant: the truth says reachable (and not
     marginal), the flight reaches with no contact."""
     from quadbug_mj.maps.generators import generate_map
     from quadbug_mj.mission.assembly import MissionSettings, fly_mission

@@ -549,7 +549,7 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
             near_miss = (not self._near_lap and self._leave_below_m <= d_goal
                          and d_goal < min(self._hit_d - NEAR_MISS_MIN_M, self._leave_below_before, self._near_miss_d))
             if on_line and (d_goal < self._leave_below_m or near_miss):
-                base, u, remaining, m_line = self._m_line(pos)
+                base, u, remaining, m_line = self._leave_line(pos)
                 # the way toward the goal must be free of the followed boundary: another
                 # obstacle just ahead is hit next (a new episode, closer to the goal), as
                 # Bug2 on the grown obstacles leaves one and meets the next
@@ -597,6 +597,11 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
     def _m_line(self, pos: complex):
         """Return (base point, unit direction, length base->goal, (start_xy, goal_xy)); complex points."""
         raise NotImplementedError
+
+    def _leave_line(self, pos: complex):
+        """The line a leave at ``pos`` would fly, as :meth:`_m_line` returns it (its free
+        run is the leave's test): the m-line from the projection of ``pos``."""
+        return self._m_line(pos)
 
     def _m_line_xy_at(self, pos: complex) -> tuple[np.ndarray, np.ndarray]:
         """The m-line (start_xy, goal_xy) for the overlay."""

@@ -15,7 +15,8 @@ Algorithmica 2 (1987) 403-430), with the obstacles grown by the standoff
         FOLLOW_BOUNDARY (turning `follow` at H):
             reference = boundary-following arc at the standoff
             if x crossed the m-line (sign change of the signed offset between
-               two steps, or |offset| <= m_line_tolerance) within the segment,
+               two steps, or |offset| <= m_line_tolerance) on the segment or on
+               its extension beyond the goal (the way back to the goal then),
                and |x - goal| < min(|H - goal|, |L_prev - goal|) - delta,
                and the free run toward the goal >= min(leave_free, |x - goal|):
                 leave point L = x (event "leave"), GO_TO_GOAL
@@ -103,11 +104,21 @@ class Bug2Planner(BugPlannerBase):
     def _m_line_xy_at(self, pos: complex):
         return self._m_line_xy
 
+    def _leave_line(self, pos: complex):
+        # Beyond the goal (a boundary that goes round the goal crosses the m-line's
+        # extension there): the line back to the goal, from the projection of pos
+        _, along = self._offset_and_along(pos)
+        if along <= self._line_len:
+            return self._m_line(pos)
+        return self._start_c + along * self._u, -self._u, along - self._line_len, self._m_line_xy
+
     def _may_leave(self, pos: complex) -> bool:
-        # On the m-line: within the tolerance, or crossed it since the last step.
-        offset, along = self._offset_and_along(pos)
+        # On the m-line's line: within the tolerance, or crossed it since the last step.
+        # On the segment, or on its extension beyond the goal (a boundary round a goal
+        # beside a thin pole crosses only there: no crossing of the segment is closer
+        # than the hit point); a crossing behind the start is never closer than the hit
+        # point, so the caller's progress test refuses it.
+        offset, _ = self._offset_and_along(pos)
         crossed = offset * self._prev_offset_m < 0.0
         self._prev_offset_m = offset
-        if not (0.0 <= along <= self._line_len):
-            return False
         return crossed or abs(offset) <= self.settings.m_line_tolerance_m
