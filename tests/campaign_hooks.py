@@ -63,3 +63,12 @@ def report_state(spec):
     """No flight: a row whose message is the state this worker started with, and its pid."""
     from quadbug_mj.campaigns.execute import error_row
     return error_row(spec, f"{PARENT_STATE} pid {os.getpid()}")
+
+
+def die_always_counted(spec, *, marker_dir: str, planner: str, sensor_range_m: float):
+    """die_always, leaving one line in a file per death (the test counts them)."""
+    if spec.planner == planner and dict(spec.params).get("sensor_range_m") == sensor_range_m:
+        with open(Path(marker_dir) / f"{spec.run_id}.deaths", "a") as f:
+            f.write("died\n")
+        os._exit(17)
+    return fly_flight(spec)

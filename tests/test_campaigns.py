@@ -317,13 +317,18 @@ def test_a_worker_killed_mid_campaign_leaves_no_row_missing(tiny_map, tmp_path):
 
 
 def test_a_flight_that_always_kills_its_worker_becomes_an_error_row(tiny_map, tmp_path):
-    fn = functools.partial(hooks.die_always, planner="online-bug2", sensor_range_m=0.3)
-    res = run_campaign(_campaign(tiny_map), tmp_path, executor=LocalPool(2), flight_fn=fn)
-    rows = list(_rows(tmp_path).values())
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    fn = functools.partial(hooks.die_always_counted, marker_dir=str(marks), planner="online-bug2",
+                           sensor_range_m=0.3)
+    res = run_campaign(_campaign(tiny_map), tmp_path / "out", executor=LocalPool(2), flight_fn=fn)
+    rows = list(_rows(tmp_path / "out").values())
     assert len(rows) == 4
     err = [r for r in rows if r["outcome"] == "error"]
     assert len(err) == 1 and (err[0]["planner"], err[0]["sensor_range_m"]) == ("online-bug2", 0.3)
     assert "worker process died 2 times" in err[0]["message"]
+    # flown exactly MAX_WORKER_LOSSES times (2), as the message says: not once more
+    assert (marks / f"{err[0]['run_id']}.deaths").read_text().count("died") == 2
 
 
 def test_dask_reruns_the_flight_of_a_lost_worker(tiny_map, tmp_path):
