@@ -215,14 +215,16 @@ def test_bug2_m_line_tolerance_is_inclusive_and_crossings_need_a_sign_change():
     assert s.kinds() == ["hit", "leave"]
 
 
-def test_bug2_leaves_only_within_the_m_line_segment():
-    """The m-line is the segment start -> goal, not its extensions: on the line
-    0.5 m past the goal (closer than the hit) or 0.2 m behind the start (closer
-    than a hit that happened 0.5 m behind it) is no leave point."""
+def test_bug2_leaves_on_the_segment_and_beyond_the_goal_never_behind_the_start():
+    """The m-line is the segment start -> goal and its extension beyond the goal (a
+    boundary round a goal beside a pole crosses only there): on the line 0.5 m past the
+    goal, closer than the hit, is a leave point (the way back along the line to the
+    goal); 0.2 m behind the start (closer than a hit that happened 0.5 m behind it) is
+    not."""
     s = Script(Bug2Planner)
     s.step(0.0, points=seen_beside(0.0))
     s.step(10.5)
-    assert s.kinds() == ["hit"]
+    assert s.kinds() == ["hit", "leave"]
     s = Script(Bug2Planner)
     s.step(-0.5, 0.02, points=seen_beside(-0.5, 0.02))  # pushed behind the start, then a hit
     s.step(-0.2)  # 10.2 m from the goal < 10.5 - 0.1, on the line's extension

@@ -505,4 +505,4 @@ def test_bug2_leaves_on_the_m_lines_extension_beyond_the_goal_back_towards_it():
     base, u, remaining, _ = p._leave_line(complex(2.5, 0.3))
     assert base == pytest.approx(complex(2.5, 0.0)) and u == pytest.approx(1.0) and remaining == pytest.approx(3.5)
     p._prev_offset_m = -0.01
-    assert p._may_leave(complex(-1.0, 0.01))  # behind the start a crossing too (never closer: refused later)
+    assert not p._may_leave(complex(-1.0, 0.01))  # behind the start: no leave point

@@ -113,12 +113,13 @@ class Bug2Planner(BugPlannerBase):
         return self._start_c + along * self._u, -self._u, along - self._line_len, self._m_line_xy
 
     def _may_leave(self, pos: complex) -> bool:
-        # On the m-line's line: within the tolerance, or crossed it since the last step.
-        # On the segment, or on its extension beyond the goal (a boundary round a goal
-        # beside a thin pole crosses only there: no crossing of the segment is closer
-        # than the hit point); a crossing behind the start is never closer than the hit
-        # point, so the caller's progress test refuses it.
-        offset, _ = self._offset_and_along(pos)
+        # On the m-line: within the tolerance, or crossed it since the last step; on the
+        # segment or on its extension beyond the goal (a boundary round a goal beside a
+        # thin pole crosses only there: no crossing of the segment is closer than the
+        # hit point), never behind the start (a vehicle pushed behind it before its hit)
+        offset, along = self._offset_and_along(pos)
         crossed = offset * self._prev_offset_m < 0.0
         self._prev_offset_m = offset
+        if along < 0.0:
+            return False
         return crossed or abs(offset) <= self.settings.m_line_tolerance_m
