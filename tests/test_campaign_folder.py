@@ -366,3 +366,51 @@ def test_workers_are_forked_from_the_campaigns_process_on_linux(tiny_map, tmp_pa
     messages = [r["message"] for r in res.rows]
     assert len(messages) == 4 and all(m.startswith("this test's process pid ") for m in messages)
     assert str(os.getpid()) not in {m.rsplit(" ", 1)[1] for m in messages}  # flown in other processes
+
+
+def test_a_report_without_its_parquet_is_drawn_again(two_folders, tiny_map, tmp_path, capsys):
+    """With pyarrow installed, a folder whose runs.parquet went missing is not up to date."""
+    pytest.importorskip("pyarrow")
+    import shutil
+
+    d = tmp_path / "a"
+    shutil.copytree(two_folders / "a", d)
+    (d / "runs.parquet").unlink()
+    argv = ["sweep", "--maps", str(tiny_map), "--planners", "bug2", "--sensor-range", "0.3", "0.4",
+            "--workers", "1", "--out", str(d), "--quiet"]
+    capsys.readouterr()
+    assert cli.main(argv) == 0
+    assert "runs.parquet" in capsys.readouterr().out and (d / "runs.parquet").is_file()
+
+
+def test_the_path_ratio_figures_skip_a_reached_flight_without_a_shortest_path():
+    """A reached flight on a map whose shortest path is unknown has no ratio: the median
+    and p90 are of the others (1.2 and 1.6: median 1.4, p90 1.2 + 0.9 x 0.4 = 1.56)."""
+    from quadbug_mj.campaigns import group_stats
+
+    rows = [{"outcome": "reached", "reachable": True, "marginal": False, "path_ratio": x, "contacts": 0}
+            for x in (1.2, 1.6, None)]
+    st = group_stats(rows)
+    assert st["reached"] == 3 and st["path_ratio_median"] == pytest.approx(1.4)
+    assert st["path_ratio_p90"] == pytest.approx(1.56)
+
+
+def test_the_progress_bar_says_what_was_resumed_and_counts_errors(capsys):
+    """The bar (drawn on a terminal; forced on here): a resume's count once, none for a
+    fresh sweep; its postfix counts reached and error rows."""
+    from quadbug_mj.cli.sweep import _SweepBar
+
+    bar = _SweepBar(True)
+    bar.start(3, 2)
+    bar({"outcome": "error"})
+    bar({"outcome": "reached"})
+    bar.close()
+    out, err = capsys.readouterr()
+    assert "resuming: 2 flights already in runs.csv" in out  # tqdm.write: above the bar, on stdout
+    assert "errors=1" in err and "reached=50%" in err and bar.done == 2
+    fresh = _SweepBar(True)
+    fresh.start(1, 0)
+    fresh({"outcome": "reached"})
+    fresh.close()
+    out, err = capsys.readouterr()
+    assert "resuming" not in out + err and "errors=0" in err and "1/1" in err
