@@ -414,3 +414,33 @@ def test_the_progress_bar_says_what_was_resumed_and_counts_errors(capsys):
     fresh.close()
     out, err = capsys.readouterr()
     assert "resuming" not in out + err and "errors=0" in err and "1/1" in err
+
+
+def test_the_success_plot_draws_the_wilson_interval_scipy_computes():
+    """The error bars of success_vs_<X>.png are the Wilson 95 % interval, held against
+    scipy's own (binomtest(...).proportion_ci(method='wilson')): 3 of 4 and 1 of 5 at two
+    speeds; the axes say what they show, from 0 to 1 with a 0.02 margin."""
+    from scipy.stats import binomtest
+
+    from quadbug_mj.campaigns.summary import plot_figure
+
+    rows = []
+    for speed, k, n in ((0.5, 3, 4), (1.5, 1, 5)):
+        for i in range(n):
+            rows.append({"run_id": f"{speed}-{i}", "map": f"m{i}", "family": "boxes", "planner": "bug2",
+                         "speed_mps": speed, "outcome": "reached" if i < k else "timeout", "reachable": True,
+                         "marginal": False, "path_ratio": 1.3 if i < k else None, "contacts": 0})
+    fig = plot_figure(rows, "speed_mps", "success")
+    ax = fig.axes[0]
+    assert ax.get_ylabel() == "success rate (reachable maps)" and ax.get_xlabel() == "speed_mps"
+    assert ax.get_ylim() == pytest.approx((-0.02, 1.02))
+    bars = [c for c in ax.collections if c.get_segments()][0].get_segments()  # one vertical segment a point
+    for (speed, k, n), seg in zip(((0.5, 3, 4), (1.5, 1, 5)), bars):
+        ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+        (x0, y0), (x1, y1) = seg
+        assert x0 == x1 == speed
+        assert (min(y0, y1), max(y0, y1)) == pytest.approx((ci.low, ci.high), abs=1e-12)
+    ratio = plot_figure(rows, "speed_mps", "path_ratio").axes[0]
+    assert ratio.get_ylabel() == "path / shortest path"
+    import matplotlib.pyplot as plt
+    plt.close("all")

@@ -35,7 +35,7 @@ from typing import Any, Sequence
 import numpy as np
 
 __all__ = ["Z95", "wilson_interval", "group_stats", "write_summary", "write_plots", "SUMMARY_COLUMNS",
-           "plot_names", "write_report", "report_is_current", "REPORT_STAMP"]
+           "plot_names", "plot_figure", "write_report", "report_is_current", "REPORT_STAMP"]
 
 Z95 = 1.959963984540054  # the standard normal's 97.5 % quantile
 SUMMARY_COLUMNS = ("flights", "reachable", "reached", "success", "ci95_low", "ci95_high",
@@ -149,39 +149,50 @@ def write_plots(rows: Sequence[dict[str, Any]], axis_names: Sequence[str], out_d
 
     out = []
     for x in _plot_axes(rows, axis_names):
-        xs = sorted({r[x] for r in rows}, key=lambda v: (isinstance(v, str), v))
         for what in ("success", "path_ratio"):
-            fig, ax = plt.subplots(figsize=(6, 4))
-            for k, (planner, group) in enumerate(_groups(rows, ["planner"]).items()):
-                colour = f"C{k}"  # one colour a planner: its median and p90 lines alike
-                stats = [group_stats([r for r in group if r[x] == v]) for v in xs]
-                pos = np.arange(len(xs)) if x == "family" else np.array(xs, float)
-                if what == "success":
-                    y = np.array([s["success"] for s in stats])
-                    lo = np.array([s["ci95_low"] for s in stats])
-                    hi = np.array([s["ci95_high"] for s in stats])
-                    # the interval's ends in floating point may cross y by 1e-16 (10 of 10: hi = 0.9999...)
-                    yerr = [np.maximum(y - lo, 0.0), np.maximum(hi - y, 0.0)]
-                    ax.errorbar(pos, y, yerr=yerr, marker="o", capsize=3, label=planner[0], color=colour)
-                else:
-                    ax.plot(pos, [s["path_ratio_median"] for s in stats], marker="o", color=colour,
-                            label=f"{planner[0]} median")
-                    ax.plot(pos, [s["path_ratio_p90"] for s in stats], ls="--", marker=".", color=colour,
-                            label=f"{planner[0]} p90")
-            if x == "family":
-                ax.set_xticks(np.arange(len(xs)), [str(v) for v in xs])
-            ax.set_xlabel(x)
-            ax.set_ylabel("success rate (reachable maps)" if what == "success" else "path / shortest path")
-            if what == "success":
-                ax.set_ylim(-0.02, 1.02)
-            ax.grid(alpha=0.3)
-            ax.legend()
-            fig.tight_layout()
+            fig = plot_figure(rows, x, what)
             p = Path(out_dir) / f"{what}_vs_{x}.png"
             fig.savefig(p, dpi=100)
             plt.close(fig)
             out.append(p)
     return out
+
+
+def plot_figure(rows: Sequence[dict[str, Any]], x: str, what: str):
+    """The matplotlib figure of ``what`` ("success" or "path_ratio") against ``x`` (a
+    swept option or "family"), one line a planner (:func:`write_plots` saves it)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    xs = sorted({r[x] for r in rows}, key=lambda v: (isinstance(v, str), v))
+    fig, ax = plt.subplots(figsize=(6, 4))  # pragma: no mutate (the figure's size: its look)
+    for k, (planner, group) in enumerate(_groups(rows, ["planner"]).items()):
+        colour = f"C{k}"  # one colour a planner: its median and p90 lines alike
+        stats = [group_stats([r for r in group if r[x] == v]) for v in xs]
+        pos = np.arange(len(xs)) if x == "family" else np.array(xs, float)
+        if what == "success":
+            y = np.array([s["success"] for s in stats])
+            lo = np.array([s["ci95_low"] for s in stats])
+            hi = np.array([s["ci95_high"] for s in stats])
+            # the interval's ends in floating point may cross y by 1e-16 (10 of 10: hi = 0.9999...)
+            yerr = [np.maximum(y - lo, 0.0), np.maximum(hi - y, 0.0)]
+            ax.errorbar(pos, y, yerr=yerr, marker="o", capsize=3, label=planner[0], color=colour)
+        else:
+            ax.plot(pos, [s["path_ratio_median"] for s in stats], marker="o", color=colour,
+                    label=f"{planner[0]} median")
+            ax.plot(pos, [s["path_ratio_p90"] for s in stats], ls="--", marker=".", color=colour,
+                    label=f"{planner[0]} p90")
+    if x == "family":
+        ax.set_xticks(np.arange(len(xs)), [str(v) for v in xs])
+    ax.set_xlabel(x)
+    ax.set_ylabel("success rate (reachable maps)" if what == "success" else "path / shortest path")
+    if what == "success":
+        ax.set_ylim(-0.02, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    return fig
 
 
 #: A campaign folder's record of what its report was drawn from (hidden; JSON).
