@@ -444,3 +444,33 @@ def test_the_success_plot_draws_the_wilson_interval_scipy_computes():
     assert ratio.get_ylabel() == "path / shortest path"
     import matplotlib.pyplot as plt
     plt.close("all")
+
+
+def test_a_report_drawn_without_pyarrow_is_not_current_once_pyarrow_is_there(two_folders, tmp_path, monkeypatch):
+    import shutil
+
+    import quadbug_mj.campaigns.store as store
+    from quadbug_mj.campaigns.summary import report_is_current, write_report
+
+    d = tmp_path / "a"
+    shutil.copytree(two_folders / "a", d)
+    (d / "runs.parquet").unlink()
+    cols, rows = store.read_runs(d)
+    monkeypatch.setattr(store, "write_parquet", lambda *a, **k: None)  # as on a machine without pyarrow
+    written = write_report(rows, cols, d)
+    assert "runs.parquet" not in written
+    assert report_is_current(rows, d, parquet=False)
+    assert not report_is_current(rows, d, parquet=True)  # pyarrow installed since: runs.parquet is due
+    assert not report_is_current(rows[:-1], d, parquet=False)  # other rows: drawn again
+
+
+def test_the_plots_are_600_by_400_pixels(tmp_path):
+    """6 x 4 inches at 100 dpi, read back from the PNG."""
+    import matplotlib.image
+
+    from quadbug_mj.campaigns import write_plots
+
+    rows = [{"run_id": f"r{i}", "map": f"m{i}", "family": "boxes", "planner": "bug2", "outcome": "reached",
+             "reachable": True, "marginal": False, "path_ratio": 1.1 + i / 10, "contacts": 0} for i in range(3)]
+    for p in write_plots(rows, [], tmp_path):
+        assert matplotlib.image.imread(p).shape[:2] == (400, 600), p.name
