@@ -474,3 +474,15 @@ def test_the_plots_are_600_by_400_pixels(tmp_path):
              "reachable": True, "marginal": False, "path_ratio": 1.1 + i / 10, "contacts": 0} for i in range(3)]
     for p in write_plots(rows, [], tmp_path):
         assert matplotlib.image.imread(p).shape[:2] == (400, 600), p.name
+
+
+def test_a_flight_on_a_map_that_was_not_made_is_an_error_row_that_took_no_time():
+    from quadbug_mj.campaigns import fly_flight
+    from quadbug_mj.campaigns.grid import FlightSpec
+
+    spec = FlightSpec(map_label="m", family="boxes", map_file="nowhere.xml", seed=3, planner="bug2",
+                      map_error="ValueError: no room for a start")
+    row = fly_flight(spec)
+    assert row["outcome"] == "error" and row["wall_time_s"] == 0.0
+    assert row["message"] == "map not made: ValueError: no room for a start"
+    assert set(run_columns(())) <= set(row)  # every column of runs.csv, as a flown row has
