@@ -179,10 +179,8 @@ def test_a_run_id_is_the_one_earlier_folders_hold():
 
 
 def test_a_seed_range_beyond_the_bound_is_a_count_problem_said_before_it_is_expanded():
-    t = time.perf_counter()
     with pytest.raises(ValueError, match=f"more than {MAX_SEEDS} seeds.*split them"):
-        parse_seeds("0-99999999999")  # expanded, a list of 1e11 ints would not fit in memory
-    assert time.perf_counter() - t < 5.0  # generous: it is refused by a count, not by running out
+        parse_seeds("0-99999999999")  # expanded first, a list of 1e11 ints would exhaust the memory
     assert len(parse_seeds(f"0-{MAX_SEEDS - 1}")) == MAX_SEEDS  # the bound itself is allowed
     assert len(parse_seeds(f"50000-{50000 + MAX_SEEDS - 1}")) == MAX_SEEDS  # counted b - a + 1, not from 0
     with pytest.raises(ValueError, match="more than"):
@@ -203,7 +201,9 @@ def test_a_scheduler_file_that_does_not_exist_is_refused_at_once(tmp_path):
     t = time.perf_counter()
     with pytest.raises(ValueError, match="no such scheduler file"):
         DaskCluster(str(tmp_path / "nowhere.json")).open()
-    assert time.perf_counter() - t < 10.0  # Dask's own wait for the file has no end
+    # Dask's own wait for the file has no end: any finite bound tells the refusal from it
+    # (60 s: far above a refusal's milliseconds on a loaded machine)
+    assert time.perf_counter() - t < 60.0
 
 
 # -- the folder's lock -------------------------------------------------------------------

@@ -273,22 +273,16 @@ class DaskCluster:
         from distributed import Client
         if self._client is not None:
             return self
+        by_file = str(self.address).endswith(".json")
+        if by_file and not Path(self.address).is_file():  # Dask would wait for it to appear, for ever
+            raise ValueError(f"--scheduler {self.address}: no such scheduler file; give the file that "
+                             "'dask scheduler --scheduler-file FILE.json' wrote, or tcp://HOST:8786")
         try:
-            if str(self.address).endswith(".json"):
-                # Dask waits for a scheduler file to appear, for ever: a missing one is refused here
-                if not Path(self.address).is_file():
-                    raise ValueError(f"--scheduler {self.address}: no such scheduler file; give the file that "
-                                     "'dask scheduler --scheduler-file FILE.json' wrote, or tcp://HOST:8786")
+            if by_file:
                 self._client = Client(scheduler_file=self.address, timeout="20s")
             else:
                 self._client = Client(self.address, timeout="20s")
-        except ValueError as exc:
-            if str(exc).startswith("--scheduler"):
-                raise
-            raise ValueError(f"--scheduler {self.address}: cannot connect to a Dask scheduler there "
-                             f"({' '.join(str(exc).split())}); start one with 'dask scheduler' and "
-                             f"give its address (tcp://HOST:8786)") from exc
-        except (OSError, TimeoutError) as exc:
+        except (OSError, TimeoutError, ValueError) as exc:
             raise ValueError(f"--scheduler {self.address}: cannot connect to a Dask scheduler there "
                              f"({' '.join(str(exc).split())}); start one with 'dask scheduler' and "
                              f"give its address (tcp://HOST:8786)") from exc
