@@ -555,6 +555,117 @@ def test_a_link_that_spans_a_gap_the_least_standoff_fits_is_bridged(gap_m, bridg
         assert np.abs(seg[:, None] - mem[None, :]).min(axis=1).max() < s.min_standoff_m
 
 
+def _bridged_walls(gap_m=0.85):
+    """A planner following wall A (x in [-1, 0]) with wall B from x = gap_m on: one link
+    across the gap, bridged at its midpoint (the test above)."""
+    planner = Bug2Planner((0.0, 0.0), (6.0, 0.0), PlannerSettings())
+    wall_a = [complex(-1.0 + 0.05 * k, 0.0) for k in range(21)]
+    wall_b = [complex(gap_m + 0.2 * k, 0.0) for k in range(6)]
+    slots = planner._write(np.array(wall_a + wall_b))
+    planner._seed_followed(int(slots[0]))
+    assert planner._bridged and planner._virtual.sum() == 1
+    return planner
+
+
+@pytest.mark.parametrize("height_m, followed", [(0.82, False), (0.40, True)])
+@pytest.mark.parametrize("seen", ["before the hit", "after it"])
+def test_a_bridge_point_links_only_what_its_ends_link(height_m, followed, seen):
+    """A point above the middle of a bridged 0.85 m gap, ``height_m`` over the bridge
+    point: at 0.82 m it is within a link (0.90 m) of the bridge point but 0.924 m from
+    both ends of the gap, so a disc of the minimum standoff (0.86 m) passes between it
+    and either end: another obstacle, not followed (a pole so placed was orbited for
+    ever). At 0.40 m it is 0.59 m from the ends: one boundary. Whether the point was in
+    the memory at the hit (the flood) or seen later (a new scan)."""
+    gap = 0.85
+    p = complex(gap / 2, height_m)
+    ends = np.array([0.0, gap])
+    assert (np.abs(ends - p).min() < 0.90) == followed  # the geometric answer
+    if seen == "before the hit":
+        planner = Bug2Planner((0.0, 0.0), (6.0, 0.0), PlannerSettings())
+        wall_a = [complex(-1.0 + 0.05 * k, 0.0) for k in range(21)]
+        wall_b = [complex(gap + 0.2 * k, 0.0) for k in range(6)]
+        slots = planner._write(np.array(wall_a + wall_b + [p]))
+        planner._seed_followed(int(slots[0]))
+        assert planner._bridged != followed  # a linked point shuts the gap itself
+    else:
+        planner = _bridged_walls(gap)
+        planner._new_slots = planner._write(np.array([p]))
+        planner._grow_followed(complex(0.4, -0.6))
+    mem = planner._mem[planner._followed]
+    assert (np.abs(mem - p).min() < 1e-12) == followed
+
+
+def test_a_bridge_that_leaves_the_memory_is_written_again_near_the_vehicle():
+    """The memory holds a few scans: 160 points of other readings overwrite a bridge
+    point. The gap it shut must stay shut while its episode lasts: the next following
+    step near it (1 m away, within BRIDGE_KEEP_M = 2 m) writes it again, followed and a
+    bridge, with the link's two ends; from 2.5 m away nothing is written (nothing there
+    reaches it); a new episode forgets it."""
+    planner = _bridged_walls()
+    mid = complex(0.425, 0.0)
+    far = np.full(160, complex(40.0, 40.0)) + 0.01 * np.arange(160)
+    planner._write(far)
+    assert np.abs(planner._mem - mid).min() > 1.0  # gone
+    planner._new_slots = planner._ring[:0]
+    planner._grow_followed(mid + 2.5j)
+    assert np.abs(planner._mem - mid).min() > 1.0
+    planner._grow_followed(mid + 1.0j)
+    i = int(np.abs(planner._mem - mid).argmin())
+    assert planner._mem[i] == mid and planner._followed[i] and planner._virtual[i]
+    for end in (0.0, 0.85):  # the link's ends come back with it: seen points, followed
+        i = int(np.abs(planner._mem - end).argmin())
+        assert planner._mem[i] == end and planner._followed[i] and not planner._virtual[i]
+    before = planner._mem.copy()
+    planner._grow_followed(mid + 1.0j)  # still there: not written twice
+    np.testing.assert_array_equal(planner._mem, before)
+    # what links to the far end links to the shut gap, though the far wall left the memory:
+    # a point 0.59 m from that end (0.68 m from the midpoint, more than half a link)
+    planner._write(far)
+    planner._grow_followed(mid + 1.0j)
+    p = complex(0.85 + 0.2, 0.555)
+    assert abs(p - 0.85) < 0.6 and abs(p - mid) > 0.45 + 0.2
+    planner._new_slots = planner._write(np.array([p]))
+    planner._grow_followed(mid + 1.0j)
+    assert planner._followed[planner._new_slots].all()
+    planner._write(far)
+    planner._seed_followed(int(np.flatnonzero(planner._mem.real < 1e8)[0]))  # a new episode
+    planner._new_slots = planner._ring[:0]
+    planner._grow_followed(mid + 1.0j)
+    assert np.abs(planner._mem - mid).min() > 1.0
+
+
+@pytest.mark.parametrize("b_m, looped, kept", [(0.449, True, True), (0.41, True, True),
+                                               (0.399, True, False), (0.449, False, False)])
+def test_after_a_loop_the_follower_keeps_its_side_across_a_channel(b_m, looped, kept):
+    """The vehicle in a channel: followed point A 0.452 m to its south, followed on the
+    last step; followed point B ``b_m`` to its north (180 deg round, past the 120 deg of
+    SIDE_FLIP_COS). After a loop, B nearer by 3 mm or 4.2 cm: A is kept (SIDE_HYST_M =
+    5 cm); by 5.3 cm: B is taken. Before a loop the nearest is taken. A point 90 deg
+    round (a corner, not across) is taken when nearer, whatever the hysteresis; a new
+    episode has no side yet."""
+    from quadbug_mj.planning.follow import SIDE_FLIP_COS, SIDE_HYST_M
+    assert (SIDE_FLIP_COS, SIDE_HYST_M) == (-0.5, 0.05)
+    pos = 1.0 + 1.0j
+
+    def nearest(points):
+        planner = Bug2Planner((0.0, 0.0), (6.0, 0.0), PlannerSettings())
+        slots = planner._write(np.array(points) + pos)
+        planner._followed[slots] = True
+        planner._side = -1j  # A's direction, the last step's
+        planner._lap_looped = looped
+        rel = planner._mem - pos
+        q, _, _ = planner._followed_point(pos, rel, np.abs(rel))
+        return planner, q
+
+    planner, q = nearest([-0.452j, b_m * 1j])
+    assert q == pytest.approx(-0.452j if kept else b_m * 1j, abs=1e-12)
+    assert planner._side == pytest.approx(-1j if kept else 1j, abs=1e-12)
+    planner, q = nearest([-0.452j, 0.40 + 0j])
+    assert q == pytest.approx(0.40, abs=1e-12)  # 90 deg round: the nearest, as always
+    planner._seed_followed(0)
+    assert planner._side == 0
+
+
 # -- gaps under the link; loops away from the hit point; held still in GO ------------
 @pytest.mark.parametrize("theta_deg", [0.0, 37.0])
 @pytest.mark.parametrize("half_gap_m, shut", [(0.44, True), (0.465, False)])

@@ -265,11 +265,21 @@ def test_an_estimate_that_arrives_far_from_the_truth_is_not_reached():
     ("forest", 9017, "bug2", "the follower slipped through a 0.85 m link between cone points round one pole"),
     ("boxes", 11140, "bug2", "at the crossing just out of a crowded gap the standoff blocked the leave the minimum fits"),
     ("forest", 17006, "bug2", "the lap round a pole 0.61 m from the goal crossed the m-line only beyond the goal"),
+    ("forest", 17045, "bug2", "a bridge point left the memory: the pocket behind it shuttled until the lap closed"),
+    ("boxes", 11156, "bug2", "a bridge point left the memory: the follower turned in a channel for ever"),
+    ("forest", 19094, "online-bug2", "a bridge point left the memory: a pole 0.89 m from a disc was orbited alone"),
+    ("forest", 19119, "bug2", "a pole 0.9 m from a bridge point (0.92 m from the poles) was linked and orbited"),
+    ("forest", 19119, "online-bug2", "a pole 0.9 m from a bridge point (0.92 m from the poles) was linked and orbited"),
+    ("forest", 7225, "bug2", "after a loop the follower turned back at each end of a channel round a pocket"),
+    ("forest", 15200, "bug2", "after a loop the follower turned back at each end of a channel round a pocket"),
+    ("forest", 15200, "online-bug2", "after a loop the follower turned back at each end of a channel round a pocket"),
+    ("forest", 17167, "online-bug2", "a kept bridge without its ends: a pole 0.59 m from its far end was no boundary"),
 ])
 def test_generated_maps_that_once_gave_a_wrong_verdict_are_reached(tmp_path, family, seed, planner, why):
     """Maps of the 1000-map campaign's draws (seeds 5000-5249, 7000-7249, 9000-9249,
-    11000-11249, 17000-17249) that a planner got wrong, each for the reason given, flown on MuJoCo's plant: the truth says reachable (and not
-    marginal), the flight reaches with no contact."""
+    11000-11249, 15000-15249, 17000-17249, 19000-19249) that a planner, or a rule tried
+    on the way, got wrong, each for the reason given, flown on MuJoCo's plant: the truth
+    says reachable (and not marginal), the flight reaches with no contact."""
     from quadbug_mj.maps.generators import generate_map
     from quadbug_mj.mission.assembly import MissionSettings, fly_mission
 

@@ -98,6 +98,13 @@ TRACK_CUT_M = 0.02
 #: midpoint: only a link across free space is bridged). At most _MAX_BRIDGES a step.
 BRIDGE_NEAR_M = 0.3
 _MAX_BRIDGES = 8
+#: Bridges (midpoint and ends) are kept for their episode (BoundaryFollowing._restore_bridges):
+#: at most _MAX_EPISODE_BRIDGES points (85 bridges), written again when lost within this
+#: distance of the vehicle
+#: (look-ahead 0.4 m + the standoff 0.58 m + a link 0.9 m by default: no reference point,
+#: link or keep-clear push of this step reaches a point farther away).
+BRIDGE_KEEP_M = 2.0
+_MAX_EPISODE_BRIDGES = 256
 #: A kept far side of an opening (BoundaryFollowing._passage_across) is on the followed
 #: boundary when a followed point joins this near it: the memory samples a wall end
 #: every few cm from each side, a beam's spacing is 11 cm at the standoff; at most
@@ -114,6 +121,19 @@ MIN_LAP_FRACTION = 0.9
 #: path), at most _MAX_CRUMBS a lap (1 km of path; later crumbs are not laid).
 CRUMB_M = 0.25
 _MAX_CRUMBS = 4096
+#: After a loop (the follower back on its own path, event "loop") the follower keeps the
+#: side it follows (BoundaryFollowing._followed_point): a nearest followed point more
+#: than 120 deg round from the last step's (SIDE_FLIP_COS: across the vehicle, in a
+#: channel between two parts of one boundary) is taken only when it is nearer than the
+#: kept side's nearest point by SIDE_HYST_M. In a channel a little wider than the link
+#: the two sides lie within millimetres of each other from its middle, and a follower
+#: that took the nearer each step turned back at each end of a channel round a pocket
+#: of three poles for ever (0.452 against 0.453 m, a timeout: ``forest`` seeds 7225 and
+#: 15200); 5 cm are the follow curve's 2 cm and the tracker's 2-3 cm. Before a loop the
+#: nearest is taken: turning back at the mouth of a notch whose far end is bridged is
+#: the merged boundary's way.
+SIDE_FLIP_COS = -0.5
+SIDE_HYST_M = 0.05
 #: Hysteresis of the crowded follower (BoundaryFollowing._crowding): it goes to the
 #: minimum standoff when another obstacle's point comes within the standoff (+ the
 #: follow curve's 2 cm) of the vehicle, and back when that point is farther than the
@@ -143,8 +163,16 @@ class BoundaryFollowing:
         self._link_m = link_m
         self._bridge_m = bridge_m
         self._anchor: complex | None = None
+        self._anchor_virtual = False  # the anchor is a bridge point (_link_distance)
+        self._side = 0j  # unit vector to the followed point of the last step (_followed_point)
         self._crowded = False
         self._bridged = False  # this step wrote bridge points into the memory
+        # this episode's bridges, each its midpoint and the link's two ends, and the memory
+        # slots they were written to (-1: not in the memory); _restore_bridges writes one
+        # again when its slot is overwritten. _bridge_mid flags the midpoints.
+        self._bridge_pts = np.zeros(0, complex)
+        self._bridge_slots = np.zeros(0, np.int64)
+        self._bridge_mid = np.zeros(0, bool)
         self._joined: list[np.ndarray] = []  # slots that joined the followed boundary this step
         self._openings = np.zeros(0, complex)  # far sides of openings not yet known to be followed
         self._crumbs = np.zeros(_MAX_CRUMBS, complex)  # the lap's path, every CRUMB_M (_looped)
@@ -157,39 +185,89 @@ class BoundaryFollowing:
     def _seed_followed(self, i: int) -> None:
         """At a hit: the followed boundary is the one of remembered point ``i``."""
         self._openings = self._openings[:0]
+        self._bridge_pts, self._bridge_slots = self._bridge_pts[:0], self._bridge_slots[:0]
+        self._bridge_mid = self._bridge_mid[:0]
         self._followed[:] = False
         self._followed[i] = True
         self._anchor = complex(self._mem[i])
+        self._anchor_virtual = bool(self._virtual[i])
+        self._side = 0j  # no side followed yet this episode (_followed_point)
         self._crowded = False
         self._flood(np.array([i]))
 
-    def _grow_followed(self) -> None:
+    def _restore_bridges(self, pos: complex) -> None:
+        """Write this episode's bridges again (midpoint and ends, followed) whose memory
+        slots were overwritten, within BRIDGE_KEEP_M of the vehicle. The memory holds a
+        few scans (160 points by default, 5-8 scans beside a wall), and a gap once shut
+        must stay shut: the link that made the bridge is not made again when both sides
+        are followed already (a pole 0.89 m from a large obstacle, bridged at the hit,
+        was orbited alone once the bridge had left the memory, and its lap closed: a
+        false "unreachable", ``forest`` seed 19094). Points seen near the midpoint are
+        seen again as the vehicle comes back; a bridge point never is. The ends are kept
+        with it: what links to the shut gap links to them (a pole 0.59 m from the far
+        end, 0.68 m from the midpoint, is on the boundary; the far obstacle had left the
+        memory, ``forest`` seed 17167)."""
+        slots = self._bridge_slots
+        if slots.size == 0:
+            return
+        lost = ((slots < 0) | (self._mem[slots] != self._bridge_pts)
+                | (self._virtual[slots] != self._bridge_mid)) & (np.abs(self._bridge_pts - pos) < BRIDGE_KEEP_M)
+        if lost.any():
+            new = self._write(self._bridge_pts[lost])
+            self._followed[new] = True
+            self._virtual[new] = self._bridge_mid[lost]
+            self._bridge_slots[lost] = new
+            self._bridged = True
+
+    def _grow_followed(self, pos: complex) -> None:
         """This scan's new points that link to the followed boundary (or its anchor)
-        join it, with every point they bridge to."""
+        join it, with every point they bridge to; lost bridge points are written again
+        (:meth:`_restore_bridges`)."""
+        self._restore_bridges(pos)
         new = self._new_slots
         if new.size == 0:
             return
-        seeds = self._mem[self._followed]
-        if self._anchor is not None:
+        f = self._followed
+        seed_slots = np.flatnonzero(f)
+        seeds = self._mem[seed_slots]
+        virtual = self._virtual[seed_slots]
+        if self._anchor is not None:  # not in the memory (slot -1), or again in it
             seeds = np.append(seeds, self._anchor)
+            seed_slots = np.append(seed_slots, -1)
+            virtual = np.append(virtual, self._anchor_virtual)
         if seeds.size == 0:
             return
-        d = np.abs(self._mem[new][:, None] - seeds[None, :])
+        d = self._link_distance(self._mem[new], seeds, virtual)
         j = d.argmin(axis=1)
         dmin = d[np.arange(new.size), j]
         near = dmin < self._link_m
         joined = new[near]
         if joined.size:
-            self._followed[joined] = True
+            f[joined] = True
             self._joined.append(joined)
-            wide = near & (dmin >= self._bridge_m)
-            bridges = [0.5 * (self._mem[new[wide]] + seeds[j[wide]])] if wide.any() else []
+            wide = near & (dmin >= self._bridge_m) & ~virtual[j]
+            bridges = [(self._mem[new[wide]], seeds[j[wide]], new[wide], seed_slots[j[wide]])] if wide.any() else []
             self._flood(joined, bridges)
 
+    def _link_distance(self, pts: np.ndarray, sources: np.ndarray, virtual: np.ndarray) -> np.ndarray:
+        """(k, m) distances from ``pts`` to link ``sources`` as the link test reads them:
+        a bridge point (``virtual``) stands for the shut gap between its two ends, each
+        at most half a link from it, so a point links to it only within half a link (as
+        near as the ends; its distance counts half a link more). A point within a link
+        of a bridge point but farther than a link from both ends is across a passage a
+        disc of the least standoff fits (between it and either end): another obstacle,
+        never followed in its place (a pole 0.92 m from a chain of poles, 0.898 m from a
+        bridge point between two of them, was orbited for ever, ``forest`` seed 19119)."""
+        d = np.abs(pts[:, None] - sources[None, :])
+        if virtual.any():
+            d += virtual * (0.5 * self._link_m)
+        return d
+
     def _flood(self, frontier: np.ndarray, bridges: list | None = None) -> None:
-        """Flag every remembered point chained to ``frontier`` by links < link_m; a
-        link at least ``bridge_m`` long (a gap a disc of the least standoff could pass)
-        gets its midpoint written as a followed point (:meth:`_bridge`)."""
+        """Flag every remembered point chained to ``frontier`` by links < link_m (half
+        that from a bridge point, :meth:`_link_distance`); a link at least ``bridge_m``
+        long between seen points (a gap a disc of the least standoff could pass) gets its
+        midpoint written as a followed point (:meth:`_bridge`)."""
         f = self._followed
         bridges = [] if bridges is None else bridges
         valid = self._mem.real < 0.5 * FAR_M
@@ -197,22 +275,26 @@ class BoundaryFollowing:
             todo = np.flatnonzero(~f & valid)
             if todo.size == 0 or frontier.size == 0:
                 break
-            d = np.abs(self._mem[todo][:, None] - self._mem[frontier][None, :])
+            virtual = self._virtual[frontier]
+            d = self._link_distance(self._mem[todo], self._mem[frontier], virtual)
             j = d.argmin(axis=1)
             dmin = d[np.arange(todo.size), j]
             linked = dmin < self._link_m
-            wide = linked & (dmin >= self._bridge_m)
+            wide = linked & (dmin >= self._bridge_m) & ~virtual[j]
             if wide.any():
-                bridges.append(0.5 * (self._mem[todo[wide]] + self._mem[frontier[j[wide]]]))
+                a, b = todo[wide], frontier[j[wide]]
+                bridges.append((self._mem[a], self._mem[b], a, b))
             frontier = todo[linked]
             f[frontier] = True
             self._joined.append(frontier)
         if bridges:
-            self._bridge(np.concatenate(bridges))
+            self._bridge(*(np.concatenate(part) for part in zip(*bridges)))
 
-    def _bridge(self, mids: np.ndarray) -> None:
-        """Close the gaps the links span: write each midpoint as a followed point unless
-        a remembered point already lies within BRIDGE_NEAR_M of it. Two points closer
+    def _bridge(self, a: np.ndarray, b: np.ndarray, a_slots: np.ndarray, b_slots: np.ndarray) -> None:
+        """Close the gaps the links ``a``-``b`` span (their memory slots, -1 where not in
+        it): write each midpoint as a followed point unless a remembered point already
+        lies within BRIDGE_NEAR_M of it; the bridge, midpoint and ends, is kept for the
+        episode (:meth:`_restore_bridges`). Two points closer
         than the link are one boundary; a gap between them that the follower fits at
         its relaxed standoff less the tracker's cut (``bridge_m``, TRACK_CUT_M) would let
         it slip through and orbit one side alone, never back at its hit point. A disc of the
@@ -220,16 +302,25 @@ class BoundaryFollowing:
         2 cm of the midpoint (the link is at most 4 cm longer than the disc), so within
         0.02 m of the bridge point (or 0.32 m of the point that made one unneeded): the
         gap is shut."""
-        keep = []
+        keep: list[int] = []
+        mids = 0.5 * (a + b)
         valid = self._mem[self._mem.real < 0.5 * FAR_M]
-        for m in mids[:_MAX_BRIDGES]:  # bounded: a few links a step span a gap
+        room = (_MAX_EPISODE_BRIDGES - self._bridge_pts.size) // 3
+        for k in range(min(mids.size, _MAX_BRIDGES, room)):  # bounded: a few links a step span a gap
+            m = mids[k]
             if (valid.size == 0 or np.abs(valid - m).min() >= BRIDGE_NEAR_M) and all(
-                    abs(m - k) >= BRIDGE_NEAR_M for k in keep):
-                keep.append(m)
+                    abs(m - mids[i]) >= BRIDGE_NEAR_M for i in keep):
+                keep.append(k)
         if keep:
-            slots = self._write(np.asarray(keep, dtype=complex))
+            pts = mids[keep]
+            slots = self._write(pts)
             self._followed[slots] = True
+            self._virtual[slots] = True
             self._bridged = True
+            self._bridge_pts = np.concatenate((self._bridge_pts, pts, a[keep], b[keep]))
+            self._bridge_slots = np.concatenate((self._bridge_slots, slots, a_slots[keep], b_slots[keep]))
+            n = len(keep)
+            self._bridge_mid = np.concatenate((self._bridge_mid, np.ones(n, bool), np.zeros(2 * n, bool)))
 
     def _followed_point(self, pos: complex, rel: np.ndarray, dist: np.ndarray) -> tuple[complex, float, float]:
         """(q relative to the vehicle, |q|, distance to the nearest point of any other
@@ -238,7 +329,19 @@ class BoundaryFollowing:
         if f.any():
             d_f = np.where(f, dist, math.inf)
             i = int(d_f.argmin())
+            side = self._side
+            if self._lap_looped and side != 0 and (rel[i] * side.conjugate()).real < SIDE_FLIP_COS * dist[i]:
+                # after a loop, the nearest point across the vehicle from the side it
+                # followed (a channel between two parts of the boundary): that side is kept
+                # while its nearest point is within SIDE_HYST_M of the other's
+                kept = np.where((rel * side.conjugate()).real > 0.0, d_f, math.inf)
+                j = int(kept.argmin())
+                if kept[j] < dist[i] + SIDE_HYST_M:
+                    i = j
+            if dist[i] > 0.0:
+                self._side = complex(rel[i]) / float(dist[i])
             self._anchor = complex(self._mem[i])
+            self._anchor_virtual = bool(self._virtual[i])
             q_rel, d_q = complex(rel[i]), float(dist[i])
         else:  # the boundary left the memory: the last point known of it
             q_rel = (self._anchor if self._anchor is not None else pos) - pos

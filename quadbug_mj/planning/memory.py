@@ -41,6 +41,8 @@ class PerceptionMemory:
         # per slot: the point lies on the boundary being followed (follow.py); a slot
         # that is written again forgets it
         self._followed = np.zeros(size, bool)
+        # per slot: a bridge point (follow.py), not seen but written to shut a gap
+        self._virtual = np.zeros(size, bool)
         self._new_slots = self._ring[:0]
 
     # ----------------------------------------------------------------- public
@@ -70,7 +72,7 @@ class PerceptionMemory:
 
     def _write(self, pts: np.ndarray) -> np.ndarray:
         """Write points into the ring (oldest overwritten first); returns their slots,
-        whose followed flags are cleared."""
+        whose followed and bridge flags are cleared."""
         k = pts.size
         cap = self._mem.shape[0]
         if k > cap:
@@ -86,4 +88,5 @@ class PerceptionMemory:
         self._mem_head = end % cap
         slots = self._ring.take(np.arange(head, end), mode="wrap")
         self._followed[slots] = False
+        self._virtual[slots] = False
         return slots
