@@ -555,6 +555,36 @@ def test_a_link_that_spans_a_gap_the_least_standoff_fits_is_bridged(gap_m, bridg
         assert np.abs(seg[:, None] - mem[None, :]).min(axis=1).max() < s.min_standoff_m
 
 
+@pytest.mark.parametrize("grow", [False, True], ids=["flood", "joining"])
+@pytest.mark.parametrize("here, linked", [(0.425 + 0.05j, False), (0.425 - 0.29j, False),
+                                          (0.425 + 0.31j, True), (-0.4 + 0.45j, True)])
+def test_no_link_needing_a_bridge_is_made_across_the_vehicle(grow, here, linked):
+    """Two walls 0.85 m apart (a link that needs a bridge, 0.795-0.90 m). With the vehicle
+    within ACROSS_M (0.3 m) of the segment between their nearest points (5 cm, 29 cm off
+    it) it is in the gap already: the far wall does not join the followed boundary
+    through that link and no bridge is written on or beside it; 31 cm off the segment,
+    or beside wall a away from the gap, the link and its bridge are made. Whether the
+    far wall joins by the hit's flood over the memory or as new points seen next to a
+    followed boundary."""
+    from quadbug_mj.planning.follow import ACROSS_M
+    assert ACROSS_M == 0.3
+    planner = Bug2Planner((0.0, 0.0), (6.0, 0.0), PlannerSettings())
+    wall_a = [complex(-1.0 + 0.05 * k, 0.0) for k in range(21)]  # x in [-1, 0], y = 0
+    wall_b = [complex(0.85 + 0.2 * k, 0.0) for k in range(6)]  # only 0.85 + 0j links to wall_a
+    planner._here = here
+    if grow:
+        slots_a = planner._write(np.array(wall_a))
+        planner._seed_followed(int(slots_a[0]))
+        planner._new_slots = planner._write(np.array(wall_b))
+        planner._grow_followed(here)
+    else:
+        slots = planner._write(np.array(wall_a + wall_b))
+        planner._seed_followed(int(slots[0]))
+    followed = set(planner._mem[planner._followed].tolist())
+    assert (0.85 + 0j in followed) == linked and planner._bridged == linked
+    assert set(wall_a) <= followed  # wall a itself is linked along its own points (5 cm)
+
+
 def _bridged_walls(gap_m=0.85):
     """A planner following wall A (x in [-1, 0]) with wall B from x = gap_m on: one link
     across the gap, bridged at its midpoint (the test above)."""

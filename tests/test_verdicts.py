@@ -289,3 +289,26 @@ def test_generated_maps_that_once_gave_a_wrong_verdict_are_reached(tmp_path, fam
     r = fly_mission(path, MissionSettings(planner=planner))
     assert r.outcome.value == "reached", (why, r.message)
     assert r.contacts == 0
+
+
+@pytest.mark.parametrize("seed", [8018, 8233])
+def test_noisy_streets_that_once_gave_a_false_unreachable_are_reached(tmp_path, seed):
+    """``city`` maps of the disturbed campaign (4 m/s wind from 250 deg, light
+    turbulence, 1 cm infrared noise, 2 % dropout, 2 cm fix noise, seeded by the map's
+    seed as a campaign row is) whose 0.95 m street read 0.896 m across while the vehicle
+    flew down it: the link bridged the street behind it, the follower orbited one block
+    alone and said "unreachable". The truth says reachable, not marginal even in the
+    noise-widened band; the flight reaches, on the true state, with no contact."""
+    from quadbug_mj.disturbances.settings import settings_from_options
+    from quadbug_mj.maps.generators import generate_map
+    from quadbug_mj.mission.assembly import MissionSettings, fly_mission
+
+    path = tmp_path / f"city-{seed}.xml"
+    spec, truth = generate_map("city", seed, path)
+    assert truth.reachable and not truth.marginal
+    assert not map_truth(spec, ir_noise_m=0.01).marginal
+    d = settings_from_options(seed=seed, wind_mps=4.0, wind_from_deg=250.0, turbulence="light", ir_noise_m=0.01,
+                              ir_dropout=0.02, gps_noise_m=0.02)
+    r = fly_mission(path, MissionSettings(planner="bug2", disturbances=d))
+    assert r.outcome.value == "reached", r.message
+    assert r.contacts == 0

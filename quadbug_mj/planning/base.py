@@ -407,7 +407,7 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
             raise ValueError(f"position_xy must be finite, got {[x, y]}")
         if not math.isfinite(time_s):
             raise ValueError(f"time_s must be finite, got {time_s!r}")
-        pos = complex(x, y)
+        pos = self._here = complex(x, y)
         added = self._remember(scan)
 
         if self.mode is _AT_GOAL or self.mode is _UNREACHABLE:

@@ -98,6 +98,17 @@ TRACK_CUT_M = 0.02
 #: midpoint: only a link across free space is bridged). At most _MAX_BRIDGES a step.
 BRIDGE_NEAR_M = 0.3
 _MAX_BRIDGES = 8
+#: A link that would need a bridge is not made while the vehicle is between its two
+#: points, its centre within this of their segment (BoundaryFollowing._across): the
+#: vehicle is in that gap already, so the disc fits there as measured, and a bridge
+#: written onto it would shut the gap behind it, the follower passing on round one side
+#: alone, never back at its hit point (a 0.95 m street whose noisy points came 0.896 m
+#: apart with the vehicle 3 cm off their segment: a false "unreachable", ``city`` seeds
+#: 8018 and 8233 in a 4 m/s wind with 1 cm infrared noise). Points across a gap are seen
+#: one side at a time (a 0.4 m sensor does not reach both sides of a 0.8 m gap at
+#: once), so the far side of a gap the vehicle approaches is read well before it is
+#: within this of the segment (the regression maps of the verdict tests).
+ACROSS_M = 0.3
 #: Bridges (midpoint and ends) are kept for their episode (BoundaryFollowing._restore_bridges):
 #: at most _MAX_EPISODE_BRIDGES points (85 bridges), written again when lost within this
 #: distance of the vehicle
@@ -165,6 +176,7 @@ class BoundaryFollowing:
         self._anchor: complex | None = None
         self._anchor_virtual = False  # the anchor is a bridge point (_link_distance)
         self._side = 0j  # unit vector to the followed point of the last step (_followed_point)
+        self._here = complex(math.inf, math.inf)  # the vehicle's position this step (_across)
         self._crowded = False
         self._bridged = False  # this step wrote bridge points into the memory
         # this episode's bridges, each its midpoint and the link's two ends, and the memory
@@ -241,11 +253,15 @@ class BoundaryFollowing:
         j = d.argmin(axis=1)
         dmin = d[np.arange(new.size), j]
         near = dmin < self._link_m
+        wide = near & (dmin >= self._bridge_m) & ~virtual[j]
+        if wide.any():  # no link across the vehicle (ACROSS_M)
+            w = np.flatnonzero(wide)
+            across = self._across(self._mem[new[w]], seeds[j[w]])
+            near[w[across]] = wide[w[across]] = False
         joined = new[near]
         if joined.size:
             f[joined] = True
             self._joined.append(joined)
-            wide = near & (dmin >= self._bridge_m) & ~virtual[j]
             bridges = [(self._mem[new[wide]], seeds[j[wide]], new[wide], seed_slots[j[wide]])] if wide.any() else []
             self._flood(joined, bridges)
 
@@ -281,6 +297,10 @@ class BoundaryFollowing:
             dmin = d[np.arange(todo.size), j]
             linked = dmin < self._link_m
             wide = linked & (dmin >= self._bridge_m) & ~virtual[j]
+            if wide.any():  # no link across the vehicle (ACROSS_M)
+                w = np.flatnonzero(wide)
+                across = self._across(self._mem[todo[w]], self._mem[frontier[j[w]]])
+                linked[w[across]] = wide[w[across]] = False
             if wide.any():
                 a, b = todo[wide], frontier[j[wide]]
                 bridges.append((self._mem[a], self._mem[b], a, b))
@@ -289,6 +309,14 @@ class BoundaryFollowing:
             self._joined.append(frontier)
         if bridges:
             self._bridge(*(np.concatenate(part) for part in zip(*bridges)))
+
+    def _across(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Whether the vehicle (``self._here``) lies within ACROSS_M of each segment a-b."""
+        if not math.isfinite(self._here.real):  # no step yet (the memory filled by hand)
+            return np.zeros(a.size, bool)
+        ab = b - a
+        t = np.clip(((self._here - a) * ab.conjugate()).real / np.maximum(np.abs(ab) ** 2, 1e-18), 0.0, 1.0)
+        return np.abs(a + t * ab - self._here) < ACROSS_M
 
     def _bridge(self, a: np.ndarray, b: np.ndarray, a_slots: np.ndarray, b_slots: np.ndarray) -> None:
         """Close the gaps the links ``a``-``b`` span (their memory slots, -1 where not in
