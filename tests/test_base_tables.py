@@ -36,6 +36,7 @@ import shapely
 
 from quadbug_mj.planning import Bug2Planner, Mode, OnlineBug2Planner, PlannerSettings, RangeScan
 from quadbug_mj.planning.follow import CELL_M as _CELL_M
+from quadbug_mj.planning.follow import MIN_LAP_FRACTION
 
 ODD = PlannerSettings(sensor_range_m=0.3, speed_mps=0.7, max_lateral_accel_mps2=3.0, follow="right")
 
@@ -682,7 +683,7 @@ def test_after_a_loop_the_follower_keeps_its_side_across_a_channel(b_m, looped, 
         slots = planner._write(np.array(points) + pos)
         planner._followed[slots] = True
         planner._side = -1j  # A's direction, the last step's
-        planner._lap_looped = looped
+        planner._keep_side = looped
         rel = planner._mem - pos
         q, _, _ = planner._followed_point(pos, rel, np.abs(rel))
         return planner, q
@@ -817,3 +818,85 @@ def test_a_lap_closes_at_its_closest_approach_to_the_hit_point():
     planner._return_d = math.inf
     planner._hit_heading = -1.0 + 0.0j  # the other way: never
     assert not any(planner._returned(complex(1.0 + x, 1.0), 1.0 + 0.0j) for x in xs)
+
+
+def test_a_lap_needs_a_departure_beyond_twice_the_return_radius():
+    """The lap test starts counting once the vehicle has been farther than 2 return
+    radii (0.5 m) from its hit point: at exactly 0.5 m it has not departed, so coming
+    back within the return radius there closes nothing; from 0.5 m + 1 mm, the second
+    step back at the same distance (the closest approach) closes the lap."""
+    for out_m, closes in ((0.5, False), (0.501, True)):
+        planner = Bug2Planner((0.3, -0.2), (8.0, -0.2), PlannerSettings())
+        r = planner.settings.return_radius_m
+        assert 2.0 * r == 0.5
+        planner._hit_c, planner._departed, planner._lap_m = 0j, False, 10.0
+        planner._hit_heading, planner._return_d = 1.0 + 0.0j, math.inf
+        steps = [complex(out_m, 0.0), complex(0.1, 0.0), complex(0.1, 0.0)]
+        assert [planner._returned(p, 1.0 + 0.0j) for p in steps] == [False, False, closes]
+
+
+def test_a_crumb_as_old_as_the_shortest_lap_makes_a_loop_and_a_new_lap_has_none():
+    """A crumb laid at lap distance 0, 1 m from the hit point; the follower back on it,
+    moving the same way, after exactly the shortest lap (0.9 * 2 pi rho_min of path): a
+    loop (old enough counts from equality). After a new lap begins (a reset), the
+    previous lap's crumbs are gone: the same pass is no loop."""
+    s = PlannerSettings()
+    shortest = MIN_LAP_FRACTION * 2.0 * math.pi * s.min_standoff_m
+    planner = Bug2Planner((0.0, 0.0), (6.0, 0.0), s)
+    planner._hit_c = 0j
+    for reset_between in (False, True):
+        planner._reset_crumbs()
+        planner._lap_m = 0.0
+        assert not planner._looped(1.0 + 0.0j, 1.0 + 0.0j)  # lays the crumb
+        if reset_between:
+            planner._reset_crumbs()
+        planner._lap_m = shortest
+        assert planner._looped(1.0 + 0.0j, 1.0 + 0.0j) == (not reset_between)
+
+
+def test_a_point_within_half_a_link_of_a_bridge_point_links_without_its_ends():
+    """Only a bridge point in the memory (its ends forgotten, not yet written again): a
+    new point 0.40 m from it, within half a link (0.45 m), joins the boundary; one 0.50 m
+    from it does not (each distance counts half a link more: 0.85 and 0.95 m)."""
+    for dist_m, joins in ((0.40, True), (0.50, False)):
+        planner = Bug2Planner((0.0, 0.0), (6.0, 0.0), PlannerSettings())
+        slot = planner._write(np.array([2.0 + 2.0j]))
+        planner._followed[slot] = planner._virtual[slot] = True
+        planner._seed_followed(int(slot[0]))
+        planner._new_slots = planner._write(np.array([complex(2.0 + dist_m, 2.0)]))
+        planner._grow_followed(complex(2.0, 1.0))
+        assert bool(planner._followed[planner._new_slots][0]) == joins
+
+
+@pytest.mark.parametrize("when", ["at the link", "when it is written again"])
+def test_a_bridge_over_a_gap_that_reads_narrower_is_not_kept(when):
+    """Walls at x <= 0 and x >= 0.86 m: the 0.86 m link between their ends gets a bridge
+    (the tests above). Two seen points, one each side of the link's bisector, 0.66 m
+    apart within 0.48 m (half the link + NARROWER_NEAR_M) of its midpoint, show the gap
+    narrower than a disc at the relaxed standoff slips through (0.795 m): no bridge is
+    made, or a kept one is dropped the next time it would be written again (it narrowed
+    a passage beside the gap: a bridge point of a concave junction). Without them the
+    bridge is made and kept (the control)."""
+    from quadbug_mj.planning.follow import NARROWER_NEAR_M
+    p, q = 0.10 + 0.30j, 0.76 + 0.30j
+    mid = 0.43 + 0j
+    assert abs(p - q) < 0.795 and max(abs(p - mid), abs(q - mid)) < 0.43 + NARROWER_NEAR_M
+    assert min(abs(p - mid), abs(q - mid)) > 0.3  # beyond BRIDGE_NEAR_M: that rule alone keeps it
+    wall_a = [complex(-1.0 + 0.05 * k, 0.0) for k in range(21)]
+    wall_b = [complex(0.86 + 0.2 * k, 0.0) for k in range(6)]
+    for seen in (False, True):
+        planner = Bug2Planner((0.0, 0.0), (6.0, 0.0), PlannerSettings())
+        extra = [p, q] if (seen and when == "at the link") else []
+        slots = planner._write(np.array(wall_a + wall_b + extra))
+        planner._seed_followed(int(slots[0]))
+        if when == "at the link":
+            assert planner._bridged == (not seen) and planner._bridge_pts.shape[0] == (0 if seen else 1)
+            continue
+        assert planner._bridge_pts.shape[0] == 1
+        planner._write(np.full(160, complex(40.0, 40.0)))  # the memory forgets it all
+        if seen:
+            planner._write(np.array([p, q]))
+        planner._new_slots = planner._ring[:0]
+        planner._grow_followed(mid + 1.0j)
+        restored = np.abs(planner._mem - mid).min() < 1e-12
+        assert restored == (not seen) and planner._bridge_pts.shape[0] == (0 if seen else 1)

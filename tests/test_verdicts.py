@@ -274,10 +274,13 @@ def test_an_estimate_that_arrives_far_from_the_truth_is_not_reached():
     ("forest", 15200, "bug2", "after a loop the follower turned back at each end of a channel round a pocket"),
     ("forest", 15200, "online-bug2", "after a loop the follower turned back at each end of a channel round a pocket"),
     ("forest", 17167, "online-bug2", "a kept bridge without its ends: a pole 0.59 m from its far end was no boundary"),
+    ("forest", 21174, "bug2", "the hit seeded on a pole the line clears at the minimum standoff: hugged above the line"),
+    ("forest", 21242, "bug2", "stalled at the end of a pocket at the minimum standoff: turned back and forth for ever"),
+    ("forest", 21140, "bug2", "a kept bridge over a concave junction's mouth narrowed a 0.92 m passage beside it"),
 ])
 def test_generated_maps_that_once_gave_a_wrong_verdict_are_reached(tmp_path, family, seed, planner, why):
     """Maps of the 1000-map campaign's draws (seeds 5000-5249, 7000-7249, 9000-9249,
-    11000-11249, 15000-15249, 17000-17249, 19000-19249) that a planner, or a rule tried
+    11000-11249, 15000-15249, 17000-17249, 19000-19249, 21000-21249) that a planner, or a rule tried
     on the way, got wrong, each for the reason given, flown on MuJoCo's plant: the truth
     says reachable (and not marginal), the flight reaches with no contact."""
     from quadbug_mj.maps.generators import generate_map
@@ -291,24 +294,28 @@ def test_generated_maps_that_once_gave_a_wrong_verdict_are_reached(tmp_path, fam
     assert r.contacts == 0
 
 
-@pytest.mark.parametrize("seed", [8018, 8233])
-def test_noisy_streets_that_once_gave_a_false_unreachable_are_reached(tmp_path, seed):
-    """``city`` maps of the disturbed campaign (4 m/s wind from 250 deg, light
-    turbulence, 1 cm infrared noise, 2 % dropout, 2 cm fix noise, seeded by the map's
-    seed as a campaign row is) whose 0.95 m street read 0.896 m across while the vehicle
-    flew down it: the link bridged the street behind it, the follower orbited one block
-    alone and said "unreachable". The truth says reachable, not marginal even in the
-    noise-widened band; the flight reaches, on the true state, with no contact."""
+@pytest.mark.parametrize("family, seed, planner, outcome", [("city", 8018, "bug2", "reached"),
+                                                         ("city", 8233, "bug2", "reached"),
+                                                         ("rooms", 8309, "online-bug2", "unreachable")])
+def test_noisy_maps_that_once_gave_a_wrong_verdict_get_the_true_one(tmp_path, family, seed, planner, outcome):
+    """Maps of the disturbed campaign (4 m/s wind from 250 deg, light turbulence, 1 cm
+    infrared noise, 2 % dropout, 2 cm fix noise, seeded by the map's seed as a campaign
+    row is). ``city``: a 0.95 m street read 0.896 m across while the vehicle flew down
+    it; the link bridged the street behind it, the follower orbited one block alone and
+    said "unreachable". ``rooms`` 8309 (the goal shut away): a door the vehicle came
+    through read shut later, and the follower circled the room behind it for ever, a
+    cycle not through its hit point (a timeout). The truth (not marginal, even in the
+    noise-widened band) is the outcome; no contact."""
     from quadbug_mj.disturbances.settings import settings_from_options
     from quadbug_mj.maps.generators import generate_map
     from quadbug_mj.mission.assembly import MissionSettings, fly_mission
 
-    path = tmp_path / f"city-{seed}.xml"
-    spec, truth = generate_map("city", seed, path)
-    assert truth.reachable and not truth.marginal
+    path = tmp_path / f"{family}-{seed}.xml"
+    spec, truth = generate_map(family, seed, path)
+    assert truth.reachable == (outcome == "reached") and not truth.marginal
     assert not map_truth(spec, ir_noise_m=0.01).marginal
     d = settings_from_options(seed=seed, wind_mps=4.0, wind_from_deg=250.0, turbulence="light", ir_noise_m=0.01,
                               ir_dropout=0.02, gps_noise_m=0.02)
-    r = fly_mission(path, MissionSettings(planner="bug2", disturbances=d))
-    assert r.outcome.value == "reached", r.message
+    r = fly_mission(path, MissionSettings(planner=planner, disturbances=d))
+    assert r.outcome.value == outcome, r.message
     assert r.contacts == 0

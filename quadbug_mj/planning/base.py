@@ -130,7 +130,13 @@ boundary: every remembered point chained to it by links shorter than
 ``link = 2 rho_min + 0.04 m`` (``LINK_MARGIN_M``; ``2 rho + 0.04 m`` with the fixed
 standoff) belongs to it, and new points that link to it join it as they are seen
 (a flood fill over the memory, :mod:`.follow`). A disc of ``rho_min`` cannot pass
-between two such points, so they are one grown obstacle; an obstacle across a
+between two such points, so they are one grown obstacle. A link a disc could slip
+through (from ``2 (rho_min - c_min / 4 - 0.02 m)``) gets a *bridge*: its midpoint is
+written as a followed point, and the bridge (midpoint and both ends) is kept for the
+episode, written again when the memory (a few scans) overwrites it, so a gap once shut
+stays shut; a point links to a bridge's midpoint only within half a link (as near as
+its ends), and no such link is made across the vehicle (within 0.3 m of the segment:
+the vehicle is in that gap already). An obstacle across a
 passage the vehicle fits through is never linked, never followed in its place
 (the follower orbits, returns and leaves on the hit obstacle only), only kept
 clear of. While such a point lies within the standoff of the vehicle the
@@ -175,7 +181,12 @@ the follower back within ``return_radius`` of its own path of this lap, away fro
 the hit point and moving the same way, after at least the shortest lap since (a
 bay whose mouth ``rho`` does not fit turns it round inside for ever): the rest of
 the lap at ``rho_min``, once a lap, still to the same hit point (a cycle away from
-it proves nothing about the goal). A *graze* (GO_TO_GOAL): a line that passes an obstacle closer than
+it proves nothing about the goal), and from there the follower keeps its side across a
+channel of its boundary. A second cycle in that lap is a closed boundary that does not
+pass the hit point (a door the vehicle came through reads shut now): the lap starts
+again there, a new hit point on it, once an episode (event "cycle"). Held still while
+already at ``rho_min`` (a stall) the follower keeps its side too, and at a second such
+stall takes the other side (the way out of a pocket it cannot turn in). A *graze* (GO_TO_GOAL): a line that passes an obstacle closer than
 ``rho`` but clear of ``rho_min`` by at least ``rho - rho_min + leave_free`` is
 flown past at ``rho_min`` instead of starting a lap.
 
@@ -183,10 +194,12 @@ Termination (both planners): every leave lies closer to the goal than the
 previous leave by more than delta (a near lap's threshold is the smaller of its
 halfway value and that one), so there are at most ``|start - goal| / delta + 1``
 leaves and as many episodes. An episode follows one grown obstacle (finite, the
-links never cross a passage) in one direction and closes at most three laps
-(one at the standoff, at most one tight lap, at most one near lap; a stall or a
-loop only makes the current lap tight), each at most one perimeter of that grown
-obstacle; a GO_TO_GOAL segment ends at the goal, at a hit or at a stall hit
+links never cross a passage) in one direction and closes at most four laps
+(one at the standoff, at most one tight lap, at most one near lap, at most one lap
+restarted on a cycle; a stall or a loop only makes the current lap tight; after a loop
+the follower keeps its side across a channel between two parts of its boundary, so it
+goes round rather than turning back at each end), each at most one perimeter of that
+grown obstacle; a GO_TO_GOAL segment ends at the goal, at a hit or at a stall hit
 after at most the distance to the goal. So the planner ends at AT_GOAL or
 UNREACHABLE, and Lumelsky and Stepanov's bound (:mod:`.bug2`) grows by at most
 the perimeters of the extra laps.
@@ -317,6 +330,8 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
         self._leave_below_before = math.inf
         self._lap_all_tight = False  # every step of this lap so far at the minimum standoff
         self._lap_looped = False  # this lap has looped once (BoundaryFollowing._looped)
+        self._keep_side = False  # keep the followed side across a channel (_followed_point)
+        self._relapped = False  # the lap started again on a cycle away from the hit point
         # Mode machine.
         self.mode = Mode.GO_TO_GOAL
         self.events: list[PlannerEvent] = []
@@ -484,6 +499,16 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
                 # this lap at the minimum standoff
                 self._event(time_s, "stall", pos, d_goal)
                 self._tight_lap = True
+            elif stalled and self._tight_geometry is not None:
+                # held still at the minimum standoff already: turning back and forth at the
+                # two ends of a channel of its boundary, the follower keeps its side from
+                # here, as after a loop (BoundaryFollowing._followed_point); keeping it, at
+                # the end of a pocket it cannot turn in, it takes the other side (the way
+                # out along the pocket's other wall, the boundary's next part)
+                self._event(time_s, "stall", pos, d_goal)
+                if self._keep_side:
+                    self._side = -self._side
+                self._keep_side = True
             if self._tight_geometry is not None:  # the minimum standoff where another obstacle crowds
                 self._go_tight(self._crowding(d_other) or self._tight_lap)
             ref, heading, crowded = self._boundary_reference(pos, rel, q_rel, d_q)
@@ -518,17 +543,33 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
                 self._departed = False
                 self._new_episode = True
                 self._reset_crumbs()
-                self._lap_looped = False
-            elif (not self._lap_looped and not self._lap_all_tight and self._tight_geometry is not None
+                self._lap_looped = self._keep_side = False
+            elif (not self._relapped and self._tight_geometry is not None
                     and self._looped(pos, heading)):
                 # Back on this lap's own path away from the hit point: a cycle the standoff
                 # turns the follower round in (a bay whose mouth it does not fit). The rest
                 # of the lap at the minimum standoff, still to the hit point: a cycle there
                 # is no proof about the goal (it may circle a cavity of the followed
                 # boundary the vehicle squeezed into while crowded), so no new hit point.
-                self._event(time_s, "loop", pos, d_goal)
-                self._tight_lap = self._lap_looped = True
-                self._go_tight(True)
+                # From here the follower keeps its side across a channel of its boundary.
+                # A second such cycle in the lap, at the minimum standoff and keeping its
+                # side, is a closed boundary that does not pass the hit point (a door the
+                # vehicle came through reads shut now: its noisy width is within the
+                # link): the lap starts again from here, a new hit point on that boundary,
+                # once an episode (event "cycle"; the leave threshold stays).
+                if not self._lap_looped:
+                    self._event(time_s, "loop", pos, d_goal)
+                    self._tight_lap = self._lap_looped = self._keep_side = True
+                    self._go_tight(True)
+                    self._reset_crumbs()  # a second cycle is one flown from here
+                else:
+                    self._event(time_s, "cycle", pos, d_goal)
+                    self._relapped = True
+                    self._lap_m, self._lap_prev = 0.0, pos
+                    self._hit_c = pos
+                    self._departed = False
+                    self._new_episode = True
+                    self._reset_crumbs()
             elif back and self._near_miss_d < self._hit_d and not self._near_lap:
                 # The lap closed, but it passed a point closer to the goal than the hit
                 # point (by less than the progress margin) with the way free: the m-line's
@@ -632,6 +673,8 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
         self._lap_m, self._lap_prev = 0.0, pos
         self._reset_crumbs()
         self._lap_looped = False  # at most one loop a lap (BoundaryFollowing._looped)
+        self._keep_side = False  # the follower keeps its side (after a loop or a stall)
+        self._relapped = False  # this episode's lap started again on a cycle (event "cycle")
         self._tight_lap = self._lap_all_tight = self._tight  # a hit at the minimum standoff: a tight lap
         # Leave only closer than H and than the previous leave point, by delta:
         # the leave distances then strictly decrease by >= delta (termination).

@@ -42,8 +42,9 @@ still for 3 s is a hit (GO) or flies the rest of its lap at the minimum standoff
 (FOLLOW). Termination (section "Laps, the watchdog and the verdict" of
 :mod:`quadbug_mj.planning.base`): the leave thresholds still fall by delta at
 every leave (Bug2 leaves only on the m-line, closer than the hit point and the
-previous leave), an episode closes at most three laps of one finite grown
-boundary in one direction, so the planner ends at the goal or "unreachable".
+previous leave), an episode closes at most four laps of one finite grown
+boundary in one direction (the standoff's, a tight lap, a near lap, a lap restarted
+on a cycle), so the planner ends at the goal or "unreachable".
 
 Path length: Lumelsky & Stepanov bound Bug2's path by
 ``D + 1/2 sum_i n_i p_i`` (D = |start - goal|, p_i the perimeter of obstacle i,

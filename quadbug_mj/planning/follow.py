@@ -110,12 +110,17 @@ _MAX_BRIDGES = 8
 #: within this of the segment (the regression maps of the verdict tests).
 ACROSS_M = 0.3
 #: Bridges (midpoint and ends) are kept for their episode (BoundaryFollowing._restore_bridges):
-#: at most _MAX_EPISODE_BRIDGES points (85 bridges), written again when lost within this
-#: distance of the vehicle
+#: at most _MAX_EPISODE_BRIDGES, written again when lost within this distance of the vehicle
 #: (look-ahead 0.4 m + the standoff 0.58 m + a link 0.9 m by default: no reference point,
 #: link or keep-clear push of this step reaches a point farther away).
 BRIDGE_KEEP_M = 2.0
-_MAX_EPISODE_BRIDGES = 256
+_MAX_EPISODE_BRIDGES = 85
+_BRIDGE_MID = np.array((True, False, False))  # which of a bridge row's points is virtual
+#: A bridge is not needed (BoundaryFollowing._gap_narrower) when two seen points within
+#: half the link + this of its midpoint, one each side, are closer than the bridge
+#: length: the cone's samples lie every few cm along a surface, 5 cm takes in the nearest
+#: ones beside the link's ends.
+NARROWER_NEAR_M = 0.05
 #: A kept far side of an opening (BoundaryFollowing._passage_across) is on the followed
 #: boundary when a followed point joins this near it: the memory samples a wall end
 #: every few cm from each side, a beam's spacing is 11 cm at the standoff; at most
@@ -174,17 +179,17 @@ class BoundaryFollowing:
         self._link_m = link_m
         self._bridge_m = bridge_m
         self._anchor: complex | None = None
-        self._anchor_virtual = False  # the anchor is a bridge point (_link_distance)
+        # the anchor is a bridge point (_link_distance); read only once _anchor is set, which sets it
+        self._anchor_virtual = False  # pragma: no mutate (equivalent: see above)
         self._side = 0j  # unit vector to the followed point of the last step (_followed_point)
         self._here = complex(math.inf, math.inf)  # the vehicle's position this step (_across)
         self._crowded = False
         self._bridged = False  # this step wrote bridge points into the memory
-        # this episode's bridges, each its midpoint and the link's two ends, and the memory
-        # slots they were written to (-1: not in the memory); _restore_bridges writes one
-        # again when its slot is overwritten. _bridge_mid flags the midpoints.
-        self._bridge_pts = np.zeros(0, complex)
-        self._bridge_slots = np.zeros(0, np.int64)
-        self._bridge_mid = np.zeros(0, bool)
+        # this episode's bridges, a row each: its midpoint and the link's two ends, and the
+        # memory slots they were written to (-1: not in the memory); _restore_bridges
+        # writes one again when its slot is overwritten
+        self._bridge_pts = np.zeros((0, 3), complex)
+        self._bridge_slots = np.zeros((0, 3), np.int64)
         self._joined: list[np.ndarray] = []  # slots that joined the followed boundary this step
         self._openings = np.zeros(0, complex)  # far sides of openings not yet known to be followed
         self._crumbs = np.zeros(_MAX_CRUMBS, complex)  # the lap's path, every CRUMB_M (_looped)
@@ -198,7 +203,6 @@ class BoundaryFollowing:
         """At a hit: the followed boundary is the one of remembered point ``i``."""
         self._openings = self._openings[:0]
         self._bridge_pts, self._bridge_slots = self._bridge_pts[:0], self._bridge_slots[:0]
-        self._bridge_mid = self._bridge_mid[:0]
         self._followed[:] = False
         self._followed[i] = True
         self._anchor = complex(self._mem[i])
@@ -222,14 +226,46 @@ class BoundaryFollowing:
         slots = self._bridge_slots
         if slots.size == 0:
             return
-        lost = ((slots < 0) | (self._mem[slots] != self._bridge_pts)
-                | (self._virtual[slots] != self._bridge_mid)) & (np.abs(self._bridge_pts - pos) < BRIDGE_KEEP_M)
-        if lost.any():
-            new = self._write(self._bridge_pts[lost])
-            self._followed[new] = True
-            self._virtual[new] = self._bridge_mid[lost]
-            self._bridge_slots[lost] = new
-            self._bridged = True
+        pts = self._bridge_pts
+        lost = (slots < 0) | (self._mem[slots] != pts) | (self._virtual[slots] != _BRIDGE_MID)
+        due = lost.any(axis=1) & (np.abs(pts[:, 0] - pos) < BRIDGE_KEEP_M)
+        if not due.any():
+            return
+        rows = np.flatnonzero(due)
+        narrow = np.array([self._gap_narrower(pts[k]) for k in rows])  # bounded: the episode's bridges
+        if narrow.any():  # not needed: the gap reads narrower than a disc slips through
+            keep = np.ones(pts.shape[0], bool)
+            keep[rows[narrow]] = False
+            self._bridge_pts, self._bridge_slots = pts, slots = pts[keep], slots[keep]
+            lost, due = lost[keep], due[keep]
+        lost = lost & due[:, None]
+        if not lost.any():
+            return
+        new = self._write(pts[lost])
+        self._followed[new] = True
+        self._virtual[new] = np.broadcast_to(_BRIDGE_MID, lost.shape)[lost]
+        self._bridge_slots[lost] = new
+        self._bridged = True
+
+    def _gap_narrower(self, row: np.ndarray) -> bool:
+        """Whether the gap a bridge (midpoint, ends a and b) spans reads narrower than
+        ``bridge_m`` in the memory: two seen points within ``|a - b| / 2 + 5 cm`` of the
+        midpoint, on either side of the link's perpendicular bisector (one on each
+        obstacle), closer together than that. A link between two far samples of a
+        concave junction (0.86 m apart where the surfaces are 0.78 m apart) bridged the
+        junction's mouth: the bridge point, 0.38 m off the surfaces, narrowed a 0.92 m
+        passage beside it to 0.85 m, less than the vehicle needs (``forest`` seed
+        21140)."""
+        m, a, b = row
+        radius = 0.5 * abs(a - b) + NARROWER_NEAR_M
+        seen = self._mem[(self._mem.real < 0.5 * FAR_M) & ~self._virtual]
+        near = seen[np.abs(seen - m) < radius]
+        if near.size < 2:
+            return False
+        side = ((near - m) * (b - a).conjugate()).real > 0.0
+        if side.all() or not side.any():
+            return False
+        return bool(np.abs(near[side][:, None] - near[~side][None, :]).min() < self._bridge_m)
 
     def _grow_followed(self, pos: complex) -> None:
         """This scan's new points that link to the followed boundary (or its anchor)
@@ -333,11 +369,12 @@ class BoundaryFollowing:
         keep: list[int] = []
         mids = 0.5 * (a + b)
         valid = self._mem[self._mem.real < 0.5 * FAR_M]
-        room = (_MAX_EPISODE_BRIDGES - self._bridge_pts.size) // 3
+        room = _MAX_EPISODE_BRIDGES - self._bridge_pts.shape[0]
         for k in range(min(mids.size, _MAX_BRIDGES, room)):  # bounded: a few links a step span a gap
             m = mids[k]
-            if (valid.size == 0 or np.abs(valid - m).min() >= BRIDGE_NEAR_M) and all(
-                    abs(m - mids[i]) >= BRIDGE_NEAR_M for i in keep):
+            if ((valid.size == 0 or np.abs(valid - m).min() >= BRIDGE_NEAR_M)
+                    and all(abs(m - mids[i]) >= BRIDGE_NEAR_M for i in keep)
+                    and not self._gap_narrower(np.array((m, a[k], b[k])))):
                 keep.append(k)
         if keep:
             pts = mids[keep]
@@ -345,10 +382,9 @@ class BoundaryFollowing:
             self._followed[slots] = True
             self._virtual[slots] = True
             self._bridged = True
-            self._bridge_pts = np.concatenate((self._bridge_pts, pts, a[keep], b[keep]))
-            self._bridge_slots = np.concatenate((self._bridge_slots, slots, a_slots[keep], b_slots[keep]))
-            n = len(keep)
-            self._bridge_mid = np.concatenate((self._bridge_mid, np.ones(n, bool), np.zeros(2 * n, bool)))
+            self._bridge_pts = np.concatenate((self._bridge_pts, np.stack((pts, a[keep], b[keep]), axis=1)))
+            self._bridge_slots = np.concatenate(
+                (self._bridge_slots, np.stack((slots, a_slots[keep], b_slots[keep]), axis=1)))
 
     def _followed_point(self, pos: complex, rel: np.ndarray, dist: np.ndarray) -> tuple[complex, float, float]:
         """(q relative to the vehicle, |q|, distance to the nearest point of any other
@@ -358,7 +394,7 @@ class BoundaryFollowing:
             d_f = np.where(f, dist, math.inf)
             i = int(d_f.argmin())
             side = self._side
-            if self._lap_looped and side != 0 and (rel[i] * side.conjugate()).real < SIDE_FLIP_COS * dist[i]:
+            if self._keep_side and side != 0 and (rel[i] * side.conjugate()).real < SIDE_FLIP_COS * dist[i]:
                 # after a loop, the nearest point across the vehicle from the side it
                 # followed (a channel between two parts of the boundary): that side is kept
                 # while its nearest point is within SIDE_HYST_M of the other's
@@ -462,7 +498,7 @@ class BoundaryFollowing:
         lo, hi = 2.0 * self._tight_geometry["_rho"], 2.0 * self._rho + _PASSAGE_MARGIN_M
         width = np.abs(rel - q_rel)
         cand = np.flatnonzero((width >= lo) & (width < hi))
-        if cand.size == 0:
+        if cand.size == 0:  # pragma: no mutate (equivalent: the tests below find nothing in an empty set)
             return False
         mid = 0.5 * (rel[cand] + q_rel)  # (k,) relative to the vehicle
         near = np.abs(mid[:, None] - rel[None, :]).min(axis=1)

@@ -97,8 +97,18 @@ class MLineMotion:
             return free_t
         if self._tight_go:
             return free_t  # blocked at the minimum standoff too: the hit is a tight one
+        tight_block = self._block_i
+        corridor2 = self._corridor2
         self._go_tight(False)
-        return self._free_run(rel, u)  # (restores _side_points of the standoff)
+        free = self._free_run(rel, u)  # (restores _side_points of the standoff)
+        if free_t < remaining and (rel[self._block_i] * u.conjugate()).imag ** 2 >= corridor2:
+            # the standoff's blocker lies beside the minimum standoff's corridor (the line
+            # clears it there) and another obstacle blocks the line at the minimum: that
+            # one seeds the hit, the obstacle the line meets in the verdict's world (a
+            # lap round the first, crowded to the minimum standoff by the second, hugged
+            # it above the line and never met it: a false "unreachable", forest seed 21174)
+            self._block_i = tight_block
+        return free
 
     def _free_run_near_bound(self, q_rel: complex, u: complex) -> float:
         """Upper bound of the free run along ``u`` from the nearest point alone

@@ -34,7 +34,7 @@ minimum standoff ``R + c_min`` when its first lap closed after an opening only
 that standoff fits was seen, and a near lap when it passed a point closer than
 H by less than delta with the way free (:mod:`quadbug_mj.planning.base`,
 "Laps, the watchdog and the verdict"): still one finite boundary, one
-direction, at most three laps; every threshold stays below ``T_k``.
+direction, at most four laps; every threshold stays below ``T_k``.
 
 Unreachability: if the vehicle comes back to H, no point of that boundary had a
 free way toward the goal while being closer than ``T_k``. For a goal outside the

@@ -247,11 +247,14 @@ class PlannerEvent:
             ``"tight lap"`` (a lap at the standoff closed after a passage only the
             minimum standoff fits: one more lap at it, from here, the new hit point) or
             ``"stall"`` (the vehicle held still for the watchdog's time: the rest of
-            the lap at the minimum standoff) or ``"near lap"`` (the lap closed after
-            passing a point closer to the goal than the hit point by less than the
-            progress margin, with the way free: one more lap, leaving there) or
-            ``"loop"`` (the follower came back onto its own path of this lap away from
-            the hit point: the rest of the lap at the minimum standoff).
+            the lap at the minimum standoff; at the minimum already, it keeps its
+            side, and at the next stall takes the other) or ``"near lap"`` (the lap
+            closed after passing a point closer to the goal than the hit point by less
+            than the progress margin, with the way free: one more lap, leaving there)
+            or ``"loop"`` (the follower came back onto its own path of this lap away
+            from the hit point: the rest of the lap at the minimum standoff, keeping
+            its side) or ``"cycle"`` (a second loop in that lap: the lap starts again
+            from here, the new hit point, once an episode).
         position_xy: (2,) vehicle position then [m].
         distance_to_goal_m: its distance to the goal [m].
     """
