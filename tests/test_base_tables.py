@@ -382,6 +382,21 @@ def test_passage_is_an_opening_only_the_minimum_standoff_fits():
     assert not _passage(1.0, None)
 
 
+@pytest.mark.parametrize("offset_m, passage", [(0.08, True), (0.12, False)])
+def test_an_opening_whose_far_side_was_on_the_hit_obstacle_at_the_hit_counts_at_once(offset_m, passage):
+    """A door beside the hit point: its far side m, not followed now (the memory forgot
+    the hit obstacle's points since the hit), lies ``offset_m`` from a point of the hit
+    obstacle as the hit flooded it. Within OPENING_NEAR_M (0.1 m) it is on the followed
+    boundary: the opening counts now, before the lap closes at the hit point in the
+    door's mouth; 0.12 m off it is kept for the lap as any other far side."""
+    from quadbug_mj.planning.follow import OPENING_NEAR_M
+    assert OPENING_NEAR_M == 0.1
+    planner = Bug2Planner((0.3, -0.2), (8.0, 1.0), PlannerSettings())
+    planner._seed_pts = np.array([0.5j + 1.0 + offset_m * 1j, 5.0 + 5.0j])
+    assert _passage(1.0, 0.0, m_followed=False, planner=planner) is passage
+    assert planner._openings.size == (0 if passage else 1)
+
+
 def test_an_opening_counts_once_its_far_side_is_on_the_followed_boundary():
     """A doorway whose far side m is not (yet) on the followed boundary (a gap to
     another obstacle, or the other side of a door in a wall that goes round the room)

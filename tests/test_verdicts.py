@@ -277,10 +277,12 @@ def test_an_estimate_that_arrives_far_from_the_truth_is_not_reached():
     ("forest", 21174, "bug2", "the hit seeded on a pole the line clears at the minimum standoff: hugged above the line"),
     ("forest", 21242, "bug2", "stalled at the end of a pocket at the minimum standoff: turned back and forth for ever"),
     ("forest", 21140, "bug2", "a kept bridge over a concave junction's mouth narrowed a 0.92 m passage beside it"),
+    ("rooms", 23154, "bug2", "the lap closed in a door's mouth at the hit point as the door's far side was seen again"),
+    ("rooms", 23154, "online-bug2", "the lap closed in a door's mouth at the hit point as the door's far side was seen again"),
 ])
 def test_generated_maps_that_once_gave_a_wrong_verdict_are_reached(tmp_path, family, seed, planner, why):
     """Maps of the 1000-map campaign's draws (seeds 5000-5249, 7000-7249, 9000-9249,
-    11000-11249, 15000-15249, 17000-17249, 19000-19249, 21000-21249) that a planner, or a rule tried
+    11000-11249, 15000-15249, 17000-17249, 19000-19249, 21000-21249, 23000-23249) that a planner, or a rule tried
     on the way, got wrong, each for the reason given, flown on MuJoCo's plant: the truth
     says reachable (and not marginal), the flight reaches with no contact."""
     from quadbug_mj.maps.generators import generate_map

@@ -192,6 +192,7 @@ class BoundaryFollowing:
         self._bridge_slots = np.zeros((0, 3), np.int64)
         self._joined: list[np.ndarray] = []  # slots that joined the followed boundary this step
         self._openings = np.zeros(0, complex)  # far sides of openings not yet known to be followed
+        self._seed_pts = np.zeros(0, complex)  # the hit obstacle's points at the hit (_seed_followed)
         self._crumbs = np.zeros(_MAX_CRUMBS, complex)  # the lap's path, every CRUMB_M (_looped)
         self._crumb_heads = np.zeros(_MAX_CRUMBS, complex)
         self._crumb_laps = np.zeros(_MAX_CRUMBS)
@@ -210,6 +211,9 @@ class BoundaryFollowing:
         self._side = 0j  # no side followed yet this episode (_followed_point)
         self._crowded = False
         self._flood(np.array([i]))
+        # the hit obstacle as flooded at the hit: an opening's far side on it is on the
+        # followed boundary though the memory has forgotten it since (_passage_across)
+        self._seed_pts = self._mem[self._followed & ~self._virtual].copy()
 
     def _restore_bridges(self, pos: complex) -> None:
         """Write this episode's bridges again (midpoint and ends, followed) whose memory
@@ -492,7 +496,8 @@ class BoundaryFollowing:
         sides of a door in a wall that goes round a room are one boundary, but are
         known to be only once the lap has linked them: a far side not followed yet
         is kept (:meth:`_opening_confirmed`) and counts when a followed point
-        joins within OPENING_NEAR_M of it during the lap."""
+        joins within OPENING_NEAR_M of it during the lap, or at once when it lies that
+        near a point of the hit obstacle as it was flooded at the hit."""
         # hi: 2 (R + c) and the follow-curve offset and a table cell each side,
         # the narrowest opening the standoff's follower is sure to pass
         lo, hi = 2.0 * self._tight_geometry["_rho"], 2.0 * self._rho + _PASSAGE_MARGIN_M
@@ -515,6 +520,12 @@ class BoundaryFollowing:
         if self._followed[cand].any():
             return True
         far = rel[cand] + pos  # far sides on no followed boundary yet: kept for the lap
+        if self._seed_pts.size and np.abs(far[:, None] - self._seed_pts[None, :]).min() < OPENING_NEAR_M:
+            # on the hit obstacle as it was at the hit: a door beside the hit point whose
+            # far side the lap comes back to only after the memory forgot it (the lap
+            # closed at the hit point in the door's mouth, just as the far side was seen
+            # again: a false "unreachable", rooms seed 23154)
+            return True
         if self._openings.size:
             far = far[np.abs(far[:, None] - self._openings[None, :]).min(axis=1) >= OPENING_NEAR_M]
         self._openings = np.append(self._openings, far[:_MAX_OPENINGS - self._openings.size])
