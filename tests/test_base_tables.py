@@ -835,15 +835,19 @@ def test_a_lap_closes_at_its_closest_approach_to_the_hit_point():
     assert not any(planner._returned(complex(1.0 + x, 1.0), 1.0 + 0.0j) for x in xs)
 
 
-def test_a_lap_needs_a_departure_beyond_twice_the_return_radius():
-    """The lap test starts counting once the vehicle has been farther than 2 return
-    radii (0.5 m) from its hit point: at exactly 0.5 m it has not departed, so coming
-    back within the return radius there closes nothing; from 0.5 m + 1 mm, the second
-    step back at the same distance (the closest approach) closes the lap."""
-    for out_m, closes in ((0.5, False), (0.501, True)):
-        planner = Bug2Planner((0.3, -0.2), (8.0, -0.2), PlannerSettings())
-        r = planner.settings.return_radius_m
-        assert 2.0 * r == 0.5
+def test_a_lap_needs_a_departure_beyond_the_shortest_laps_diameter():
+    """The lap test starts counting once the vehicle has been farther from its hit point
+    than 2 return radii (0.5 m) and than the diameter of the shortest lap (round a point
+    at the minimum standoff, 0.9 * 2 * 0.43 = 0.774 m): a closed path round an obstacle
+    gets that far from each of its points. Out to exactly 0.774 m (a dither in a pocket
+    beside the hit point) it has not departed, so coming back within the return radius
+    closes nothing; from 1 mm farther, the second step back at the same distance (the
+    closest approach) closes the lap. With a return radius of 0.45 m, 2 of them (0.9 m)
+    rule."""
+    for radius_m, out_m, closes in ((0.25, 0.774, False), (0.25, 0.775, True), (0.45, 0.899, False),
+                                    (0.45, 0.901, True)):
+        planner = Bug2Planner((0.3, -0.2), (8.0, -0.2), PlannerSettings(return_radius_m=radius_m))
+        assert MIN_LAP_FRACTION * 2.0 * planner.settings.min_standoff_m == pytest.approx(0.774, abs=1e-12)
         planner._hit_c, planner._departed, planner._lap_m = 0j, False, 10.0
         planner._hit_heading, planner._return_d = 1.0 + 0.0j, math.inf
         steps = [complex(out_m, 0.0), complex(0.1, 0.0), complex(0.1, 0.0)]

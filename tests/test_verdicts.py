@@ -298,7 +298,8 @@ def test_generated_maps_that_once_gave_a_wrong_verdict_are_reached(tmp_path, fam
 
 @pytest.mark.parametrize("family, seed, planner, outcome", [("city", 8018, "bug2", "reached"),
                                                          ("city", 8233, "bug2", "reached"),
-                                                         ("rooms", 8309, "online-bug2", "unreachable")])
+                                                         ("rooms", 8309, "online-bug2", "unreachable"),
+                                                         ("boxes", 8508, "online-bug2", "reached")])
 def test_noisy_maps_that_once_gave_a_wrong_verdict_get_the_true_one(tmp_path, family, seed, planner, outcome):
     """Maps of the disturbed campaign (4 m/s wind from 250 deg, light turbulence, 1 cm
     infrared noise, 2 % dropout, 2 cm fix noise, seeded by the map's seed as a campaign
@@ -306,7 +307,9 @@ def test_noisy_maps_that_once_gave_a_wrong_verdict_get_the_true_one(tmp_path, fa
     it; the link bridged the street behind it, the follower orbited one block alone and
     said "unreachable". ``rooms`` 8309 (the goal shut away): a door the vehicle came
     through read shut later, and the follower circled the room behind it for ever, a
-    cycle not through its hit point (a timeout). The truth (not marginal, even in the
+    cycle not through its hit point (a timeout). ``boxes`` 8508: a dither in a pocket
+    beside the hit point piled up a lap's length of path 0.64 m from it, and the lap
+    closed (a false "unreachable"). The truth (not marginal, even in the
     noise-widened band) is the outcome; no contact."""
     from quadbug_mj.disturbances.settings import settings_from_options
     from quadbug_mj.maps.generators import generate_map

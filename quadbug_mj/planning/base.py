@@ -155,7 +155,8 @@ Laps, the watchdog and the verdict
 ----------------------------------
 A *lap* closes when the vehicle is back within ``return_radius`` of the hit
 point, moving the same way as after the hit, after at least 0.9 of the shortest
-lap there is (``2 pi rho_min``) and after having left ``2 return_radius`` of it,
+lap there is (``2 pi rho_min``) and after having left ``2 return_radius`` of it and
+0.9 of that lap's diameter (``2 rho_min``: a dither near the hit point goes round nothing),
 at the closest approach (the first such step no nearer than the one before: a
 door beside the hit point is then seen whole before the lap closes).
 A closed lap is, in this order:

@@ -580,7 +580,12 @@ class BoundaryFollowing:
         dist = abs(pos - self._hit_c)
         before, self._return_d = self._return_d, dist
         if not self._departed:
-            self._departed = dist > 2.0 * r
+            # beyond 2 return radii, and beyond the diameter of the shortest lap (round a
+            # point at the minimum standoff, less the tracker's cut): a closed path round
+            # an obstacle gets that far from any of its points; a dither in a pocket near
+            # the hit point that piled up a lap's length of path did not (0.64 m: its lap
+            # closed, a false "unreachable", boxes seed 8508 in noise)
+            self._departed = dist > max(2.0 * r, MIN_LAP_FRACTION * 2.0 * self.settings.min_standoff_m)
             return False
         return (dist < r and dist >= before and (heading * self._hit_heading.conjugate()).real > 0.0
                 and self._lap_m >= MIN_LAP_FRACTION * 2.0 * math.pi * self.settings.min_standoff_m)
