@@ -281,19 +281,30 @@ class BoundaryFollowing:
             return
         f = self._followed
         seed_slots = np.flatnonzero(f)
+        anchor = self._anchor
+        if seed_slots.size == 0 and anchor is None:
+            return
+        pts = self._mem[new]
         seeds = self._mem[seed_slots]
         virtual = self._virtual[seed_slots]
-        if self._anchor is not None:  # not in the memory (slot -1), or again in it
-            seeds = np.append(seeds, self._anchor)
-            seed_slots = np.append(seed_slots, -1)
-            virtual = np.append(virtual, self._anchor_virtual)
-        if seeds.size == 0:
-            return
-        d = self._link_distance(self._mem[new], seeds, virtual)
-        j = d.argmin(axis=1)
-        dmin = d[np.arange(new.size), j]
+        if seed_slots.size:
+            d = self._link_distance(pts, seeds, virtual)
+            j = d.argmin(axis=1)
+            dmin = d[np.arange(new.size), j]
+        if anchor is not None:  # not in the memory (slot -1), or again in it: a seed after the others
+            d_anchor = np.abs(pts - anchor) + (0.5 * self._link_m if self._anchor_virtual else 0.0)
+            m = seed_slots.size
+            at = d_anchor < dmin if m else None  # the first minimum: the anchor only when nearer
+            if not m or at.any():
+                j = np.where(at, m, j) if m else np.zeros(new.size, np.int64)
+                dmin = np.where(at, d_anchor, dmin) if m else d_anchor
+                seeds = np.append(seeds, anchor)
+                seed_slots = np.append(seed_slots, -1)
+                virtual = np.append(virtual, self._anchor_virtual)
         near = dmin < self._link_m
-        wide = near & (dmin >= self._bridge_m) & ~virtual[j]
+        wide = near & (dmin >= self._bridge_m)
+        if wide.any():
+            wide &= ~virtual[j]
         if wide.any():  # no link across the vehicle (ACROSS_M)
             w = np.flatnonzero(wide)
             across = self._across(self._mem[new[w]], seeds[j[w]])
