@@ -708,6 +708,9 @@ def test_after_a_loop_the_follower_keeps_its_side_across_a_channel(b_m, looped, 
     assert planner._side == pytest.approx(-1j if kept else 1j, abs=1e-12)
     planner, q = nearest([-0.452j, 0.40 + 0j])
     assert q == pytest.approx(0.40, abs=1e-12)  # 90 deg round: the nearest, as always
+    b = 0.44 * np.exp(1j * math.radians(10.0))  # 100 deg round from A's -90: not across either
+    planner, q = nearest([-0.452j, b])
+    assert q == pytest.approx(b, abs=1e-12)
     planner._seed_followed(0)
     assert planner._side == 0
 
@@ -919,3 +922,32 @@ def test_a_bridge_over_a_gap_that_reads_narrower_is_not_kept(when):
         planner._grow_followed(mid + 1.0j)
         restored = np.abs(planner._mem - mid).min() < 1e-12
         assert restored == (not seen) and planner._bridge_pts.shape[0] == (0 if seen else 1)
+
+
+def test_held_still_at_the_minimum_standoff_the_follower_keeps_then_flips_its_side():
+    """Held still beside one point (the held-still hit of the test above, whose lap is
+    at the minimum standoff from its first stall at 3 s): the stall at 6 s keeps the side
+    the follower follows (the unit vector to the point, unchanged), the stall at 9 s takes
+    the other side (that vector negated), each time with the event "stall"."""
+    s = PlannerSettings()
+    planner = Bug2Planner((0.0, 0.0), (6.0, 0.0), s)
+    pos = np.array([0.0, 0.0])
+    sides = {}
+    for k in range(456):  # 9.1 s at 0.02 s
+        n_events = len(planner.events)
+        planner.step(0.02 * k, pos, _scan([(0.3, 0.6)], origin=pos))
+        if len(planner.events) > n_events and planner.events[-1].kind == "stall":
+            sides[round(planner.events[-1].time_s)] = planner._side
+    assert [e.kind for e in planner.events] == ["hit", "stall", "stall", "stall"]
+    to_point = complex(0.3, 0.6) / abs(complex(0.3, 0.6))
+    assert sides[6] == pytest.approx(to_point, abs=1e-9) and planner._keep_side
+    assert sides[9] == pytest.approx(-to_point, abs=1e-9)
+
+
+def test_as_complex_reads_an_array_whose_last_axis_is_not_contiguous():
+    """A Fortran-ordered (n, 2) array (its x and y columns apart in memory) cannot be
+    viewed as complex in place: it is copied, and the points are the same."""
+    from quadbug_mj.planning.memory import as_complex
+    xy = np.asfortranarray(np.array([[1.0, 2.0], [3.5, -4.0], [0.25, 7.0]]))
+    assert not xy.flags.c_contiguous
+    np.testing.assert_array_equal(as_complex(xy), xy[:, 0] + 1j * xy[:, 1])

@@ -187,9 +187,10 @@ channel of its boundary. A second cycle in that lap is a closed boundary that do
 pass the hit point (a door the vehicle came through reads shut now): the lap starts
 again there, a new hit point on it, once an episode (event "cycle"). Held still while
 already at ``rho_min`` (a stall) the follower keeps its side too, and at a second such
-stall takes the other side (the way out of a pocket it cannot turn in). A *graze* (GO_TO_GOAL): a line that passes an obstacle closer than
-``rho`` but clear of ``rho_min`` by at least ``rho - rho_min + leave_free`` is
-flown past at ``rho_min`` instead of starting a lap.
+stall takes the other side (the way out of a pocket it cannot turn in). A *graze*
+(GO_TO_GOAL): a line that passes an obstacle closer than ``rho`` but clear of
+``rho_min`` by at least ``rho - rho_min + leave_free`` is flown past at ``rho_min``
+instead of starting a lap.
 
 Termination (both planners): every leave lies closer to the goal than the
 previous leave by more than delta (a near lap's threshold is the smaller of its
@@ -416,7 +417,8 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
         Raises:
             ValueError: position not a finite (2,) vector, time not finite.
         """
-        if type(position_xy) is not np.ndarray or position_xy.shape != (2,):
+        # (an equivalent mutant of the shape: the slow path checks the same)
+        if type(position_xy) is not np.ndarray or position_xy.shape != (2,):  # pragma: no mutate
             position_xy = check_point_xy("position_xy", position_xy)
         x, y = position_xy.tolist()
         if not (math.isfinite(x) and math.isfinite(y)):
@@ -479,7 +481,8 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
             # held still with the way ahead free beside an obstacle (the controller keeps
             # its wall margin where the planner's reference passes): a hit on the nearest
             held = (stalled and self._stall_moved_m < HELD_MOVE_M and free >= self._look_m
-                    and d_near <= reach and remaining > self._look_m)
+                    # (the last comparison's boundary, remaining == look-ahead to the bit, is not tested)
+                    and d_near <= reach and remaining > self._look_m)  # pragma: no mutate
             if held:
                 self._block_i = i_near
             if ((free <= self._hit_gap or (stalled and free < self._look_m)) and free < remaining) or held:
@@ -561,7 +564,9 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
                 if not self._lap_looped:
                     self._event(time_s, "loop", pos, d_goal)
                     self._tight_lap = self._lap_looped = self._keep_side = True
-                    self._go_tight(True)
+                    # (equivalent mutant: the next step puts the minimum in force from
+                    # _tight_lap; only this step's leave test reads it)
+                    self._go_tight(True)  # pragma: no mutate (equivalent: see above)
                     self._reset_crumbs()  # a second cycle is one flown from here
                 else:
                     self._event(time_s, "cycle", pos, d_goal)

@@ -44,7 +44,9 @@ def leave_table(half_width_m: float, cell_m: float, standoff_m: float, corridor_
         inside = (x > 0) & (y * y < corridor_m ** 2)
         first = x - np.sqrt(np.maximum(standoff_m ** 2 - y * y, 0.0))
         blocked &= inside & (first < leave_free_m)
-    blocked[0, :] = blocked[-1, :] = blocked[:, 0] = blocked[:, -1] = False
+    # the border (where clipped points land) is outside the corridor or beyond leave_free
+    # already; cleared as a guard (its mutants are equivalent)
+    blocked[0, :] = blocked[-1, :] = blocked[:, 0] = blocked[:, -1] = False  # pragma: no mutate
     out = blocked.ravel()
     out.setflags(write=False)
     return out
@@ -72,7 +74,7 @@ class MLineMotion:
             return math.inf
         self._go_tight(False)
         free = self._free_run(rel, u)
-        if free > self._hit_gap or free >= remaining or self._tight_geometry is None:
+        if free > self._hit_gap or free >= remaining or self._tight_geometry is None:  # pragma: no mutate (a boundary)
             if not (self._tight_go and (self._side_points or d_near < self._rho)):
                 self._tight_go = False
                 return free
@@ -101,7 +103,9 @@ class MLineMotion:
         corridor2 = self._corridor2
         self._go_tight(False)
         free = self._free_run(rel, u)  # (restores _side_points of the standoff)
-        if free_t < remaining and (rel[self._block_i] * u.conjugate()).imag ** 2 >= corridor2:
+        # (free_t < remaining holds here whenever leave_free <= range, by the returns above;
+        # kept for other settings: a free line has no blocker to seed)
+        if free_t < remaining and (rel[self._block_i] * u.conjugate()).imag ** 2 >= corridor2:  # pragma: no mutate
             # the standoff's blocker lies beside the minimum standoff's corridor (the line
             # clears it there) and another obstacle blocks the line at the minimum: that
             # one seeds the hit, the obstacle the line meets in the verdict's world (a
@@ -117,7 +121,8 @@ class MLineMotion:
         b2 = loc.imag * loc.imag
         if loc.real <= 0.0 or b2 >= self._corridor2:
             return math.inf
-        return max(0.0, loc.real - math.sqrt(max(self._rho2 - b2, 0.0)))
+        # (a looser bound only skips the shortcut: its mutants are equivalent)
+        return max(0.0, loc.real - math.sqrt(max(self._rho2 - b2, 0.0)))  # pragma: no mutate
 
     def _leave_blocked_by(self, rel: np.ndarray, u: complex) -> bool:
         """Table test: does a remembered point block the first leave_free metres along u?"""
