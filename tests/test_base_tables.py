@@ -592,7 +592,8 @@ def test_no_link_needing_a_bridge_is_made_across_the_vehicle(grow, here, linked)
         slots_a = planner._write(np.array(wall_a))
         planner._seed_followed(int(slots_a[0]))
         planner._new_slots = planner._write(np.array(wall_b))
-        planner._grow_followed(here)
+        planner._here = here
+        planner._grow_followed()
     else:
         slots = planner._write(np.array(wall_a + wall_b))
         planner._seed_followed(int(slots[0]))
@@ -636,7 +637,8 @@ def test_a_bridge_point_links_only_what_its_ends_link(height_m, followed, seen):
     else:
         planner = _bridged_walls(gap)
         planner._new_slots = planner._write(np.array([p]))
-        planner._grow_followed(complex(0.4, -0.6))
+        planner._here = complex(0.4, -0.6)
+        planner._grow_followed()
     mem = planner._mem[planner._followed]
     assert (np.abs(mem - p).min() < 1e-12) == followed
 
@@ -653,30 +655,36 @@ def test_a_bridge_that_leaves_the_memory_is_written_again_near_the_vehicle():
     planner._write(far)
     assert np.abs(planner._mem - mid).min() > 1.0  # gone
     planner._new_slots = planner._ring[:0]
-    planner._grow_followed(mid + 2.5j)
+    planner._here = mid + 2.5j
+    planner._grow_followed()
     assert np.abs(planner._mem - mid).min() > 1.0
-    planner._grow_followed(mid + 1.0j)
+    planner._here = mid + 1.0j
+    planner._grow_followed()
     i = int(np.abs(planner._mem - mid).argmin())
     assert planner._mem[i] == mid and planner._followed[i] and planner._virtual[i]
     for end in (0.0, 0.85):  # the link's ends come back with it: seen points, followed
         i = int(np.abs(planner._mem - end).argmin())
         assert planner._mem[i] == end and planner._followed[i] and not planner._virtual[i]
     before = planner._mem.copy()
-    planner._grow_followed(mid + 1.0j)  # still there: not written twice
+    planner._here = mid + 1.0j
+    planner._grow_followed()  # still there: not written twice
     np.testing.assert_array_equal(planner._mem, before)
     # what links to the far end links to the shut gap, though the far wall left the memory:
     # a point 0.59 m from that end (0.68 m from the midpoint, more than half a link)
     planner._write(far)
-    planner._grow_followed(mid + 1.0j)
+    planner._here = mid + 1.0j
+    planner._grow_followed()
     p = complex(0.85 + 0.2, 0.555)
     assert abs(p - 0.85) < 0.6 and abs(p - mid) > 0.45 + 0.2
     planner._new_slots = planner._write(np.array([p]))
-    planner._grow_followed(mid + 1.0j)
+    planner._here = mid + 1.0j
+    planner._grow_followed()
     assert planner._followed[planner._new_slots].all()
     planner._write(far)
     planner._seed_followed(int(np.flatnonzero(planner._mem.real < 1e8)[0]))  # a new episode
     planner._new_slots = planner._ring[:0]
-    planner._grow_followed(mid + 1.0j)
+    planner._here = mid + 1.0j
+    planner._grow_followed()
     assert np.abs(planner._mem - mid).min() > 1.0
 
 
@@ -886,7 +894,8 @@ def test_a_point_within_half_a_link_of_a_bridge_point_links_without_its_ends():
         planner._followed[slot] = planner._virtual[slot] = True
         planner._seed_followed(int(slot[0]))
         planner._new_slots = planner._write(np.array([complex(2.0 + dist_m, 2.0)]))
-        planner._grow_followed(complex(2.0, 1.0))
+        planner._here = complex(2.0, 1.0)
+        planner._grow_followed()
         assert bool(planner._followed[planner._new_slots][0]) == joins
 
 
@@ -919,7 +928,8 @@ def test_a_bridge_over_a_gap_that_reads_narrower_is_not_kept(when):
         if seen:
             planner._write(np.array([p, q]))
         planner._new_slots = planner._ring[:0]
-        planner._grow_followed(mid + 1.0j)
+        planner._here = mid + 1.0j
+        planner._grow_followed()
         restored = np.abs(planner._mem - mid).min() < 1e-12
         assert restored == (not seen) and planner._bridge_pts.shape[0] == (0 if seen else 1)
 

@@ -492,7 +492,7 @@ class BugPlannerBase(PerceptionMemory, MLineMotion, BoundaryFollowing):
                 if not clear_way and self._side_points:
                     ref = self._keep_clear(ref, pos)
         if self.mode is _FOLLOW:
-            self._grow_followed(pos)
+            self._grow_followed()
             if self._bridged:  # bridge points joined the memory this step (a hit's or here)
                 self._bridged = False
                 rel = self._mem - pos

@@ -178,6 +178,10 @@ class BoundaryFollowing:
     def _init_followed(self, link_m: float, bridge_m: float) -> None:
         self._link_m = link_m
         self._bridge_m = bridge_m
+        # the shortest lap there is (round a point at the minimum standoff), less the
+        # tracker's cut: its length and its diameter (_looped, _returned)
+        self._shortest_lap_m = MIN_LAP_FRACTION * 2.0 * math.pi * self.settings.min_standoff_m
+        self._shortest_across_m = MIN_LAP_FRACTION * 2.0 * self.settings.min_standoff_m
         self._anchor: complex | None = None
         # the anchor is a bridge point (_link_distance); read only once _anchor is set, which sets it
         self._anchor_virtual = False  # pragma: no mutate (equivalent: see above)
@@ -215,9 +219,9 @@ class BoundaryFollowing:
         # followed boundary though the memory has forgotten it since (_passage_across)
         self._seed_pts = self._mem[self._followed & ~self._virtual].copy()
 
-    def _restore_bridges(self, pos: complex) -> None:
+    def _restore_bridges(self) -> None:
         """Write this episode's bridges again (midpoint and ends, followed) whose memory
-        slots were overwritten, within BRIDGE_KEEP_M of the vehicle. The memory holds a
+        slots were overwritten, within BRIDGE_KEEP_M of the vehicle (``_here``). The memory holds a
         few scans (160 points by default, 5-8 scans beside a wall), and a gap once shut
         must stay shut: the link that made the bridge is not made again when both sides
         are followed already (a pole 0.89 m from a large obstacle, bridged at the hit,
@@ -232,7 +236,7 @@ class BoundaryFollowing:
             return
         pts = self._bridge_pts
         lost = (slots < 0) | (self._mem[slots] != pts) | (self._virtual[slots] != _BRIDGE_MID)
-        due = lost.any(axis=1) & (np.abs(pts[:, 0] - pos) < BRIDGE_KEEP_M)
+        due = lost.any(axis=1) & (np.abs(pts[:, 0] - self._here) < BRIDGE_KEEP_M)
         if not due.any():
             return
         rows = np.flatnonzero(due)
@@ -271,11 +275,11 @@ class BoundaryFollowing:
             return False
         return bool(np.abs(near[side][:, None] - near[~side][None, :]).min() < self._bridge_m)
 
-    def _grow_followed(self, pos: complex) -> None:
+    def _grow_followed(self) -> None:
         """This scan's new points that link to the followed boundary (or its anchor)
         join it, with every point they bridge to; lost bridge points are written again
         (:meth:`_restore_bridges`)."""
-        self._restore_bridges(pos)
+        self._restore_bridges()
         new = self._new_slots
         if new.size == 0:
             return
@@ -383,8 +387,10 @@ class BoundaryFollowing:
         gap is shut."""
         keep: list[int] = []
         mids = 0.5 * (a + b)
-        # (a point within BRIDGE_NEAR_M of a midpoint is within 0.74 m of the far end too, so
-        # _gap_narrower refuses that bridge as well: the mutant that empties `valid` is equivalent)
+        # (a seen point within BRIDGE_NEAR_M of a midpoint is within 0.74 m of the far end too,
+        # so _gap_narrower refuses that bridge as well; only a bridge point of an earlier
+        # episode there tells the two apart, which no test builds: the mutant that empties
+        # `valid` survives for that reason)
         valid = self._mem[self._mem.real < 0.5 * FAR_M]  # pragma: no mutate (equivalent: see above)
         room = _MAX_EPISODE_BRIDGES - self._bridge_pts.shape[0]
         for k in range(min(mids.size, _MAX_BRIDGES, room)):  # bounded: a few links a step span a gap
@@ -573,7 +579,7 @@ class BoundaryFollowing:
         n = self._crumb_count
         r = self.settings.return_radius_m
         if n:
-            old = self._crumb_laps[:n] <= self._lap_m - MIN_LAP_FRACTION * 2.0 * math.pi * self.settings.min_standoff_m
+            old = self._crumb_laps[:n] <= self._lap_m - self._shortest_lap_m
             if old.any():
                 near = np.abs(self._crumbs[:n] - pos) < r
                 ahead = (self._crumb_heads[:n] * heading.conjugate()).real > 0.0  # pragma: no mutate (a boundary)
@@ -599,7 +605,7 @@ class BoundaryFollowing:
             # an obstacle gets that far from any of its points; a dither in a pocket near
             # the hit point that piled up a lap's length of path did not (0.64 m: its lap
             # closed, a false "unreachable", boxes seed 8508 in noise)
-            self._departed = dist > max(2.0 * r, MIN_LAP_FRACTION * 2.0 * self.settings.min_standoff_m)
+            self._departed = dist > max(2.0 * r, self._shortest_across_m)
             return False
         return (dist < r and dist >= before and (heading * self._hit_heading.conjugate()).real > 0.0
-                and self._lap_m >= MIN_LAP_FRACTION * 2.0 * math.pi * self.settings.min_standoff_m)
+                and self._lap_m >= self._shortest_lap_m)
