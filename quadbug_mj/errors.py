@@ -9,7 +9,7 @@ Layer 0: every layer may import it; it imports nothing of the package.
 
 from __future__ import annotations
 
-__all__ = ["MapError", "MeshError", "RenderError"]
+__all__ = ["MapError", "MeshError", "PlannerError", "RenderError"]
 
 
 class MapError(ValueError):
@@ -36,4 +36,14 @@ class RenderError(RuntimeError):
 
     The message says what to install or set (``MUJOCO_GL``), and that flights
     still run without video (``quadbug fly ... --no-video``).
+    """
+
+
+class PlannerError(ValueError):
+    """A planner cannot be used or failed: an unknown name, a plug-in
+    (``package.module:Class``) that cannot be imported or built, bad parameters, or a
+    plug-in whose step raised or returned something the protocol does not allow
+    (:mod:`quadbug_mj.planning.protocol`).
+
+    The message names the planner, the period (mid-flight) and what to change.
     """

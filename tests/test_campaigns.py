@@ -204,7 +204,7 @@ def test_the_arrival_tolerance_is_an_axis_of_triples():
 @pytest.mark.parametrize("kwargs, fragment", [
     (dict(maps=["nowhere.xml"]), "no such file"),
     (dict(maps=["gen:hills"]), "unknown generator family"),
-    (dict(maps=["paper-2"], planners=["bug3"]), "unknown planner"),
+    (dict(maps=["paper-2"], planners=["bug3"]), "planner 'bug3' is not one of"),
     (dict(maps=["paper-2"], axes={"speed_mps": [0]}), "positive"),
     (dict(maps=["paper-2"], axes={"follow": ["up"]}), "must be one of"),
     (dict(maps=["paper-2"], axes={"max_time_s": [1e9]}), "not a valid flight"),

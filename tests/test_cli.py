@@ -109,7 +109,7 @@ def test_fly_timeout_exits_1_and_says_so(tmp_path, capsys):
     (["fly", "paper-2", "--goal", "3.25", "3.1", "5"], "inside obstacle"),
     (["fly", "paper-2", "--sensor-range", "-0.4"], "sensor_range_m (--sensor-range) must be a positive number"),
     (["fly", "paper-2", "--speed", "0"], "speed_mps (--speed) must be a positive number"),
-    (["fly", "paper-2", "--planner", "bug3"], "invalid choice"),
+    (["fly", "paper-2", "--planner", "bug3"], "planner 'bug3' is not one of"),
     (["fly", "paper-2", "--start", "1", "1"], "expected 3 arguments"),
     (["fly", "paper-2", "--seconds", "abc"], "invalid float value"),
     (["fly", "paper-2", "--video-size", "640x481"], "both numbers even"),

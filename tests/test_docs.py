@@ -81,3 +81,28 @@ def test_named_modules_and_paths_exist(page):
 @pytest.mark.parametrize("page", ALL_DOCS, ids=lambda p: str(p.relative_to(REPO)))
 def test_no_issue_numbers_in_user_documentation(page):
     assert not re.findall(r"\bissues? #?\d+", page.read_text(), flags=re.I)
+
+
+@pytest.mark.long
+def test_the_readmes_environment_example_runs_and_prints_what_the_readme_says():
+    """The README's 20-line example of the environments, run as it stands: ten lines,
+    Bug2 reaching 9 of the 10 maps and proving map 7's closed room, the random policy
+    reaching none (the sentence under the example)."""
+    import os
+    import subprocess
+    import sys
+
+    section = README.read_text().split("## Your own planner", 1)[1].split("\n## ", 1)[0]
+    code = re.findall(r"```python\n(.*?)```", section, flags=re.S)[0]
+    assert len(code.splitlines()) <= 20
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "OPENBLAS_NUM_THREADS": "1"}
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600, env=env,
+                          cwd=REPO)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.strip().splitlines()
+    assert len(lines) == 10
+    bug2 = [line.split("bug2:")[1].split()[0] for line in lines]
+    random = [line.split("random:")[1].split()[0] for line in lines]
+    assert bug2.count("reached") == 9 and bug2[7] == "unreachable"
+    assert "reached" not in random
+    assert "9 of the 10" in section and "map 7" in section

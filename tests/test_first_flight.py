@@ -37,8 +37,8 @@ kernels = dispatchers()
 at_start = {}
 real = time.perf_counter
 import sys
-def clock():  # the first reading made by fly() itself is the flight's t0
-    if not at_start and sys._getframe(1).f_code.co_name == "fly":
+def clock():  # the first reading made by the flight loop itself is the flight's t0
+    if not at_start and sys._getframe(1).f_code.co_name == "flight_periods":
         at_start.update({k: len(f.signatures) for k, f in kernels.items()})
     return real()
 

@@ -4,7 +4,7 @@ The layers, lowest first (each subpackage's ``__init__`` says what it owns and w
 may import; docs/architecture.md draws the picture):
 
     errors, lazy, _version < planning < maps < sim < control < estimation < disturbances < mission
-           < outputs < campaigns < cli
+           < outputs < campaigns < envs < cli
 
 A module may import its own layer and the layers below it, never one above; the
 package's own ``__init__`` (the public API, re-exported lazily) and ``__main__``
@@ -22,7 +22,7 @@ import pytest
 
 PACKAGE_DIR = Path(__file__).resolve().parents[1] / "quadbug_mj"
 LAYERS = (("errors", "lazy", "_version"), "planning", "maps", "sim", "control", "estimation", "disturbances",
-          "mission", "outputs", "campaigns", "cli")
+          "mission", "outputs", "campaigns", "envs", "cli")
 FACADE = ("quadbug_mj", "quadbug_mj.__main__")
 
 

@@ -110,6 +110,13 @@ MODULES: dict[str, list[str]] = {
     "control/constrained/qp.py": ["test_constrained.py"],
     "control/constrained/_qp_kernels.py": ["test_constrained.py"],
     "disturbances/wind.py": ["test_disturbances.py"],
+    # the open platform: the planner protocol and plug-ins, the environments
+    "planning/protocol.py": ["test_plugins.py"],
+    "mission/reference.py": ["test_plugins.py", "test_envs.py", "test_mission.py"],
+    "envs/task.py": ["test_envs.py"],
+    "envs/gymnasium_env.py": ["test_envs.py"],
+    "envs/dm.py": ["test_envs.py"],
+    "envs/policies.py": ["test_envs.py"],
 }
 
 OPERATORS_EXCLUDED = [

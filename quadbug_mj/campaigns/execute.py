@@ -373,6 +373,7 @@ def flight_specs(campaign: CampaignSpec, maps: dict[str, dict[str, Any]],
                 for combo in campaign.conditions():
                     spec = FlightSpec(map_label=label, family=e["family"], map_file=e["map_file"],
                                       seed=seed, planner=planner, params=combo,
+                                      planner_params=campaign.params_of(planner),
                                       reachable=e["reachable"], marginal=e.get("marginal"),
                                       shortest_path_m=e["shortest_path_m"], map_error=e["error"] or "")
                     judged = marginal(label, e, combo, spec.run_id)

@@ -212,10 +212,11 @@ def _is_builtin(text: str) -> bool:
     return text in builtin_maps()
 
 
-def mission_settings_of(planner: str, params, seed: int):
+def mission_settings_of(planner: str, params, seed: int, planner_params=()):
     """MissionSettings of one flight: the swept mission fields, and, when a
     disturbance axis is swept, its DisturbanceSettings seeded from ``seed`` (the
-    same builder as ``quadbug fly``'s options, so a row flies again with them)."""
+    same builder as ``quadbug fly``'s options, so a row flies again with them);
+    ``planner_params`` go to a plug-in planner's constructor."""
     from quadbug_mj.disturbances.settings import settings_from_options
     from quadbug_mj.mission.assembly import MissionSettings
 
@@ -223,7 +224,8 @@ def mission_settings_of(planner: str, params, seed: int):
     world = {AXES[k].field: v for k, v in params if AXES[k].disturbance}
     disturbances = (settings_from_options(seed=int(seed), **world)
                     if world else None)
-    return MissionSettings(planner=planner, disturbances=disturbances, **fields)
+    return MissionSettings(planner=planner, planner_params=tuple(planner_params), disturbances=disturbances,
+                           **fields)
 
 
 @dataclass(frozen=True)
@@ -233,7 +235,8 @@ class FlightSpec:
     ``params`` holds the swept axes as (name, value) pairs in :data:`AXES` order;
     ``reachable`` / ``marginal`` / ``shortest_path_m`` are the map's truth
     (:class:`quadbug_mj.maps.generators.Truth`), filled in once the map exists;
-    ``map_error`` is set when the map could not be made.
+    ``map_error`` is set when the map could not be made; ``planner_params`` are a
+    plug-in planner's parameters (sorted pairs).
     """
 
     map_label: str
@@ -246,16 +249,19 @@ class FlightSpec:
     shortest_path_m: float | None = None
     marginal: bool | None = None
     map_error: str = ""
+    planner_params: tuple[tuple[str, Any], ...] = ()
 
     @property
     def run_id(self) -> str:
-        """Stable across runs and machines: what resume matches finished rows by."""
+        """Stable across runs and machines: what resume matches finished rows by (a
+        plug-in's parameters are part of it: other parameters, another flight)."""
         text = "|".join([self.map_label, self.planner, str(self.seed)]
-                        + [f"{k}={v!r}" for k, v in self.params])
+                        + [f"{k}={v!r}" for k, v in self.params]
+                        + [f"planner.{k}={v!r}" for k, v in self.planner_params])
         return hashlib.sha1(text.encode()).hexdigest()[:16]
 
     def mission_settings(self):
-        return mission_settings_of(self.planner, self.params, self.seed)
+        return mission_settings_of(self.planner, self.params, self.seed, self.planner_params)
 
 
 @dataclass(frozen=True)
@@ -264,27 +270,35 @@ class CampaignSpec:
 
     Attributes:
         maps: the map entries.
-        planners: planner names (:data:`quadbug_mj.mission.assembly.PLANNERS`).
+        planners: planner names (:data:`quadbug_mj.mission.assembly.PLANNERS`) or
+            plug-ins ``package.module:Class`` (:mod:`quadbug_mj.planning.protocol`).
         seeds: the seeds.
         axes: (axis name, values) for each swept option, in :data:`AXES` order.
+        planner_params: (plug-in, its (name, value) pairs) for the plug-ins that
+            take parameters (a campaign file's ``[planner."package.module:Class"]``).
     """
 
     maps: tuple[MapSource, ...]
     planners: tuple[str, ...] = ("bug2", "online-bug2")
     seeds: tuple[int, ...] = (0,)
     axes: tuple[tuple[str, tuple[Any, ...]], ...] = ()
+    planner_params: tuple[tuple[str, tuple[tuple[str, Any], ...]], ...] = ()
     notes: tuple[str, ...] = field(default=(), compare=False)  # pragma: no mutate (what the options' cleaning did; equality is never asked of a spec)
 
     def __post_init__(self) -> None:
-        from quadbug_mj.mission.assembly import PLANNERS
+        from quadbug_mj.planning import check_planner_params, planner_class
 
         if not self.maps:
             raise ValueError("a campaign needs at least one map (--maps paper-2 gen:city ...)")
         if not self.planners:
             raise ValueError("a campaign needs at least one planner (--planners bug2 online-bug2)")
         for p in self.planners:
-            if p not in PLANNERS:
-                raise ValueError(f"unknown planner {p!r}: choose from {', '.join(PLANNERS)}")
+            planner_class(p)  # PlannerError (a ValueError): unknown, not importable, not a planner
+        for p, pairs in self.planner_params:
+            if p not in self.planners:
+                raise ValueError(f"parameters are given for planner {p!r}, which the campaign does not fly; "
+                                 f"add it to planners or remove its [planner.{p!r}] table")
+            check_planner_params(p, pairs)
         names = [n for n, _ in self.axes]
         for n in names:
             if n not in AXES:
@@ -304,9 +318,13 @@ class CampaignSpec:
         for combo in self.conditions():  # every combination makes valid settings
             for p in self.planners:
                 try:
-                    mission_settings_of(p, combo, 0)
+                    mission_settings_of(p, combo, 0, self.params_of(p))
                 except ValueError as exc:
                     raise ValueError(f"the combination {dict(combo)} is not a valid flight: {exc}") from exc
+
+    def params_of(self, planner: str) -> tuple[tuple[str, Any], ...]:
+        """The parameters of ``planner`` (none for a built-in one)."""
+        return dict(self.planner_params).get(planner, ())
 
     @property
     def axis_names(self) -> tuple[str, ...]:
@@ -322,7 +340,7 @@ class CampaignSpec:
         return len(self.maps) * len(self.seeds) * len(self.planners) * math.prod(len(v) for _, v in self.axes)
 
 
-_TOML_KEYS = {"maps", "planners", "seeds", "out", "workers", "scheduler"} | set(AXES)
+_TOML_KEYS = {"maps", "planners", "planner", "seeds", "out", "workers", "scheduler"} | set(AXES)
 
 
 def _is_whole(v: Any) -> bool:
@@ -332,7 +350,7 @@ def _is_whole(v: Any) -> bool:
 def _check_campaign_values(data: dict[str, Any], where: str) -> None:
     """Each key of a campaign file of the type it takes, each axis value valid: a
     ValueError naming ``where`` (the file), the key and an example."""
-    from quadbug_mj.mission.assembly import PLANNERS
+    from quadbug_mj.planning import BUILTIN_PLANNERS, check_planner_params, planner_class
 
     def texts(v: Any) -> list | None:  # a text or a list of non-empty texts
         items = v if isinstance(v, list) else [v]
@@ -343,9 +361,25 @@ def _check_campaign_values(data: dict[str, Any], where: str) -> None:
                          'e.g. maps = ["paper-2", "gen:city"]')
     if "planners" in data:
         items = texts(data["planners"])
-        if items is None or not set(items) <= set(PLANNERS):
+        if items is None:
             raise ValueError(f"{where}: planners = {data['planners']!r} must be a list of planners from "
-                             f"{', '.join(PLANNERS)}, e.g. planners = [\"bug2\"]")
+                             f"{', '.join(BUILTIN_PLANNERS)} or plug-ins \"package.module:Class\", "
+                             f"e.g. planners = [\"bug2\"]")
+        for item in items:
+            try:
+                planner_class(item)
+            except ValueError as exc:
+                raise ValueError(f"{where}: planners = {data['planners']!r}: {exc}") from None
+    if "planner" in data:
+        table = data["planner"]
+        if not (isinstance(table, dict) and all(isinstance(v, dict) for v in table.values())):
+            raise ValueError(f"{where}: [planner] must hold one table of parameters per plug-in, e.g. "
+                             '[planner."mypkg.planners:Potential"] with gain = 2.0 under it')
+        for name, params in table.items():
+            try:
+                check_planner_params(name, params)
+            except ValueError as exc:
+                raise ValueError(f"{where}: [planner.{name!r}]: {exc}") from None
     if "seeds" in data:
         v = data["seeds"]
         if not (isinstance(v, str) or _is_whole(v)
@@ -411,8 +445,13 @@ def load_campaign_file(path: str | Path) -> dict[str, Any]:
 
 
 def campaign_from_options(*, maps: Sequence[str], planners: Sequence[str], seeds,
-                          axes: dict[str, Sequence[Any]] | None = None, where: str = "sweep") -> CampaignSpec:
-    """A CampaignSpec from plain values (CLI or TOML), each checked and converted."""
+                          axes: dict[str, Sequence[Any]] | None = None, where: str = "sweep",
+                          planner_params: dict[str, dict[str, Any]] | None = None) -> CampaignSpec:
+    """A CampaignSpec from plain values (CLI or TOML), each checked and converted;
+    ``planner_params`` maps a plug-in to its parameters (a campaign file's
+    ``[planner]`` tables)."""
+    from quadbug_mj.planning import check_planner_params
+
     values = []
     for name, axis in AXES.items():
         v = (axes or {}).get(name)
@@ -441,8 +480,10 @@ def campaign_from_options(*, maps: Sequence[str], planners: Sequence[str], seeds
     planner_list = [str(p) for p in planners]
     if len(set(planner_list)) < len(planner_list):
         notes.append(f"--planners names a planner more than once ({' '.join(planner_list)}): each flown once")
+    pairs = tuple((str(p), check_planner_params(str(p), v)) for p, v in (planner_params or {}).items() if v)
     return CampaignSpec(maps=tuple(parsed.values()), planners=tuple(dict.fromkeys(planner_list)),
-                        seeds=tuple(sorted(set(seed_list))), axes=tuple(values), notes=tuple(notes))
+                        seeds=tuple(sorted(set(seed_list))), axes=tuple(values), planner_params=pairs,
+                        notes=tuple(notes))
 
 
 def _resolved(source: str) -> Path:

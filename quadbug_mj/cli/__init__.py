@@ -34,7 +34,7 @@ from quadbug_mj.cli import fly, generate, listing, paper, report, sweep, truth
 from quadbug_mj.cli.common import (EXIT_INCOMPLETE, EXIT_INTERRUPTED, EXIT_NOT_REACHED, EXIT_REACHED,
                                    EXIT_USAGE, SIGINT_FLAGS, Parser, SigintFlag, UsageError, one_line,
                                    package_version)
-from quadbug_mj.errors import RenderError
+from quadbug_mj.errors import PlannerError, RenderError
 from quadbug_mj.outputs.gl_backend import configure_gl_backend, import_mujoco
 
 __all__ = ["main", "build_parser", "UsageError", "EXIT_REACHED", "EXIT_NOT_REACHED", "EXIT_USAGE",
@@ -67,7 +67,8 @@ examples:
                                                 one report of two campaign folders
 
 exit status: 0 reached (and every output written), 1 the flight ended otherwise,
-2 bad arguments / unusable map / unwritable or busy folder / no OpenGL (nothing written),
+2 bad arguments / unusable map / unwritable or busy folder / no OpenGL / a plug-in
+planner that failed (nothing written),
 3 an output is incomplete (e.g. the video encoder failed), 130 interrupted (Ctrl-C:
 the run's partial outputs are removed).
 
@@ -112,6 +113,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"quadbug {args.command}: error: {one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except RenderError as exc:
+        print(f"quadbug {args.command}: error: {one_line(exc)}", file=sys.stderr)
+        return EXIT_USAGE
+    except PlannerError as exc:  # a plug-in planner failed mid-flight (its outputs were removed)
         print(f"quadbug {args.command}: error: {one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:

@@ -20,15 +20,13 @@ from quadbug_mj.cli.disturbance_args import add_disturbance_arguments, disturban
 from quadbug_mj.cli.mesh_args import add_mesh_arguments, mesh_obstacles_from_args
 from quadbug_mj.errors import MapError
 
-__all__ = ["PLANNERS", "add_mission_arguments", "add_arrival_argument", "add_sensing_arguments", "add_controller_arguments",
+__all__ = ["add_mission_arguments", "add_arrival_argument", "add_sensing_arguments", "add_controller_arguments",
            "mission_settings_from_args", "edit_spec_from_args", "mission_from_args", "video_size",
            "add_jobs_argument", "jobs_of", "add_video_arguments", "video_settings", "max_framebuffer_px",
            "check_video_limits"]
 
 #: MissionSettings' default tilt limit [deg] (--max-tilt not given).
 DEFAULT_MAX_TILT_DEG = 30.0
-#: The planners a command line may name (quadbug_mj.mission's PLANNERS, without importing it).
-PLANNERS = ("bug2", "online-bug2")
 
 
 def add_mission_arguments(p: argparse.ArgumentParser) -> None:
@@ -36,9 +34,14 @@ def add_mission_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("map", metavar="MAP",
                    help="a built-in map (paper-1, paper-2, paper-3; see 'quadbug list') or the "
                         "path of an MJCF file whose worldbody holds static obstacle geoms")
-    p.add_argument("--planner", choices=PLANNERS, default="bug2",
-                   help="the path planner: Bug2 (Lumelsky & Stepanov) or online-Bug2 "
-                        "(default: %(default)s)")
+    p.add_argument("--planner", default="bug2", metavar="NAME",
+                   help="the path planner: bug2 (Lumelsky & Stepanov), online-bug2, or your own class "
+                        "package.module:Class on the Python path or in the current folder "
+                        "(quadbug_mj.planning.protocol) (default: %(default)s)")
+    p.add_argument("--planner-param", action="append", default=[], metavar="NAME=VALUE", type=planner_param,
+                   dest="planner_params",
+                   help="a parameter of a plug-in planner, passed to its constructor; VALUE is a number, "
+                        "true/false or a text (repeat for several)")
     p.add_argument("--start", nargs=3, type=float, metavar=("X", "Y", "Z"),
                    help="start position [m] (default: the map's 'start' numeric)")
     p.add_argument("--goal", nargs=3, type=float, metavar=("X", "Y", "Z"),
@@ -104,12 +107,28 @@ def add_controller_arguments(p: argparse.ArgumentParser) -> None:
 
 
 
+def planner_param(text: str) -> tuple[str, object]:
+    """``NAME=VALUE`` of ``--planner-param``: VALUE read as a TOML value (a number,
+    true/false, a quoted text), else kept as the text given."""
+    import tomllib
+
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip().isidentifier():
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE with NAME a Python identifier, got {text!r}")
+    try:
+        parsed = tomllib.loads(f"v = {value.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        parsed = value.strip()
+    return name.strip(), parsed
+
+
 def mission_settings_from_args(args: argparse.Namespace, *, record_prediction: bool):
     """:class:`~quadbug_mj.mission.assembly.MissionSettings` of the parsed options (ValueError if bad)."""
     from quadbug_mj.mission.assembly import MissionSettings
 
     return MissionSettings(
         planner=args.planner,
+        planner_params=tuple(getattr(args, "planner_params", ())),
         start_xyz=None if args.start is None else tuple(args.start),
         goal_xyz=None if args.goal is None else tuple(args.goal),
         sensor_range_m=args.sensor_range_m,

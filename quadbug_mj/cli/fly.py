@@ -80,7 +80,9 @@ def run(args) -> int:
     if video:
         to_folder.check_rendering()  # RenderError: before anything is written
         cli_args.check_video_limits(vs)
-    name = f"{mission.map_spec.name}-{mission.settings.planner}"
+    from quadbug_mj.planning import planner_label
+
+    name = f"{mission.map_spec.name}-{planner_label(mission.settings.planner)}"
     if mission.speed is not None and mission.speed.capped:
         print(mission.speed.message(mission.sensor_range_m, mission.settings.max_tilt_deg))
     out_dir = Path(args.out) if args.out else DEFAULT_RENDERS / name

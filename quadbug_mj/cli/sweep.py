@@ -123,7 +123,8 @@ def run(args) -> int:
     try:
         campaign = campaign_from_options(
             maps=opts["maps"], planners=opts.get("planners", ["bug2", "online-bug2"]),
-            seeds=opts.get("seeds", "0"), axes={k: opts[k] for k in AXES if k in opts})
+            seeds=opts.get("seeds", "0"), axes={k: opts[k] for k in AXES if k in opts},
+            planner_params=opts.get("planner"))
         if opts.get("scheduler"):
             executor = DaskCluster(str(opts["scheduler"]))
         else:
@@ -213,8 +214,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
                         epilog=_SWEEP_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     sw.add_argument("--campaign", metavar="FILE.toml", help="a TOML campaign file (keys as the options)")
     sw.add_argument("--maps", nargs="+", metavar="MAP", help="built-in names, files, gen:FAMILY")
-    sw.add_argument("--planners", nargs="+", choices=("bug2", "online-bug2"),
-                    help="planners (default: both)")
+    sw.add_argument("--planners", nargs="+", metavar="NAME",
+                    help="planners: bug2, online-bug2 or plug-ins package.module:Class (default: the two "
+                         "built-in ones; a plug-in's parameters go in a campaign file's [planner] table)")
     sw.add_argument("--seeds", metavar="SPEC", help="seeds: 0-99, 1,4,7 (default: 0)")
     for axis in AXES.values():
         if axis.kind is tuple:  # one triple on the command line (several in a campaign file)

@@ -37,7 +37,7 @@ from quadbug_mj.mission.flight import MAX_FLIGHT_TIME_S, Arrival, FlightResult, 
 from quadbug_mj.mission.reference import PlannerReference
 from quadbug_mj.mission.settings import (MAX_SPEED_MPS, MIN_SPEED_MPS, PLANNERS, MissionSettings,
                                          option_label, check_sensor_range)
-from quadbug_mj.planning import PlannerSettings
+from quadbug_mj.planning import PlannerSettings, make_planner
 from quadbug_mj.sim.dynamics import QuadrotorModel, X, Y, Z
 from quadbug_mj.sim.ir_ring import default_sensor_range_m
 from quadbug_mj.sim.plant import Plant
@@ -160,25 +160,41 @@ class Mission:
     def fly(self, progress: Callable[[float], None] | None = None) -> FlightResult:
         """Fly the mission. A Mission flies once (the planner keeps its memory and
         the world its state): prepare a new one for another flight."""
+        source, flight = self.begin()
+        dw = self.disturbed
+        result = fly(self.plant, self.controller, source, flight, progress=progress,
+                     state_source=None if dw is None else dw.state_source)
+        return self.record(result, source)
+
+    def begin(self, planner=None) -> tuple[PlannerReference, FlightSettings]:
+        """The mission's reference source (its planner, or ``planner``: a stand-in
+        with ``settings``, ``mode``, ``events`` and ``step``) and the flight's limits
+        and arrival; marks the mission flown. :meth:`fly` uses it, and so do the
+        environments (:mod:`quadbug_mj.envs`), which drive
+        :func:`~quadbug_mj.mission.flight.flight_periods` themselves."""
         if self.flown:
             raise RuntimeError("this Mission has flown already; call prepare_mission() again for another flight")
         self.flown = True
         ts = self.settings.pfc.sample_time_s
         max_steps = int(self.max_time_s / ts) + 2
         dw = self.disturbed
-        source = PlannerReference(self.world, self.planner, float(self.goal_xyz[2]), max_steps,
-                                  scan=dw.scan if dw is not None and dw.faulty_scan else None)
+        source = PlannerReference(self.world, self.planner if planner is None else planner, float(self.goal_xyz[2]),
+                                  max_steps, scan=dw.scan if dw is not None and dw.faulty_scan else None)
         estimated = dw is not None and dw.state_source is not None
         arrival = arrival_for(self.goal_xyz, self.settings.disturbances, estimated, self.settings.arrival)
         flight = FlightSettings(max_time_s=self.max_time_s, arrival=arrival,
                                 record_prediction=self.settings.record_prediction)
-        result = fly(self.plant, self.controller, source, flight, progress=progress,
-                     state_source=None if dw is None else dw.state_source)
+        return source, flight
+
+    def record(self, result: FlightResult, source: PlannerReference) -> FlightResult:
+        """Add the mission's records to a flown result (result.json's fields)."""
+        dw = self.disturbed
         n = len(result.times_s)
         result.extra.update(disturbance_record(self.settings.disturbances, dw, result))
         err = float(np.linalg.norm(result.final_position - self.goal_xyz))
         result.extra.update({
             "planner": self.settings.planner,
+            "planner_params": dict(self.settings.planner_params),
             "map": self.map_spec.name,
             "map_path": str(self.map_spec.path),
             "start": self.start_xyz.tolist(),
@@ -198,7 +214,7 @@ class Mission:
             "final_error_m": err,
             "events": [{"time_s": e.time_s, "kind": e.kind,
                         "position": [float(e.position_xy[0]), float(e.position_xy[1])],
-                        "distance_to_goal_m": e.distance_to_goal_m} for e in self.planner.events],
+                        "distance_to_goal_m": e.distance_to_goal_m} for e in source.planner.events],
             "meshes": [{"path": str(ob.path), "pos": list(ob.pos_xyz), "scale": ob.scale,
                         "yaw_deg": ob.yaw_deg} for ob in self.meshes],
             "mujoco_version": mujoco.__version__,
@@ -321,7 +337,7 @@ def prepare_mission(map_source: str | Path | MapSpec, settings: MissionSettings 
         if settings.controller == "constrained":  # its tilt limit: the reference accelerates and brakes within it
             planner_settings = dataclasses.replace(planner_settings, max_accel_mps2=braking_decel_mps2(
                 settings.max_tilt_deg, plant.params.gravity_mps2))
-    planner = PLANNERS[settings.planner](start[:2], goal[:2], planner_settings)
+    planner = make_planner(settings.planner, start[:2], goal[:2], planner_settings, settings.planner_params)
     max_time = settings.max_time_s or default_time_limit_s(
         map_spec, start, goal, planner_settings.effective_speed_mps, planner_settings.standoff_m)
     # 6. after the controller took the nominal model: the plant's errors, wind and faults

@@ -24,17 +24,19 @@ import enum
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
+from quadbug_mj.errors import PlannerError
 from quadbug_mj.sim import _kernels
 from quadbug_mj.control.pfc import PredictiveFunctionalController
 from quadbug_mj.sim.dynamics import PHI, THETA, X, Y, Z, DX, DY, DZ, PSI
 from quadbug_mj.sim.plant import Plant, PlantDiverged
 from quadbug_mj.sim.records import RECORD_CHUNK_ROWS, grown_rows
 
-__all__ = ["Outcome", "Arrival", "FlightSettings", "FlightResult", "fly", "MAX_FLIGHT_TIME_S"]
+__all__ = ["Outcome", "Arrival", "FlightSettings", "FlightResult", "fly", "flight_periods", "Period",
+           "MAX_FLIGHT_TIME_S"]
 
 
 #: Longest flight (simulated seconds), 50 record rows a second.
@@ -289,6 +291,55 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
             (a state estimator, :mod:`quadbug_mj.disturbances`). The records and the
             result are always MuJoCo's true state.
     """
+    verdict = getattr(source, "verdict", None)
+    periods = flight_periods(plant, controller, settings, progress=progress, state_source=state_source,
+                             sensed=getattr(source, "obstacle_points_xy", None),
+                             warm_up=getattr(source, "warm_up", None))
+    try:
+        t, x = next(periods)
+        while True:
+            try:
+                ref = source.reference(t, x)
+            except PlannerError:  # a plug-in's failure names the plug-in and the period already
+                raise
+            except ValueError as exc:
+                raise ValueError(f"reference source failed at t = {t:.2f} s: {exc}") from exc
+            t, x = periods.send(Period(ref, None if verdict is None else verdict()))
+    except StopIteration as stop:
+        return stop.value
+
+
+class Period(NamedTuple):
+    """What the caller of :func:`flight_periods` answers each period with.
+
+    Attributes:
+        reference: (p, 4) reference rows (x, y, z, psi) for the controller; ignored
+            when ``thrusts_n`` is given.
+        verdict: (Outcome, message) to end the flight before this period's control
+            (a planner's "unreachable"), or None.
+        thrusts_n: (4,) rotor thrusts [N] to hold for the period instead of the
+            controller's (raw rotor commands), or None.
+    """
+
+    reference: np.ndarray | None
+    verdict: tuple[Outcome, str] | None = None
+    thrusts_n: np.ndarray | None = None
+
+
+def flight_periods(plant: Plant, controller: PredictiveFunctionalController,
+                   settings: FlightSettings = FlightSettings(), *, progress=None, state_source=None,
+                   sensed=None, warm_up=None):
+    """The closed loop as a generator, one control period a turn: it yields
+    ``(time_s, x)`` (the state the controller and the source see) at the start of
+    every period, is sent a :class:`Period` in answer, and returns the
+    :class:`FlightResult` when the flight ends (``StopIteration.value``).
+
+    :func:`fly` drives it with a reference source; the environments of
+    :mod:`quadbug_mj.envs` drive it with a policy's actions: one loop, one truth.
+    ``sensed`` (a callable giving the (k, 2) range hits of this period) feeds a
+    controller with ``observe_obstacles``; ``warm_up`` is called once before the
+    clock starts (the source's compiled kernels).
+    """
     ts = controller.settings.sample_time_s
     if abs(ts - plant.control_period_s) > 1e-12:
         raise ValueError(f"controller period {ts} s differs from the plant's {plant.control_period_s} s")
@@ -305,10 +356,8 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
     ctrl_t = np.empty(rows)
     sat = np.zeros(rows, bool)
     preds = np.empty((rows, p, 4)) if settings.record_prediction else None
-    verdict = getattr(source, "verdict", None)
     # a controller that keeps off what the sensors see gets the source's range hits
     observe = getattr(controller, "observe_obstacles", None)
-    sensed = getattr(source, "obstacle_points_xy", None)
     if observe is None or sensed is None:
         observe = None
     arrival = settings.arrival
@@ -333,7 +382,6 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
     if observe is not None:
         observe(np.zeros((0, 2)))  # pragma: no mutate (the warm-up's call only picks the compiled signature)
     controller.step(x, np.tile(np.append(x[[X, Y, Z]], x[PSI]), (p, 1)))
-    warm_up = getattr(source, "warm_up", None)
     if warm_up is not None:
         warm_up()
     # the contact kernel: mjData.contact's fields are strided views (numba layout
@@ -391,33 +439,38 @@ def fly(plant: Plant, controller: PredictiveFunctionalController, source,
                                f"and {MISSED_AFTER_S:g} s later the vehicle was still {dist:.3f} m from it: "
                                "the estimate is off, not the vehicle at the goal")
                     break
-        try:
-            ref = source.reference(t, x)
-        except ValueError as exc:
-            raise ValueError(f"reference source failed at t = {t:.2f} s: {exc}") from exc
-        if verdict is not None:
-            v = verdict()
-            if v is not None:
-                outcome, message = v
-                break
-        c0 = time.perf_counter()
-        try:
-            if observe is not None:
-                observe(sensed())
-            cs = controller.step(x, ref, want_prediction=want_pred)
-        except FloatingPointError as exc:  # the linearised problem broke down
-            outcome, message = Outcome.DIVERGED, f"controller failed at t = {t:.2f} s: {exc}"
+        answer = yield t, x
+        if answer.verdict is not None:
+            outcome, message = answer.verdict
             break
-        ctrl_t[k] = time.perf_counter() - c0
-        inputs[k] = cs.inputs
-        thrusts[k] = cs.thrusts_n
-        sat[k] = cs.saturated
-        if preds is not None:
-            preds[k] = cs.predicted_outputs
-        ref_prev = ref[0].copy()  # a source may reuse its array
+        if answer.thrusts_n is None:
+            ref = answer.reference
+            c0 = time.perf_counter()
+            try:
+                if observe is not None:
+                    observe(sensed())
+                cs = controller.step(x, ref, want_prediction=want_pred)
+            except FloatingPointError as exc:  # the linearised problem broke down
+                outcome, message = Outcome.DIVERGED, f"controller failed at t = {t:.2f} s: {exc}"
+                break
+            ctrl_t[k] = time.perf_counter() - c0
+            inputs[k] = cs.inputs
+            thrusts[k] = u_n = cs.thrusts_n
+            sat[k] = cs.saturated
+            if preds is not None:
+                preds[k] = cs.predicted_outputs
+            ref_prev = ref[0].copy()  # a source may reuse its array
+        else:  # raw rotor commands: no controller; the record keeps the last reference
+            u_n = answer.thrusts_n
+            ctrl_t[k] = 0.0
+            inputs[k] = controller.model.inputs_from_thrusts(u_n)
+            thrusts[k] = u_n
+            sat[k] = False
+            if preds is not None:
+                preds[k] = np.nan
         k += 1
         try:
-            plant.step_period(cs.thrusts_n)
+            plant.step_period(u_n)
         except PlantDiverged as exc:
             outcome, message = Outcome.DIVERGED, str(exc)
             break

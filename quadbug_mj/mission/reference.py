@@ -14,14 +14,14 @@ from typing import Any, Callable
 import numpy as np
 
 from quadbug_mj.mission.flight import Outcome
-from quadbug_mj.planning import Mode
+from quadbug_mj.planning import CheckedPlanner, Mode
 from quadbug_mj.sim import _kernels
-from quadbug_mj.sim.dynamics import X, Y
+from quadbug_mj.sim.dynamics import DX, DY, X, Y
 from quadbug_mj.sim.records import grown_rows
 from quadbug_mj.sim.sensing import rays_needed, read_scan
 from quadbug_mj.sim.world import World
 
-__all__ = ["PlannerReference", "PLANNER_RECORD_ROWS"]
+__all__ = ["PlannerReference", "PLANNER_RECORD_ROWS", "unreachable_message"]
 #: Rows of the planner's records (scans, m-lines) before they first double.
 PLANNER_RECORD_ROWS = 4096
 
@@ -51,11 +51,25 @@ class PlannerReference:
         self._k = 0
         self._scan = None
         self._hits_xy = np.empty((len(world.ir_site_ids), 2))
+        self._velocity = bool(getattr(planner, "uses_velocity", False))  # the protocol's option
 
     def reference(self, time_s: float, state: np.ndarray) -> np.ndarray:
-        scan = self._read_scan(self.world)
-        self._scan = scan
-        plan = self.planner.step(time_s, state[[X, Y]], scan)
+        """Sense, plan and lift: the (p, 4) reference of this period."""
+        scan = self.sense()
+        if self._velocity:
+            plan = self.planner.step(time_s, state[[X, Y]], scan, velocity_xy=state[[DX, DY]])
+        else:
+            plan = self.planner.step(time_s, state[[X, Y]], scan)
+        return self.lift(plan, scan)
+
+    def sense(self):
+        """Read this period's ring (exact or with its faults): the planner's scan."""
+        scan = self._scan = self._read_scan(self.world)
+        return scan
+
+    def lift(self, plan, scan) -> np.ndarray:
+        """Record the period's scan, mode and m-line and lift the plan's (p, 2)
+        reference to (x, y, z, psi) at the goal's altitude, yaw 0."""
         k = self._k
         if k == len(self.scan_m) and k < self._max_steps:
             # rows k.. are written before they are read: no fill, so memory not yet used
@@ -93,8 +107,18 @@ class PlannerReference:
 
     def verdict(self) -> tuple[Outcome, str] | None:
         if self.planner.mode is Mode.UNREACHABLE:
-            ev = self.planner.events[-1]
-            return (Outcome.UNREACHABLE,
-                    f"the planner returned to its hit point at ({ev.position_xy[0]:.2f}, "
-                    f"{ev.position_xy[1]:.2f}) after following the boundary: the goal is unreachable")
+            return Outcome.UNREACHABLE, unreachable_message(self.planner)
         return None
+
+
+def unreachable_message(planner) -> str:
+    """The message of a planner's "unreachable" verdict: where a built-in planner's
+    lap closed; a plug-in's own last event, if it keeps events."""
+    events = planner.events
+    ev = events[-1] if events else None
+    if isinstance(planner, CheckedPlanner) or ev is None:
+        name = planner.name if isinstance(planner, CheckedPlanner) else type(planner).__name__
+        where = "" if ev is None else f" ({ev.kind} at ({ev.position_xy[0]:.2f}, {ev.position_xy[1]:.2f}))"
+        return f"the planner {name!r} declared the goal unreachable{where}"
+    return (f"the planner returned to its hit point at ({ev.position_xy[0]:.2f}, "
+            f"{ev.position_xy[1]:.2f}) after following the boundary: the goal is unreachable")

@@ -19,7 +19,7 @@ from quadbug_mj.control import CONTROLLERS, ConstraintSettings
 from quadbug_mj.control.pfc import PfcSettings
 from quadbug_mj.disturbances.settings import DisturbanceSettings
 from quadbug_mj.mission.flight import MAX_FLIGHT_TIME_S
-from quadbug_mj.planning import Bug2Planner, OnlineBug2Planner
+from quadbug_mj.planning import BUILTIN_PLANNERS, check_planner_params, planner_class
 from quadbug_mj.sim.plant import DEFAULT_TIMESTEP_S
 
 __all__ = ["PLANNERS", "MissionSettings", "OPTION_OF", "option_label", "check_arrival", "ARRIVAL_LIMITS",
@@ -27,7 +27,8 @@ __all__ = ["PLANNERS", "MissionSettings", "OPTION_OF", "option_label", "check_ar
            "MAX_SENSOR_RANGE_M", "check_sensor_range"]
 
 
-PLANNERS = {"bug2": Bug2Planner, "online-bug2": OnlineBug2Planner}
+#: The built-in planners by name (a plug-in is named ``package.module:Class``).
+PLANNERS = BUILTIN_PLANNERS
 
 
 @dataclass(frozen=True)
@@ -35,7 +36,11 @@ class MissionSettings:
     """One mission's choices; ``None`` takes the map's value or the default.
 
     Attributes:
-        planner: "bug2" or "online-bug2".
+        planner: "bug2", "online-bug2" or a plug-in "package.module:Class"
+            (:mod:`quadbug_mj.planning.protocol`; found and checked on construction).
+        planner_params: a plug-in's parameters, a mapping or (name, value) pairs
+            of numbers, true/false or texts, passed to its constructor (kept as
+            sorted pairs).
         start_xyz, goal_xyz: override the map's ``start`` / ``goal`` numerics [m].
         sensor_range_m: infrared range; default the map's ``sensor_range``.
         speed_mps: flight speed; default range / (p Ts), the paper's look-ahead.
@@ -70,6 +75,7 @@ class MissionSettings:
     """
 
     planner: str = "bug2"
+    planner_params: tuple[tuple[str, object], ...] = ()
     start_xyz: tuple[float, float, float] | None = None
     goal_xyz: tuple[float, float, float] | None = None
     sensor_range_m: float | None = None
@@ -96,7 +102,9 @@ class MissionSettings:
                 raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
         if self.disturbances is not None and not isinstance(self.disturbances, DisturbanceSettings):
             raise ValueError(f"disturbances must be DisturbanceSettings or None, got {self.disturbances!r}")
-        for name, allowed in (("planner", tuple(PLANNERS)), ("follow", (None, "left", "right")),
+        planner_class(self.planner)  # PlannerError (a ValueError) names the planner and the fix
+        object.__setattr__(self, "planner_params", check_planner_params(self.planner, self.planner_params))
+        for name, allowed in (("follow", (None, "left", "right")),
                               ("controller", tuple(CONTROLLERS))):
             v = getattr(self, name)
             if v not in allowed or (v is not None and not isinstance(v, str)):
