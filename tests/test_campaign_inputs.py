@@ -269,3 +269,21 @@ def test_truth_prints_and_judges_the_goal_it_was_given(capsys):
     out = capsys.readouterr().out
     assert "goal (7, 3)" in out and "(9, 9)" not in out
     assert "shortest path 6.325 m (straight 6.325 m)" in out
+
+
+def test_repeated_seeds_are_listed_up_to_ten_and_specs_are_frozen():
+    """Eleven seeds given twice: the note names the first ten and then '...'; a flight's
+    spec is immutable (it is a dictionary key and travels to workers); a campaign
+    without seeds flies seed 0."""
+    import dataclasses
+    from quadbug_mj.campaigns.grid import CampaignSpec, FlightSpec, campaign_from_options, parse_map_source
+    seeds = list(range(11)) * 2
+    spec = campaign_from_options(maps=["paper-2"], planners=["bug2"], seeds=seeds)
+    note = [n for n in spec.notes if "--seeds" in n][0]
+    assert note == "--seeds names 11 seeds more than once (0, 1, 2, 3, 4, 5, 6, 7, 8, 9, ...): each flown once"
+    one = campaign_from_options(maps=["paper-2"], planners=["bug2"], seeds=[3, 3])
+    assert [n for n in one.notes if "--seeds" in n] == ["--seeds names 1 seed more than once (3): each flown once"]
+    f = FlightSpec(map_label="m", family="", map_file="f", seed=1, planner="bug2")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        f.seed = 2
+    assert CampaignSpec(maps=(parse_map_source("paper-2"),)).seeds == (0,)

@@ -287,6 +287,30 @@ def test_bad_settings_are_named_before_any_flight(kwargs, error, fragment):
         NavigateEnv(**kwargs)
 
 
+def test_rendering_without_an_opengl_backend_is_refused_with_the_fix():
+    """MUJOCO_GL naming a backend whose library is missing (OSMesa, here): rgb_array
+    rendering is refused at construction with the install hint, and an environment
+    that does not render still flies."""
+    import ctypes.util
+    import os
+    import subprocess
+    import sys
+    if ctypes.util.find_library("OSMesa") is not None:
+        pytest.skip("OSMesa is installed here: not a missing backend")
+    code = ("from quadbug_mj.errors import RenderError\n"
+            "from quadbug_mj.envs import NavigateEnv\n"
+            "try:\n    NavigateEnv(render_mode='rgb_array')\nexcept RenderError as e:\n    print('refused:', e)\n"
+            "env = NavigateEnv(family='boxes', max_time_s=0.1)\nenv.reset(seed=1)\n"
+            "print('flew:', env.step([0.0, 0.0])[4]['time_s'])\n")
+    env = {k: v for k, v in os.environ.items() if k != "DISPLAY"} | {"MUJOCO_GL": "osmesa"}
+    p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    refused = p.stdout.splitlines()[0]
+    for fragment in ("refused: MuJoCo cannot render (MUJOCO_GL=osmesa)", "libegl1", "render_mode=None"):
+        assert fragment in refused
+    assert p.stdout.splitlines()[1] == "flew: 0.02"
+
+
 def test_bad_actions_and_calls_out_of_order_are_named():
     with pytest.raises(ValueError, match="RewardSettings.success must be a finite number >= 0"):
         RewardSettings(success=-1.0)
@@ -297,8 +321,11 @@ def test_bad_actions_and_calls_out_of_order_are_named():
     with pytest.raises(ValueError, match="NaN or infinity"):
         env.step(np.array([np.nan, 0.0]))
     env.step(np.zeros(2))
-    *_, trunc, info = env.step(np.zeros(2))
-    assert trunc and info["outcome"] == "timeout"
+    d_before = env.task._true_distance()
+    obs, r, term, trunc, info = env.step(np.zeros(2))
+    assert trunc and not term and info["outcome"] == "timeout"
+    # a cut flight earns its progress only: no end term
+    assert r == pytest.approx(1.0 * (d_before - env.task._true_distance()), abs=1e-12)
     with pytest.raises(RuntimeError, match="call reset"):
         env.step(np.zeros(2))
     with pytest.raises(ValueError, match="seed must be a whole number >= 0"):
@@ -309,3 +336,140 @@ def test_bad_actions_and_calls_out_of_order_are_named():
     with pytest.raises(ValueError, match=r"reference_xy must be 20 x 2 finite positions, got shape \(3, 2\)"):
         ref_env.step({"reference_xy": np.zeros((3, 2)), "unreachable": 0})
     ref_env.close()
+
+
+def test_the_disturbed_world_is_the_verdict_campaigns_weather():
+    """DISTURBED_WORLD read against scenarios/campaign_verdicts_disturbed.toml, which the
+    documentation says it is."""
+    import tomllib
+    from pathlib import Path
+    camp = tomllib.loads((Path(__file__).resolve().parents[1] / "scenarios" /
+                          "campaign_verdicts_disturbed.toml").read_text())
+    assert DISTURBED_WORLD == {k: camp[k] for k in DISTURBED_WORLD}
+    assert set(DISTURBED_WORLD) == {"wind_mps", "wind_from_deg", "turbulence", "ir_noise_m", "ir_dropout",
+                                    "gps_noise_m"}
+
+
+def test_waypoint_and_velocity_actions_worked_by_hand():
+    """The plan of an action against the look-ahead p Ts v: a waypoint at the full
+    look-ahead ends the reference there, one at a quarter is reached and held, zero
+    holds the position; a velocity of norm 2 is cut to the speed."""
+    env = NavigateEnv(family="boxes", action="waypoint")
+    env.reset(seed=1)
+    t = env.task
+    s = t.mission.planner_settings
+    look = s.horizon_steps * s.sample_time_s * s.effective_speed_mps
+    pos = t._x[[X, Y]]
+    ref = t._plan(np.array([1.0, 0.0]))[0].reference_xy
+    np.testing.assert_allclose(ref[-1], pos + [look, 0.0], atol=1e-12)
+    np.testing.assert_allclose(np.diff(ref[:, 0]), s.effective_speed_mps * s.sample_time_s, atol=1e-12)
+    ref = t._plan(np.array([0.0, -0.25]))[0].reference_xy
+    np.testing.assert_allclose(ref[-6:], np.tile(pos + [0.0, -0.25 * look], (6, 1)), atol=1e-12)
+    np.testing.assert_allclose(t._plan(np.zeros(2))[0].reference_xy, np.tile(pos, (20, 1)), atol=1e-12)
+    env.close()
+    env = NavigateEnv(family="boxes", action="velocity")
+    env.reset(seed=1)
+    ref = env.task._plan(np.array([1.0, 1.0]))[0].reference_xy  # clipped to the box, then to norm 1
+    step = ref[-1] - env.task._x[[X, Y]]
+    assert np.linalg.norm(step) == pytest.approx(look, rel=1e-12) and step[0] == pytest.approx(step[1])
+    env.close()
+
+
+def test_the_info_scan_is_what_the_flight_recorded_and_old_maps_are_removed():
+    """Every period's info scan against the flight's own planner records (scan_m, -1 for
+    no hit); after three resets the task's folder holds only the current map."""
+    env = NavigateEnv(family="forest", action="reference", max_time_s=8.0)
+    steps = _episode(env, 7, PlannerPolicy("bug2"))
+    rec = env.result.extra["planner_series"]["scan_m"]
+    assert len(rec) == len(steps) - 1
+    for k in range(len(rec)):
+        d = steps[k][4]["scan"]["distances_m"]
+        np.testing.assert_array_equal(np.where(np.isfinite(d), d, -1.0), rec[k])
+    assert (rec > 0).any()  # the forest's poles were in view: rows that matter
+    for seed in (4, 5):
+        env.reset(seed=seed)
+    files = sorted(p.name for p in env.task._folder.iterdir())
+    assert files == ["forest-0005.xml"]
+    env.close()
+    assert not env.task._folder.exists()
+
+
+def test_the_spaces_are_the_documented_ones():
+    """docs/environments.md: ranges in [0, range] (32,), goal and velocity unbounded
+    (float32's range), attitude within +-2 pi, float32; actions in [-1, 1] (2,) or (4,)
+    for rotors, the reference within 10 km with a two-valued verdict; 50 frames a
+    second, one a control period."""
+    big = np.finfo(np.float32).max
+    env = NavigateEnv(family="boxes")
+    o = env.observation_space
+    assert o["ranges"] == gym.spaces.Box(0.0, 0.4, (32,), np.float32)
+    assert o["goal"] == o["velocity"] == gym.spaces.Box(-big, big, (3,), np.float32)
+    assert o["attitude"] == gym.spaces.Box(-2 * np.pi, 2 * np.pi, (3,), np.float32)
+    assert env.action_space == gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+    assert env.metadata["render_fps"] == round(1 / env.task.mission.planner_settings.sample_time_s)
+    env.close()
+    env = NavigateEnv(family="boxes", action="rotors")
+    assert env.action_space == gym.spaces.Box(-1.0, 1.0, (4,), np.float32)
+    env.close()
+    env = NavigateEnv(family="boxes", action="reference")
+    assert env.action_space["reference_xy"] == gym.spaces.Box(-1e4, 1e4, (20, 2), np.float64)
+    assert env.action_space["unreachable"] == gym.spaces.Discrete(2)
+    env.close()
+
+
+def test_unseeded_resets_draw_their_seed_as_gymnasium_seeds_the_generator():
+    """reset(seed=1), then reset(): the second flight's seed is the first draw in
+    [0, 2^31 - 1) of Gymnasium's own generator for seed 1."""
+    from gymnasium.utils import seeding
+    env = NavigateEnv(family="boxes", max_time_s=0.1)
+    env.reset(seed=1)
+    _, info = env.reset()
+    rng, _ = seeding.np_random(1)
+    assert info["seed"] == int(rng.integers(0, 2 ** 31 - 1))
+    assert info["map"] == f"boxes-{info['seed']:04d}"
+    env.close()
+
+
+def test_the_default_frame_is_640_by_480():
+    env = NavigateEnv(family="boxes", render_mode="rgb_array")
+    env.reset(seed=2)
+    assert env.render().shape == (480, 640, 3)
+    assert NavigateEnv(family="boxes").render() is None  # no render mode: nothing drawn
+    env.close()
+
+
+def test_dm_specs_are_the_gymnasium_spaces_and_its_seeds_replay():
+    """The dm_env specs against the Gymnasium environment's spaces (shape, dtype,
+    bounds) for every action; NavigateDmEnv(seed=9) flies seed 9 first, then the first
+    draw in [0, 2^31 - 1) of numpy's generator seeded with 9; the default seed is 0."""
+    for action in ("velocity", "waypoint", "rotors", "reference"):
+        g = NavigateEnv(family="boxes", action=action)
+        d = NavigateDmEnv(family="boxes", action=action)
+        for k, space in g.observation_space.items():
+            spec = d.observation_spec()[k]
+            assert spec.shape == space.shape and spec.dtype == space.dtype
+            if hasattr(spec, "minimum"):
+                np.testing.assert_array_equal(np.broadcast_to(spec.minimum, space.shape).astype(np.float32), space.low)
+                np.testing.assert_array_equal(np.broadcast_to(spec.maximum, space.shape).astype(np.float32), space.high)
+        a = d.action_spec()
+        if action == "reference":
+            assert a["reference_xy"].shape == g.action_space["reference_xy"].shape
+            assert a["unreachable"].num_values == g.action_space["unreachable"].n
+        else:
+            assert a.shape == g.action_space.shape and a.dtype == g.action_space.dtype
+            np.testing.assert_array_equal(np.broadcast_to(a.minimum, a.shape), g.action_space.low)
+            np.testing.assert_array_equal(np.broadcast_to(a.maximum, a.shape), g.action_space.high)
+        g.close()
+        d.close()
+    env = NavigateDmEnv(family="boxes", seed=9, max_time_s=0.04)
+    env.reset()
+    assert env.info["seed"] == 9
+    while not env.step(np.zeros(2, np.float32)).last():
+        pass
+    env.reset()
+    assert env.info["seed"] == int(np.random.default_rng(9).integers(0, 2 ** 31 - 1))
+    env.close()
+    env = NavigateDmEnv(family="boxes")
+    env.reset()
+    assert env.info["seed"] == 0
+    env.close()

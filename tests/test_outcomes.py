@@ -440,6 +440,28 @@ def test_jitter_holds_over_the_hold_mean_not_every_period():
     assert "mean over the hold" in r.message
 
 
+def test_a_slow_drift_inside_the_radius_is_no_arrival_over_the_hold_mean():
+    """Drifting at 3 cm/s through a 0.5 m radius (the speed judged as the mean over the
+    hold, limit 1 cm/s): never settled, TIMEOUT; the record's mean speed over the last
+    hold is the drift's, net displacement over the hold's 50 periods. Stopped at period
+    50, it arrives once at most 16 of the hold's 50 periods moved (16 x 0.6 mm / 1 s =
+    0.96 cm/s; 17 give 1.02): at period 50 + 34 = 84."""
+    goal = np.array(GOAL)
+    drift = 0.03  # m/s: 0.6 mm a period
+
+    def path(k):
+        return row(goal + [-0.3 + drift * TS * k, 0.0, 0.0], vel=(drift, 0.0, 0.0))
+    mean = Arrival(GOAL, radius_m=0.5, speed_mps=0.01, hold_s=1.0, speed_over_hold=True)
+    r = fly(ScriptedPlant(path), ScriptedController(), Source(), FlightSettings(max_time_s=4.0, arrival=mean))
+    assert r.outcome is Outcome.TIMEOUT
+    assert r.extra["goal_first_entered_s"] == 0.0
+    assert r.extra["arrival_hold"]["mean_speed_mps"] == pytest.approx(drift, rel=1e-9)
+    # stopped at the same place after 1 s: it arrives, a hold later
+    r = fly(ScriptedPlant(lambda k: path(min(k, 50))), ScriptedController(), Source(),
+            FlightSettings(max_time_s=4.0, arrival=mean))
+    assert r.outcome is Outcome.REACHED and len(r.times_s) == 84  # the rows before the one that arrived
+
+
 def test_arrival_is_recorded_with_its_tolerance_and_source():
     arrival = Arrival(GOAL, radius_m=0.03, speed_mps=0.02, hold_s=0.5, speed_over_hold=True, source="user")
     r = fly(ScriptedPlant(approach(30)), ScriptedController(), Source(),

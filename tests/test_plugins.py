@@ -88,6 +88,14 @@ BROKEN = textwrap.dedent('''
             steps = np.arange(1, self.settings.horizon_steps + 1) * 0.7 * self.settings.sample_time_s
             return self._plan(pos + steps[:, None] * u)
 
+    class LineOfOnePoint(_Base):
+        def step(self, t, pos, scan):
+            return PlanStep(reference_xy=self._ref(pos), mode=Mode.GO_TO_GOAL, m_line_xy=(pos,))
+
+    class LineNone(_Base):
+        def step(self, t, pos, scan):
+            return PlanStep(reference_xy=self._ref(pos), mode=Mode.GO_TO_GOAL, m_line_xy=None)
+
     not_a_class = 3
 ''')
 
@@ -150,6 +158,8 @@ def test_the_example_plugin_flies_with_its_parameter_in_fly(tmp_path, plugins):
     ("WrongShape", "reference_xy is (5, 2), not a numpy array of shape (20, 2)"),
     ("WrongType", "step returned a tuple, not a PlanStep"),
     ("WrongMode", "mode 'go' is not a quadbug_mj.planning.Mode"),
+    ("LineOfOnePoint", "is not a pair of (2,) points"),
+    ("LineNone", "m_line_xy None is not a pair of (2,) points"),
     ("BadConstructor", "could not be built with parameters {} (RuntimeError: cannot start)"),
 ])
 def test_a_broken_plugin_stops_fly_with_its_name_and_writes_nothing(tmp_path, plugins, capsys, cls, fragment):
@@ -238,7 +248,8 @@ def test_sweep_flies_plugins_with_their_table_and_errors_become_rows(tmp_path, p
     toml = tmp_path / "c.toml"
     toml.write_text(textwrap.dedent(f'''
         maps = ["paper-2"]
-        planners = ["{EXAMPLE}", "{plugins}:NaNReference"]
+        planners = ["{EXAMPLE}", "{plugins}:NaNReference", "{plugins}:Raises", "{plugins}:WrongShape",
+                    "{plugins}:WrongType"]
         seeds = "0"
         out = "camp"
         workers = 1
@@ -249,15 +260,19 @@ def test_sweep_flies_plugins_with_their_table_and_errors_become_rows(tmp_path, p
     rows = {r["planner"]: r for r in csv.DictReader((tmp_path / "camp" / "runs.csv").open())}
     assert code == 1  # some flights ended in error
     assert rows[EXAMPLE]["outcome"] == "reached"
-    bad = rows[f"{plugins}:NaNReference"]
-    assert bad["outcome"] == "error"
-    assert f"PlannerError: planner plug-in '{plugins}:NaNReference' at t = 0.00 s: reference_xy holds NaN" in bad["message"]
+    for cls, fragment in (("NaNReference", "at t = 0.00 s: reference_xy holds NaN"),
+                          ("Raises", "at t = 0.52 s: step raised ZeroDivisionError: my planner's bug"),
+                          ("WrongShape", "at t = 0.00 s: reference_xy is (5, 2)"),
+                          ("WrongType", "at t = 0.00 s: step returned a tuple, not a PlanStep")):
+        bad = rows[f"{plugins}:{cls}"]
+        assert bad["outcome"] == "error"
+        assert f"PlannerError: planner plug-in '{plugins}:{cls}' {fragment}" in bad["message"], bad["message"]
 
 
 @pytest.mark.parametrize("body, fragment", [
     ('planners = ["bug2"]\n[planner."x.y:Z"]\na = 1', "parameters are given for planner 'x.y:Z', which the campaign"),
     ('planners = ["bug2"]\n[planner]\nbug2 = 3', "[planner] must hold one table of parameters per plug-in"),
-    ('planners = ["bug2"]\n[planner.bug2]\na = 1', "planner 'bug2' takes no parameters (a)"),
+    ('planners = ["bug2"]\n[planner.bug2]\na = 1', "[planner.'bug2']: planner 'bug2' takes no parameters (a)"),
     ('planners = ["no_such_module_q:P"]', "module 'no_such_module_q' cannot be imported"),
 ])
 def test_bad_planner_tables_in_a_campaign_are_named(tmp_path, plugins, capsys, body, fragment):
@@ -291,3 +306,34 @@ def test_a_builtin_planner_named_as_a_plugin_flies_as_the_builtin(plugins):
     assert isinstance(make_planner("quadbug_mj.planning:Bug2Planner", np.zeros(2), np.ones(2), PlannerSettings()),
                       CheckedPlanner)
     assert PlanStep and Mode  # (the protocol's types are the package's)
+
+
+def test_which_names_are_plugins():
+    from quadbug_mj.planning import is_plugin
+    assert not is_plugin("bug2") and not is_plugin("online-bug2") and not is_plugin(3) and not is_plugin(None)
+    assert is_plugin(EXAMPLE) and not is_plugin("examples.potential_field")
+    s = PlannerSettings()
+    assert type(make_planner("bug2", np.zeros(2), np.ones(2), s)).__name__ == "Bug2Planner"  # not wrapped
+
+
+def test_a_builtin_verdict_names_where_its_lap_closed(tmp_path):
+    """rooms-0034 (a closed room): the message quotes the position of the planner's
+    last event, the lap's return to its hit point."""
+    from quadbug_mj.maps.generators import generate_map
+    spec, truth = generate_map("rooms", 34, tmp_path / "rooms-0034.xml")
+    assert not truth.reachable
+    r = fly_mission(spec, MissionSettings(planner="bug2"))
+    ev = r.extra["events"][-1]
+    assert r.outcome.value == "unreachable" and ev["kind"] == "unreachable"
+    assert r.message == (f"the planner returned to its hit point at ({ev['position'][0]:.2f}, "
+                         f"{ev['position'][1]:.2f}) after following the boundary: the goal is unreachable")
+    assert ev["position"][0] != ev["position"][1]  # (the two coordinates tell apart)
+
+
+def test_a_reference_source_senses_nothing_before_its_first_period():
+    from quadbug_mj.mission import prepare_mission
+    from quadbug_mj.mission.reference import PlannerReference
+    m = prepare_mission("paper-2", MissionSettings(max_time_s=1.0))
+    source = PlannerReference(m.world, m.planner, 5.0, 60)
+    pts = source.obstacle_points_xy()
+    assert pts.shape == (0, 2)

@@ -97,7 +97,7 @@ MODULES: dict[str, list[str]] = {
     "mission/assembly.py": ["test_outcomes.py", "test_mission.py"],
     "maps/generators/truth.py": ["test_generators.py"],
     "campaigns/summary.py": ["test_campaign_folder.py", "test_campaigns.py"],
-    "campaigns/grid.py": ["test_campaign_inputs.py", "test_campaign_folder.py", "test_campaigns.py"],
+    "campaigns/grid.py": ["test_plugins.py", "test_campaign_inputs.py", "test_campaign_folder.py", "test_campaigns.py"],
     "campaigns/store.py": ["test_campaign_folder.py", "test_campaigns.py"],
     "campaigns/execute.py": ["test_campaign_folder.py", "test_campaigns.py"],
     "cli/report.py": ["test_campaign_folder.py"],
@@ -112,7 +112,8 @@ MODULES: dict[str, list[str]] = {
     "disturbances/wind.py": ["test_disturbances.py"],
     # the open platform: the planner protocol and plug-ins, the environments
     "planning/protocol.py": ["test_plugins.py"],
-    "mission/reference.py": ["test_plugins.py", "test_envs.py", "test_mission.py"],
+    "mission/reference.py": ["test_plugins.py", "test_envs.py", "test_hardening.py", "test_result_files.py",
+                             "test_constrained.py", "test_mission.py"],
     "envs/task.py": ["test_envs.py"],
     "envs/gymnasium_env.py": ["test_envs.py"],
     "envs/dm.py": ["test_envs.py"],

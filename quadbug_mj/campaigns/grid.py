@@ -470,12 +470,13 @@ def campaign_from_options(*, maps: Sequence[str], planners: Sequence[str], seeds
         parsed.setdefault(key, src)
         sources.setdefault(key, []).append(str(m))
     for names in sources.values():
-        if len(names) > 1:
+        if len(names) > 1:  # pragma: no mutate (!= is the same: a map has at least one name)
             notes.append(f"--maps names one map {len(names)} times ({', '.join(names)}): flown once")
     seed_list = _seed_items(seeds)
     if len(set(seed_list)) < len(seed_list):  # pragma: no mutate (!= is the same: a set is never longer)
         twice = sorted(s for s, n in collections.Counter(seed_list).items() if n > 1)  # pragma: no mutate (n != 1: a count is >= 1)
-        notes.append(f"--seeds names {len(twice)} seed{'s' if len(twice) > 1 else ''} more than once "
+        # (!= 1 for > 1 is the same: a note is made for at least one seed)
+        notes.append(f"--seeds names {len(twice)} seed{'s' if len(twice) > 1 else ''} more than once "  # pragma: no mutate
                      f"({', '.join(map(str, twice[:10]))}{', ...' if len(twice) > 10 else ''}): each flown once")
     planner_list = [str(p) for p in planners]
     if len(set(planner_list)) < len(planner_list):

@@ -18,7 +18,7 @@ import dm_env
 import numpy as np
 from dm_env import specs
 
-from quadbug_mj.envs.task import NavigationTask, TaskSettings
+from quadbug_mj.envs.task import MAX_SEED, NavigationTask, TaskSettings
 
 __all__ = ["NavigateDmEnv"]
 
@@ -42,7 +42,7 @@ class NavigateDmEnv(dm_env.Environment):
 
     def reset(self) -> dm_env.TimeStep:
         obs, self.info = self.task.reset(self._next_seed)
-        self._next_seed = int(self._rng.integers(0, 2 ** 31 - 1))
+        self._next_seed = int(self._rng.integers(0, MAX_SEED))
         self._ended = False
         return dm_env.restart(obs)
 

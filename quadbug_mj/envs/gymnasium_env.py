@@ -19,13 +19,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from quadbug_mj.envs.task import NavigationTask, TaskSettings
+from quadbug_mj.envs.task import MAX_SEED, NavigationTask, TaskSettings
 from quadbug_mj.sim.dynamics import X, Y, Z
 
-__all__ = ["NavigateEnv", "MAX_SEED"]
+__all__ = ["NavigateEnv", "REFERENCE_BOUND_M"]
 
-#: Seeds drawn by ``reset()`` without one lie in [0, MAX_SEED).
-MAX_SEED = 2 ** 31 - 1
 #: The bound of a "reference" action's positions [m] (10 km: any map's, and finite).
 REFERENCE_BOUND_M = 1.0e4
 
@@ -41,7 +39,7 @@ class NavigateEnv(gym.Env):
         width, height: the rendered frame's size [px].
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}  # one frame a control period
 
     def __init__(self, render_mode: str | None = None, settings: TaskSettings | None = None, *,
                  width: int = 640, height: int = 480, **fields: Any) -> None:
@@ -51,8 +49,12 @@ class NavigateEnv(gym.Env):
             raise ValueError(f"give settings or its fields ({', '.join(fields)}), not both")
         self.render_mode = render_mode
         if render_mode is not None:
+            from quadbug_mj.errors import RenderError
             from quadbug_mj.outputs.render.scene import check_rendering
-            check_rendering()  # RenderError naming MUJOCO_GL and the fix, before any work
+            try:
+                check_rendering()  # naming MUJOCO_GL and the fix, before any work
+            except RenderError as exc:
+                raise RenderError(f"{exc} (an environment: make it with render_mode=None)") from None
         self.task = NavigationTask(settings if settings is not None else TaskSettings(**fields))
         n, p, rng = self.task.ring_size, self.task.horizon, float(self.task.range_m)
         big = np.float32(np.finfo(np.float32).max)
@@ -98,7 +100,8 @@ class NavigateEnv(gym.Env):
             self._renderer = mujoco.Renderer(m.world.model, self._height, self._width)
             self._camera = mujoco.MjvCamera()
             self._camera.type = mujoco.mjtCamera.mjCAMERA_FREE
-            self._camera.distance, self._camera.elevation, self._camera.azimuth = 4.0, -35.0, 225.0
+            # a viewpoint (4 m behind, 35 deg above): any pose that shows the vehicle is right
+            self._camera.distance, self._camera.elevation, self._camera.azimuth = 4.0, -35.0, 225.0  # pragma: no mutate
         self._camera.lookat[:] = m.plant.state()[[X, Y, Z]]
         self._renderer.update_scene(m.world.data, self._camera)
         return self._renderer.render().copy()

@@ -67,7 +67,7 @@ from quadbug_mj.mission.flight import Outcome, Period, flight_periods
 from quadbug_mj.planning import Mode, PlanStep
 from quadbug_mj.sim.dynamics import DX, DY, DZ, PHI, PSI, THETA, X, Y, Z
 
-__all__ = ["ACTIONS", "WORLDS", "RewardSettings", "TaskSettings", "NavigationTask", "barn_score",
+__all__ = ["ACTIONS", "WORLDS", "MAX_SEED", "RewardSettings", "TaskSettings", "NavigationTask", "barn_score",
            "DISTURBED_WORLD"]
 
 ACTIONS = ("velocity", "waypoint", "reference", "rotors")
@@ -77,6 +77,8 @@ WORLDS = ("calm", "disturbed")
 #: turbulence, 1 cm infrared noise, 2 % dropout, a 2 cm position fix on the estimate.
 DISTURBED_WORLD = {"wind_mps": 4.0, "wind_from_deg": 250.0, "turbulence": "light", "ir_noise_m": 0.01,
                    "ir_dropout": 0.02, "gps_noise_m": 0.02}
+#: Seeds an environment draws for itself (``reset()`` without one) lie in [0, MAX_SEED).
+MAX_SEED = 2 ** 31 - 1
 #: The family of a "mixed" task at a seed: the (seed % 4)-th of FAMILIES (boxes, forest, city, rooms).
 MIXED = "mixed"
 
@@ -281,10 +283,9 @@ class NavigationTask:
                 v = a / n if n > 1.0 else a
                 ref = pos + self._steps[:, None] * v
             elif kind == "waypoint":
-                w = a * self._look_m
+                w = a * self._look_m  # along w at the speed, held at it (at the position for w = 0)
                 d = math.hypot(w[0], w[1])
-                u = w / d if d > 1e-12 else np.zeros(2)
-                ref = pos + np.minimum(self._steps, d)[:, None] * u
+                ref = pos + (np.minimum(self._steps, d) / max(d, 1e-12))[:, None] * w
             else:  # rotors
                 thrusts = 0.5 * (a + 1.0) * self._thrust_max
                 ref = np.tile(pos, (self.horizon, 1))
@@ -344,7 +345,5 @@ class NavigationTask:
         shutil.rmtree(self._folder, ignore_errors=True)
 
     def __del__(self) -> None:
-        try:
-            shutil.rmtree(self._folder, ignore_errors=True)
-        except Exception:
-            pass
+        # (ignore_errors: the folder may be gone already, after close())
+        shutil.rmtree(self._folder, ignore_errors=True)  # pragma: no mutate

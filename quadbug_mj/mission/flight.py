@@ -192,7 +192,8 @@ class FlightResult:
     def tilts_deg(self) -> np.ndarray:
         """Angle between the thrust axis and the vertical, arccos(cos phi cos theta)."""
         c = np.cos(self.states[:, PHI]) * np.cos(self.states[:, THETA])
-        return np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
+        # (a product of two cosines is never below -1: the clip's lower end is round-off's)
+        return np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))  # pragma: no mutate
 
     @property
     def max_tilt_deg(self) -> float:
@@ -327,7 +328,7 @@ class Period(NamedTuple):
 
 
 def flight_periods(plant: Plant, controller: PredictiveFunctionalController,
-                   settings: FlightSettings = FlightSettings(), *, progress=None, state_source=None,
+                   settings: FlightSettings = FlightSettings(), *, progress=None, state_source=None,  # pragma: no mutate (/ for *: keywords work alike)
                    sensed=None, warm_up=None):
     """The closed loop as a generator, one control period a turn: it yields
     ``(time_s, x)`` (the state the controller and the source see) at the start of
@@ -387,8 +388,9 @@ def flight_periods(plant: Plant, controller: PredictiveFunctionalController,
     # the contact kernel: mjData.contact's fields are strided views (numba layout
     # 'A'), or contiguous ones ('C') when there is a single contact: both
     table = np.zeros(1, np.int8)
-    _kernels.contacts_kernel(np.zeros((2, 4), np.int32)[:, :2], np.zeros(4)[::2], 0, table)
-    _kernels.contacts_kernel(np.zeros((1, 2), np.int32), np.zeros(1), 0, table)
+    # (the warm-up's arrays only pick the compiled signatures: their sizes do not matter)
+    _kernels.contacts_kernel(np.zeros((2, 4), np.int32)[:, :2], np.zeros(4)[::2], 0, table)  # pragma: no mutate
+    _kernels.contacts_kernel(np.zeros((1, 2), np.int32), np.zeros(1), 0, table)  # pragma: no mutate
     if state_source is not None:
         x = state_source.begin(plant)
     controller.reset(x, u0)
@@ -478,7 +480,8 @@ def flight_periods(plant: Plant, controller: PredictiveFunctionalController,
             outcome = Outcome.COLLISION
             message = f"the vehicle touched an obstacle at t = {plant.data.time:.3f} s"
             break
-        if progress is not None and k % max(1, int(round(1.0 / ts))) == 0:
+        # (at least one period a report; max(2, ...) is the same below a 0.67 s period)
+        if progress is not None and k % max(1, int(round(1.0 / ts))) == 0:  # pragma: no mutate
             progress(k * ts)
     wall = time.perf_counter() - t0
     cpu = time.thread_time() - cpu0

@@ -90,9 +90,7 @@ class PlannerReference:
         controller's wall rows)."""
         if self._scan is None:
             return np.zeros((0, 2))
-        scan = self._scan  # into one buffer, reused every period (the controller copies)
-        if len(self._hits_xy) < len(scan.distances_m):
-            self._hits_xy = np.empty((len(scan.distances_m), 2))
+        scan = self._scan  # into one buffer, reused every period (the controller copies): one row a sensor
         n = _kernels.hit_points_kernel(scan.origins_xy, scan.directions_xy, scan.distances_m, self._hits_xy)
         return self._hits_xy[:n]
 
