@@ -287,3 +287,29 @@ def test_repeated_seeds_are_listed_up_to_ten_and_specs_are_frozen():
     with pytest.raises(dataclasses.FrozenInstanceError):
         f.seed = 2
     assert CampaignSpec(maps=(parse_map_source("paper-2"),)).seeds == (0,)
+
+
+@pytest.mark.parametrize("axis", ["wind_mps", "wind_from_deg", "ir_noise_m", "ir_dropout", "gps_noise_m"])
+def test_world_axes_take_zero_and_refuse_negatives(axis):
+    """The calm value 0 is a valid point of every world axis (the calm world beside the
+    disturbed one in one campaign); a negative one is refused, named."""
+    from quadbug_mj.campaigns.grid import campaign_from_options
+    spec = campaign_from_options(maps=["paper-2"], planners=["bug2"], seeds="0", axes={axis: [0.0]})
+    assert dict(spec.axes)[axis] == (0.0,)
+    with pytest.raises(ValueError, match=f"{axis} values must be non-negative numbers, got -0.5"):
+        campaign_from_options(maps=["paper-2"], planners=["bug2"], seeds="0", axes={axis: [-0.5]})
+
+
+def test_a_campaign_files_relative_maps_are_relative_to_the_file(tmp_path):
+    import shutil
+    from pathlib import Path
+    from quadbug_mj.campaigns.grid import load_campaign_file
+    from quadbug_mj.maps.loading import resolve_map_path
+    (tmp_path / "sub").mkdir()
+    shutil.copy(resolve_map_path("paper-2")[1], tmp_path / "sub" / "m.xml")
+    f = tmp_path / "c.toml"
+    f.write_text('maps = ["sub/m.xml", "paper-1", "gen:city"]\n')
+    assert load_campaign_file(f)["maps"] == [str(tmp_path / "sub" / "m.xml"), "paper-1", "gen:city"]
+    f.write_text('seeds = "0-3"\n')
+    assert "maps" not in load_campaign_file(f)  # (the command line may give them)
+    assert Path(resolve_map_path("paper-2")[1]).exists()

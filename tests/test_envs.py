@@ -8,6 +8,7 @@ by hand from the flight's own records."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -472,4 +473,52 @@ def test_dm_specs_are_the_gymnasium_spaces_and_its_seeds_replay():
     env = NavigateDmEnv(family="boxes")
     env.reset()
     assert env.info["seed"] == 0
+    env.close()
+
+
+def test_the_papers_controller_flies_the_environment_as_it_flies_quadbug_fly():
+    """mission=MissionSettings(controller="pfc", sensor_cones=False, adaptive_standoff=False):
+    the paper's method through the environment, the same flight as fly_mission with it."""
+    paper = MissionSettings(controller="pfc", sensor_cones=False, adaptive_standoff=False)
+    env = NavigateEnv(family="city", action="reference", mission=paper)
+    steps = _episode(env, 2, PlannerPolicy("online-bug2"))
+    r = fly_mission(env.task.mission.map_spec.path, dataclasses.replace(paper, planner="online-bug2"))
+    assert r.outcome is env.result.outcome and steps[-1][4]["outcome"] == r.outcome.value
+    np.testing.assert_array_equal(r.states, env.result.states)
+    assert env.result.extra["controller"] == "pfc" and env.result.extra["sensor_cones"] is False
+    env.close()
+
+
+def test_more_bad_inputs_named_and_close_twice(tmp_path):
+    """A reward weight true/false, a seed true, a fixed map without endpoints: refused
+    with the setting named; an action beyond [-1, 1] is clipped to it (a waypoint at
+    twice the look-ahead is the look-ahead's, a rotor at 3 is the rotor's maximum);
+    close() twice is harmless."""
+    from quadbug_mj.errors import MapError
+    with pytest.raises(ValueError, match="RewardSettings.success must be a finite number >= 0, got True"):
+        RewardSettings(success=True)
+    bare = tmp_path / "bare.xml"
+    bare.write_text('<mujoco><worldbody><geom name="box" type="box" size="1 1 3" pos="5 5 3"/></worldbody></mujoco>')
+    with pytest.raises(MapError, match="start"):
+        NavigateEnv(map=str(bare))
+    env = NavigateEnv(family="boxes", action="waypoint")
+    with pytest.raises(ValueError, match="seed must be a whole number >= 0, got True"):
+        env.task.reset(True)
+    env.reset(seed=1)
+    np.testing.assert_array_equal(env.task._plan(np.array([2.0, 0.0]))[0].reference_xy,
+                                  env.task._plan(np.array([1.0, 0.0]))[0].reference_xy)
+    env.close()
+    env.close()
+    env = NavigateEnv(family="boxes", action="rotors", max_time_s=0.1)
+    env.reset(seed=1)
+    _, thrusts = env.task._plan(np.array([3.0, 1.0, 0.0, -5.0]))
+    tmax = env.task.mission.plant.params.thrust_max_n
+    np.testing.assert_allclose(thrusts, [tmax, tmax, 0.5 * tmax, 0.0])
+    while not env.step(np.array([0.2, 0.1, 0.1, 0.2], np.float32))[3]:
+        pass
+    r = env.result  # raw thrusts: no controller, nothing saturated, the inputs those of the thrusts
+    assert not r.saturated.any() and (r.controller_time_s == 0).all()
+    np.testing.assert_allclose(r.thrusts_n, np.tile(0.5 * tmax * np.array([1.2, 1.1, 1.1, 1.2]), (5, 1)))
+    model = env.task.mission.controller.model
+    np.testing.assert_allclose(r.inputs[0], model.inputs_from_thrusts(r.thrusts_n[0]))
     env.close()

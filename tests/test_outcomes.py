@@ -394,6 +394,29 @@ def test_an_estimate_at_the_goal_while_the_truth_is_not_ends_missed():
     assert r.extra["goal_first_entered_s"] is None and r.extra["arrival"]["judged_on"] == "truth"
 
 
+def test_the_estimates_band_is_its_radius_and_its_speed():
+    """The estimate at rest 3 cm from the goal, band (2 cm, 5 cm/s): outside its
+    radius, never settled, TIMEOUT (not MISSED); at 1.5 cm it settles and the flight
+    ends MISSED. The band's two numbers are not interchangeable."""
+    goal = np.array(GOAL)
+    arrival = Arrival(GOAL, radius_m=0.01, speed_mps=0.01, hold_s=1.0, estimate_band=(0.02, 0.05))
+    outcomes = []
+    for off in (0.03, 0.015):
+        plant = ScriptedPlant(lambda k: row(goal + [0.5, 0.0, 0.0]))
+        r = fly(plant, ScriptedController(), Source(), FlightSettings(max_time_s=8.0, arrival=arrival),
+                state_source=ScriptedEstimate((-0.5 + off, 0.0, 0.0)))
+        outcomes.append(r.outcome)
+    assert outcomes == [Outcome.TIMEOUT, Outcome.MISSED]
+
+
+def test_the_arrival_message_quotes_the_tolerance_to_six_decimals():
+    arrival = Arrival(GOAL, radius_m=1 / 30, speed_mps=1 / 81, hold_s=0.5)
+    r = fly(ScriptedPlant(approach(30)), ScriptedController(), Source(),
+            FlightSettings(max_time_s=10.0, arrival=arrival))
+    assert r.outcome is Outcome.REACHED
+    assert r.message == "settled within 0.033333 m of the goal at under 0.012346 m/s (every period) for 0.5 s"
+
+
 def test_the_truth_at_the_goal_is_reached_whatever_the_estimate_says():
     """The truth settles 19.5 mm from the goal (a 2 cm radius) while the estimate is
     0.3 m off: REACHED on the truth, at the same period as with an exact state."""

@@ -212,10 +212,11 @@ def test_params_are_sorted_pairs_and_checked():
 
 
 def test_a_plugins_verdict_ends_the_flight_unreachable_with_its_event(plugins):
-    r = fly_mission("paper-2", MissionSettings(planner=f"{plugins}:GivesUp"))
+    r = fly_mission("paper-2", MissionSettings(planner=f"{plugins}:GivesUp", start_xyz=(1.5, 1.0, 5.0)))
     assert r.outcome.value == "unreachable"
-    assert r.message == f"the planner '{plugins}:GivesUp' declared the goal unreachable (give up at " \
-                        f"({r.extra['events'][0]['position'][0]:.2f}, {r.extra['events'][0]['position'][1]:.2f}))"
+    x, y = r.extra["events"][0]["position"]
+    assert round(x, 2) == 1.5 and round(y, 2) == 1.0  # it hovered at the start: x and y tell apart
+    assert r.message == f"the planner '{plugins}:GivesUp' declared the goal unreachable (give up at ({x:.2f}, {y:.2f}))"
     assert r.sim_time_s == pytest.approx(1.0, abs=0.021)  # the step at t = 1.00 s ends it
     assert r.extra["events"][0]["kind"] == "give up"
 
@@ -337,3 +338,32 @@ def test_a_reference_source_senses_nothing_before_its_first_period():
     source = PlannerReference(m.world, m.planner, 5.0, 60)
     pts = source.obstacle_points_xy()
     assert pts.shape == (0, 2)
+
+
+@pytest.mark.parametrize("name", [":PotentialFieldPlanner", "examples.potential_field:", "a:b:c", "::"])
+def test_malformed_plugin_names_are_refused(name):
+    with pytest.raises(PlannerError, match="is not one of 'bug2', 'online-bug2' or a plug-in"):
+        planner_class(name)
+
+
+def test_a_module_in_the_current_folder_is_found_and_a_failed_import_leaves_the_path(tmp_path, monkeypatch):
+    """The quadbug script's path does not hold the current folder: a plug-in there is
+    found all the same (the folder joins the path); a module that is not there leaves
+    the path as it was; a module whose own import fails is reported with that error and
+    the current folder is not tried."""
+    import sys
+    here = tmp_path / "work"
+    here.mkdir()
+    (here / "here_planner_mod.py").write_text(BROKEN)
+    (here / "needs_missing_dep.py").write_text("import no_such_dependency_zz\n")
+    monkeypatch.chdir(here)
+    monkeypatch.setattr(sys, "path", [p for p in sys.path if p not in ("", str(here))])
+    before = list(sys.path)
+    with pytest.raises(PlannerError, match="module 'no_such_module_here' cannot be imported"):
+        planner_class("no_such_module_here:P")
+    assert sys.path == before
+    with pytest.raises(PlannerError, match="No module named 'no_such_dependency_zz'"):
+        planner_class("needs_missing_dep:P")
+    assert sys.path == before
+    cls = planner_class("here_planner_mod:GivesUp")
+    assert cls.__name__ == "GivesUp" and sys.path == before + [str(here)]

@@ -47,6 +47,7 @@ Usage::
     python tools/mutation.py --fresh --sample 120 # start the sessions again
     python tools/mutation.py control.py --rerun-survivors  # after new tests: only the survivors again
     python tools/mutation.py world.py --sample 90  # a larger sample grows an existing session
+    python tools/mutation.py control.py --fresh --sample 20 --draw after-tests  # another sample
 
 Exit status: 0 when every module scored at least ``--min-score`` (90 %), 1
 when some did not, 2 for bad arguments.
@@ -112,8 +113,8 @@ MODULES: dict[str, list[str]] = {
     "disturbances/wind.py": ["test_disturbances.py"],
     # the open platform: the planner protocol and plug-ins, the environments
     "planning/protocol.py": ["test_plugins.py"],
-    "mission/reference.py": ["test_plugins.py", "test_envs.py", "test_hardening.py", "test_result_files.py",
-                             "test_constrained.py", "test_mission.py"],
+    "mission/reference.py": ["test_plugins.py", "test_envs.py", "test_first_flight.py", "test_hardening.py",
+                             "test_result_files.py", "test_constrained.py", "test_mission.py"],
     "envs/task.py": ["test_envs.py"],
     "envs/gymnasium_env.py": ["test_envs.py"],
     "envs/dm.py": ["test_envs.py"],
@@ -139,6 +140,9 @@ OPERATORS_EXCLUDED = [
 ]
 
 DEFAULT_SAMPLE = 60
+#: ``--draw NAME``: another seeded sample of the same size (a fresh sample after new
+#: tests is drawn with a new name; "" is the default draw)
+DRAW = ""
 DEFAULT_MIN_SCORE = 0.90
 
 
@@ -330,7 +334,7 @@ def _prepare(module: str, sample: int | None, fresh: bool, copy: Path, log,
             pending = sorted(wdb.pending_work_items,
                              key=lambda w: (w.mutations[0].start_pos, w.mutations[0].operator_name,
                                             w.mutations[0].occurrence))
-            rng = random.Random(f"quadbug-mutation:{module}")
+            rng = random.Random(f"quadbug-mutation:{module}" + (f":{DRAW}" if DRAW else ""))
             keep = set(w.job_id for w in rng.sample(pending, min(sample, len(pending))))
             for w in pending:
                 if w.job_id not in keep:
@@ -443,10 +447,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--rerun-survivors", action="store_true",
                    help="run the survivors of earlier sessions again (after adding tests or "
                         "'# pragma: no mutate' marks); killed mutants keep their result")
+    p.add_argument("--draw", default="", metavar="NAME",
+                   help="draw another seeded sample (with --fresh): a fresh sample after new tests, e.g. "
+                        "--draw after-tests; the default draw has no name")
     p.add_argument("--report", action="store_true", help="only print the table of the last run")
     p.add_argument("--min-score", type=float, default=DEFAULT_MIN_SCORE,
                    help="killed fraction each module must reach (default 0.9)")
     args = p.parse_args(argv)
+    global DRAW
+    DRAW = args.draw
     modules = args.modules or list(MODULES)
     unknown = [m for m in modules if m not in MODULES]
     if unknown:

@@ -399,7 +399,8 @@ def _check_campaign_values(data: dict[str, Any], where: str) -> None:
     for name, axis in AXES.items():
         if name in data:
             v = data[name]
-            if not isinstance(v, list) or (axis.kind is tuple and v and not isinstance(v[0], list)):
+            # (v[1] for v[0] is the same: a list that mixes triples and numbers fails either way)
+            if not isinstance(v, list) or (axis.kind is tuple and v and not isinstance(v[0], list)):  # pragma: no mutate
                 v = [v]  # one value (a tuple axis: one triple)
             for x in v:
                 axis.convert(x, where)

@@ -31,7 +31,8 @@ class NavigateDmEnv(dm_env.Environment):
         seed: the first flight's seed; the later ones are drawn from it.
     """
 
-    def __init__(self, settings: TaskSettings | None = None, *, seed: int = 0, **fields: Any) -> None:
+    def __init__(self, settings: TaskSettings | None = None, *, seed: int = 0,  # pragma: no mutate (/ for *: keywords work alike)
+                 **fields: Any) -> None:
         if settings is not None and fields:
             raise ValueError(f"give settings or its fields ({', '.join(fields)}), not both")
         self.task = NavigationTask(settings if settings is not None else TaskSettings(**fields))

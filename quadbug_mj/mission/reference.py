@@ -71,7 +71,8 @@ class PlannerReference:
         """Record the period's scan, mode and m-line and lift the plan's (p, 2)
         reference to (x, y, z, psi) at the goal's altitude, yaw 0."""
         k = self._k
-        if k == len(self.scan_m) and k < self._max_steps:
+        # (k != max_steps is the same: k grows by one from 0 and stops at len <= max_steps)
+        if k == len(self.scan_m) and k < self._max_steps:  # pragma: no mutate
             # rows k.. are written before they are read: no fill, so memory not yet used
             # is not touched (the resident size follows the rows written)
             n = min(2 * k, self._max_steps)
