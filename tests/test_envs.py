@@ -269,6 +269,7 @@ def test_dm_env_gives_specs_timesteps_and_discounts():
     while not ts.last():
         ts = cut.step(np.zeros(2, np.float32))
     assert ts.discount == 1.0 and cut.info["outcome"] == "timeout"
+    assert cut.step(np.zeros(2, np.float32)).first()  # after a truncation too, a step resets
     assert isinstance(env.action_spec()["unreachable"], dm_env.specs.DiscreteArray)
     for e in (env, cut):
         e.close()

@@ -502,3 +502,24 @@ def test_arrival_is_recorded_with_its_tolerance_and_source():
 def test_bad_arrivals_are_refused(kwargs, fragment):
     with pytest.raises(ValueError, match=fragment):
         Arrival(GOAL, **kwargs)
+
+
+def test_raw_thrusts_sent_to_the_loop_skip_the_controller_and_are_recorded():
+    """flight_periods driven with Period(thrusts_n=...): the plant gets those thrusts,
+    the controller is never stepped, the records say no saturation, no controller time,
+    the inputs of those thrusts and no prediction."""
+    from quadbug_mj.mission.flight import Period, flight_periods
+    plant, ctrl = ScriptedPlant(approach(1000)), ScriptedController()
+    gen = flight_periods(plant, ctrl, FlightSettings(max_time_s=0.1, record_prediction=True))
+    next(gen)
+    sent = [np.array([1.0, 2.0, 3.0, 4.0]) * (k + 1) for k in range(5)]
+    try:
+        for u in sent:
+            gen.send(Period(None, None, u))
+    except StopIteration as stop:
+        r = stop.value
+    assert r.outcome is Outcome.COMPLETED and len(r.times_s) == 5
+    np.testing.assert_array_equal(plant.steps[-5:], sent)
+    assert ctrl.calls == 0  # the warm-up step was forgotten by the reset; none since
+    assert not r.saturated.any() and (r.controller_time_s == 0).all() and np.isnan(r.predictions).all()
+    np.testing.assert_array_equal(r.inputs[:, 0], [10.0 * (k + 1) for k in range(5)])  # sum of the thrusts

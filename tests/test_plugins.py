@@ -367,3 +367,17 @@ def test_a_module_in_the_current_folder_is_found_and_a_failed_import_leaves_the_
     assert sys.path == before
     cls = planner_class("here_planner_mod:GivesUp")
     assert cls.__name__ == "GivesUp" and sys.path == before + [str(here)]
+
+
+def test_a_reference_sources_records_stop_at_its_last_row():
+    """Built for 3 periods and asked 5 times: the scans and m-lines keep their 3 rows
+    (the first three readings), the modes all 5, and no row is written past the end."""
+    from quadbug_mj.mission import prepare_mission
+    from quadbug_mj.mission.reference import PlannerReference
+    m = prepare_mission("paper-2", MissionSettings(max_time_s=1.0))
+    source = PlannerReference(m.world, m.planner, 5.0, 3)
+    state = np.zeros(12)
+    state[[X, Y]] = 1.0
+    for k in range(5):
+        source.reference(0.02 * k, state)
+    assert source.scan_m.shape == (3, 32) and source.m_lines.shape == (3, 2, 2) and len(source.modes) == 5

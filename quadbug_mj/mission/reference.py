@@ -99,7 +99,9 @@ class PlannerReference:
         """Read the sensors once (no planning): loads the compiled scan kernels
         before the flight's clock starts."""
         rays_needed(self.world)
-        self.world.rays_skipped = False
+        # (True reads the same: the gate's flag holds only at the next period's time, and
+        # there the gate has proven nothing within reach; False says plainly "cast now")
+        self.world.rays_skipped = False  # pragma: no mutate
         scan = read_scan(self.world)
         _kernels.hit_points_kernel(scan.origins_xy, scan.directions_xy, scan.distances_m,
                                    self._hits_xy.copy())
