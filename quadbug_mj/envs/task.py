@@ -345,5 +345,9 @@ class NavigationTask:
         shutil.rmtree(self._folder, ignore_errors=True)
 
     def __del__(self) -> None:
-        # (ignore_errors: the folder may be gone already, after close())
-        shutil.rmtree(self._folder, ignore_errors=True)  # pragma: no mutate
+        # (ignore_errors: the folder may be gone already, after close(); at the
+        # interpreter's exit the modules may be gone too: nothing to remove then)
+        try:
+            shutil.rmtree(self._folder, ignore_errors=True)  # pragma: no mutate
+        except Exception:  # pragma: no mutate
+            pass
