@@ -157,7 +157,7 @@ def test_an_unreachable_goal_proven_by_the_wrapped_planner_terminates_and_is_rew
     assert info["reachable"]
     obs, r, term, trunc, info = env.step({"reference_xy": np.tile(info["position_xy"], (20, 1)), "unreachable": 1})
     assert term and info["outcome"] == "unreachable" and r == pytest.approx(-1.5)
-    assert info["message"] == "the planner '_ActionPlanner' declared the goal unreachable"
+    assert info["message"] == "the planner 'policy' declared the goal unreachable"
     env.close()
 
 

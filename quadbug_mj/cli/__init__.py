@@ -60,6 +60,8 @@ examples:
   quadbug paper --no-video                      all six flights of the paper and Tables 2-3
   quadbug fly paper-2 --wind 4 --turbulence light --ir-noise 0.01 --ir-dropout 0.02 --gps-noise 0.02 --seed 3
   quadbug fly paper-2 --disturbances scenarios/disturbances.toml --rotor-fault 1 0.7 9
+  quadbug fly paper-2 --planner examples.potential_field:PotentialFieldPlanner --planner-param repulsion=0.6
+                                                your own planner class (quadbug_mj.planning.protocol)
   quadbug generate city --seed 3 --out city3.xml  a generated map, and whether its goal is reachable
   quadbug sweep --maps gen:boxes gen:city --seeds 0-99 --sensor-range 0.3 0.4 --out renders/sweep
                                                 a campaign: runs.csv, summary.md, plots (see 'sweep --help')

@@ -193,6 +193,9 @@ campaign file (TOML; the command line overrides it):
   maps = ["gen:boxes", "gen:city"]   planners = ["bug2", "online-bug2"]   seeds = "0-49"
   sensor_range_m = [0.3, 0.4]        speed_mps = 1.0     out = "renders/my-campaign"
   arrival = [0.05, 0.01, 1.0]        (or a list of such triples: a grid axis)
+  planners = ["bug2", "mypkg.planners:Potential"]   a plug-in planner, and its parameters:
+  [planner."mypkg.planners:Potential"]
+  gain = 2.0
 
 a cluster:  dask scheduler --port 8786      (on one machine)
             dask worker tcp://HOST:8786 --nthreads 1 --nworkers 2   (on each machine)

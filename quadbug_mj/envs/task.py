@@ -151,6 +151,8 @@ class TaskSettings:
 class _ActionPlanner:
     """Stands in for the planner in the mission's reference source: the action's plan."""
 
+    name = "policy"  # in the verdict's message
+
     def __init__(self, settings) -> None:
         self.settings = settings
         self.mode = Mode.GO_TO_GOAL

@@ -118,7 +118,7 @@ def unreachable_message(planner) -> str:
     events = planner.events
     ev = events[-1] if events else None
     if isinstance(planner, CheckedPlanner) or ev is None:
-        name = planner.name if isinstance(planner, CheckedPlanner) else type(planner).__name__
+        name = getattr(planner, "name", type(planner).__name__)
         where = "" if ev is None else f" ({ev.kind} at ({ev.position_xy[0]:.2f}, {ev.position_xy[1]:.2f}))"
         return f"the planner {name!r} declared the goal unreachable{where}"
     return (f"the planner returned to its hit point at ({ev.position_xy[0]:.2f}, "
