@@ -119,6 +119,11 @@ MODULES: dict[str, list[str]] = {
     "envs/gymnasium_env.py": ["test_envs.py"],
     "envs/dm.py": ["test_envs.py"],
     "envs/policies.py": ["test_envs.py"],
+    # the modules the hand-planted bugs of the test-strength work slipped through
+    "estimation/__init__.py": ["test_disturbances.py"],
+    "disturbances/sensors.py": ["test_disturbances.py", "test_result_files.py"],
+    "sim/ir_ring.py": ["test_sensing_cones.py", "test_world_build.py", "test_composition.py"],
+    "maps/clearance.py": ["test_hardening.py"],
 }
 
 OPERATORS_EXCLUDED = [
