@@ -436,8 +436,10 @@ def test_the_default_frame_is_640_by_480():
     env = NavigateEnv(family="boxes", render_mode="rgb_array")
     env.reset(seed=2)
     assert env.render().shape == (480, 640, 3)
-    assert NavigateEnv(family="boxes").render() is None  # no render mode: nothing drawn
     env.close()
+    plain = NavigateEnv(family="boxes")
+    assert plain.render() is None  # no render mode: nothing drawn
+    plain.close()
 
 
 def test_dm_specs_are_the_gymnasium_spaces_and_its_seeds_replay():

@@ -17,7 +17,7 @@ import pytest
 from quadbug_mj.cli import main
 from quadbug_mj.errors import PlannerError
 from quadbug_mj.mission import MissionSettings, fly_mission
-from quadbug_mj.planning import (CheckedPlanner, Mode, PlannerSettings, PlanStep, RangeScan, check_planner_params,
+from quadbug_mj.planning import (CheckedPlanner, PlannerSettings, RangeScan, check_planner_params,
                                  make_planner, planner_class, planner_label)
 from quadbug_mj.sim.dynamics import DX, DY, X, Y
 
@@ -306,7 +306,6 @@ def test_a_builtin_planner_named_as_a_plugin_flies_as_the_builtin(plugins):
     assert planner_class("quadbug_mj.planning:Bug2Planner") is planner_class("bug2")
     assert isinstance(make_planner("quadbug_mj.planning:Bug2Planner", np.zeros(2), np.ones(2), PlannerSettings()),
                       CheckedPlanner)
-    assert PlanStep and Mode  # (the protocol's types are the package's)
 
 
 def test_which_names_are_plugins():
