@@ -26,6 +26,16 @@
     <numeric name="drag" data="7.5e-7"/>
     <numeric name="rotor_inertia" data="6e-5"/>
     <numeric name="propeller_radius" data="0.15"/>
+    <!-- Aerodynamic drag (quadbug_mj/disturbances/drag.py), on whenever the air moves
+         (wind, gusts, turbulence) or wind.drag = true; the paper's calm world has none.
+         rotor_drag: k_r [N s/m per rad/s], the rotor-plane drag k_r sum_i Omega_i v
+         (Faessler et al. 2018, RA-L 3(2); Kai et al. 2017): 0.40 N s/m at hover,
+         inside the 0.3-0.5 N s/m measured on vehicles of this size.
+         body_drag: rho C_d A / 2 at sea level [kg/m] along body x, y, z, a fixed shape
+         (C_d 1.1 on 0.015 m^2 sideways, 0.030 m^2 from above). Neither reads the mass
+         or the inertia: a model error leaves the drag as it is. -->
+    <numeric name="rotor_drag" data="4.4e-4"/>
+    <numeric name="body_drag" data="0.010 0.010 0.020"/>
     <!-- The infrared ring (quadbug_mj/sensing.py reads these; models/make_ir_ring.py
          writes the sites and rangefinders below from them). ir_range [m]: the sensors'
          range beyond the ring, the paper's 0.4 m (section 3), the default of every map

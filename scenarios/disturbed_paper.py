@@ -4,10 +4,12 @@
 The world of scenarios/disturbances.toml without its gust (4 m/s wind, light Dryden
 turbulence, 1 cm infrared noise with 2 % dropouts, a 2 cm position fix, a noisy
 IMU), flown on the Kalman estimate; each flight scored on MuJoCo's true state.
-With --rotor-fault, rotor 1 keeps 70 % of its thrust from mid-flight.
+With --rotor-fault, rotor 1 keeps 70 % of its thrust from mid-flight; --world NAME
+flies a named world of scenarios/worlds/ instead (calm, breezy, gusty, degraded).
 
     python scenarios/disturbed_paper.py                 # seeds 1 and 2
     python scenarios/disturbed_paper.py --seeds 1 2 3 --rotor-fault
+    python scenarios/disturbed_paper.py --world degraded
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import dataclasses
 from pathlib import Path
 
 from quadbug_mj.disturbances import RotorFault, load_disturbances
+from quadbug_mj.disturbances.settings import WORLDS, world_file
 from quadbug_mj.mission.assembly import MissionSettings, fly_mission
 
 HERE = Path(__file__).resolve().parent
@@ -26,9 +29,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--rotor-fault", action="store_true", help="rotor 1 at 70 %% from mid-flight")
+    ap.add_argument("--world", choices=WORLDS, default=None, help="a named world instead of the file's")
     args = ap.parse_args()
-    base = load_disturbances(HERE / "disturbances.toml")
-    base = dataclasses.replace(base, wind=dataclasses.replace(base.wind, gusts=()))
+    if args.world:
+        base = load_disturbances(world_file(args.world))
+    else:
+        base = load_disturbances(HERE / "disturbances.toml")
+        base = dataclasses.replace(base, wind=dataclasses.replace(base.wind, gusts=()))
     print("| map | planner | seed | outcome | true final error (m) | contacts | min clearance (m) "
           "| peak tilt (deg) | estimation error median / max (m) | flight time (s) |")
     print("|---|---|---|---|---|---|---|---|---|---|")

@@ -17,8 +17,9 @@ from quadbug_mj.cli import main
 from quadbug_mj.control.pfc import PfcSettings, PredictiveFunctionalController
 from quadbug_mj.disturbances import (DisturbanceSettings, DisturbedWorld, ImuSettings, InfraredFaults,
                                      PositionFixSettings, RotorFault, VehicleFaults, WindSettings)
+from quadbug_mj.disturbances.drag import DragCoefficients, drag_force_body
 from quadbug_mj.disturbances.wind import WindField, inertia_box_drag, wind_vector
-from quadbug_mj.sim.dynamics import DX, DY, DZ, PHI, THETA, X, Y, Z, QuadrotorModel, quat_from_euler
+from quadbug_mj.sim.dynamics import DX, DY, DZ, PHI, PSI, THETA, X, Y, Z, QuadrotorModel, quat_from_euler
 from quadbug_mj.mission.flight import FlightSettings, Outcome, fly
 from quadbug_mj.maps.loading import load_map
 from quadbug_mj.mission.assembly import MissionSettings, fly_mission, prepare_mission
@@ -39,12 +40,14 @@ def issue_set(seed: int, **vehicle) -> DisturbanceSettings:
         position_fix=PositionFixSettings(noise_m=0.02), vehicle=VehicleFaults(**vehicle))
 
 
-def check_invariants(r, final_error_max_m: float) -> None:
-    """What every disturbed flight must show, scored on MuJoCo's true state."""
+def check_invariants(r, final_error_max_m: float | None = None) -> None:
+    """What every disturbed flight must show, scored on MuJoCo's true state; the final
+    error within ``final_error_max_m`` (None: the arrival's derived radius)."""
     assert r.outcome is Outcome.REACHED, r.message
     assert r.contacts == 0
     assert r.min_clearance_m is not None and r.min_clearance_m > 0.0
-    assert r.extra["final_error_m"] <= final_error_max_m
+    bound = r.extra["arrival"]["radius_m"] if final_error_max_m is None else final_error_max_m
+    assert r.extra["final_error_m"] <= bound
     assert r.max_tilt_deg < 60.0
     assert np.isfinite(r.states).all()
     est = r.extra["estimation_error_m"]
@@ -64,43 +67,56 @@ def _empty_world(tmp_path: Path):
     return world, plant
 
 
-def test_hover_in_a_steady_4mps_wind_holds_position_tilted_by_the_drag(tmp_path):
+@pytest.mark.parametrize("drag_model, dev_max_m, dev_late_m, tilt_min_deg", [
+    ("inertia_box", 0.03, 0.01, 3.0),   # measured 18 mm, 5.5 mm; tilt 3.3 deg
+    ("measured", 0.10, 0.04, 14.0),     # measured 79 mm, 29 mm; tilt 15.2 deg
+])
+def test_hover_in_a_steady_4mps_wind_holds_position_tilted_by_the_drag(tmp_path, drag_model, dev_max_m,
+                                                                       dev_late_m, tilt_min_deg):
     """A 4 m/s wind from 240 deg starts at t = 0 on a vehicle hovering at (5, 5, 5).
 
-    Bounds (measured 18 mm and 5.5 mm): within 3 cm throughout, within 1 cm after
-    10 s (the PFC's Delta-u integral action removes the offset). The attitude in the
-    last 5 s against the equilibrium the drag predicts: T R e_z + R f(R' w) = m g e_z
-    with MuJoCo's inertia-box drag f (solved with fsolve), to 0.02 deg (a residual
-    acceleration of 3 mm/s^2 would tilt it by that; the vehicle is creeping at under
-    1 mm/s).
+    Bounds (the figures measured in the parameters, with a margin of about a third):
+    the PFC holds the vehicle near its place throughout and after 10 s (its Delta-u
+    form removes most of the offset; with the measured drag, 1.75 N, a 3 cm offset is
+    left: the linear model holds no disturbance state). The attitude in the last 5 s
+    against the equilibrium the drag predicts: T R e_z + R f(R' w) = m g e_z with the
+    model's drag f (MuJoCo's inertia box, or :func:`drag_force_body` at the
+    thrust T / 4 a rotor), solved with fsolve, to 0.02 deg (a residual acceleration
+    of 3 mm/s^2 would tilt it by that; the vehicle is creeping at under 1 mm/s).
     """
     world, plant = _empty_world(tmp_path)
     ctl = PredictiveFunctionalController(QuadrotorModel(plant.params), PfcSettings())
-    settings = DisturbanceSettings(wind=WindSettings(speed_mps=4.0, from_deg=240.0))
+    settings = DisturbanceSettings(wind=WindSettings(speed_mps=4.0, from_deg=240.0, drag_model=drag_model))
     dw = DisturbedWorld(settings, world, plant, altitude_m=5.0, max_steps=1000)
     assert dw.state_source is None and plant.disturbance is dw
     r = fly(plant, ctl, references.hold((5.0, 5.0, 5.0)), FlightSettings(max_time_s=15.0))
     dev = np.linalg.norm(r.positions - [5.0, 5.0, 5.0], axis=1)
-    assert dev.max() < 0.03 and dev[r.times_s >= 10.0].max() < 0.01
+    assert dev.max() < dev_max_m and dev[r.times_s >= 10.0].max() < dev_late_m
     p = plant.params
     w = wind_vector(4.0, 240.0)
     rho, mu = settings.wind.air_density_kgpm3, settings.wind.air_viscosity_pas
+    coefficients = DragCoefficients.from_model(world.model, world.vehicle_prefix)
+    last = r.times_s >= 10.0
+    psi = r.states[last, PSI].mean()  # the yaw the vehicle holds (0.1 deg): at a 15 deg tilt it moves
+    #                                   the roll and pitch of the equilibrium by 0.02 deg
 
     def balance(u):
         phi, theta, thrust = u
-        q = quat_from_euler(phi, theta, 0.0)
+        q = quat_from_euler(phi, theta, psi)
         wq, xq, yq, zq = q
         rot = np.array([[1 - 2 * (yq * yq + zq * zq), 2 * (xq * yq - wq * zq), 2 * (xq * zq + wq * yq)],
                         [2 * (xq * yq + wq * zq), 1 - 2 * (xq * xq + zq * zq), 2 * (yq * zq - wq * xq)],
                         [2 * (xq * zq - wq * yq), 2 * (yq * zq + wq * xq), 1 - 2 * (xq * xq + yq * yq)]])
-        drag = rot @ inertia_box_drag(rot.T @ w, p.mass_kg, p.inertia_kgm2, rho, mu)
+        if drag_model == "inertia_box":
+            drag = rot @ inertia_box_drag(rot.T @ w, p.mass_kg, p.inertia_kgm2, rho, mu)
+        else:
+            drag = rot @ drag_force_body(coefficients, rot.T @ -w, np.full(4, thrust / 4), rho)
         return thrust * rot[:, 2] + drag - [0, 0, p.mass_kg * p.gravity_mps2]
 
     phi, theta, _ = fsolve(balance, [0.0, 0.0, p.mass_kg * p.gravity_mps2], xtol=1e-13)
-    last = r.times_s >= 10.0
     assert math.degrees(abs(r.states[last, PHI].mean() - phi)) < 0.02
     assert math.degrees(abs(r.states[last, THETA].mean() - theta)) < 0.02
-    assert math.degrees(math.hypot(phi, theta)) > 3.0  # a real tilt into the wind (3.3 deg here)
+    assert math.degrees(math.hypot(phi, theta)) > tilt_min_deg  # a real tilt into the wind
 
 
 def test_model_errors_and_motor_lag_are_in_the_plant_not_the_controller(tmp_path):
@@ -147,28 +163,27 @@ def test_calm_settings_and_an_inert_layer_fly_the_plain_flight_bit_for_bit():
 
 
 # -- the estimator -------------------------------------------------------------------------
-def test_estimator_error_is_consistent_with_its_covariance():
-    """NEES (Bar-Shalom et al. 2001, sec. 5.4) of position and velocity on 4 seeded 20 s
+def test_position_filter_error_is_consistent_with_its_covariance():
+    """The earlier filter (``estimator = "position"``, kept to compare; the error-state
+    filter's consistency is tests/test_faithful_world.py's).
+    NEES (Bar-Shalom et al. 2001, sec. 5.4) of position and velocity on 4 seeded 20 s
     flights of scenario 2 with the IMU (0.05 m/s^2, 0.002 rad/s noise) and a 2 cm fix.
     Samples 1 s apart (the filter's time constant is ~0.4 s: taken as independent),
     6 degrees of freedom each: the sum over the N samples is chi-square(6 N); the mean
     must lie in its two-sided 99 % interval."""
     nees = []
     for seed in (1, 2, 3, 4):
-        ds = DisturbanceSettings(seed=seed, position_fix=PositionFixSettings(noise_m=0.02),
+        ds = DisturbanceSettings(seed=seed, estimator="position", position_fix=PositionFixSettings(noise_m=0.02),
                                  imu=ImuSettings(accel_noise_mps2=0.05, gyro_noise_radps=0.002))
         r = fly_mission("paper-2", MissionSettings(max_time_s=20.0, disturbances=ds))
         assert r.extra["state_source"] == "estimate"
         s = r.extra["disturbance_series"]
         est, cov = s["estimate"], s["covariance_pv"]
+        assert cov.shape == (len(r.times_s), 6, 6)
         for k in range(50, len(r.times_s), 50):
-            e = 0.0
-            for g, (i, di) in ((0, (X, DX)), (0, (Y, DY)), (1, (Z, DZ))):
-                c = cov[k, g]  # horizontal or vertical: var p, cov pv, var v
-                pinv = np.linalg.inv(np.array([[c[0], c[1]], [c[1], c[2]]]))
-                v = np.array([est[k, i] - r.states[k, i], est[k, di] - r.states[k, di]])
-                e += v @ pinv @ v
-            nees.append(e)
+            cols = [X, Y, Z, DX, DY, DZ]
+            v = est[k, cols] - r.states[k, cols]
+            nees.append(v @ np.linalg.solve(cov[k], v))
     n = len(nees)
     lo, hi = chi2.ppf([0.005, 0.995], 6 * n) / n
     assert lo < np.mean(nees) < hi, (np.mean(nees), lo, hi, n)
@@ -195,7 +210,8 @@ def _same(a, b) -> bool:
     if isinstance(a, dict):
         return isinstance(b, dict) and a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
     if isinstance(a, np.ndarray):
-        return isinstance(b, np.ndarray) and a.dtype == b.dtype and np.array_equal(a, b)
+        return (isinstance(b, np.ndarray) and a.dtype == b.dtype
+                and np.array_equal(a, b, equal_nan=a.dtype.kind == "f"))  # (NaN: a period without a fix)
     return a == b
 
 
@@ -212,7 +228,7 @@ def test_same_seed_same_result_json_another_seed_another(tmp_path):
     assert d["wind"]["speed_mps"] == 4.0 and d["wind"]["turbulence"] == "light" and d["wind"]["drag_on"]
     assert d["wind"]["derived"]["sigma_u_mps"] == pytest.approx(1.5, abs=0.01)
     assert d["infrared"] == {"noise_m": 0.01, "noise_per_m": 0.0, "dropout": 0.02, "min_range_m": 0.0,
-                             "stuck": []}
+                             "near_reading": "lost", "stuck": []}
     assert d["position_fix"]["noise_m"] == 0.02 and d["estimated"]
     assert d["vehicle"]["rotor_faults"] == [{"rotor": 3, "fraction": 0.8, "time_s": 3.0}]
     assert a["state_source"] == "estimate" and a["estimation_error_m"]["max"] > 0
@@ -237,9 +253,12 @@ def disturbed_paper_flights():
 @pytest.mark.parametrize("planner", PLANNERS)
 def test_paper_flights_in_wind_with_faulty_sensors_reach_the_goal(disturbed_paper_flights, map_name,
                                                                   planner, seed):
-    """Arrival is judged on the estimate; the final error (<= 0.05 m, issue 9) and the
-    contacts are the truth's."""
-    check_invariants(disturbed_paper_flights[(map_name, planner, seed)], 0.05)
+    """Arrival is judged on the truth: the final error within the derived radius (5 cm for
+    the 2 cm fix, plus 12 cm for light turbulence's sigma_u of 1.5 m/s with the measured
+    drag; measured 0.019-0.094 m), and the contacts are the truth's."""
+    r = disturbed_paper_flights[(map_name, planner, seed)]
+    assert r.extra["arrival"]["radius_m"] == pytest.approx(0.01 + 0.04 + 0.08 * 1.50, abs=0.002)
+    check_invariants(r)
 
 
 @pytest.mark.long

@@ -84,7 +84,8 @@ def test_series_npz_reads_back_bit_for_bit(disturbed):
     assert n > 100 and back["series_file"]["rows"] == n
     mine = {"series": result.series_arrays(), **{g: result.extra[g] for g in ("planner_series",
                                                                              "disturbance_series")}}
-    assert set(mine["disturbance_series"]) == {"wind_mps", "estimate", "covariance_pv"}
+    assert set(mine["disturbance_series"]) == {"wind_mps", "estimate", "covariance_pv", "attitude_sigma_rad",
+                                               "nis"}
     assert set(back["series_file"]["keys"]) == {f"{g}/{k}" for g, s in mine.items() for k in s}
     for group, series in mine.items():
         for key, value in series.items():
@@ -407,7 +408,7 @@ def test_disturbance_records_grow_and_equal_reserved_ones(monkeypatch):
     # 16 -> 32 -> 64 -> 102 (capped at max_steps)
     assert len(chunked.disturbed.estimates) == len(chunked.disturbed.wind_mps) == 102
     assert len(b.times_s) == 100
-    for key in ("wind_mps", "estimate", "covariance_pv"):
+    for key in ("wind_mps", "estimate", "covariance_pv", "attitude_sigma_rad", "nis"):
         x, y = a.extra["disturbance_series"][key], b.extra["disturbance_series"][key]
         assert x.shape[0] == 100 and np.array_equal(x, y), key
     assert np.array_equal(a.states, b.states)

@@ -25,6 +25,8 @@ truth, no timeout, no contact (the vehicle circle never meets a polygon).
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 from pathlib import Path
 
@@ -220,37 +222,59 @@ def test_a_passage_beside_the_hit_obstacle_is_not_followed_across(tmp_path):
 @pytest.mark.long
 @pytest.mark.parametrize("map_name", ["paper-2", "paper-3"])
 def test_arrival_in_a_6_mps_wind_with_light_turbulence_is_reached_on_the_truth(map_name):
-    """The issue's wind: 6 m/s and light turbulence. The vehicle holds the goal to
-    millimetres but its instantaneous speed jitters by centimetres a second, so the
-    paper's every-period 1 cm/s test timed out on every such flight; judged on the
-    hold's mean velocity (the derived tolerance of a disturbed world), it arrives. The
-    true final error is within the radius (measured 4.5-8.5 mm)."""
+    """The issue's wind: 6 m/s and light turbulence, flown with the paper's PFC (with the
+    measured drag, 6 m/s and two sigmas of this turbulence need 33 deg of tilt: the
+    constrained controller's 30 deg limit is blown into paper-3's spiral). The vehicle
+    holds the goal to centimetres and its instantaneous speed jitters by decimetres a
+    second, so the paper's every-period 1 cm/s test timed out on every such flight;
+    judged on the hold (the derived tolerance of a disturbed world: the turbulence's
+    push added), it arrives, the true final error within the radius (measured 41-78 mm)."""
     from quadbug_mj.disturbances.settings import settings_from_options
     from quadbug_mj.mission.assembly import MissionSettings, fly_mission
 
-    r = fly_mission(map_name, MissionSettings(disturbances=settings_from_options(seed=1, wind_mps=6.0,
-                                                                                 turbulence="light")))
+    r = fly_mission(map_name, MissionSettings(controller="pfc", disturbances=settings_from_options(
+        seed=1, wind_mps=6.0, turbulence="light")))
     assert r.outcome.value == "reached", r.message
     a = r.extra["arrival"]
-    assert a["source"] == "derived" and a["speed_judged"] == "mean over the hold" and a["radius_m"] == 0.01
+    # the derived radius: the paper's 1 cm plus the turbulence's push on a hover
+    # (TURBULENCE_HOLD_ALLOWANCE_S x sigma_u, light at 5 m: sigma_u 1.50 m/s)
+    from quadbug_mj.mission.assembly import PAPER_ARRIVAL, TURBULENCE_HOLD_ALLOWANCE_S
+    sigma_u = r.extra["disturbances"]["wind"]["derived"]["sigma_u_mps"]
+    assert sigma_u == pytest.approx(1.50, abs=0.01)
+    assert a["source"] == "derived" and a["speed_judged"] == "mean over the hold"
+    assert a["radius_m"] == pytest.approx(PAPER_ARRIVAL[0] + TURBULENCE_HOLD_ALLOWANCE_S * sigma_u, rel=1e-12)
     assert r.extra["final_error_m"] <= a["radius_m"]
     assert r.extra["arrival_hold"]["error_max_m"] <= a["radius_m"]
     assert r.extra["arrival_hold"]["mean_speed_mps"] <= a["speed_mps"]
-    assert r.extra["arrival_hold"]["speed_max_mps"] > a["speed_mps"]  # the jitter the old rule failed on
+    # the jitter the paper's every-period 1 cm/s rule failed on
+    assert r.extra["arrival_hold"]["speed_max_mps"] > PAPER_ARRIVAL[1]
 
 
 @pytest.mark.long
 def test_an_estimate_that_arrives_far_from_the_truth_is_not_reached():
-    """The issue's fix: 2 cm of noise and a bias that walks 0.05 m / sqrt(s), seed 3. The
-    controller settles its estimate at the goal while the true vehicle is 0.89 m from it:
-    the flight ends "missed" (it used to report "reached" and exit 0)."""
+    """2 cm of noise and a bias that walks 0.05 m / sqrt(s), seed 3: the true position is
+    unobservable. The earlier position filter (not told of the walk) settles its
+    estimate at the goal while the true vehicle is 0.89 m from it: the flight ends
+    "missed" (it used to report "reached" and exit 0). The error-state filter models the
+    walk: its own sigma grows with the truth's error (NEES of the last period's position
+    under 11.3, chi-square(3)'s 99 %), its estimate never settles, and the flight times out:
+    neither is "reached"."""
+    from scipy.stats import chi2
     from quadbug_mj.disturbances.settings import DisturbanceSettings, PositionFixSettings
     from quadbug_mj.mission.assembly import MissionSettings, fly_mission
+    from quadbug_mj.sim.dynamics import X, Y, Z
 
-    d = DisturbanceSettings(seed=3, position_fix=PositionFixSettings(noise_m=0.02, bias_walk_mps05=0.05))
+    d = DisturbanceSettings(seed=3, estimator="position",
+                            position_fix=PositionFixSettings(noise_m=0.02, bias_walk_mps05=0.05))
     r = fly_mission("paper-2", MissionSettings(disturbances=d))
     assert r.outcome.value == "missed", r.message
     assert r.extra["final_error_m"] > 0.5 and "the estimate is off" in r.message
+    e = fly_mission("paper-2", MissionSettings(disturbances=dataclasses.replace(d, estimator="eskf"),
+                                               max_time_s=120.0))
+    assert e.outcome.value == "timeout" and e.extra["final_error_m"] > 0.5
+    s = e.extra["disturbance_series"]
+    v = s["estimate"][-1, [X, Y, Z]] - e.states[-1, [X, Y, Z]]
+    assert v @ np.linalg.solve(s["covariance_pv"][-1][:3, :3], v) < chi2.ppf(0.99, 3)
 
 
 @pytest.mark.parametrize("family, seed, planner, why", [

@@ -122,8 +122,12 @@ AXES: dict[str, Axis] = {a.name: a for a in (
     Axis("wind_from_deg", "--wind-dir", "wind_from_deg", float,
          "directions the wind blows from [deg, clockwise from north] (default 270)",
          disturbance=True, zero_ok=True),
+    Axis("world", "--world", "world", str,
+         "named worlds: calm, breezy, gusty, degraded (scenarios/worlds/; default: calm, the "
+         "paper's); the axes below change a world's values", ("calm", "breezy", "gusty", "degraded"),
+         disturbance=True),
     Axis("turbulence", "--turbulence", "turbulence", str, "Dryden turbulence levels (default none)",
-         ("none", "light", "moderate", "severe"), disturbance=True),
+         ("none", "light", "moderate", "severe", "mean_wind"), disturbance=True),
     Axis("ir_noise_m", "--ir-noise", "ir_noise_m", float, "infrared noise sigmas [m] (default 0)",
          disturbance=True, zero_ok=True),
     Axis("ir_dropout", "--ir-dropout", "ir_dropout", float, "infrared dropout probabilities (default 0)",

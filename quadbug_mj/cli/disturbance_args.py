@@ -1,10 +1,11 @@
 """The command-line options of a disturbed world, without importing MuJoCo.
 
-``quadbug fly MAP [--disturbances FILE.toml] [--seed N] [--wind MPS] [--wind-dir DEG]
+``quadbug fly MAP [--world NAME | --disturbances FILE.toml] [--seed N] [--wind MPS] [--wind-dir DEG]
 [--turbulence LEVEL] [--ir-noise M] [--ir-dropout P] [--gps-noise M]
 [--rotor-fault ROTOR FRACTION TIME]``. The file gives the whole set
-(:mod:`quadbug_mj.disturbances.settings`, ``scenarios/disturbances.toml``); each
-option given on the command line replaces the file's value. With none of them
+(:mod:`quadbug_mj.disturbances.settings`, ``scenarios/disturbances.toml``), a named
+world one of scenarios/worlds/ (calm, breezy, gusty, degraded); each option given on
+the command line replaces the file's value. With none of them
 the flight is the paper's calm world.
 """
 
@@ -16,11 +17,11 @@ __all__ = ["add_disturbance_arguments", "disturbance_settings_from_args", "DISTU
            "DISTURBANCE_FLAGS"]
 
 #: The parsed names these options fill (so other commands can pass them on).
-DISTURBANCE_DESTS = ("disturbances_file", "seed", "wind_mps", "wind_from_deg", "turbulence",
+DISTURBANCE_DESTS = ("world", "disturbances_file", "seed", "wind_mps", "wind_from_deg", "turbulence",
                      "ir_noise_m", "ir_dropout", "gps_noise_m", "rotor_faults")  # = settings.OPTION_NAMES
 #: The flag of each parsed name: what an error names when the bad value came from the
 #: command line (a value from --disturbances FILE is named by the file and its key).
-DISTURBANCE_FLAGS = {"disturbances_file": "--disturbances", "seed": "--seed", "wind_mps": "--wind",
+DISTURBANCE_FLAGS = {"world": "--world", "disturbances_file": "--disturbances", "seed": "--seed", "wind_mps": "--wind",
                      "wind_from_deg": "--wind-dir", "turbulence": "--turbulence", "ir_noise_m": "--ir-noise",
                      "ir_dropout": "--ir-dropout", "gps_noise_m": "--gps-noise",
                      "rotor_faults": "--rotor-fault"}
@@ -30,9 +31,13 @@ def add_disturbance_arguments(p: argparse.ArgumentParser) -> None:
     """Add the disturbance options to a parser (one block; module doc)."""
     g = p.add_argument_group(
         "a real world (default: the paper's calm world, exact sensors and state)",
-        "wind through MuJoCo's drag model, noisy and failing sensors, a noisy position fix "
-        "flown on a Kalman estimate, rotor faults; every draw seeded from --seed. Options "
-        "replace the values of --disturbances FILE.")
+        "wind with measured drag and MIL-F-8785C turbulence, noisy and failing sensors, biased "
+        "IMUs and late, correlated position fixes flown on an error-state Kalman estimate, "
+        "rotor faults; every draw seeded from --seed. Options replace the values of --world "
+        "or --disturbances.")
+    g.add_argument("--world", metavar="NAME", default=None,
+                   help="a named world: calm (the paper's), breezy, gusty, degraded "
+                        "(scenarios/worlds/NAME.toml), or a FILE.toml")
     g.add_argument("--disturbances", metavar="FILE.toml", dest="disturbances_file",
                    help="the whole disturbance set from a TOML file (documented example: "
                         "scenarios/disturbances.toml)")
@@ -44,8 +49,10 @@ def add_disturbance_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--wind-dir", type=float, metavar="DEG", dest="wind_from_deg", default=None,
                    help="direction the wind blows FROM, degrees clockwise from north (+y): "
                         "270 = from the west, towards +x (default: 270)")
-    g.add_argument("--turbulence", choices=("none", "light", "moderate", "severe"), default=None,
-                   help="Dryden turbulence, MIL-HDBK-1797 low-altitude intensity (default: none)")
+    g.add_argument("--turbulence", choices=("none", "light", "moderate", "severe", "mean_wind"), default=None,
+                   help="Dryden turbulence, MIL-F-8785C low-altitude intensity: light, moderate, severe "
+                        "(W20 15, 30, 45 kt) or mean_wind (W20 from --wind through the log profile; "
+                        "default: none)")
     g.add_argument("--ir-noise", type=float, metavar="M", dest="ir_noise_m", default=None,
                    help="standard deviation of the infrared readings' noise [m]")
     g.add_argument("--ir-dropout", type=float, metavar="P", dest="ir_dropout", default=None,

@@ -25,14 +25,17 @@ does not change the turbulence a seed gives.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
 import mujoco
 import numpy as np
 
-from quadbug_mj.estimation import (ATTITUDE_DRIFT_FLOOR_RADPS, MODEL_ACCEL_SIGMA_MPS2,
-    VERTICAL_ACCEL_FLOOR_MPS2, EstimatorSettings, InertialKalmanFilter)
+from quadbug_mj.estimation import (ATTITUDE_DRIFT_FLOOR_RADPS, ESKF_ACCEL_BIAS_FLOOR_MPS2,
+    ESKF_ACCEL_FLOOR_MPS2, ESKF_ACCEL_WALK_FLOOR, ESKF_GYRO_BIAS_FLOOR_RADPS, ESKF_GYRO_WALK_FLOOR,
+    MODEL_ACCEL_SIGMA_MPS2, VERTICAL_ACCEL_FLOOR_MPS2, ErrorStateKalmanFilter, EskfSettings,
+    EstimatorSettings, InertialKalmanFilter)
 from quadbug_mj.sim.dynamics import PSI, X, Y
 from quadbug_mj.planning.scan import RangeScan
 from quadbug_mj.sim.sensing import read_scan
@@ -41,6 +44,7 @@ from quadbug_mj.disturbances.sensors import ImuNoise, InfraredFaultModel, Positi
 from quadbug_mj.disturbances.settings import (STATE_SOURCES, TURBULENCE_LEVELS, DisturbanceSettings, Gust,
     ImuSettings, InfraredFaults, PositionFixSettings, RotorFault, VehicleFaults, WindSettings,
     load_disturbances)
+from quadbug_mj.disturbances.drag import SEA_LEVEL_DENSITY_KGPM3, DragCoefficients, drag_kernel
 from quadbug_mj.disturbances.vehicle import RotorActuation, apply_model_errors, check_hover_authority
 from quadbug_mj.disturbances.wind import WindField
 
@@ -79,12 +83,22 @@ class DisturbedWorld:
         ts = plant.control_period_s
         self.sample_time_s = ts
         step = float(world.model.opt.timestep)
-        turb_rng, ir_rng, fix_rng, imu_rng = (np.random.default_rng(c)
-                                              for c in np.random.SeedSequence(s.seed).spawn(4))
+        # one generator a source; spawn(6)'s first four are spawn(4)'s: the sources added
+        # later (the IMU's biases, the fix's Gauss-Markov error) leave a seed's earlier draws
+        turb_rng, ir_rng, fix_rng, imu_rng, imu_bias_rng, markov_rng = (
+            np.random.default_rng(c) for c in np.random.SeedSequence(s.seed).spawn(6))
         model = world.model
-        if s.wind.drag_on:
+        # the drag: the measured rotor and body drag as a force held over each period,
+        # or MuJoCo's inertia-box fluid model (opt.density, opt.viscosity)
+        self.drag = None
+        if s.wind.drag_on and s.wind.drag_model == "inertia_box":
             model.opt.density = s.wind.air_density_kgpm3
             model.opt.viscosity = s.wind.air_viscosity_pas
+        elif s.wind.drag_on:
+            self.drag = DragCoefficients.from_model(model, world.vehicle_prefix)
+            scale = s.wind.air_density_kgpm3 / SEA_LEVEL_DENSITY_KGPM3
+            self._drag_args = (self.drag.rotor_drag, self.drag.kf_ns2,
+                               *(c * scale for c in self.drag.body_drag_kgpm))
         # the wind changes once a control period: the Dryden filters are discretised
         # exactly at Ts (their bandwidths, V/L <= 1.2 rad/s at 5 m, are far below
         # the 157 rad/s Nyquist rate of Ts)
@@ -106,33 +120,32 @@ class DisturbedWorld:
                                  "use models/quadrotor.xml of this version (its IMU block)")
             self._accel_adr = int(model.sensor_adr[ids[0]])
             self._gyro_adr = int(model.sensor_adr[ids[1]])
-            self.fix = PositionFix(s.position_fix, ts, fix_rng)
-            self.imu_noise = ImuNoise(s.imu, imu_rng)
+            self.fix = PositionFix(s.position_fix, ts, fix_rng, markov_rng)
+            self.imu_noise = ImuNoise(s.imu, imu_rng, ts, imu_bias_rng)
             self._imu_exact = s.imu.exact
             sd = world.data.sensordata  # views into mjData, made once
             self._accel_view = sd[self._accel_adr:self._accel_adr + 3]
             self._gyro_view = sd[self._gyro_adr:self._gyro_adr + 3]
-            sigma_a = math.hypot(s.imu.accel_noise_mps2, MODEL_ACCEL_SIGMA_MPS2)
-            self.filter = InertialKalmanFilter(EstimatorSettings(
-                sample_time_s=ts, accel_sigma_mps2=sigma_a, fix_sigma_m=s.position_fix.noise_m,
-                vertical_accel_sigma_mps2=math.hypot(s.imu.accel_noise_mps2, VERTICAL_ACCEL_FLOOR_MPS2),
-                initial_position_sigma_m=max(s.position_fix.noise_m, 1e-3),
-                bias_sigma_mps2=plant.params.gravity_mps2 * ts * math.hypot(s.imu.gyro_noise_radps,
-                                                                             ATTITUDE_DRIFT_FLOOR_RADPS),
-                vertical_bias_sigma_mps2=plant.params.gravity_mps2 * ts * ATTITUDE_DRIFT_FLOOR_RADPS,
-                gravity_mps2=plant.params.gravity_mps2,
-                max_delay_steps=self.fix.delay_steps))
+            # the error-state filter reads the IMU at the period's end (MuJoCo's sensor
+            # stage of a step sees the state at the step's start, 5 ms before)
+            self._end_of_period = s.estimator == "eskf"
+            self.filter = (self._eskf(s, ts, plant.params.gravity_mps2) if s.estimator == "eskf"
+                           else self._position_filter(s, ts, plant.params.gravity_mps2))
             self.state_source = _StateSource(self)
         self._qpos = world.data.qpos[world.qpos_adr:world.qpos_adr + 7]  # a view, made once
-        self.hooks_plant = self.wind is not None or self.actuation is not None
+        self.hooks_plant = self.wind is not None or self.actuation is not None or self.drag is not None
         self.per_substep = self.actuation is not None
         # per-period records, grown by doubling up to max_steps (memory follows the time
         # flown, not the limit: a 24 h limit must not reserve its rows up front)
         self._max_steps = max_steps
         n0 = min(max_steps, RECORD_CHUNK_ROWS)
         self.estimates = np.zeros((n0, 12))
-        # (horizontal, vertical) x (var p, cov pv, var v)
-        self.covariances = np.zeros((n0, 2, 3))
+        # the estimate's covariance of (x, y, z, vx, vy, vz), its attitude's sigma about
+        # the body axes (the error-state filter's; 0 for the position filter) and the
+        # NIS of the fix fused in the period (-1: none, a NIS is >= 0)
+        self.covariances = np.zeros((n0, 6, 6))
+        self.attitude_sigmas = np.zeros((n0, 3))
+        self.nis = np.full(n0, -1.0)
         self.wind_mps = np.zeros((n0, 3))
         self._k = 0
         self._periods = 0
@@ -140,6 +153,37 @@ class DisturbedWorld:
         self._psi_true = 0.0
         if self.hooks_plant:
             plant.disturbance = self
+
+    def _position_filter(self, s: DisturbanceSettings, ts: float, gravity: float) -> InertialKalmanFilter:
+        """The earlier filter (estimator = "position"): position, velocity, an
+        acceleration bias per axis, the gyro integrated."""
+        return InertialKalmanFilter(EstimatorSettings(
+            sample_time_s=ts, accel_sigma_mps2=math.hypot(s.imu.accel_noise_mps2, MODEL_ACCEL_SIGMA_MPS2),
+            fix_sigma_m=s.position_fix.noise_m,
+            vertical_accel_sigma_mps2=math.hypot(s.imu.accel_noise_mps2, VERTICAL_ACCEL_FLOOR_MPS2),
+            initial_position_sigma_m=max(s.position_fix.noise_m, 1e-3),
+            bias_sigma_mps2=gravity * ts * math.hypot(s.imu.gyro_noise_radps, ATTITUDE_DRIFT_FLOOR_RADPS),
+            vertical_bias_sigma_mps2=gravity * ts * ATTITUDE_DRIFT_FLOOR_RADPS,
+            gravity_mps2=gravity, max_delay_steps=self.fix.delay_steps))
+
+    def _eskf(self, s: DisturbanceSettings, ts: float, gravity: float) -> ErrorStateKalmanFilter:
+        """The error-state filter, told the simulated sensors' noises (its floors:
+        what a held sample and a 50 Hz rate integration miss, and a bias that may
+        drift a little even when the settings give none)."""
+        imu, fix = s.imu, s.position_fix
+        return ErrorStateKalmanFilter(EskfSettings(
+            sample_time_s=ts, accel_sigma_mps2=math.hypot(imu.accel_noise_mps2, ESKF_ACCEL_FLOOR_MPS2),
+            gyro_sigma_radps=math.hypot(imu.gyro_noise_radps, ATTITUDE_DRIFT_FLOOR_RADPS),
+            fix_sigma_m=fix.noise_m, fix_markov_sigma_m=fix.markov_sigma_m,
+            fix_markov_time_s=fix.markov_time_s, fix_walk=fix.bias_walk_mps05,
+            gyro_bias_sigma_radps=max(imu.gyro_bias_radps, ESKF_GYRO_BIAS_FLOOR_RADPS),
+            accel_bias_sigma_mps2=max(imu.accel_bias_mps2, ESKF_ACCEL_BIAS_FLOOR_MPS2),
+            gyro_bias_walk=max(imu.gyro_bias_walk, ESKF_GYRO_WALK_FLOOR),
+            accel_bias_walk=max(imu.accel_bias_walk, ESKF_ACCEL_WALK_FLOOR),
+            # the filter starts at the known start (the true position, at rest, its attitude):
+            # its own uncertainty is small, the fix's correlated error is not (f = 0, sigma_m)
+            initial_position_sigma_m=1e-3,
+            gravity_mps2=gravity, max_delay_steps=self.fix.delay_steps))
 
     @classmethod
     def build(cls, settings: DisturbanceSettings | None, world, plant, *, altitude_m: float,
@@ -159,6 +203,12 @@ class DisturbedWorld:
                 self.wind_mps = grown_rows(self.wind_mps, min(2 * len(self.wind_mps), self._max_steps), fill=0.0)
             if self._periods < len(self.wind_mps):
                 self.wind_mps[self._periods] = v
+        if self.drag is not None:
+            plant, d = self.plant, self.world.data
+            thrusts = (self.actuation.delivered_now(time_s) if self.actuation is not None
+                       else d.ctrl[plant.actuator_ids])
+            drag_kernel(d.qvel, plant.qvel_adr, d.xmat, plant.body_id, model.opt.wind, thrusts,
+                        *self._drag_args, d.xfrc_applied)
         self._periods += 1
 
     def substep(self, model, command_n: np.ndarray, time_s: float) -> np.ndarray:
@@ -201,12 +251,18 @@ class DisturbedWorld:
     def _record(self, plant, x: np.ndarray) -> None:
         k = self._k
         if k == len(self.estimates):
-            self.estimates = grown_rows(self.estimates, min(2 * len(self.estimates), self._max_steps), fill=0.0)
-            self.covariances = grown_rows(self.covariances, min(2 * len(self.covariances), self._max_steps), fill=0.0)
+            rows = min(2 * len(self.estimates), self._max_steps)
+            self.estimates = grown_rows(self.estimates, rows, fill=0.0)
+            self.covariances = grown_rows(self.covariances, rows, fill=0.0)
+            self.attitude_sigmas = grown_rows(self.attitude_sigmas, rows, fill=0.0)
+            self.nis = grown_rows(self.nis, rows, fill=-1.0)
         if k < len(self.estimates):
             self.estimates[k] = x
-            c = self.filter.covariance_groups  # (pp, pv, pb, vv, vb, bb) a group
-            self.covariances[k] = c[:, [0, 1, 3]]
+            f = self.filter
+            self.covariances[k] = f.covariance()
+            if self._end_of_period:  # the error-state filter
+                self.attitude_sigmas[k] = f.attitude_sigma_rad()
+                self.nis[k] = f.last_nis
         w, qx, qy, qz = self._qpos[3:7].tolist()  # the true yaw (Z-Y-X)
         self._psi_true = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
         self._k += 1
@@ -225,6 +281,14 @@ class DisturbedWorld:
         if self._first:  # period 0: the start estimate
             self._first = False
             return self.estimates[0].copy()
+        if self._end_of_period:  # the IMU at the period's end: MuJoCo's own sensor stages
+            m, d = plant.model, plant.data
+            mujoco.mj_forwardSkip(m, d, mujoco.mjtStage.mjSTAGE_NONE, 1)  # no sensors: no rays cast
+            # the body accelerations the accelerometer reads: mj_sensorAcc would reuse the
+            # last step's (its flag is left set), 9 mm/s^2 off here
+            mujoco.mj_rnePostConstraint(m, d)
+            mujoco.mj_sensorVel(m, d)
+            mujoco.mj_sensorAcc(m, d)
         accel, gyro = self._imu(plant)
         fix = self.fix.measure(self.filter.k + 1, self._qpos[:3])
         x = self.filter.step_state(accel, gyro, fix, psi_prev)
@@ -240,6 +304,7 @@ class DisturbedWorld:
         if self.state_source is not None:
             d["position_fix"]["effective_rate_hz"] = self.fix.effective_rate_hz
             d["position_fix"]["effective_latency_s"] = self.fix.effective_latency_s
-            d["estimator"] = {"accel_sigma_mps2": self.filter.settings.accel_sigma_mps2,
-                              "fix_sigma_m": self.filter.settings.fix_sigma_m}
+            d["estimator"] = {"kind": self.settings.estimator,
+                              **{k: v for k, v in dataclasses.asdict(self.filter.settings).items()
+                                 if k != "sample_time_s"}}
         return d

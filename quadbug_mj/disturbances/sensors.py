@@ -3,7 +3,8 @@
 Infrared (:class:`InfraredFaultModel`), applied to each planar reading d of a
 :class:`~quadbug_mj.planning.scan.RangeScan` every control period, in this order:
 
-1. a reading whose obstacle is nearer than ``min_range_m`` is lost;
+1. a reading whose obstacle is nearer than ``min_range_m`` is lost (or, with
+   ``near_reading = "minimum"``, a time-of-flight ranger's, reads ``min_range_m``);
 2. a hit gets Gaussian noise, sigma = noise_m + noise_per_m * d (a reading is
    never below 0; one pushed beyond the range reads "nothing in range");
 3. with probability ``dropout`` a reading is lost;
@@ -15,10 +16,16 @@ uniforms whatever the readings are, so the stream of draws never depends on the
 map.
 
 Position fix (:class:`PositionFix`): every ``round(50 Hz / rate_hz)`` periods, the
-true position ``latency`` periods ago plus white noise N(0, noise_m^2) and a bias
-b_{k+1} = b_k + bias_walk sqrt(Ts) N(0, 1) on each axis.
+true position ``latency`` periods ago plus white noise N(0, noise_m^2), a
+Gauss-Markov error e_{k+1} = phi e_k + sigma_m sqrt(1 - phi^2) N(0, 1),
+phi = exp(-Ts / tau) (started from its stationary law), and a bias
+b_{k+1} = b_k + bias_walk sqrt(Ts) N(0, 1) on each axis. The Gauss-Markov error
+draws from its own generator (the flight's sixth), so adding it leaves the other
+draws of a seed as they were.
 
-IMU (:class:`ImuNoise`): white noise added to MuJoCo's accelerometer and gyro.
+IMU (:class:`ImuNoise`): white noise added to MuJoCo's accelerometer and gyro, and
+a bias on each: a turn-on bias N(0, sigma^2) per axis, drawn once, walking by
+walk sqrt(Ts) N(0, 1) a period (the biases' own generator, the flight's fifth).
 """
 
 from __future__ import annotations
@@ -57,14 +64,15 @@ class BlockDraws:
 
 
 @numba.njit(cache=True)
-def _ir_kernel(d, draws, noise_m, noise_per_m, min_range_m, dropout, range_m):  # pragma: no cover
+def _ir_kernel(d, draws, noise_m, noise_per_m, min_range_m, dropout, range_m,
+               near_minimum):  # pragma: no cover
     """In place: steps 1-3 of the module doc for one period's readings ``d``;
     ``draws`` holds n normals then n uniforms."""
     n = d.shape[0]
     for i in range(n):
         v = d[i]
         if v < min_range_m:
-            v = np.inf
+            v = min_range_m if near_minimum else np.inf
         if v < np.inf:
             v = max(v + (noise_m + noise_per_m * v) * draws[i], 0.0)
             if v >= range_m:
@@ -91,6 +99,7 @@ class InfraredFaultModel:
         self._last = np.full(n_sensors, np.inf)
         s = settings
         self._args = (s.noise_m, s.noise_per_m, s.min_range_m, s.dropout)
+        self._near_minimum = s.near_reading == "minimum"
 
     def apply(self, time_s: float, distances_m: np.ndarray, range_m: float) -> np.ndarray:
         """The faulty readings (a new array) for the exact ones at ``time_s``."""
@@ -101,7 +110,7 @@ class InfraredFaultModel:
         draws = self._block[self._row]
         self._row += 1
         d = np.array(distances_m, float)
-        _ir_kernel(d, draws, *self._args, float(range_m))
+        _ir_kernel(d, draws, *self._args, float(range_m), self._near_minimum)
         if self._stuck:
             for index, t in self._stuck:
                 if time_s >= t and not self._stuck_mask[index]:
@@ -126,7 +135,7 @@ class PositionFix:
     """
 
     def __init__(self, settings: PositionFixSettings, sample_time_s: float,
-                 rng: np.random.Generator) -> None:
+                 rng: np.random.Generator, markov_rng: np.random.Generator | None = None) -> None:
         self.settings, self.rng = settings, rng
         self.every = max(1, int(round(1.0 / (settings.rate_hz * sample_time_s))))
         self.delay_steps = int(round(settings.latency_s / sample_time_s))
@@ -135,6 +144,14 @@ class PositionFix:
         self._truth: deque[list[float]] = deque(maxlen=self.delay_steps + 1)
         self._walk = settings.bias_walk_mps05 * math.sqrt(sample_time_s)
         self._draws = BlockDraws(rng, 6)   # a period: noise 3, bias walk 3
+        self._markov = None
+        if settings.markov_sigma_m > 0:
+            if markov_rng is None:
+                raise ValueError("PositionFix: a Gauss-Markov error needs its generator (markov_rng)")
+            self._phi = math.exp(-sample_time_s / settings.markov_time_s)
+            self._markov_step = settings.markov_sigma_m * math.sqrt(1.0 - self._phi ** 2)
+            self._markov_draws = BlockDraws(markov_rng, 3)
+            self._markov = (settings.markov_sigma_m * markov_rng.standard_normal(3)).tolist()
 
     @property
     def effective_rate_hz(self) -> float:
@@ -151,24 +168,55 @@ class PositionFix:
         b[1] += w * n[4]
         b[2] += w * n[5]
         measured_k = k - self.delay_steps
+        p = true_xyz.tolist()
+        if self._markov is not None:  # the error of period k, stored with the truth
+            e, m = self._markov, self._markov_draws.next().tolist()
+            phi, st = self._phi, self._markov_step
+            e[0], e[1], e[2] = phi * e[0] + st * m[0], phi * e[1] + st * m[1], phi * e[2] + st * m[2]
+            p = [p[0] + e[0], p[1] + e[1], p[2] + e[2]]
         if self.delay_steps:
-            self._truth.append(true_xyz.tolist())
+            self._truth.append(p)
         if measured_k < 0 or measured_k % self.every:
             return None
-        p = self._truth[0] if self.delay_steps else true_xyz.tolist()
+        if self.delay_steps:
+            p = self._truth[0]
         return measured_k, [p[0] + b[0] + sigma * n[0], p[1] + b[1] + sigma * n[1], p[2] + b[2] + sigma * n[2]]
 
 
 class ImuNoise:
-    """White noise on the accelerometer and gyro readings (module doc)."""
+    """White noise and biases on the accelerometer and gyro readings (module doc).
 
-    def __init__(self, settings: ImuSettings, rng: np.random.Generator) -> None:
+    ``bias_rng`` (needed when the settings have a bias) draws the turn-on biases at
+    construction, then the walks, one row a period."""
+
+    def __init__(self, settings: ImuSettings, rng: np.random.Generator, sample_time_s: float = 0.02,
+                 bias_rng: np.random.Generator | None = None) -> None:
         self.settings, self.rng = settings, rng
         self._draws = BlockDraws(rng, 6)
+        s = settings
+        self.accel_bias = [0.0, 0.0, 0.0]
+        self.gyro_bias = [0.0, 0.0, 0.0]
+        self._walks = None
+        if s.biased:
+            if bias_rng is None:
+                raise ValueError("ImuNoise: a biased IMU needs its generator (bias_rng)")
+            n = bias_rng.standard_normal(6).tolist()
+            self.accel_bias = [s.accel_bias_mps2 * v for v in n[:3]]
+            self.gyro_bias = [s.gyro_bias_radps * v for v in n[3:]]
+            if s.accel_bias_walk > 0 or s.gyro_bias_walk > 0:
+                root = math.sqrt(sample_time_s)
+                self._walks = (BlockDraws(bias_rng, 6), s.accel_bias_walk * root, s.gyro_bias_walk * root)
 
     def apply(self, accel_mps2: np.ndarray, gyro_radps: np.ndarray) -> tuple[list[float], list[float]]:
         n = self._draws.next().tolist()
         sa, sg = self.settings.accel_noise_mps2, self.settings.gyro_noise_radps
         a, g = accel_mps2.tolist(), gyro_radps.tolist()
-        return ([a[0] + sa * n[0], a[1] + sa * n[1], a[2] + sa * n[2]],
-                [g[0] + sg * n[3], g[1] + sg * n[4], g[2] + sg * n[5]])
+        ba, bg = self.accel_bias, self.gyro_bias
+        if self._walks is not None:
+            draws, wa, wg = self._walks
+            w = draws.next().tolist()
+            for i in range(3):
+                ba[i] += wa * w[i]
+                bg[i] += wg * w[3 + i]
+        return ([a[0] + ba[0] + sa * n[0], a[1] + ba[1] + sa * n[1], a[2] + ba[2] + sa * n[2]],
+                [g[0] + bg[0] + sg * n[3], g[1] + bg[1] + sg * n[4], g[2] + bg[2] + sg * n[5]])

@@ -15,6 +15,7 @@ is a documented example)::
 
     seed = 7
     state = "auto"            # "truth", "estimate" or "auto"
+    estimator = "eskf"        # or "position" (the earlier filter)
     [wind]
     speed_mps = 4.0
     from_deg = 270
@@ -47,13 +48,30 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-__all__ = ["TURBULENCE_LEVELS", "STATE_SOURCES", "Gust", "WindSettings", "InfraredFaults",
+__all__ = ["NEAR_READINGS", "ESTIMATORS", "TURBULENCE_LEVELS", "DRAG_MODELS", "DEFAULT_ROUGHNESS_M", "STATE_SOURCES", "Gust", "WindSettings", "InfraredFaults",
            "PositionFixSettings", "ImuSettings", "RotorFault", "VehicleFaults",
            "DisturbanceSettings", "load_disturbances", "OPTION_NAMES", "OPTION_KEYS", "MAX_GUSTS",
-           "settings_from_options", "name_option"]
+           "settings_from_options", "name_option", "WORLDS", "WORLDS_DIR", "world_file"]
 
-#: MIL-HDBK-1797 low-altitude intensity levels (W20, the wind speed at 20 ft, in knots).
-TURBULENCE_LEVELS = ("none", "light", "moderate", "severe")
+#: Dryden turbulence intensities (MIL-F-8785C / MIL-HDBK-1797 low altitude): "light",
+#: "moderate", "severe" are the standard's W20 (the wind at 20 ft) of 15, 30 and 45 knots;
+#: "mean_wind" takes W20 from the mean wind through the standard's log profile
+#: (:func:`quadbug_mj.disturbances.wind.w20_from_mean_wind`); "none": no turbulence
+#: (unless ``w20_mps`` is given).
+TURBULENCE_LEVELS = ("none", "light", "moderate", "severe", "mean_wind")
+#: The drag models: "measured" (rotor drag plus a fixed body shape, the vehicle model's
+#: coefficients, :mod:`quadbug_mj.disturbances.drag`) and MuJoCo's "inertia_box" (the
+#: box with the body's inertia, the earlier model, kept to compare).
+DRAG_MODELS = ("measured", "inertia_box")
+#: MIL-F-8785C's surface roughness z0 for the log wind profile, 0.15 ft (its
+#: Category C flight phases: terminal flight near the ground) [m].
+DEFAULT_ROUGHNESS_M = 0.15 * 0.3048
+#: What a ranger reads of an obstacle nearer than its minimum range (InfraredFaults).
+NEAR_READINGS = ("lost", "minimum")
+#: The state estimators: the error-state Kalman filter (attitude and biases,
+#: :mod:`quadbug_mj.estimation.eskf`) and the earlier position filter (position,
+#: velocity and an acceleration bias per axis, the gyro integrated), kept to compare.
+ESTIMATORS = ("eskf", "position")
 #: What the controller and planner fly on: the exact MuJoCo state (the paper's),
 #: the Kalman filter's estimate, or "auto": the estimate whenever the position
 #: fix or the IMU is not exact.
@@ -97,7 +115,7 @@ def _probability(owner: str, name: str, value) -> float:
 
 @dataclass(frozen=True)
 class Gust:
-    """A 1-cosine gust (MIL-F-8785C discrete gust, the full-cycle form).
+    """A 1-cosine gust (the discrete gust of CS-25.341(a) and MIL-F-8785C, full-cycle form).
 
     ``v(t) = (speed_mps / 2) (1 - cos(2 pi (t - start_s) / duration_s))`` for
     ``start_s <= t <= start_s + duration_s``, zero otherwise, horizontal, blowing
@@ -125,8 +143,13 @@ class WindSettings:
     Attributes:
         speed_mps: mean wind speed.
         from_deg: the direction the wind blows from, clockwise from north (+y).
-        turbulence: Dryden intensity (MIL-HDBK-1797 low altitude): none, light,
-            moderate, severe.
+        turbulence: Dryden intensity (MIL-F-8785C low altitude): none, light,
+            moderate, severe (W20 of 15, 30, 45 knots), or mean_wind (W20 from
+            ``speed_mps`` at the Dryden altitude through the log profile
+            W(h) = W20 ln(h / z0) / ln(20 ft / z0)).
+        w20_mps: W20 given explicitly [m/s] (with turbulence "none" or unset);
+            sigma_w = 0.1 W20.
+        roughness_m: z0 of the log profile (MIL-F-8785C: 0.15 ft, the default).
         airspeed_mps: Dryden's V, the speed at which the vehicle moves through the
             frozen turbulence field; None: the mean wind plus 1 m/s (the paper's
             flight speed), at least 1 m/s.
@@ -134,16 +157,21 @@ class WindSettings:
         gusts: 1-cosine gusts.
         drag: aerodynamic drag on; None: on whenever there is any wind, gust or
             turbulence (calm air: off, the paper's model).
+        drag_model: "measured" (rotor drag and a fixed body shape, the default) or
+            MuJoCo's "inertia_box" (DRAG_MODELS).
         air_density_kgpm3, air_viscosity_pas: the air (ISA sea level).
     """
 
     speed_mps: float = 0.0
     from_deg: float = 270.0
     turbulence: str = "none"
+    w20_mps: float | None = None
+    roughness_m: float = DEFAULT_ROUGHNESS_M
     airspeed_mps: float | None = None
     altitude_m: float | None = None
     gusts: tuple[Gust, ...] = ()
     drag: bool | None = None
+    drag_model: str = "measured"
     air_density_kgpm3: float = 1.225
     air_viscosity_pas: float = 1.81e-5
 
@@ -153,6 +181,17 @@ class WindSettings:
         if self.turbulence not in TURBULENCE_LEVELS:
             raise ValueError(f"wind.turbulence {self.turbulence!r} is unknown: choose one of "
                              f"{', '.join(TURBULENCE_LEVELS)}")
+        if self.w20_mps is not None:
+            _number("wind", "w20_mps", self.w20_mps, lo=0.0, hi=40.0,
+                    fix="the wind at 20 ft, 0-40 m/s (MIL-F-8785C's severe is 23 m/s)")
+            if self.turbulence != "none":
+                raise ValueError(f"wind.w20_mps = {self.w20_mps:g} and wind.turbulence = "
+                                 f"{self.turbulence!r} both set the intensity: give one")
+        _number("wind", "roughness_m", self.roughness_m, lo=0.0, hi=2.0, lo_open=True,
+                fix="z0 of the log wind profile, e.g. 0.0457 m (MIL-F-8785C)")
+        if self.drag_model not in DRAG_MODELS:
+            raise ValueError(f"wind.drag_model {self.drag_model!r} is unknown: choose one of "
+                             f"{', '.join(DRAG_MODELS)}")
         if self.airspeed_mps is not None:
             _number("wind", "airspeed_mps", self.airspeed_mps, lo=0.0, lo_open=True)
         if self.altitude_m is not None:
@@ -169,7 +208,8 @@ class WindSettings:
 
     @property
     def has_wind(self) -> bool:
-        return self.speed_mps > 0 or self.turbulence != "none" or any(g.speed_mps > 0 for g in self.gusts)
+        return (self.speed_mps > 0 or self.turbulence != "none" or bool(self.w20_mps)
+                or any(g.speed_mps > 0 for g in self.gusts))
 
     @property
     def drag_on(self) -> bool:
@@ -187,7 +227,13 @@ class InfraredFaults:
         dropout: probability that a reading is lost in a period (reads
             "nothing in range").
         min_range_m: readings of obstacles nearer than this are lost (read
-            "nothing in range": an infrared sensor folds back below its minimum).
+            "nothing in range": an infrared sensor folds back below its minimum),
+            or read ``min_range_m`` with ``near_reading = "minimum"``.
+        near_reading: "lost" (infrared triangulation, e.g. Sharp GP2Y0A41: the
+            curve folds back below 4 cm) or "minimum" (a time-of-flight ranger,
+            e.g. ST's VL53L1X, datasheet DS12385: about 4 cm minimum, its error
+            roughly constant with distance, +-5 mm noise and +-20 mm offset
+            typical: give noise_m and leave noise_per_m at 0).
         stuck: (sensor index 0-31, time_s) pairs: from that time the sensor
             repeats its last reading.
     """
@@ -196,6 +242,7 @@ class InfraredFaults:
     noise_per_m: float = 0.0
     dropout: float = 0.0
     min_range_m: float = 0.0
+    near_reading: str = "lost"
     stuck: tuple[tuple[int, float], ...] = ()
 
     def __post_init__(self) -> None:
@@ -203,6 +250,9 @@ class InfraredFaults:
         _sigma("infrared", "noise_per_m", self.noise_per_m)
         _probability("infrared", "dropout", self.dropout)
         _number("infrared", "min_range_m", self.min_range_m, lo=0.0)
+        if self.near_reading not in NEAR_READINGS:
+            raise ValueError(f"infrared.near_reading {self.near_reading!r} is unknown: choose one of "
+                             f"{', '.join(NEAR_READINGS)}")
         stuck = tuple((s[0], s[1]) if isinstance(s, (tuple, list)) and len(s) == 2 else s
                       for s in self.stuck)
         object.__setattr__(self, "stuck", stuck)
@@ -224,19 +274,30 @@ class PositionFixSettings:
 
     Attributes:
         noise_m: standard deviation of the white noise on each axis.
+        markov_sigma_m: a first-order Gauss-Markov error on each axis (GNSS's
+            time-correlated error, Groves 2013, sec. 9.4; the estimator models it),
+            its stationary standard deviation; 0: none.
+        markov_time_s: that error's correlation time tau:
+            e_{k+1} = exp(-Ts / tau) e_k + sigma sqrt(1 - exp(-2 Ts / tau)) n_k.
         bias_walk_mps05: a bias random walk on each axis, sigma growing as
-            bias_walk * sqrt(t) [m / sqrt(s)].
-        rate_hz: fixes a second (at most one a control period, 50 Hz).
+            bias_walk * sqrt(t) [m / sqrt(s)] (the estimator is not told of it).
+        rate_hz: fixes a second (at most one a control period, 50 Hz; GNSS
+            receivers give 5-20 Hz).
         latency_s: age of a fix when it arrives (rounded to control periods).
     """
 
     noise_m: float = 0.0
+    markov_sigma_m: float = 0.0
+    markov_time_s: float = 1.0
     bias_walk_mps05: float = 0.0
     rate_hz: float = 50.0
     latency_s: float = 0.0
 
     def __post_init__(self) -> None:
         _sigma("position_fix", "noise_m", self.noise_m)
+        _sigma("position_fix", "markov_sigma_m", self.markov_sigma_m)
+        _number("position_fix", "markov_time_s", self.markov_time_s, lo=0.0, lo_open=True, hi=3600.0,
+                fix="the error's correlation time, > 0 s (GNSS: about 1-100 s)")
         _sigma("position_fix", "bias_walk_mps05", self.bias_walk_mps05)
         _number("position_fix", "rate_hz", self.rate_hz, lo=0.1, hi=50.0,
                 fix="between 0.1 Hz and one fix a control period (50 Hz)")
@@ -244,24 +305,43 @@ class PositionFixSettings:
 
     @property
     def exact(self) -> bool:
-        return (self.noise_m == 0 and self.bias_walk_mps05 == 0 and self.rate_hz >= 50.0
-                and self.latency_s == 0)
+        return (self.noise_m == 0 and self.markov_sigma_m == 0 and self.bias_walk_mps05 == 0
+                and self.rate_hz >= 50.0 and self.latency_s == 0)
 
 
 @dataclass(frozen=True)
 class ImuSettings:
-    """White noise on MuJoCo's accelerometer [m/s^2] and gyro [rad/s], per sample."""
+    """The IMU's errors on MuJoCo's accelerometer and gyro (read once a control period).
+
+    Attributes:
+        accel_noise_mps2, gyro_noise_radps: white noise per sample [m/s^2], [rad/s].
+        accel_bias_mps2, gyro_bias_radps: the turn-on bias, drawn once a flight per
+            axis from N(0, sigma^2) (a consumer MEMS gyro's residual after
+            calibration: 0.1-0.5 deg/s; accelerometer: 0.02-0.1 m/s^2).
+        accel_bias_walk, gyro_bias_walk: the biases' random walk (in-run drift)
+            [m/s^2 / sqrt(s)], [rad/s / sqrt(s)].
+    """
 
     accel_noise_mps2: float = 0.0
     gyro_noise_radps: float = 0.0
+    accel_bias_mps2: float = 0.0
+    gyro_bias_radps: float = 0.0
+    accel_bias_walk: float = 0.0
+    gyro_bias_walk: float = 0.0
 
     def __post_init__(self) -> None:
-        _sigma("imu", "accel_noise_mps2", self.accel_noise_mps2)
-        _sigma("imu", "gyro_noise_radps", self.gyro_noise_radps)
+        for name in ("accel_noise_mps2", "gyro_noise_radps", "accel_bias_mps2", "gyro_bias_radps",
+                     "accel_bias_walk", "gyro_bias_walk"):
+            _sigma("imu", name, getattr(self, name))
+
+    @property
+    def biased(self) -> bool:
+        return (self.accel_bias_mps2 > 0 or self.gyro_bias_radps > 0 or self.accel_bias_walk > 0
+                or self.gyro_bias_walk > 0)
 
     @property
     def exact(self) -> bool:
-        return self.accel_noise_mps2 == 0 and self.gyro_noise_radps == 0
+        return self.accel_noise_mps2 == 0 and self.gyro_noise_radps == 0 and not self.biased
 
 
 @dataclass(frozen=True)
@@ -330,6 +410,7 @@ class DisturbanceSettings:
 
     seed: int = 0
     state: str = "auto"
+    estimator: str = "eskf"
     wind: WindSettings = field(default_factory=WindSettings)
     infrared: InfraredFaults = field(default_factory=InfraredFaults)
     position_fix: PositionFixSettings = field(default_factory=PositionFixSettings)
@@ -341,6 +422,8 @@ class DisturbanceSettings:
             raise ValueError(f"seed must be a whole number >= 0, got {self.seed!r}")
         if self.state not in STATE_SOURCES:
             raise ValueError(f"state {self.state!r} is unknown: choose one of {', '.join(STATE_SOURCES)}")
+        if self.estimator not in ESTIMATORS:
+            raise ValueError(f"estimator {self.estimator!r} is unknown: choose one of {', '.join(ESTIMATORS)}")
 
     @property
     def estimated(self) -> bool:
@@ -390,13 +473,14 @@ class DisturbanceSettings:
             except TypeError as exc:
                 raise ValueError(f"{source}: [{section}]: {exc}") from None
 
-        top = {"seed", "state", "wind", "infrared", "position_fix", "imu", "vehicle"}
+        top = {"seed", "state", "estimator", "wind", "infrared", "position_fix", "imu", "vehicle"}
         unknown = sorted(set(data) - top)
         if unknown:
             raise ValueError(f"{source}: unknown key(s) {', '.join(unknown)}; known: {', '.join(sorted(top))}")
         try:
             return cls(
                 seed=data.get("seed", 0), state=data.get("state", "auto"),
+                estimator=data.get("estimator", "eskf"),
                 wind=take("wind", WindSettings, data.get("wind", {}), {"gusts": ("gust", Gust)}),
                 infrared=take("infrared", InfraredFaults, data.get("infrared", {})),
                 position_fix=take("position_fix", PositionFixSettings, data.get("position_fix", {})),
@@ -427,11 +511,29 @@ def load_disturbances(path: str | Path) -> DisturbanceSettings:
     return DisturbanceSettings.from_mapping(data, source=str(p))
 
 
+#: The named worlds (``--world NAME``): each a documented disturbance file in
+#: scenarios/worlds/ (calm: the paper's; breezy, gusty: wind with good sensors;
+#: degraded: biased, late and correlated sensors).
+WORLDS = ("calm", "breezy", "gusty", "degraded")
+WORLDS_DIR = Path(__file__).resolve().parents[2] / "scenarios" / "worlds"
+
+
+def world_file(name: str) -> Path:
+    """The file of a named world, or ``name`` itself when it names a .toml file;
+    ValueError naming the known worlds."""
+    if name in WORLDS:
+        return WORLDS_DIR / f"{name}.toml"
+    if str(name).endswith(".toml"):
+        return Path(name)
+    raise ValueError(f"world {name!r} is unknown: choose one of {', '.join(WORLDS)} or give a "
+                     "disturbance file FILE.toml")
+
+
 #: The option names :func:`settings_from_options` takes (``quadbug fly``'s parsed names).
-OPTION_NAMES = ("disturbances_file", "seed", "wind_mps", "wind_from_deg", "turbulence",
+OPTION_NAMES = ("world", "disturbances_file", "seed", "wind_mps", "wind_from_deg", "turbulence",
                 "ir_noise_m", "ir_dropout", "gps_noise_m", "rotor_faults")
 #: The setting each option replaces, as the message of a bad value names it.
-OPTION_KEYS = {"seed": "seed", "wind_mps": "wind.speed_mps", "wind_from_deg": "wind.from_deg",
+OPTION_KEYS = {"world": "world", "seed": "seed", "wind_mps": "wind.speed_mps", "wind_from_deg": "wind.from_deg",
                "turbulence": "wind.turbulence", "ir_noise_m": "infrared.noise_m",
                "ir_dropout": "infrared.dropout", "gps_noise_m": "position_fix.noise_m",
                "rotor_faults": "vehicle.rotor_faults"}
@@ -448,20 +550,25 @@ def name_option(message: str, labels: dict[str, str]) -> str:
     return message
 
 
-def settings_from_options(*, disturbances_file=None, seed=None, wind_mps=None, wind_from_deg=None,
+def settings_from_options(*, world=None, disturbances_file=None, seed=None, wind_mps=None, wind_from_deg=None,
                           turbulence=None, ir_noise_m=None, ir_dropout=None, gps_noise_m=None,
                           rotor_faults=None) -> "DisturbanceSettings | None":
     """The DisturbanceSettings of ``quadbug fly``'s disturbance options, or None when
     none is given: the file's set (or the defaults), each given option replacing its
-    value. ``rotor_faults`` is a sequence of (rotor, fraction, time_s). The one builder
+    value; ``world`` a named world (:data:`WORLDS`) or its file. ``rotor_faults`` is a
+    sequence of (rotor, fraction, time_s). The one builder
     of the command line and of the campaigns' swept world (a row flies again with the
     same options). ValueError naming a bad value."""
-    given = dict(disturbances_file=disturbances_file, seed=seed, wind_mps=wind_mps,
+    given = dict(world=world, disturbances_file=disturbances_file, seed=seed, wind_mps=wind_mps,
                  wind_from_deg=wind_from_deg, turbulence=turbulence, ir_noise_m=ir_noise_m,
                  ir_dropout=ir_dropout, gps_noise_m=gps_noise_m, rotor_faults=rotor_faults)
     if all(v is None for v in given.values()):
         return None
-    s = load_disturbances(disturbances_file) if disturbances_file else DisturbanceSettings()
+    if world is not None and disturbances_file is not None:
+        raise ValueError(f"world {world!r} and disturbance file {disturbances_file} both give the whole "
+                         "world: give one (options on the command line change either)")
+    base = world_file(world) if world is not None else disturbances_file
+    s = load_disturbances(base) if base else DisturbanceSettings()
     if seed is not None:
         s = dataclasses.replace(s, seed=seed)
     wind = {k: v for k, v in (("speed_mps", wind_mps), ("from_deg", wind_from_deg),

@@ -59,6 +59,15 @@ class RotorActuation:
         """The rotors' own thrust now (before faults)."""
         return self._thrust
 
+    def delivered_now(self, time_s: float) -> np.ndarray:
+        """The thrusts the rotors deliver now (their own thrust with the faults due by
+        ``time_s``), a new array: what the rotor drag scales with."""
+        out = self._thrust.copy()
+        for i, frac, t in self._faults:
+            if time_s >= t:
+                out[i] *= frac
+        return out
+
     def step(self, command_n: np.ndarray, time_s: float) -> np.ndarray:
         """The thrusts over the physics step starting at ``time_s`` (a new array)."""
         c = np.asarray(command_n, float)

@@ -1,6 +1,8 @@
 """Wind: MuJoCo's drag model, a mean wind, Dryden turbulence and 1-cosine gusts.
 
-Drag. MuJoCo's own fluid model ("Fluid forces", inertia-based model, MuJoCo
+Drag. The default is the measured rotor and body drag of :mod:`.drag`. The
+earlier model, ``wind.drag_model = "inertia_box"``, kept to compare: MuJoCo's own
+fluid model ("Fluid forces", inertia-based model, MuJoCo
 documentation, Computation chapter) acts on the vehicle when ``opt.density`` and
 ``opt.viscosity`` are positive; ``opt.wind`` is the air's velocity, uniform in
 space and changed here every physics step. The body is taken as the box with its
@@ -13,11 +15,10 @@ body v = R' (w - v_body) (R the body's orientation), the force is
 (quadratic form drag plus Stokes drag; MuJoCo adds the matching angular terms).
 That is a drag coefficient of 1 on the box's cross-section 4 r_j r_k: a drag area
 C_d A = 0.047 m^2 sideways and 0.12 m^2 vertically (0.46 N at 4 m/s sideways). It is
-not fitted to a measured vehicle (README, Known limitations); a per-axis quadratic
+not fitted to a measured vehicle (0.46 N at 4 m/s where measured vehicles show 1.2-2 N,
+and it follows a mass or inertia error); a per-axis quadratic
 law, so a wind along a diagonal of the body pushes up to 29 % less than along an arm.
-Why MuJoCo's model rather than an explicit force: it follows the vehicle's attitude
-(a tilted vehicle shows more area), costs nothing in Python, and is MuJoCo's own
-(:func:`inertia_box_drag` restates it for the tests).
+(:func:`inertia_box_drag` restates it for the tests.)
 
 Turbulence. Dryden's model with the MIL-HDBK-1797 (MIL-F-8785C) low-altitude
 intensities and scales, altitude h in feet:
@@ -25,7 +26,15 @@ intensities and scales, altitude h in feet:
     sigma_w = 0.1 W20,  sigma_u = sigma_v = sigma_w / (0.177 + 0.000823 h)^0.4,
     L_w = h,            L_u = L_v = h / (0.177 + 0.000823 h)^1.2,
 
-W20 (the wind at 20 ft) 15 / 30 / 45 knots for light / moderate / severe. With V
+W20 (the wind at 20 ft) 15 / 30 / 45 knots for light / moderate / severe, the
+standard's meaning of the three words. The intensity follows the mean wind when
+``turbulence = "mean_wind"``: MIL-F-8785C's mean wind at altitude is the log profile
+
+    W(h) = W20 ln(h / z0) / ln(20 ft / z0),   z0 = 0.15 ft (Category C),
+
+so a mean wind W at the Dryden altitude h gives W20 = W ln(20 ft / z0) / ln(h / z0)
+(:func:`w20_from_mean_wind`; 4 m/s at 5 m: W20 = 4.17 m/s, 8.1 kt, sigma_u 0.81 m/s
+where "light" would give 1.50 m/s); or W20 is given (``w20_mps``). With V
 the speed through the frozen field, the one-sided spectra over omega [rad/s]:
 
     Phi_u(w) = sigma_u^2 (2 L_u / (pi V)) / (1 + (L_u w / V)^2)
@@ -40,7 +49,9 @@ A_d = expm(A h) and Q_d from Van Loan's exponential, scaled so the stationary
 variance is sigma^2. So the sampled sequence has exactly the Dryden
 autocovariance at the sample times, whatever the step.
 
-Gusts: ``(V_m / 2) (1 - cos(2 pi (t - t0) / T))`` over [t0, t0 + T], horizontal.
+Gusts: ``(V_m / 2) (1 - cos(2 pi (t - t0) / T))`` over [t0, t0 + T], horizontal: the
+discrete 1-cosine gust of CS-25.341(a) (EASA certification specifications for large
+aeroplanes; MIL-F-8785C 3.7.4), its gradient distance given here as a duration.
 
 Units SI; world frame z up; directions in degrees clockwise from north (+y).
 """
@@ -55,7 +66,8 @@ from scipy.linalg import cholesky, expm, solve_continuous_lyapunov
 
 from quadbug_mj.disturbances.settings import Gust, WindSettings
 
-__all__ = ["KNOT_MPS", "W20_KNOTS", "FOOT_M", "dryden_parameters", "dryden_psd", "DrydenTurbulence",
+__all__ = ["KNOT_MPS", "W20_KNOTS", "FOOT_M", "w20_from_mean_wind", "mean_wind_at", "dryden_parameters",
+           "turbulence_parameters", "dryden_psd", "DrydenTurbulence",
            "wind_vector", "gust_speed", "WindField", "inertia_box_half_sizes", "inertia_box_drag"]
 
 KNOT_MPS = 0.514444
@@ -70,18 +82,51 @@ def wind_vector(speed_mps: float, from_deg: float) -> np.ndarray:
     return np.array([-speed_mps * math.sin(a), -speed_mps * math.cos(a), 0.0])
 
 
-def dryden_parameters(level: str, altitude_m: float) -> dict[str, float]:
+def w20_from_mean_wind(speed_mps: float, altitude_m: float, roughness_m: float) -> float:
+    """W20 [m/s] whose log profile (module doc) gives ``speed_mps`` at ``altitude_m``
+    over a surface of roughness z0 = ``roughness_m``; ValueError below z0."""
+    if not altitude_m > roughness_m:
+        raise ValueError(f"the mean wind's altitude {altitude_m:g} m is not above the surface "
+                         f"roughness z0 = {roughness_m:g} m: fly higher or give wind.w20_mps")
+    return speed_mps * math.log(20.0 * FOOT_M / roughness_m) / math.log(altitude_m / roughness_m)
+
+
+def mean_wind_at(w20_mps: float, altitude_m: float, roughness_m: float) -> float:
+    """The log profile's mean wind [m/s] at ``altitude_m`` for a wind W20 at 20 ft."""
+    return w20_mps * math.log(altitude_m / roughness_m) / math.log(20.0 * FOOT_M / roughness_m)
+
+
+def dryden_parameters(level: str | float, altitude_m: float) -> dict[str, float]:
     """sigma_u, sigma_v, sigma_w [m/s] and L_u, L_v, L_w [m] (module doc), MIL-HDBK-1797
-    low altitude. The model holds from 10 ft (3.05 m) to 1000 ft: h is clamped to it."""
-    if level not in W20_KNOTS:
-        raise ValueError(f"turbulence level {level!r} is unknown: choose one of {', '.join(W20_KNOTS)}")
+    low altitude, for a named level (none, light, moderate, severe) or a W20 in m/s.
+    The model holds from 10 ft (3.05 m) to 1000 ft: h is clamped to it."""
+    if isinstance(level, str):
+        if level not in W20_KNOTS:
+            raise ValueError(f"turbulence level {level!r} is unknown: choose one of {', '.join(W20_KNOTS)}")
+        w20 = W20_KNOTS[level] * KNOT_MPS
+    else:
+        w20 = float(level)
     h_ft = min(max(altitude_m / FOOT_M, 10.0), 1000.0)
     k = 0.177 + 0.000823 * h_ft
-    sigma_w = 0.1 * W20_KNOTS[level] * KNOT_MPS
+    sigma_w = 0.1 * w20
     sigma_uv = sigma_w / k ** 0.4
     l_uv = h_ft / k ** 1.2 * FOOT_M
     return {"sigma_u_mps": sigma_uv, "sigma_v_mps": sigma_uv, "sigma_w_mps": sigma_w,
-            "L_u_m": l_uv, "L_v_m": l_uv, "L_w_m": h_ft * FOOT_M}
+            "L_u_m": l_uv, "L_v_m": l_uv, "L_w_m": h_ft * FOOT_M, "w20_mps": w20}
+
+
+def turbulence_parameters(settings: WindSettings, altitude_m: float) -> dict[str, float]:
+    """Dryden's parameters (:func:`dryden_parameters`) of a wind's settings at the
+    mission's altitude (``settings.altitude_m`` when given): W20 given, from the mean
+    wind (``turbulence = "mean_wind"``) or the named level's."""
+    h = settings.altitude_m if settings.altitude_m is not None else altitude_m
+    if settings.w20_mps is not None:
+        w20: str | float = settings.w20_mps
+    elif settings.turbulence == "mean_wind":
+        w20 = w20_from_mean_wind(settings.speed_mps, h, settings.roughness_m)
+    else:
+        w20 = settings.turbulence
+    return dryden_parameters(w20, h)
 
 
 def dryden_psd(omega: np.ndarray, sigma: float, length_m: float, airspeed_mps: float,
@@ -209,10 +254,10 @@ class WindField:
         h = settings.altitude_m if settings.altitude_m is not None else altitude_m
         self.airspeed_mps = (settings.airspeed_mps if settings.airspeed_mps is not None
                              else max(1.0, settings.speed_mps + 1.0))
-        self.dryden = dryden_parameters(settings.turbulence, h)
+        self.dryden = turbulence_parameters(settings, altitude_m)
         self.dryden_altitude_m = h
         self.turbulence = None
-        if settings.turbulence != "none":
+        if self.dryden["sigma_w_mps"] > 0:
             d = self.dryden
             self.turbulence = DrydenTurbulence(
                 (d["sigma_u_mps"], d["sigma_v_mps"], d["sigma_w_mps"]),

@@ -37,6 +37,7 @@ from quadbug_mj.mission.flight import MAX_FLIGHT_TIME_S, Arrival, FlightResult, 
 from quadbug_mj.mission.reference import PlannerReference
 from quadbug_mj.mission.settings import (MAX_SPEED_MPS, MIN_SPEED_MPS, PLANNERS, MissionSettings,
                                          option_label, check_sensor_range)
+from quadbug_mj.disturbances.wind import turbulence_parameters
 from quadbug_mj.planning import PlannerSettings, make_planner
 from quadbug_mj.sim.dynamics import QuadrotorModel, X, Y, Z
 from quadbug_mj.sim.ir_ring import default_sensor_range_m
@@ -57,6 +58,12 @@ ESTIMATED_ARRIVAL_RADIUS_M = 0.02
 ESTIMATED_ARRIVAL_SPEED_MPS = 0.05
 #: The paper's calm arrival: within 1 cm of the goal at under 1 cm/s, held 1 s.
 PAPER_ARRIVAL = (0.01, 0.01, 1.0)
+#: How far turbulence moves a hovering vehicle within a 1 s hold, per m/s of Dryden's
+#: sigma_u [m / (m/s)]: the 95th percentile of the largest error of 1 s windows of a
+#: 50 s hover in MIL-F-8785C turbulence from the mean wind (1.5-9 m/s; sigma_u
+#: 0.3-1.8 m/s) with the measured drag was 0.058-0.073 sigma_u for the paper's PFC and
+#: the constrained controller alike (tests/test_faithful_world.py flies it again).
+TURBULENCE_HOLD_ALLOWANCE_S = 0.08
 
 
 def arrival_for(goal_xyz, disturbances: DisturbanceSettings | None, estimated: bool,
@@ -66,11 +73,17 @@ def arrival_for(goal_xyz, disturbances: DisturbanceSettings | None, estimated: b
     * The paper's calm world (no disturbance): :data:`PAPER_ARRIVAL`, the speed
       judged every period.
     * A disturbed world: the radius is the paper's 1 cm plus two standard deviations
-      of the position fix's white noise (the part of the estimate's error the vehicle
-      cannot know: the controller settles the estimate, the truth lies about that far
-      off), the speed 1 cm/s judged as the mean velocity over the 1 s hold (in
-      turbulence the vehicle holds its place to millimetres while its instantaneous
-      speed jitters by centimetres a second). A fix whose bias walks is not in the
+      of the position fix's error, white and Gauss-Markov (the part of the estimate's
+      error the vehicle cannot know: the controller settles the estimate, the truth
+      lies about that far off; a Gauss-Markov error of 2 cm / 1 s leaves the best
+      filter 1.4-1.6 cm a axis, its steady-state Riccati solution); the speed 1 cm/s
+      plus, with a Gauss-Markov error e, two standard deviations of its mean rate over
+      the hold T, sigma sqrt(2 (1 - exp(-T / tau))) / T (the truth wanders with the
+      estimate's error while the estimate holds still); in turbulence both grow by
+      what it moves a hovering vehicle within the hold
+      (:data:`TURBULENCE_HOLD_ALLOWANCE_S` sigma_u, and that over the hold); the speed
+      judged as the mean velocity over the 1 s hold (in turbulence the vehicle holds its place to
+      millimetres while its instantaneous speed jitters by centimetres a second). A fix whose bias walks is not in the
       radius: the vehicle really is off the goal then, and the flight says so.
     * ``user`` (``--arrival RADIUS SPEED HOLD``): those numbers, the speed judged as
       the world asks (mean over the hold when disturbed).
@@ -84,8 +97,17 @@ def arrival_for(goal_xyz, disturbances: DisturbanceSettings | None, estimated: b
         radius, speed, hold = user
         source = "user"
     elif disturbed:
-        radius = PAPER_ARRIVAL[0] + 2.0 * disturbances.position_fix.noise_m
-        speed, hold = PAPER_ARRIVAL[1], PAPER_ARRIVAL[2]
+        fix = disturbances.position_fix
+        radius = PAPER_ARRIVAL[0] + 2.0 * math.hypot(fix.noise_m, fix.markov_sigma_m)
+        hold = PAPER_ARRIVAL[2]
+        speed = PAPER_ARRIVAL[1]
+        if fix.markov_sigma_m > 0:  # the fix error's mean rate over the hold, two sigmas
+            tau = fix.markov_time_s
+            speed += 2.0 * fix.markov_sigma_m * math.sqrt(2.0 * (1.0 - math.exp(-hold / tau))) / hold
+        sigma_u = turbulence_parameters(disturbances.wind, float(goal_xyz[2]))["sigma_u_mps"]
+        if sigma_u > 0:  # the turbulence's push within the hold (TURBULENCE_HOLD_ALLOWANCE_S)
+            radius += TURBULENCE_HOLD_ALLOWANCE_S * sigma_u
+            speed += TURBULENCE_HOLD_ALLOWANCE_S * sigma_u / hold
         source = "derived"
     else:
         radius, speed, hold = PAPER_ARRIVAL
@@ -112,8 +134,11 @@ def disturbance_record(settings: DisturbanceSettings | None, disturbed: Disturbe
             est = disturbed.estimates[:n]
             errors = np.linalg.norm(est[:, [X, Y, Z]] - result.states[:, [X, Y, Z]], axis=1)
             series["estimate"] = est.copy()
-            # (horizontal, vertical) x (var p, cov pv, var v)
+            # the covariance of (x, y, z, vx, vy, vz), (n, 6, 6)
             series["covariance_pv"] = disturbed.covariances[:n].copy()
+            if disturbed.settings.estimator == "eskf":
+                series["attitude_sigma_rad"] = disturbed.attitude_sigmas[:n].copy()
+                series["nis"] = disturbed.nis[:n].copy()
         if disturbed.wind is not None:
             series["wind_mps"] = disturbed.wind_mps[:n].copy()
     out["estimation_error_m"] = {"median": float(np.median(errors)) if n else 0.0,

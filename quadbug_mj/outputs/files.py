@@ -32,7 +32,8 @@ A key is ``group/name``: the group ``series`` holds :meth:`FlightResult.series_a
 ``inputs``, ``thrusts_n``, ``controller_time_s``, ``saturated``); the others are the
 result's ``*_series`` extras (a mission's ``planner_series``: ``scan_m``, ``mode``,
 ``m_line``; a disturbed world's ``disturbance_series``: ``wind_mps``, ``estimate``,
-``covariance_pv``), each with one row per control period (``rows``). A relative
+``covariance_pv`` (n, 6, 6), with the error-state filter ``attitude_sigma_rad`` and
+``nis``, -1 in a period without a fix), each with one row per control period (``rows``). A relative
 ``file`` is beside the JSON; an absolute one (the ``--json`` copy) is where the run
 wrote it. :func:`load_result` reads both files back into the dictionary that
 ``FlightResult.to_dict(series=True)`` gives, with numpy arrays for the series, and
