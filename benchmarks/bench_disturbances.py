@@ -17,6 +17,7 @@ import argparse
 import dataclasses
 import os
 import statistics
+import time
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
@@ -35,8 +36,12 @@ WORLDS = {"calm": None,
           "earlier set, position filter": dataclasses.replace(EARLIER, estimator="position")}
 
 
-def flight(disturbances):
-    return fly_mission("paper-2", MissionSettings(planner="bug2", disturbances=disturbances))
+def flight(disturbances) -> float:
+    """Simulated seconds per second of this process's CPU time (robust to a shared
+    machine's scheduling, unlike the wall clock's real-time factor)."""
+    t = time.process_time()
+    r = fly_mission("paper-2", MissionSettings(planner="bug2", disturbances=disturbances))
+    return r.sim_time_s / (time.process_time() - t)
 
 
 def main(repeats: int) -> None:
@@ -45,10 +50,11 @@ def main(repeats: int) -> None:
     rtf = {name: [] for name in WORLDS}
     for _ in range(repeats):  # interleaved: every world sees the machine's same states
         for name, w in WORLDS.items():
-            rtf[name].append(flight(w).realtime_factor)
+            rtf[name].append(flight(w))
     calm = max(rtf["calm"])
-    print(f"scenario 2, bug2, no video, {repeats} runs each (real-time factor: median, best; "
-          "cost of a simulated second against the calm flight's, from the best)")
+    print(f"scenario 2, bug2, no video, {repeats} runs each (simulated s per CPU s, mission set-up "
+          "included: median, best; the cost of a simulated second against the calm flight's, "
+          "from the best)")
     for name, values in rtf.items():
         best = max(values)
         print(f"  {name:30s} {statistics.median(values):6.1f} {best:6.1f}   cost x{calm / best:4.2f}")

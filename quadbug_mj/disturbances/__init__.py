@@ -30,6 +30,7 @@ import math
 from typing import Any
 
 import mujoco
+import numba
 import numpy as np
 
 from quadbug_mj.estimation import (ATTITUDE_DRIFT_FLOOR_RADPS, ESKF_ACCEL_BIAS_FLOOR_MPS2,
@@ -52,11 +53,35 @@ __all__ = ["DisturbanceSettings", "WindSettings", "Gust", "InfraredFaults", "Pos
            "ImuSettings", "VehicleFaults", "RotorFault", "TURBULENCE_LEVELS", "STATE_SOURCES",
            "load_disturbances", "DisturbedWorld", "IMU_ACCEL", "IMU_GYRO"]
 
+_X, _Y, _PSI = X, Y, PSI  # (module constants: the kernel compiles them in)
 #: Below this yaw error the scan is only shifted to the estimated position: the turn
 #: would move a hit 0.78 m from the centre (ring 0.38 + range 0.4) by under 0.1 mm.
 SMALL_YAW_ERROR_RAD = 1e-4
 IMU_ACCEL = "imu_accel"
 IMU_GYRO = "imu_gyro"
+
+
+@numba.njit(cache=True)
+def _place_kernel(origins, dirs, qpos, est, psi_true, small_yaw):  # pragma: no cover - compiled
+    """In place: the beams' origins and directions turned about the true position by the
+    estimate's yaw error and moved to the estimated position (a yaw error under
+    ``small_yaw``: moved only; the turn would move a hit 0.78 m away by under 0.1 mm)."""
+    tx, ty = qpos[0], qpos[1]
+    ex, ey = est[_X], est[_Y]
+    dpsi = est[_PSI] - psi_true
+    if abs(dpsi) < small_yaw:
+        for i in range(origins.shape[0]):
+            origins[i, 0] += ex - tx
+            origins[i, 1] += ey - ty
+        return
+    c, s = math.cos(dpsi), math.sin(dpsi)
+    for i in range(origins.shape[0]):
+        ox, oy = origins[i, 0] - tx, origins[i, 1] - ty
+        origins[i, 0] = c * ox - s * oy + ex
+        origins[i, 1] = s * ox + c * oy + ey
+        dx, dy = dirs[i, 0], dirs[i, 1]
+        dirs[i, 0] = c * dx - s * dy
+        dirs[i, 1] = s * dx + c * dy
 
 
 class _StateSource:
@@ -99,6 +124,10 @@ class DisturbedWorld:
             scale = s.wind.air_density_kgpm3 / SEA_LEVEL_DENSITY_KGPM3
             self._drag_args = (self.drag.rotor_drag, self.drag.kf_ns2,
                                *(c * scale for c in self.drag.body_drag_kgpm))
+            d = world.data  # views of mjData's and the option's buffers, made once
+            self._drag_views = (d.qvel, plant.qvel_adr, d.xmat, plant.body_id, model.opt.wind, d.ctrl,
+                                np.asarray(plant.actuator_ids, np.intp), d.xfrc_applied)
+            self._rotor_ids = np.arange(4, dtype=np.intp)
         # the wind changes once a control period: the Dryden filters are discretised
         # exactly at Ts (their bandwidths, V/L <= 1.2 rad/s at 5 m, are far below
         # the 157 rad/s Nyquist rate of Ts)
@@ -112,6 +141,10 @@ class DisturbedWorld:
                          if not s.infrared.exact else None)
         self.state_source = None
         self.filter = None
+        #: True when the estimator computes the IMU's sensors itself each period (the
+        #: plant's sensor gate may then skip a period's sensor stage)
+        self.reads_imu_itself = s.estimated and s.estimator == "eskf"
+        self._contact_bit = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
         if s.estimated:
             obj = mujoco.mjtObj.mjOBJ_SENSOR
             ids = [mujoco.mj_name2id(model, obj, world.vehicle_prefix + n) for n in (IMU_ACCEL, IMU_GYRO)]
@@ -204,11 +237,10 @@ class DisturbedWorld:
             if self._periods < len(self.wind_mps):
                 self.wind_mps[self._periods] = v
         if self.drag is not None:
-            plant, d = self.plant, self.world.data
-            thrusts = (self.actuation.delivered_now(time_s) if self.actuation is not None
-                       else d.ctrl[plant.actuator_ids])
-            drag_kernel(d.qvel, plant.qvel_adr, d.xmat, plant.body_id, model.opt.wind, thrusts,
-                        *self._drag_args, d.xfrc_applied)
+            qvel, qvel_adr, xmat, body, wind, ctrl, ids, xfrc = self._drag_views
+            if self.actuation is not None:
+                ctrl, ids = self.actuation.delivered_now(time_s), self._rotor_ids
+            drag_kernel(qvel, qvel_adr, xmat, body, wind, ctrl, ids, *self._drag_args, xfrc)
         self._periods += 1
 
     def substep(self, model, command_n: np.ndarray, time_s: float) -> np.ndarray:
@@ -223,23 +255,15 @@ class DisturbedWorld:
     def scan(self, world) -> RangeScan:
         """The ring as the planner gets it: MuJoCo's readings with their faults, placed
         about the estimated pose (the beams' geometry relative to the vehicle is
-        MuJoCo's; the vehicle's position and yaw are the estimate's)."""
+        MuJoCo's; the vehicle's position and yaw are the estimate's). One scan object:
+        :func:`read_scan`'s fresh arrays are changed in place."""
         scan = read_scan(world)
-        distances, origins, dirs = scan.distances_m, scan.origins_xy, scan.directions_xy
         if self.infrared is not None:
-            distances = self.infrared.apply(float(world.data.time), distances, scan.range_m)
+            self.infrared.apply_in_place(float(world.data.time), scan.distances_m, scan.range_m)
         if self.state_source is not None and self._k > 0:
             est = self.estimates[min(self._k, len(self.estimates)) - 1]
-            true_xy = self._qpos[:2]
-            dpsi = est[PSI] - self._psi_true
-            if abs(dpsi) < SMALL_YAW_ERROR_RAD:  # a turn that moves a hit by < 0.1 mm: skipped
-                origins = origins + (est[X:Y + 1:Y - X] - true_xy)
-            else:
-                c, s = math.cos(dpsi), math.sin(dpsi)
-                rot = np.array([[c, -s], [s, c]])
-                origins = (origins - true_xy) @ rot.T + est[X:Y + 1:Y - X]
-                dirs = dirs @ rot.T
-        scan = RangeScan(origins_xy=origins, directions_xy=dirs, distances_m=distances, range_m=scan.range_m)
+            _place_kernel(scan.origins_xy, scan.directions_xy, self._qpos, est, self._psi_true,
+                          SMALL_YAW_ERROR_RAD)
         return scan
 
     # -- the state source's role ------------------------------------------------------
@@ -259,10 +283,13 @@ class DisturbedWorld:
         if k < len(self.estimates):
             self.estimates[k] = x
             f = self.filter
-            self.covariances[k] = f.covariance()
-            if self._end_of_period:  # the error-state filter
-                self.attitude_sigmas[k] = f.attitude_sigma_rad()
+            if self._end_of_period:  # the error-state filter: from its covariance, no copies
+                p = f.covariance_view
+                self.covariances[k] = p[:6, :6]
+                np.sqrt(p.diagonal()[6:9], out=self.attitude_sigmas[k])
                 self.nis[k] = f.last_nis
+            else:
+                self.covariances[k] = f.covariance()
         w, qx, qy, qz = self._qpos[3:7].tolist()  # the true yaw (Z-Y-X)
         self._psi_true = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
         self._k += 1
@@ -283,7 +310,14 @@ class DisturbedWorld:
             return self.estimates[0].copy()
         if self._end_of_period:  # the IMU at the period's end: MuJoCo's own sensor stages
             m, d = plant.model, plant.data
-            mujoco.mj_forwardSkip(m, d, mujoco.mjtStage.mjSTAGE_NONE, 1)  # no sensors: no rays cast
+            if plant.far_from_everything:  # no contact possible: collision detection skipped too
+                opt = m.opt
+                flags = opt.disableflags
+                opt.disableflags = flags | self._contact_bit
+                mujoco.mj_forwardSkip(m, d, mujoco.mjtStage.mjSTAGE_NONE, 1)  # no sensors: no rays cast
+                opt.disableflags = flags
+            else:
+                mujoco.mj_forwardSkip(m, d, mujoco.mjtStage.mjSTAGE_NONE, 1)
             # the body accelerations the accelerometer reads: mj_sensorAcc would reuse the
             # last step's (its flag is left set), 9 mm/s^2 off here
             mujoco.mj_rnePostConstraint(m, d)

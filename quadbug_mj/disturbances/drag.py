@@ -105,11 +105,12 @@ def drag_force_body(coefficients: DragCoefficients, airspeed_body_mps, thrusts_n
 
 
 @numba.njit(cache=True)
-def drag_kernel(qvel, qvel_adr, xmat, body, wind, thrusts, rotor_drag, kf, cx, cy, cz,
+def drag_kernel(qvel, qvel_adr, xmat, body, wind, thrusts, thrust_ids, rotor_drag, kf, cx, cy, cz,
                 xfrc):  # pragma: no cover - compiled
     """The drag of the module doc into ``xfrc[body, 0:3]`` (world frame), from the
     free joint's world velocity ``qvel[qvel_adr:+3]``, the body's orientation
-    ``xmat[body]`` (row-major body-to-world), the wind and the delivered thrusts;
+    ``xmat[body]`` (row-major body-to-world), the wind and the delivered thrusts
+    ``thrusts[thrust_ids]`` (mjData's ctrl and the actuators' ids: no copy);
     ``cx, cy, cz`` already scaled by the air's density."""
     wx = qvel[qvel_adr] - wind[0]
     wy = qvel[qvel_adr + 1] - wind[1]
@@ -120,8 +121,8 @@ def drag_kernel(qvel, qvel_adr, xmat, body, wind, thrusts, rotor_drag, kf, cx, c
     by = m[1] * wx + m[4] * wy + m[7] * wz
     bz = m[2] * wx + m[5] * wy + m[8] * wz
     omega = 0.0
-    for i in range(thrusts.shape[0]):
-        omega += math.sqrt(max(thrusts[i], 0.0) / kf)
+    for i in range(thrust_ids.shape[0]):
+        omega += math.sqrt(max(thrusts[thrust_ids[i]], 0.0) / kf)
     k = rotor_drag * omega
     speed = math.sqrt(bx * bx + by * by + bz * bz)
     fx = -k * bx - cx * speed * bx

@@ -103,13 +103,16 @@ class InfraredFaultModel:
 
     def apply(self, time_s: float, distances_m: np.ndarray, range_m: float) -> np.ndarray:
         """The faulty readings (a new array) for the exact ones at ``time_s``."""
+        return self.apply_in_place(time_s, np.array(distances_m, float), range_m)
+
+    def apply_in_place(self, time_s: float, d: np.ndarray, range_m: float) -> np.ndarray:
+        """:meth:`apply` writing over ``d`` (float64, the exact readings), returned."""
         n = self.n
         if self._row >= len(self._block):  # 500 periods of draws: normals, then uniforms
             self._block = np.hstack([self.rng.standard_normal((500, n)), self.rng.random((500, n))])
             self._row = 0
         draws = self._block[self._row]
         self._row += 1
-        d = np.array(distances_m, float)
         _ir_kernel(d, draws, *self._args, float(range_m), self._near_minimum)
         if self._stuck:
             for index, t in self._stuck:

@@ -350,11 +350,33 @@ def _update(x, p, z, r_var, pht, k_gain, tmp):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
+def _state12(x, gyro, psi_prev, has_psi, qpos, qvel, out):  # pragma: no cover - compiled
+    for i in range(3):
+        qpos[i] = x[i]
+        qvel[i] = x[3 + i]
+        qvel[3 + i] = gyro[i] - x[10 + i]
+    qpos[3], qpos[4], qpos[5], qpos[6] = x[6], x[7], x[8], x[9]
+    state_kernel(qpos, qvel, psi_prev, has_psi, out)
+
+
+@numba.njit(cache=True)
 def _eskf_period(x, p, u, k, fix_period, z, hist_x, hist_p, hist_u, ts, gravity, noise, phi, r_var,
-                 f_mat, tmp, r, rt, pht, k_gain):  # pragma: no cover - compiled
+                 f_mat, tmp, r, rt, pht, k_gain, psi_prev, has_psi, qpos, qvel,
+                 out):  # pragma: no cover - compiled
     """Period k -> k + 1 with the inputs u, and a fix of period ``fix_period`` (-1: none)
-    replayed from its period (module doc). The history holds H = len(hist_x) periods
-    (slot i % H). Returns the fix's NIS (-1 without a fix)."""
+    replayed from its period (module doc), then the 12-state estimate into ``out``.
+    The history holds H = len(hist_x) periods (slot i % H). Returns the fix's NIS (-1
+    without a fix)."""
+    nis = _eskf_advance(x, p, u, k, fix_period, z, hist_x, hist_p, hist_u, ts, gravity, noise, phi,
+                        r_var, f_mat, tmp, r, rt, pht, k_gain)
+    _state12(x, u[6:9], psi_prev, has_psi, qpos, qvel, out)
+    return nis
+
+
+@numba.njit(cache=True)
+def _eskf_advance(x, p, u, k, fix_period, z, hist_x, hist_p, hist_u, ts, gravity, noise, phi, r_var,
+                  f_mat, tmp, r, rt, pht, k_gain):  # pragma: no cover - compiled
+    """:func:`_eskf_period` without the 12-state output."""
     n_hist = hist_x.shape[0]
     _predict(x, p, u, ts, gravity, noise, phi, f_mat, tmp, r, rt)
     slot_u = k % n_hist
@@ -382,16 +404,6 @@ def _eskf_period(x, p, u, k, fix_period, z, hist_x, hist_p, hist_u, ts, gravity,
         hist_x[(i + 1) % n_hist, :] = x
         hist_p[(i + 1) % n_hist, :, :] = p
     return nis
-
-
-@numba.njit(cache=True)
-def _state12(x, gyro, psi_prev, has_psi, qpos, qvel, out):  # pragma: no cover - compiled
-    for i in range(3):
-        qpos[i] = x[i]
-        qvel[i] = x[3 + i]
-        qvel[3 + i] = gyro[i] - x[10 + i]
-    qpos[3], qpos[4], qpos[5], qpos[6] = x[6], x[7], x[8], x[9]
-    state_kernel(qpos, qvel, psi_prev, has_psi, out)
 
 
 class ErrorStateKalmanFilter:
@@ -456,10 +468,11 @@ class ErrorStateKalmanFilter:
         f_mat, tmp, r, rt, pht, kg = self._scratch
         nis = _eskf_period(self._x, self._p, u, self.k, j, self._z, self._hist_x, self._hist_p, self._hist_u,
                            self._ts, self.settings.gravity_mps2, self._noise, self._phi, self._r,
-                           f_mat, tmp, r, rt, pht, kg)
+                           f_mat, tmp, r, rt, pht, kg, 0.0 if psi_prev is None else float(psi_prev),
+                           psi_prev is not None, self._qpos, self._qvel, self._out)
         self.last_nis = nis  # -1: no fix this period
         self.k += 1
-        return self.state(psi_prev)
+        return self._out.copy()
 
     def state(self, psi_prev: float | None = None) -> np.ndarray:
         """The paper's 12-state estimate (body rates: the last gyro reading less its bias)."""
@@ -495,6 +508,11 @@ class ErrorStateKalmanFilter:
     def P(self) -> np.ndarray:
         """The (18, 18) covariance of the error state (dp, dv, dtheta, db_g, db_a, df)."""
         return self._p.copy()
+
+    @property
+    def covariance_view(self) -> np.ndarray:
+        """The (18, 18) covariance itself, not a copy (read it, never write it)."""
+        return self._p
 
     def covariance(self) -> np.ndarray:
         """(6, 6) covariance of (x, y, z, vx, vy, vz)."""

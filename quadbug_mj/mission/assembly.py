@@ -368,9 +368,10 @@ def prepare_mission(map_source: str | Path | MapSpec, settings: MissionSettings 
     # 6. after the controller took the nominal model: the plant's errors, wind and faults
     disturbed = DisturbedWorld.build(settings.disturbances, world, plant, altitude_m=float(goal[2]),
                                      max_steps=int(max_time / settings.pfc.sample_time_s) + 2)
-    if disturbed is not None and disturbed.state_source is not None:
-        # the estimator reads MuJoCo's IMU every period: sensors stay on (the gate skips
-        # every sensor, not only the rays)
+    if disturbed is not None and disturbed.state_source is not None and not disturbed.reads_imu_itself:
+        # the position filter reads MuJoCo's IMU from the last step's sensor stage: sensors
+        # stay on (the gate skips every sensor, not only the rays); the error-state filter
+        # runs the IMU's own stages at the period's end, so the rays' gate stays
         plant.sensor_gate = None
     return Mission(disturbed=disturbed, map_spec=map_spec, settings=settings, world=world, plant=plant,
                    controller=controller, planner=planner, start_xyz=start, goal_xyz=goal,

@@ -221,6 +221,12 @@ class Plant:
         clear = self._probe_distance if distance_m is None else distance_m
         return _kernels.far_kernel(self._qvel_all, self.qvel_adr, self.control_period_s, clear)
 
+    @property
+    def far_from_everything(self) -> bool:
+        """True when the last period proved that no vehicle geom can touch anything in
+        the next (:meth:`_provably_far`): nothing touches now either."""
+        return self._far
+
     def _warning_count(self) -> int:
         return int(_kernels.warnings_kernel(self._warning_numbers, self._qpos_all, self.qpos_adr + 2)[0])
 
