@@ -686,3 +686,21 @@ def test_fly_with_a_named_world_records_it_and_bad_worlds_exit_2(tmp_path, capsy
         bad = tmp_path / "bad"
         assert main(["fly", "paper-2", *args, "--no-video", "-q", "--out", str(bad)]) == 2
         assert message in capsys.readouterr().err and not bad.exists()
+
+
+def test_a_campaign_sweeps_the_named_worlds_as_one_axis():
+    """The campaign axis `world` takes exactly the named worlds (its choices are written
+    out so the grid imports no MuJoCo) and builds each row's world from its file with
+    the row's seed, as `quadbug fly --world NAME --seed N` does; "calm" is the plain
+    flight's settings."""
+    from quadbug_mj.campaigns import AXES, campaign_from_options
+    from quadbug_mj.campaigns.grid import mission_settings_of
+    assert AXES["world"].choices == WORLDS
+    campaign_from_options(maps=["paper-2"], planners=["bug2"], seeds="4", axes={"world": ["degraded", "calm"]})
+    with pytest.raises(ValueError, match="world must be one of calm, breezy, gusty, degraded"):
+        campaign_from_options(maps=["paper-2"], planners=["bug2"], seeds="0", axes={"world": ["stormy"]})
+    row = mission_settings_of("bug2", (("world", "degraded"),), 4)
+    assert row.disturbances == settings_from_options(world="degraded", seed=4)
+    assert row.disturbances.seed == 4 and row.disturbances.imu.gyro_bias_radps > 0
+    calm = mission_settings_of("bug2", (("world", "calm"),), 4)
+    assert calm.disturbances.calm

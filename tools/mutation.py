@@ -110,7 +110,7 @@ MODULES: dict[str, list[str]] = {
     "control/constrained/controller.py": ["test_constrained.py", "test_control_limits.py"],
     "control/constrained/qp.py": ["test_constrained.py"],
     "control/constrained/_qp_kernels.py": ["test_constrained.py"],
-    "disturbances/wind.py": ["test_disturbances.py"],
+    "disturbances/wind.py": ["test_disturbances.py", "test_faithful_world.py"],
     # the open platform: the planner protocol and plug-ins, the environments
     "planning/protocol.py": ["test_plugins.py"],
     "mission/reference.py": ["test_plugins.py", "test_envs.py", "test_first_flight.py", "test_hardening.py",
@@ -120,10 +120,16 @@ MODULES: dict[str, list[str]] = {
     "envs/dm.py": ["test_envs.py"],
     "envs/policies.py": ["test_envs.py"],
     # the modules the hand-planted bugs of the test-strength work slipped through
-    "estimation/__init__.py": ["test_disturbances.py"],
-    "disturbances/sensors.py": ["test_disturbances.py", "test_result_files.py"],
+    "estimation/__init__.py": ["test_disturbances.py", "test_disturbed_flights.py"],
+    "disturbances/sensors.py": ["test_disturbances.py", "test_faithful_world.py", "test_result_files.py"],
     "sim/ir_ring.py": ["test_sensing_cones.py", "test_world_build.py", "test_composition.py"],
     "maps/clearance.py": ["test_hardening.py"],
+    # the faithful real world: the measured drag, the error-state filter, the named worlds
+    "disturbances/drag.py": ["test_faithful_world.py", "test_disturbed_flights.py"],
+    "estimation/eskf.py": ["test_faithful_world.py"],
+    "disturbances/settings.py": ["test_disturbances.py", "test_faithful_world.py", "test_disturbed_flights.py"],
+    "disturbances/__init__.py": ["test_faithful_world.py", "test_disturbances.py", "test_disturbed_flights.py",
+                                 "test_result_files.py"],
 }
 
 OPERATORS_EXCLUDED = [
