@@ -340,16 +340,21 @@ def test_bad_actions_and_calls_out_of_order_are_named():
     ref_env.close()
 
 
-def test_the_disturbed_world_is_the_verdict_campaigns_weather():
-    """DISTURBED_WORLD read against scenarios/campaign_verdicts_disturbed.toml, which the
-    documentation says it is."""
-    import tomllib
-    from pathlib import Path
-    camp = tomllib.loads((Path(__file__).resolve().parents[1] / "scenarios" /
-                          "campaign_verdicts_disturbed.toml").read_text())
-    assert DISTURBED_WORLD == {k: camp[k] for k in DISTURBED_WORLD}
-    assert set(DISTURBED_WORLD) == {"wind_mps", "wind_from_deg", "turbulence", "ir_noise_m", "ir_dropout",
-                                    "gps_noise_m"}
+def test_the_environments_worlds_are_the_commands_worlds():
+    """"disturbed" is DISTURBED_WORLD through the options' builder, a named world its
+    file, each with the reset's seed: what `quadbug fly --world NAME --seed N` flies."""
+    from quadbug_mj.disturbances.settings import WORLDS as NAMED
+    from quadbug_mj.disturbances.settings import settings_from_options
+    from quadbug_mj.envs.task import WORLDS as TASK_WORLDS
+    assert set(NAMED) <= set(TASK_WORLDS)
+    env = NavigateEnv(family="boxes", world="disturbed")
+    env.reset(seed=6)
+    assert env.unwrapped.task.mission.settings.disturbances == settings_from_options(seed=6, **DISTURBED_WORLD)
+    env.close()
+    env = NavigateEnv(family="boxes", world="degraded")
+    env.reset(seed=8)
+    assert env.unwrapped.task.mission.settings.disturbances == settings_from_options(world="degraded", seed=8)
+    env.close()
 
 
 def test_waypoint_and_velocity_actions_worked_by_hand():

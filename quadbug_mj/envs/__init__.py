@@ -7,8 +7,9 @@ one control period a step. Interface:
   on import as ``quadbug/Navigate-v0`` (the families mixed, calm world, velocity
   actions) and the variants ``quadbug/Navigate-{Boxes,Forest,City,Rooms}-v0`` (one
   family) and ``quadbug/Navigate-Disturbed-v0`` /
-  ``quadbug/Navigate-{Family}-Disturbed-v0`` (the faithful weather of the verdict
-  campaigns); every keyword of :class:`TaskSettings` goes through ``gymnasium.make``;
+  ``quadbug/Navigate-{Family}-Disturbed-v0`` (:data:`DISTURBED_WORLD`; ``world=`` also
+  takes the named worlds of ``quadbug fly --world``); every keyword of
+  :class:`TaskSettings` goes through ``gymnasium.make``;
 * :class:`NavigateDmEnv` (dm_env, which dm-control brings);
 * :class:`NavigationTask`, :class:`TaskSettings`, :class:`RewardSettings`: the task
   itself (:mod:`.task`: spaces, reward, ends, the BARN score);

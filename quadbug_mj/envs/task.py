@@ -71,10 +71,12 @@ __all__ = ["ACTIONS", "WORLDS", "MAX_SEED", "RewardSettings", "TaskSettings", "N
            "DISTURBED_WORLD"]
 
 ACTIONS = ("velocity", "waypoint", "reference", "rotors")
-WORLDS = ("calm", "disturbed")
-#: The disturbed world: the faithful weather of the verdict campaigns
-#: (scenarios/campaign_verdicts_disturbed.toml): a 4 m/s wind from 250 deg with light
-#: turbulence, 1 cm infrared noise, 2 % dropout, a 2 cm position fix on the estimate.
+#: "calm" (the paper's), "disturbed" (:data:`DISTURBED_WORLD`) and the named worlds of
+#: scenarios/worlds/ (``quadbug fly --world``), each drawn from the reset's seed.
+WORLDS = ("calm", "disturbed", "breezy", "gusty", "degraded")
+#: The disturbed world of the ``-Disturbed-v0`` environments: a 4 m/s wind from 250 deg
+#: with light turbulence, 1 cm infrared noise, 2 % dropout, a 2 cm position fix on the
+#: estimate (the verdict campaigns' first faithful weather).
 DISTURBED_WORLD = {"wind_mps": 4.0, "wind_from_deg": 250.0, "turbulence": "light", "ir_noise_m": 0.01,
                    "ir_dropout": 0.02, "gps_noise_m": 0.02}
 #: Seeds an environment draws for itself (``reset()`` without one) lie in [0, MAX_SEED).
@@ -116,8 +118,9 @@ class TaskSettings:
             "mixed" (the family ``FAMILIES[seed % 4]``).
         map: a fixed map instead (a built-in name or an MJCF file); ``reset(seed)``
             then draws only the disturbances.
-        world: "calm" (the paper's) or "disturbed" (:data:`DISTURBED_WORLD`, drawn
-            from the seed).
+        world: one of :data:`WORLDS`: "calm" (the paper's), "disturbed"
+            (:data:`DISTURBED_WORLD`) or a named world ("breezy", "gusty",
+            "degraded"), drawn from the seed.
         action: one of :data:`ACTIONS` (module doc).
         mission: every other choice of the flight (controller, sensors, standoff,
             speed ...); its planner is not used and its disturbances are the world's.
@@ -199,9 +202,10 @@ class NavigationTask:
                 if f.name != f"{label}.xml":
                     f.unlink(missing_ok=True)
         disturbances = None
-        if s.world == "disturbed":
+        if s.world != "calm":
             from quadbug_mj.disturbances.settings import settings_from_options
-            disturbances = settings_from_options(seed=int(seed), **DISTURBED_WORLD)
+            world = DISTURBED_WORLD if s.world == "disturbed" else {"world": s.world}
+            disturbances = settings_from_options(seed=int(seed), **world)
         mission_settings = dataclasses.replace(s.mission, disturbances=disturbances,
                                                max_time_s=s.max_time_s if s.max_time_s is not None
                                                else s.mission.max_time_s)
