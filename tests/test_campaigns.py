@@ -128,6 +128,13 @@ def test_a_noisy_condition_judges_marginal_with_the_band_its_noise_widens(tmp_pa
     specs = {dict(s.params)["ir_noise_m"]: s for s in flight_specs(c, {job.label: row})}
     assert (specs[0.0].marginal, specs[0.01].marginal) == (False, True)
     assert specs[0.01].reachable is True
+    # a named world brings its own noise: degraded's 1 cm time-of-flight rangers widen the
+    # band as ir_noise_m = 0.01 does, breezy's 5 mm to 4 + 3 cm (the door's 6 cm inside it);
+    # calm has none
+    w = campaign_from_options(maps=[str(path)], planners=["bug2"], seeds="0",
+                              axes={"world": ["calm", "breezy", "degraded"]})
+    worlds = {dict(s.params)["world"]: s.marginal for s in flight_specs(w, {job.label: row})}
+    assert worlds == {"calm": False, "breezy": True, "degraded": True}
 
 
 def test_every_axis_is_a_mission_settings_field_and_a_fly_option():

@@ -348,15 +348,29 @@ def map_jobs(campaign: CampaignSpec, out_dir: Path) -> list[MapJob]:
 def flight_specs(campaign: CampaignSpec, maps: dict[str, dict[str, Any]],
                  done: set[str] | frozenset[str] = frozenset()) -> list[FlightSpec]:
     """Every flight of the campaign, with its map's truth (``maps``: maps.csv rows by label).
-    A condition with noisy infrared readings judges ``marginal`` with the band that noise
-    widens (:func:`quadbug_mj.maps.generators.marginal_band_m`); maps.csv holds the calm one.
+    A condition with noisy infrared readings (its ``ir_noise_m``, or its named world's)
+    judges ``marginal`` with the band that noise widens (:func:`quadbug_mj.maps.generators.marginal_band_m`); maps.csv holds the calm one.
     That judgement (a truth computed again) is made only for flights whose run_id is
     not in ``done`` (their rows hold it already): a resume stays a read of the folder."""
     specs = []
     noisy: dict[tuple[str, float], bool | None] = {}
+    noises: dict[tuple, float] = {}
+
+    def ir_noise(combo) -> float:
+        """The condition's infrared noise (sigma): its world's, with the axes on top (a
+        named world brings its own noise, as `quadbug fly --world` flies it)."""
+        if combo not in noises:
+            from quadbug_mj.campaigns.grid import AXES
+            world = {AXES[k].field: v for k, v in combo if AXES[k].disturbance}
+            if not world:
+                noises[combo] = 0.0
+            else:
+                from quadbug_mj.disturbances.settings import settings_from_options
+                noises[combo] = float(settings_from_options(**world).infrared.noise_m)
+        return noises[combo]
 
     def marginal(label: str, e: dict[str, Any], combo, run_id: str) -> bool | None:
-        noise = float(dict(combo).get("ir_noise_m") or 0.0)
+        noise = ir_noise(combo)
         if noise <= 0.0 or e["reachable"] is None or e["error"] or run_id in done:
             return e.get("marginal")
         if (label, noise) not in noisy:
