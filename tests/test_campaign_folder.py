@@ -446,6 +446,35 @@ def test_the_success_plot_draws_the_wilson_interval_scipy_computes():
     plt.close("all")
 
 
+@pytest.mark.parametrize("axis, values", [("world", ("degraded", "breezy", "calm")),
+                                          ("turbulence", ("light", "none"))])
+def test_a_named_axis_is_plotted_at_its_names(tmp_path, axis, values):
+    """A swept axis of names (worlds, turbulence levels) is drawn at 0, 1, 2 under its
+    sorted names, each point its own rows' success (2 of 2, 1 of 2, 0 of 2 here), and
+    written to disk (it used to stop the report: names are no numbers)."""
+    from quadbug_mj.campaigns import write_plots
+    from quadbug_mj.campaigns.summary import plot_figure
+
+    rows = []
+    for j, v in enumerate(values):
+        for i in range(2):
+            rows.append({"run_id": f"{v}-{i}", "map": f"m{i}", "family": "boxes", "planner": "bug2", axis: v,
+                         "outcome": "reached" if i < len(values) - 1 - j else "timeout", "reachable": True,
+                         "marginal": False, "path_ratio": 1.2, "contacts": 0})
+    ax = plot_figure(rows, axis, "success").axes[0]
+    names = sorted(values)
+    assert [t.get_text() for t in ax.get_xticklabels()] == names
+    line = ax.lines[0]
+    want = {v: (len(values) - 1 - j) / 2 for j, v in enumerate(values)}
+    assert list(line.get_xdata()) == list(range(len(names)))
+    assert list(line.get_ydata()) == [want[v] for v in names]
+    written = write_plots(rows, [axis], tmp_path)
+    assert {p.name for p in written} >= {f"success_vs_{axis}.png", f"path_ratio_vs_{axis}.png"}
+    assert all(p.stat().st_size > 0 for p in written)
+    import matplotlib.pyplot as plt
+    plt.close("all")
+
+
 def test_a_report_drawn_without_pyarrow_is_not_current_once_pyarrow_is_there(two_folders, tmp_path, monkeypatch):
     import shutil
 

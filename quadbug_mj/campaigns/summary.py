@@ -166,11 +166,14 @@ def plot_figure(rows: Sequence[dict[str, Any]], x: str, what: str):
     import matplotlib.pyplot as plt
 
     xs = sorted({r[x] for r in rows}, key=lambda v: (isinstance(v, str), v))
+    # named values (families, worlds, turbulence levels, controllers) sit at 0, 1, 2 ...
+    # under their names; numbers at their values
+    categorical = x == "family" or any(isinstance(v, str) for v in xs)
     fig, ax = plt.subplots(figsize=(6, 4))  # pragma: no mutate (the figure's size: its look)
     for k, (planner, group) in enumerate(_groups(rows, ["planner"]).items()):
         colour = f"C{k}"  # one colour a planner: its median and p90 lines alike
         stats = [group_stats([r for r in group if r[x] == v]) for v in xs]
-        pos = np.arange(len(xs)) if x == "family" else np.array(xs, float)
+        pos = np.arange(len(xs)) if categorical else np.array(xs, float)
         if what == "success":
             y = np.array([s["success"] for s in stats])
             lo = np.array([s["ci95_low"] for s in stats])
@@ -183,7 +186,7 @@ def plot_figure(rows: Sequence[dict[str, Any]], x: str, what: str):
                     label=f"{planner[0]} median")
             ax.plot(pos, [s["path_ratio_p90"] for s in stats], ls="--", marker=".", color=colour,
                     label=f"{planner[0]} p90")
-    if x == "family":
+    if categorical:
         ax.set_xticks(np.arange(len(xs)), [str(v) for v in xs])
     ax.set_xlabel(x)
     ax.set_ylabel("success rate (reachable maps)" if what == "success" else "path / shortest path")
