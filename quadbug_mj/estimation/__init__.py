@@ -57,7 +57,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from quadbug_mj.estimation.eskf import ErrorStateKalmanFilter, EskfSettings
+from quadbug_mj.estimation.eskf import (ESKF_ACCEL_BIAS_FLOOR_MPS2, ESKF_ACCEL_FLOOR_MPS2, ESKF_ACCEL_WALK_FLOOR,
+    ESKF_GYRO_BIAS_FLOOR_RADPS, ESKF_GYRO_WALK_FLOOR, ErrorStateKalmanFilter, EskfSettings)
 from quadbug_mj.sim._kernels import state_kernel
 from quadbug_mj.sim.dynamics import state_from_mujoco
 
@@ -70,18 +71,6 @@ MODEL_ACCEL_SIGMA_MPS2 = 0.03
 VERTICAL_ACCEL_FLOOR_MPS2 = 0.01
 #: Floor of the attitude error's growth [rad/s]: integrating 50 Hz rate samples.
 ATTITUDE_DRIFT_FLOOR_RADPS = 0.0005
-#: The error-state filter's floors (:mod:`.eskf`), what it assumes beyond the sensors'
-#: settings: the acceleration input's noise a period (what one sample held over a
-#: period misses), and the biases' initial sigmas and random walks when the IMU's
-#: settings give none (small: a filter told of a bias the sensor has not is
-#: conservative, its NEES low). Set so that the NEES and NIS of paper-2 lie inside
-#: their chi-square 95 % bounds in five worlds on two fresh draws of 12 seeds
-#: (tests/test_faithful_world.py flies a third).
-ESKF_ACCEL_FLOOR_MPS2 = 0.01
-ESKF_GYRO_BIAS_FLOOR_RADPS = 1e-6
-ESKF_ACCEL_BIAS_FLOOR_MPS2 = 1e-5
-ESKF_GYRO_WALK_FLOOR = 1e-8
-ESKF_ACCEL_WALK_FLOOR = 1e-7
 
 
 @dataclass(frozen=True)

@@ -62,10 +62,24 @@ import numpy as np
 
 from quadbug_mj.sim._kernels import state_kernel
 
-__all__ = ["EskfSettings", "ErrorStateKalmanFilter", "NOMINAL_SIZE", "ERROR_SIZE"]
+__all__ = ["EskfSettings", "ErrorStateKalmanFilter", "NOMINAL_SIZE", "ERROR_SIZE", "ESKF_ACCEL_FLOOR_MPS2",
+           "ESKF_GYRO_BIAS_FLOOR_RADPS", "ESKF_ACCEL_BIAS_FLOOR_MPS2", "ESKF_GYRO_WALK_FLOOR", "ESKF_ACCEL_WALK_FLOOR"]
 
 NOMINAL_SIZE = 19
 ERROR_SIZE = 18
+
+#: The error-state filter's floors (:mod:`.eskf`), what it assumes beyond the sensors'
+#: settings: the acceleration input's noise a period (what one sample held over a
+#: period misses), and the biases' initial sigmas and random walks when the IMU's
+#: settings give none (small: a filter told of a bias the sensor has not is
+#: conservative, its NEES low). Set so that the NEES and NIS of paper-2 lie inside
+#: their chi-square 95 % bounds in five worlds on two fresh draws of 12 seeds
+#: (tests/test_faithful_world.py flies a third; the settings' defaults).
+ESKF_ACCEL_FLOOR_MPS2 = 0.01
+ESKF_GYRO_BIAS_FLOOR_RADPS = 1e-6
+ESKF_ACCEL_BIAS_FLOOR_MPS2 = 1e-5
+ESKF_GYRO_WALK_FLOOR = 1e-8
+ESKF_ACCEL_WALK_FLOOR = 1e-7
 
 
 @dataclass(frozen=True)
@@ -99,10 +113,10 @@ class EskfSettings:
     fix_markov_sigma_m: float = 0.0
     fix_markov_time_s: float = 1.0
     fix_walk: float = 0.0
-    gyro_bias_sigma_radps: float = 1e-4
-    accel_bias_sigma_mps2: float = 1e-3
-    gyro_bias_walk: float = 1e-5
-    accel_bias_walk: float = 1e-4
+    gyro_bias_sigma_radps: float = ESKF_GYRO_BIAS_FLOOR_RADPS
+    accel_bias_sigma_mps2: float = ESKF_ACCEL_BIAS_FLOOR_MPS2
+    gyro_bias_walk: float = ESKF_GYRO_WALK_FLOOR
+    accel_bias_walk: float = ESKF_ACCEL_WALK_FLOOR
     initial_position_sigma_m: float = 1e-3
     initial_velocity_sigma_mps: float = 1e-2
     initial_attitude_sigma_rad: float = 1e-3
