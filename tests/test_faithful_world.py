@@ -108,6 +108,8 @@ def test_drag_lies_in_the_measured_band(speed, lo, hi, heading_deg):
     f = drag_force_body(c, [speed * math.cos(a), speed * math.sin(a), 0.0], [hover] * 4)
     assert lo <= np.linalg.norm(f) <= hi
     assert c.rotor_drag_nspm([hover] * 4) == pytest.approx(0.397, abs=0.002)   # the model's 0.40 N s/m
+    with pytest.raises(dataclasses.FrozenInstanceError):  # read once from the model, then fixed
+        c.rotor_drag = 0.0
     np.testing.assert_allclose(f / np.linalg.norm(f), [-math.cos(a), -math.sin(a), 0.0], atol=1e-12)
 
 
