@@ -215,3 +215,122 @@ def test_skipped_rays_would_have_seen_nothing(tmp_path, cones):
             # the gate's reach: ring + range + margin from the centre to the wall face
             assert gate == (face - x < 0.38 + 0.4 + RAY_GATE_MARGIN_M + 1e-9)
     assert skipped > 20 and needed > 20
+
+
+# --- what IrRing.from_model refuses (a vehicle MJCF edited by hand or by a generator) ---
+
+VEHICLE_TEXT = Path(VEHICLE_XML).read_text()
+
+
+def _numeric_line(name: str) -> str:
+    line = next(ln for ln in VEHICLE_TEXT.splitlines() if f'<numeric name="{name}"' in ln)
+    return line.strip()
+
+
+def vehicle_with(numerics: dict[str, str] | None = None, replace: dict[str, str] | None = None,
+                 drop_rangefinders: tuple[str, ...] = ()) -> mujoco.MjModel:
+    """The vehicle MJCF with some ring numerics set, some text replaced, some
+    rangefinders removed (the file has no includes: the edited text compiles alone)."""
+    text = VEHICLE_TEXT
+    for name, data in (numerics or {}).items():
+        old = _numeric_line(name)
+        assert old in text
+        text = text.replace(old, f'<numeric name="{name}" data="{data}"/>')
+    for old, new in (replace or {}).items():
+        assert text.count(old) == 1, old
+        text = text.replace(old, new)
+    for name in drop_rangefinders:
+        old = f'<rangefinder name="{name}" site="{name}" cutoff="0.4"/>'
+        assert text.count(old) == 1, name
+        text = text.replace(old, "")
+    return mujoco.MjModel.from_xml_string(text)
+
+
+@pytest.mark.parametrize("numerics", [
+    {"ir_sensor_count": "0"},          # no sensor at all
+    {"ir_rays_per_cone": "0"},         # a cone sampled by no ray
+    {"ir_ring_radius": "-0.01"},       # a ring of negative radius
+    {"ir_cone_half_angle": "-1"},      # a negative half-angle
+    {"ir_cone_half_angle": "90"},      # a cone as wide as a half-plane: its edge rays never leave the ring
+    {"ir_range": "0"},                 # a sensor that sees nothing
+])
+def test_ring_numerics_out_of_range_are_refused(numerics):
+    with pytest.raises(ValueError, match="vehicle ring numerics out of range") as exc:
+        IrRing.from_model(vehicle_with(numerics))
+    name, value = next(iter(numerics.items()))
+    assert f"{name}={value}" in str(exc.value) or f"{name}={float(value)}" in str(exc.value)
+
+
+def test_ring_numerics_at_the_edges_of_their_ranges_are_accepted():
+    """The bounds are the documented ones: one sensor, one ray, a ring of radius
+    0 and a half-angle just under 90 deg are legal (the cones of the file, at
+    12 deg, stay inside 89.5)."""
+    ring = IrRing.from_model(vehicle_with({"ir_sensor_count": "1", "ir_rays_per_cone": "1",
+                                           "ir_ring_radius": "0", "ir_cone_half_angle": "89.5"}))
+    assert (ring.sensor_count, ring.rays_per_cone, ring.ring_radius_m, ring.half_angle_deg) == (1, 1, 0.0, 89.5)
+    # one sensor: its axis and the 8 extra rays of its own cone, none of the other 31's
+    assert len(ring.axis_sensor_ids) == 1 and len(ring.cone_sensor_ids) == 8
+    assert (ring.cone_owner == 0).all()
+
+
+def test_fewer_sensors_than_the_file_has_take_only_their_own_rays():
+    """ir_sensor_count = 16 on a file of 32 cones: sensors 0-15 with their 16 x 8
+    cone rays; the rays of ir16..ir31 (axis and cone) are not the ring's."""
+    model = vehicle_with({"ir_sensor_count": "16"})
+    ring = IrRing.from_model(model)
+    assert ring.sensor_count == 16 and ring.ray_count == 16 * 9
+    names = [model.sensor(int(s)).name for s in ring.axis_sensor_ids]
+    assert names == [f"ir{i:02d}" for i in range(16)]
+    assert sorted(set(ring.cone_owner.tolist())) == list(range(16))
+    assert all(model.sensor(int(s)).name.startswith(f"ir{o:02d}_r")
+               for s, o in zip(ring.cone_sensor_ids, ring.cone_owner))
+
+
+def test_a_missing_axis_rangefinder_is_named():
+    with pytest.raises(ValueError, match=r"lacks the axis rangefinders \['ir05'\]; regenerate") as exc:
+        IrRing.from_model(vehicle_with(drop_rangefinders=("ir05",)))
+    assert "..." not in str(exc.value)
+    # five missing: the first four named, and "..." for the rest
+    with pytest.raises(ValueError) as exc:
+        IrRing.from_model(vehicle_with(drop_rangefinders=("ir03", "ir07", "ir11", "ir20", "ir30")))
+    msg = str(exc.value)
+    assert "['ir03', 'ir07', 'ir11', 'ir20']...;" in msg and "ir30" not in msg
+
+
+def test_a_missing_numeric_is_named():
+    text = VEHICLE_TEXT.replace(_numeric_line("ir_rays_per_cone"), "")
+    with pytest.raises(ValueError, match="no numeric 'ir_rays_per_cone'"):
+        IrRing.from_model(mujoco.MjModel.from_xml_string(text))
+
+
+def test_cone_ray_angles_have_the_sign_of_the_files_zaxis(model):
+    """ir00's axis is +x; its ray r1 points at (cos 12, -sin 12) in the file:
+    -12 deg (clockwise); r8 at +12 deg."""
+    ring = IrRing.from_model(model)
+    by_name = {model.sensor(int(s)).name: d for s, d in zip(ring.cone_sensor_ids, ring.cone_delta_rad)}
+    assert by_name["ir00_r1"] == pytest.approx(math.radians(-12), abs=1e-8)  # 12 significant digits in the file
+    assert by_name["ir00_r8"] == pytest.approx(math.radians(12), abs=1e-8)
+
+
+@pytest.mark.parametrize("half_deg", ["11.99", "6"])
+def test_cones_wider_than_the_half_angle_are_refused(half_deg):
+    """The file's rays reach 12 deg from their axes: a half-angle of 11.99 deg
+    (0.01 deg = 1.7e-4 rad over, far beyond the 1e-6 rad the 9-12 digit file
+    allows) or 6 deg is a stale ring."""
+    with pytest.raises(ValueError, match=r"leaves its axis by 12.00 deg, more than ir_cone_half_angle"):
+        IrRing.from_model(vehicle_with({"ir_cone_half_angle": half_deg}))
+    # exactly 12 is the file's own (the rays at +-12 deg to 1e-9 rad)
+    assert IrRing.from_model(vehicle_with({"ir_cone_half_angle": "12"})).half_angle_deg == 12.0
+
+
+@pytest.mark.parametrize("ray, zaxis", [
+    # ir00_r1 swung from -12 to -20 deg (clockwise), the other rays as they were
+    ("ir00_r1", f"{math.cos(math.radians(-20)):.12f} {math.sin(math.radians(-20)):.12f} 0"),
+    # ir31_r8 swung from +12 to +20 deg about ir31's axis at -11.25 deg
+    ("ir31_r8", f"{math.cos(math.radians(8.75)):.12f} {math.sin(math.radians(8.75)):.12f} 0"),
+])
+def test_one_ray_outside_its_cone_on_either_side_is_refused(ray, zaxis):
+    line = next(ln for ln in VEHICLE_TEXT.splitlines() if f'<site name="{ray}"' in ln).strip()
+    old_zaxis = line.split('zaxis="')[1].split('"')[0]
+    with pytest.raises(ValueError, match=r"leaves its axis by 20.00 deg, more than ir_cone_half_angle = 12.0"):
+        IrRing.from_model(vehicle_with(replace={line: line.replace(old_zaxis, zaxis)}))

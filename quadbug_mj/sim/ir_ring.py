@@ -98,7 +98,7 @@ class IrRing:
         if not (n >= 1 and rays >= 1 and radius >= 0 and 0 <= half < 90 and rng > 0):
             raise ValueError(f"vehicle ring numerics out of range: ir_sensor_count={n}, ir_rays_per_cone={rays}, "
                              f"ir_ring_radius={radius}, ir_cone_half_angle={half}, ir_range={rng}")
-        axis = np.full(n, -1, np.intp)
+        found: dict[int, int] = {}  # sensor index -> its axis rangefinder's id
         cone, owner = [], []
         for s in range(model.nsensor):
             if model.sensor_type[s] != mujoco.mjtSensor.mjSENS_RANGEFINDER:
@@ -109,16 +109,17 @@ class IrRing:
             name = name[len(prefix):]
             m = _AXIS.match(name)
             if m and int(m.group(1)) < n:
-                axis[int(m.group(1))] = s
+                found[int(m.group(1))] = s
                 continue
             m = _CONE.match(name)
             if m and int(m.group(1)) < n:
                 cone.append(s)
                 owner.append(int(m.group(1)))
-        if (axis < 0).any():
-            missing = [f"ir{i:02d}" for i in np.flatnonzero(axis < 0)]
-            raise ValueError(f"the vehicle model lacks the axis rangefinders {missing[:4]}...; "
-                             "regenerate the ring with models/make_ir_ring.py")
+        missing = [f"{prefix}ir{i:02d}" for i in range(n) if i not in found]
+        if missing:
+            raise ValueError(f"the vehicle model lacks the axis rangefinders {missing[:4]}"
+                             f"{'...' if len(missing) > 4 else ''}; regenerate the ring with models/make_ir_ring.py")
+        axis = np.array([found[i] for i in range(n)], np.intp)
         cone_ids = np.asarray(cone, np.intp)
         owner_arr = np.asarray(owner, np.intp)
         delta = np.zeros(len(cone_ids))
