@@ -486,3 +486,73 @@ def test_planner_records_grow_instead_of_allocating_the_whole_time_limit():
     assert np.array_equal(source.scan_m[4095], source.scan_m[0])
     assert np.array_equal(source.scan_m[4999], source.scan_m[0])
     assert len(source.modes) == 5000
+
+
+# --- check_clearance_3d on its own: a hand-built model, R chosen by the test ---
+
+PROBE_MODEL = ('<mujoco>{head}<worldbody>{body}<body name="probe" mocap="true">'
+               '<geom name="probe" type="sphere" size="0.05" contype="0" conaffinity="0"/></body>'
+               '</worldbody></mujoco>')
+
+
+def _clearance(body: str, xyz, radius_m: float, head: str = HILL):
+    """check_clearance_3d over the geoms of ``body`` with a mocap probe; returns the
+    model and the probe's id (for what the check leaves behind)."""
+    from quadbug_mj.maps.clearance import check_clearance_3d
+
+    model = mujoco.MjModel.from_xml_string(PROBE_MODEL.format(head=head, body=body))
+    data = mujoco.MjData(model)
+    probe = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "probe")
+
+    def place(p):
+        data.mocap_pos[0] = p
+        mujoco.mj_kinematics(model, data)
+
+    try:
+        check_clearance_3d(model, data, probe, place, [g for g in range(model.ngeom) if g != probe],
+                           [("start", xyz)], radius_m, "test.xml")
+    finally:
+        # the probe is given back as it came, refused or not (the doc's promise)
+        assert model.geom_size[probe].tolist() == [0.05, 0.0, 0.0] and model.geom_rbound[probe] == 0.05
+    return model
+
+
+HILL_GEOM = '<geom name="hill" type="hfield" hfield="hill" pos="1 1 0"/>'
+
+
+def test_a_start_beside_the_hills_peak_inside_the_hill_is_refused():
+    """HILL's peak: 6 m at (1, 1), falling linearly to 0 at (2, 1) along the grid
+    line y = 1 (a triangle edge: the surface there is exactly linear), so 4.5 m at
+    x = 1.25. A start at z = 4.3 there is inside the hill (0.2 m under the surface),
+    though 0.25 m from the peak's column and 1.7 m under its top."""
+    with pytest.raises(MapError, match=r"start \(1.25, 1, 4.3\) is inside obstacle 'hill' \(a height field "
+                                       r"whose surface there is at z = 4.500 m\)"):
+        _clearance(HILL_GEOM, (1.25, 1, 4.3), 0.38)
+    # the same point above a sunken hill (base 2 m down: surface 2.5 m) is clear by 1.8 m
+    _clearance(HILL_GEOM.replace('pos="1 1 0"', 'pos="1 1 -2"'), (1.25, 1, 4.3), 0.38)
+
+
+def test_a_start_over_the_hills_flank_is_judged_by_the_highest_point_of_its_disc():
+    """Start (1.5, 1, z): the surface under it is 3 m, but the ring of R = 0.38
+    reaches x = 1.12 toward the peak (its 180-deg point, on the grid line y = 1):
+    6 * (1 - 0.12) = 5.28 m, the highest sampled. z = 5.5 leaves 0.22 m < R: refused,
+    with the height to climb to (5.28 + 0.38 = 5.66 m); z = 5.7 is clear."""
+    with pytest.raises(MapError, match=r"start \(1.5, 1, 5.5\) is over obstacle 'hill' \(a height field\) "
+                                       r"with only 0.220 m to its surface, within the vehicle radius 0.38 m; "
+                                       r"raise the start to z >= 5.66 m"):
+        _clearance(HILL_GEOM, (1.5, 1, 5.5), 0.38)
+    _clearance(HILL_GEOM, (1.5, 1, 5.7), 0.38)
+    # half the disc: R = 0.19 reaches x = 1.31 only (4.14 m): z = 4.5 is 0.36 m clear of it
+    _clearance(HILL_GEOM, (1.5, 1, 4.5), 0.19)
+
+
+def test_beside_a_box_the_distance_told_is_the_true_one_even_beyond_a_small_cap():
+    """A big vehicle (R = 2 m) 1.5 m beside a box face: the message gives 1.500 m
+    (MuJoCo's exact sphere-box distance, printed to 1 mm), and the probe comes back."""
+    box = '<geom name="b" type="box" pos="5 5 5" size="1 1 1"/>'
+    with pytest.raises(MapError, match=r"start \(7.5, 5, 5\) is 1.500 m from obstacle 'b', within the "
+                                       r"vehicle radius 2.0 m"):
+        _clearance(box, (7.5, 5, 5), 2.0)
+    with pytest.raises(MapError, match=r"start \(5, 5, 5\) is inside obstacle 'b'"):
+        _clearance(box, (5, 5, 5), 2.0)
+    _clearance(box, (8.1, 5, 5), 2.0)  # 2.1 m from the face: clear

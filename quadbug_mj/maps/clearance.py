@@ -42,6 +42,8 @@ __all__ = ["check_clearance_3d", "world_aabbs"]
 _TINY_M = 1e-9
 _HFIELD = int(mujoco.mjtGeom.mjGEOM_HFIELD)
 _PLANE = int(mujoco.mjtGeom.mjGEOM_PLANE)
+#: height fields are probed by rays cast down from this far above the field's top [m]
+_RAY_START_ABOVE_M = 1.0  # pragma: no mutate (any start above the top meets the same surface first)
 
 
 def world_aabbs(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
@@ -60,7 +62,7 @@ def _fmt(v) -> str:
 def _hfield_heights(model, data, g: int, xy_points: np.ndarray) -> np.ndarray:
     """Surface height of height field ``g`` under each (x, y); -inf off the field."""
     elevation = float(model.hfield_size[int(model.geom_dataid[g]), 2])  # not geom_size: 0 for a field
-    top = float(data.geom_xpos[g, 2]) + elevation + 1.0
+    top = float(data.geom_xpos[g, 2]) + elevation + _RAY_START_ABOVE_M
     down = np.array([0.0, 0.0, -1.0])
     out = np.full(len(xy_points), -math.inf)
     for i, (x, y) in enumerate(xy_points):
@@ -121,7 +123,9 @@ def check_clearance_3d(model: mujoco.MjModel, data: mujoco.MjData, probe_geom: i
                     continue
                 model.geom_size[probe_geom, 0] = radius_m
                 model.geom_rbound[probe_geom] = radius_m
-                if mujoco.mj_geomDistance(model, data, probe_geom, int(g), 2 * radius_m, fromto) >= 0:
+                # only the sign of this distance is read: any positive cap (distmax) gives the same sign
+                gap = mujoco.mj_geomDistance(model, data, probe_geom, int(g), 2 * radius_m, fromto)  # pragma: no mutate
+                if gap >= 0:
                     continue
                 model.geom_size[probe_geom, 0] = _TINY_M
                 model.geom_rbound[probe_geom] = _TINY_M
