@@ -334,3 +334,27 @@ def test_one_ray_outside_its_cone_on_either_side_is_refused(ray, zaxis):
     old_zaxis = line.split('zaxis="')[1].split('"')[0]
     with pytest.raises(ValueError, match=r"leaves its axis by 20.00 deg, more than ir_cone_half_angle = 12.0"):
         IrRing.from_model(vehicle_with(replace={line: line.replace(old_zaxis, zaxis)}))
+
+
+def test_the_ring_numerics_are_found_first_in_custom_too():
+    """The look-up by name takes any numeric id, the first (id 0) included: the ring's
+    block moved to the head of <custom> reads the same ring."""
+    block = "\n".join(_numeric_line(n) for n in ("ir_sensor_count", "ir_ring_radius", "ir_cone_half_angle",
+                                                  "ir_rays_per_cone", "ir_range"))
+    text = VEHICLE_TEXT
+    for n in ("ir_sensor_count", "ir_ring_radius", "ir_cone_half_angle", "ir_rays_per_cone", "ir_range"):
+        text = text.replace(_numeric_line(n), "")
+    assert text.count("<custom>") == 1
+    model = mujoco.MjModel.from_xml_string(text.replace("<custom>", "<custom>" + block))
+    assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, "ir_sensor_count") == 0
+    ring = IrRing.from_model(model)
+    assert (ring.sensor_count, ring.rays_per_cone, ring.half_angle_deg, ring.default_range_m) == (32, 9, 12.0, 0.4)
+
+
+def test_a_ring_without_its_cone_rays_says_so():
+    """Sensors with no cone rays (the single-ray build of the paper): has_cones is False
+    and a ray is cast per sensor; with them, 9 per sensor."""
+    single = build_world("paper-2").ir_ring
+    assert not single.has_cones and single.ray_count == 32
+    cones = build_world("paper-2", sensor_cones=True).ir_ring
+    assert cones.has_cones and cones.ray_count == 32 * 9

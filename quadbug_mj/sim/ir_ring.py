@@ -137,7 +137,7 @@ class IrRing:
     @property
     def has_cones(self) -> bool:
         """True when the cones' extra rays are in the model (not stripped)."""
-        return len(self.cone_sensor_ids) > 0
+        return bool(self.cone_sensor_ids.size)
 
     @property
     def ray_count(self) -> int:
