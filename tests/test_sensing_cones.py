@@ -290,6 +290,10 @@ def test_a_missing_axis_rangefinder_is_named():
     with pytest.raises(ValueError, match=r"lacks the axis rangefinders \['ir05'\]; regenerate") as exc:
         IrRing.from_model(vehicle_with(drop_rangefinders=("ir05",)))
     assert "..." not in str(exc.value)
+    # four missing: all four named, nothing more to say
+    with pytest.raises(ValueError) as exc:
+        IrRing.from_model(vehicle_with(drop_rangefinders=("ir03", "ir07", "ir11", "ir20")))
+    assert "['ir03', 'ir07', 'ir11', 'ir20']; regenerate" in str(exc.value)
     # five missing: the first four named, and "..." for the rest
     with pytest.raises(ValueError) as exc:
         IrRing.from_model(vehicle_with(drop_rangefinders=("ir03", "ir07", "ir11", "ir20", "ir30")))

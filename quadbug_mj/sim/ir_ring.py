@@ -127,8 +127,10 @@ class IrRing:
             za = _site_zaxis(model, int(model.sensor_objid[s]))
             zo = _site_zaxis(model, int(model.sensor_objid[axis[o]]))
             delta[j] = math.atan2(zo[0] * za[1] - zo[1] * za[0], zo[0] * za[0] + zo[1] * za[1])
-        if len(cone_ids) and np.abs(delta).max() > math.radians(half) + 1e-6:
-            raise ValueError(f"a cone ray leaves its axis by {math.degrees(np.abs(delta).max()):.2f} deg, "
+        widest = float(np.abs(delta).max()) if len(cone_ids) else 0.0
+        allowed = math.radians(half) + 1e-6  # the file's zaxes are written to 9-12 digits
+        if widest > allowed:  # pragma: no mutate (> and >= differ only at exactly the tolerance's end)
+            raise ValueError(f"a cone ray leaves its axis by {math.degrees(widest):.2f} deg, "
                              f"more than ir_cone_half_angle = {half} deg; regenerate with models/make_ir_ring.py")
         return cls(sensor_count=n, ring_radius_m=radius, half_angle_deg=half, rays_per_cone=rays,
                    default_range_m=rng, axis_sensor_ids=axis, cone_sensor_ids=cone_ids,
