@@ -8,6 +8,7 @@ worker process cannot share memory with the test.
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
 from quadbug_mj.campaigns import fly_flight
@@ -72,3 +73,42 @@ def die_always_counted(spec, *, marker_dir: str, planner: str, sensor_range_m: f
             f.write("died\n")
         os._exit(17)
     return fly_flight(spec)
+
+
+@dataclass(frozen=True)
+class Job:
+    """A bare job for an executor's run(): only its id (which may hold a dot, as a map
+    label from a file name such as paper.v2.xml does)."""
+
+    job_id: str
+
+
+def die_counted_upto(job, *, marker_dir: str, dying: str, upto: int):
+    """Kill the worker while flying job ``dying``, at most ``upto`` times (one line a death
+    in a file); any other job, or that one afterwards, returns its id."""
+    p = Path(marker_dir) / "deaths"
+    if job.job_id == dying and (p.read_text().count("died") if p.exists() else 0) < upto:
+        with open(p, "a") as f:
+            f.write("died\n")
+        os._exit(17)
+    return job.job_id
+
+
+def hold_until(spec, *, release: str, sensor_range_m: float):
+    """The flight at ``sensor_range_m`` waits (up to a minute) for the file ``release``;
+    the others return at once (an error row, no flight)."""
+    import time
+
+    from quadbug_mj.campaigns.execute import error_row
+
+    if dict(spec.params).get("sensor_range_m") == sensor_range_m:
+        t0 = time.monotonic()
+        while not Path(release).exists() and time.monotonic() - t0 < 60:
+            time.sleep(0.05)
+    return error_row(spec, "no flight (a test)")
+
+
+def raise_for(job, *, failing: str):
+    if job.job_id == failing:
+        raise RuntimeError(f"injected failure in {job.job_id}")
+    return job.job_id

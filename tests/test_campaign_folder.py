@@ -486,3 +486,160 @@ def test_a_flight_on_a_map_that_was_not_made_is_an_error_row_that_took_no_time()
     assert row["outcome"] == "error" and row["wall_time_s"] == 0.0
     assert row["message"] == "map not made: ValueError: no room for a start"
     assert set(run_columns(())) <= set(row)  # every column of runs.csv, as a flown row has
+
+
+# -- what a resume makes again (an executor that runs each job here, in order) -------------
+class InProcess:
+    """Runs every job in this process, in order, recording the map jobs and the
+    flights it was given; ``lose`` names jobs it reports lost once (a worker that
+    died making that map)."""
+
+    def __init__(self, lose=()):
+        self.maps: list[str] = []
+        self.flights: list[str] = []
+        self.lose = set(lose)
+
+    def describe(self) -> str:
+        return "this process"
+
+    def close(self) -> None:
+        pass
+
+    def run(self, fn, jobs, on_result, on_lost, work_dir):
+        from quadbug_mj.campaigns.execute import MapJob
+
+        for j in jobs:
+            (self.maps if isinstance(j, MapJob) else self.flights).append(j.job_id)
+            if j.job_id in self.lose:
+                self.lose.discard(j.job_id)
+                on_lost(j, "the worker making it died (a test)")
+                continue
+            on_result(j, fn(j))
+
+
+def _read_the_map(spec):
+    """No flight: a 'reached' row if the flight's map file is there to read (an
+    error row, through the campaign's own catch, if it is not)."""
+    from quadbug_mj.campaigns.execute import error_row
+
+    if spec.map_error:
+        return error_row(spec, f"map not made: {spec.map_error}")
+    return error_row(spec, "") | {"outcome": "reached", "message": f"{len(Path(spec.map_file).read_bytes())} B"}
+
+
+def _stop(todo, done):
+    raise KeyboardInterrupt  # after the map phase, before any flight
+
+
+def test_a_resume_remakes_exactly_the_maps_that_failed_or_whose_file_is_gone(tmp_path):
+    """Run 1 makes 4 generated maps (one lost: an error row in maps.csv, no file) and a
+    map file edited to put its start inside its post (an error row, the file there), and stops
+    before flying. Then a generated map's file is deleted and the map file mended. The
+    resume makes those three again (the deleted one byte for byte: generation is
+    seeded), not the two that stand, and flies all 6 flights on maps that are there:
+    no error row."""
+    fixme = tmp_path / "fixme.xml"
+    fixme.write_text(TINY)
+    c = campaign_from_options(maps=["gen:boxes", "gen:forest", str(fixme)], planners=["bug2"], seeds="3,8")
+    fixme.write_text(TINY.replace('data="1 1 5"', 'data="2.75 1.1 5"'))  # edited since: the start in the post
+    out = tmp_path / "c"
+    first = InProcess(lose={"forest-0008"})
+    with pytest.raises(KeyboardInterrupt):
+        run_campaign(c, out, executor=first, flight_fn=_read_the_map, on_start=_stop)
+    assert sorted(first.maps) == ["boxes-0003", "boxes-0008", "fixme", "forest-0003", "forest-0008"]
+    assert not first.flights
+    rows = {r["map"]: r for r in read_rows(out / "maps.csv")}
+    assert "inside obstacle" in rows["fixme"]["error"] and rows["forest-0008"]["error"]
+    maps_dir = out / "maps"
+    made = {p.name: (p.read_bytes(), p.stat().st_mtime_ns) for p in maps_dir.glob("*.xml")}
+    assert sorted(made) == ["boxes-0003.xml", "boxes-0008.xml", "forest-0003.xml"]  # the lost one never written
+    (maps_dir / "boxes-0008.xml").unlink()
+    fixme.write_text(TINY)
+
+    again, notices = InProcess(), []
+    res = run_campaign(c, out, executor=again, flight_fn=_read_the_map, on_notice=notices.append)
+    assert sorted(again.maps) == ["boxes-0008", "fixme", "forest-0008"] and notices == []
+    assert (maps_dir / "boxes-0008.xml").read_bytes() == made["boxes-0008.xml"][0]
+    for name in ("boxes-0003.xml", "forest-0003.xml"):  # left as they were, not written again
+        assert (maps_dir / name).stat().st_mtime_ns == made[name][1]
+    assert res.flown_now == 6 and res.errors == 0 and len(again.flights) == 6
+    assert {r["outcome"] for r in res.rows} == {"reached"}
+    last = {r["map"]: r for r in read_rows(out / "maps.csv")}  # a map made again: its new row stands
+    assert last["forest-0008"]["error"] == "" and last["fixme"]["error"] == ""
+    assert last["fixme"]["reachable"] is True
+
+    # a third run: everything made and flown, nothing made or flown again
+    third, notices = InProcess(), []
+    res = run_campaign(c, out, executor=third, flight_fn=_read_the_map, on_notice=notices.append)
+    assert third.maps == [] and third.flights == [] and res.resumed == 6 and res.flown_now == 0
+    # the three maps made again replaced their rows: one row a map, nothing to repair
+    assert notices == [] and len((out / "maps.csv").read_text().splitlines()) == 1 + 5
+
+
+def test_a_job_with_a_dot_in_its_id_that_kills_its_worker_is_named_and_lost_after_two_deaths(tmp_path):
+    """LocalPool.run on its own: the job "paper.v2" (a map label from paper.v2.xml)
+    kills its worker every time (up to 4, so that a pool that failed to name it would
+    still end): it is named from its marker, reported lost after MAX_WORKER_LOSSES = 2
+    deaths, and the other jobs' results arrive."""
+    import functools
+
+    import campaign_hooks as hooks
+    from quadbug_mj.campaigns.execute import MAX_WORKER_LOSSES
+
+    jobs = [hooks.Job("a"), hooks.Job("paper.v2"), hooks.Job("b")]
+    fn = functools.partial(hooks.die_counted_upto, marker_dir=str(tmp_path), dying="paper.v2", upto=4)
+    results, lost = {}, {}
+    pool = LocalPool(2)
+    try:
+        pool.run(fn, jobs, lambda j, r: results.__setitem__(j.job_id, r),
+                 lambda j, m: lost.__setitem__(j.job_id, m), tmp_path / "work")
+    finally:
+        pool.close()
+    assert results == {"a": "a", "b": "b"}
+    assert list(lost) == ["paper.v2"] and f"died {MAX_WORKER_LOSSES} times" in lost["paper.v2"]
+    assert (tmp_path / "deaths").read_text().count("died") == MAX_WORKER_LOSSES == 2
+    assert not (tmp_path / "work" / ".inflight").exists()  # its markers gone once every job ended
+
+
+def test_ctrl_c_in_a_local_campaign_does_not_wait_for_the_flights_still_flying(tiny_map, tmp_path):
+    """Two workers: one flight returns at once, the other is held for up to a minute.
+    The interrupt raised on the first row ends run_campaign at once (the pool is let go
+    without waiting; its held worker is released after the check)."""
+    import functools
+
+    import campaign_hooks as hooks
+
+    c = campaign_from_options(maps=[str(tiny_map)], planners=["bug2"], seeds="0",
+                              axes={"sensor_range_m": [0.3, 0.4]})
+    release = tmp_path / "release"
+    fn = functools.partial(hooks.hold_until, release=str(release), sensor_range_m=0.4)
+
+    def interrupt(row):
+        raise KeyboardInterrupt
+
+    t0 = time.monotonic()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run_campaign(c, tmp_path / "out", executor=LocalPool(2), flight_fn=fn, progress=interrupt)
+        # far under the minute the held flight would keep a waiting pool (a loaded machine: seconds)
+        assert time.monotonic() - t0 < 20
+    finally:
+        release.write_text("go")
+    assert len(read_rows(tmp_path / "out" / "runs.csv")) == 1  # the finished row kept
+
+
+def test_a_task_dask_cannot_finish_is_reported_lost_and_the_others_arrive(tmp_path):
+    distributed = pytest.importorskip("distributed", reason="the 'cluster' extra (dask[distributed])")
+    import functools
+
+    import campaign_hooks as hooks
+
+    jobs = [hooks.Job("a"), hooks.Job("bad"), hooks.Job("b")]
+    results, lost = {}, {}
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        DaskCluster(client=client).run(functools.partial(hooks.raise_for, failing="bad"), jobs,
+                                       lambda j, r: results.__setitem__(j.job_id, r),
+                                       lambda j, m: lost.__setitem__(j.job_id, m), tmp_path)
+    assert results == {"a": "a", "b": "b"}
+    assert lost == {"bad": "Dask could not finish this flight: RuntimeError: injected failure in bad"}

@@ -473,6 +473,7 @@ def _run_campaign(campaign, out, executor, flight_fn, progress, on_start, on_not
     with CsvStore(out / "maps.csv", MAP_COLUMNS, key="map") as maps:
         for text in maps.repairs:
             on_notice(text)
+        made_before = set(maps.rows)
         todo = [j for j in jobs if j.label not in maps or not Path(maps.rows[j.label]["map_file"]).is_file()
                 or maps.rows[j.label]["error"]]
         if todo:
@@ -481,6 +482,8 @@ def _run_campaign(campaign, out, executor, flight_fn, progress, on_start, on_not
                              "map_file": job.map_file, "reachable": None, "marginal": None, "shortest_path_m": None,
                              "straight_m": None, "error": message})
             executor.run(make_map, todo, lambda job, row: maps.append(row), map_lost, out)
+            if any(j.label in made_before for j in todo):  # their new rows replace the old ones in the file
+                maps.rewrite()
         entries = dict(maps.rows)
     with CsvStore(out / "runs.csv", columns, key="run_id") as runs:
         for text in runs.repairs:

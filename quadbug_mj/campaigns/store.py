@@ -181,6 +181,13 @@ class CsvStore:
             raise OSError(f"{self.path}: a row could not be written whole (disk full?)")
         self.rows[str(row[self.key])] = {c: parse_value(c, x) for c, x in zip(self.columns, cells)}
 
+    def rewrite(self) -> None:
+        """Write the file again from the rows held, one a key (the last appended), so
+        that a key appended again is not read back as a row written twice."""
+        self.close()
+        self._rewrite()
+        self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND)
+
     def extend(self, rows: Iterable[dict[str, Any]]) -> None:
         for r in rows:
             self.append(r)
