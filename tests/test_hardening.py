@@ -14,6 +14,7 @@ between a sphere and a box, exact for that pair (printed to 1 mm).
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -556,3 +557,35 @@ def test_beside_a_box_the_distance_told_is_the_true_one_even_beyond_a_small_cap(
     with pytest.raises(MapError, match=r"start \(5, 5, 5\) is inside obstacle 'b'"):
         _clearance(box, (5, 5, 5), 2.0)
     _clearance(box, (8.1, 5, 5), 2.0)  # 2.1 m from the face: clear
+
+
+def test_exactly_the_vehicle_radius_over_a_height_field_is_clear():
+    """The rule is "too near when the highest sampled surface is above z - R": a peak of
+    4 m, R = 0.25 m and the start at (1.25, 1, 4.25), whose R ring's 180-deg point is the
+    peak itself (1, 1) -- binary fractions all, so the surface read is 4.0 exactly and
+    the clearance exactly R: clear. A hair lower is refused."""
+    hill4 = HILL.replace('size="2 2 6 0.1"', 'size="2 2 4 0.1"')
+    _clearance(HILL_GEOM, (1.25, 1, 4.25), 0.25, head=hill4)
+    with pytest.raises(MapError, match=r"with only 0.250 m to its surface"):
+        _clearance(HILL_GEOM, (1.25, 1, 4.2499), 0.25, head=hill4)
+
+
+@pytest.mark.parametrize("radius_m, offset_m", [(0.38, 0.3), (2.0, 1.5)])
+def test_a_start_off_a_box_corner_within_its_aabb_margin_but_clear_is_accepted(radius_m, offset_m):
+    """Off the corner (6, 6) of the box 4..6 by (d, d) in x and y: within R of the box's
+    bounding box in each axis (d < R), but sqrt(2) d > R from the corner: clear. Slightly
+    nearer the corner (d = R / sqrt(2) - 1 mm) is refused, with the corner distance."""
+    box = '<geom name="b" type="box" pos="5 5 5" size="1 1 1"/>'
+    _clearance(box, (6 + offset_m, 6 + offset_m, 5), radius_m)
+    d = radius_m / math.sqrt(2) - 0.001
+    with pytest.raises(MapError, match=rf"is {math.sqrt(2) * d:.3f} m from obstacle 'b'"):
+        _clearance(box, (6 + d, 6 + d, 5), radius_m)
+
+
+def test_a_rotated_box_is_found_by_its_world_bounding_box():
+    """A 2 x 0.2 m bar turned 90 deg about z (MJCF degrees) lies along y: a start 0.8 m from its centre
+    along y (inside it) is refused; along x it is 0.8 - 0.1 = 0.7 m off, clear."""
+    bar = '<geom name="bar" type="box" pos="5 5 5" size="1 0.1 1" euler="0 0 90"/>'
+    with pytest.raises(MapError, match=r"start \(5, 5.8, 5\) is inside obstacle 'bar'"):
+        _clearance(bar, (5, 5.8, 5), 0.38)
+    _clearance(bar, (5.8, 5, 5), 0.38)

@@ -49,7 +49,7 @@ _RAY_START_ABOVE_M = 1.0  # pragma: no mutate (any start above the top meets the
 def world_aabbs(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
     """(centre (ngeom, 3), half extents (ngeom, 3)) of every geom's world AABB."""
     aabb = np.asarray(model.geom_aabb, float)
-    rot = np.asarray(data.geom_xmat, float).reshape(-1, 3, 3)
+    rot = np.asarray(data.geom_xmat, float).reshape(model.ngeom, 3, 3)
     centre = np.asarray(data.geom_xpos, float) + np.einsum("gij,gj->gi", rot, aabb[:, :3])
     half = np.einsum("gij,gj->gi", np.abs(rot), aabb[:, 3:])
     return centre, half
@@ -105,7 +105,7 @@ def check_clearance_3d(model: mujoco.MjModel, data: mujoco.MjData, probe_geom: i
             p = np.asarray(xyz, float)
             place_probe(p)
             centre, half = world_aabbs(model, data)
-            near = geoms[np.all(np.abs(centre[geoms] - p) <= half[geoms] + radius_m + 1e-6, axis=1)]
+            near = geoms[np.all(np.abs(centre[geoms] - p) <= half[geoms] + radius_m, axis=1)]
             for g in near:
                 name = model.geom(int(g)).name or f"geom{int(g)}"
                 if int(model.geom_type[g]) == _HFIELD:
@@ -123,13 +123,14 @@ def check_clearance_3d(model: mujoco.MjModel, data: mujoco.MjData, probe_geom: i
                     continue
                 model.geom_size[probe_geom, 0] = radius_m
                 model.geom_rbound[probe_geom] = radius_m
-                # only the sign of this distance is read: any positive cap (distmax) gives the same sign
-                gap = mujoco.mj_geomDistance(model, data, probe_geom, int(g), 2 * radius_m, fromto)  # pragma: no mutate
+                # distmax R: only the sign of this distance is read (a farther geom is capped at R)
+                gap = mujoco.mj_geomDistance(model, data, probe_geom, int(g), radius_m, fromto)
                 if gap >= 0:
                     continue
                 model.geom_size[probe_geom, 0] = _TINY_M
                 model.geom_rbound[probe_geom] = _TINY_M
-                dist = mujoco.mj_geomDistance(model, data, probe_geom, int(g), 2 * radius_m, fromto)
+                # the centre is within R of the geom here (the sphere of R meets it): distmax R caps nothing
+                dist = mujoco.mj_geomDistance(model, data, probe_geom, int(g), radius_m, fromto)
                 if dist < 0:
                     raise MapError(f"map {where}: {label} {_fmt(p)} is inside obstacle {name!r}; move "
                                    f"the {label} out of it, at least {radius_m} m (the vehicle radius) "
