@@ -310,6 +310,77 @@ def test_rows_are_the_predicted_thrusts_tilts_and_wall_distances():
             assert a[r, 41] == 1.0 and a[r, 40] == 0.0
 
 
+def test_the_constrained_steps_are_every_kth_and_the_horizons_end():
+    """_every(k, p): hand-worked lists; the end p is always in, once."""
+    from quadbug_mj.control.constrained.controller import _every
+
+    assert _every(3, 20).tolist() == [3, 6, 9, 12, 15, 18, 20]
+    assert _every(2, 20).tolist() == [2, 4, 6, 8, 10, 12, 14, 16, 18, 20]
+    assert _every(1, 4).tolist() == [1, 2, 3, 4]
+    assert _every(7, 7).tolist() == [7] and _every(9, 7).tolist() == [7]
+
+
+def test_tilt_rows_every_third_step_end_on_the_last_predicted_step():
+    """tilt_every_steps = 3 on a 20-step horizon (20 not a multiple of 3): the tilt rows
+    are on steps 3, 6, ..., 18 and on 20, each equal to the literal prediction's
+    n . (phi, theta)_s (1e-7: the kernel's Taylor hold, as in the test above); then the
+    8 terminal rows. No walls, so nothing follows them."""
+    rng = np.random.default_rng(21)
+    cs = ConstraintSettings(max_tilt_deg=25.0, tilt_every_steps=3, walls=False)
+    c = ConstrainedController(MODEL, PFC, cs)
+    steps = [3, 6, 9, 12, 15, 18, 20]
+    assert c.n_rows == 40 + 10 + (len(steps) + 1) * 8
+    x, x_prev, ref, hits, u_prev = random_case(rng)
+    stepped(c, x, x_prev, ref, hits, u_prev)
+    _, _, a, _, bu = c.last_problem()
+    assert a.shape[0] == c.n_rows
+    nz = c.n_variables
+    du = rng.normal(size=(10, 4)) * [0.5, 0.1, 0.1, 0.002]
+    z = np.concatenate([du.ravel(), [0.0, 0.0]])
+    xs, _ = literal_prediction(x, x_prev, u_prev, du)
+    az = a @ z
+    row = 50
+    for s in steps:
+        for d in tilt_directions(8):
+            free_part = cs.tilt_bound_rad - bu[nz + row]
+            assert az[row] + free_part == pytest.approx(d @ xs[s - 1][[PHI, THETA]], abs=1e-7), (s, d)
+            assert a[row, 40] == -1.0 and a[row, 41] == 0.0  # the tilt slack only
+            row += 1
+    for d in tilt_directions(8):  # the terminal rows, at step 20
+        free_part = cs.tilt_bound_rad - bu[nz + row]
+        want = d @ (xs[19][[PHI, THETA]] + cs.terminal_tilt_time_s * xs[19][[DPHI, DTHETA]])
+        assert az[row] + free_part == pytest.approx(want, abs=1e-7)
+        row += 1
+    assert row == a.shape[0]
+
+
+def test_wall_rows_every_third_step_end_on_the_last_predicted_step():
+    """wall_every_steps = 3, 1 hit a step, one hit straight ahead within reach: the
+    wall rows are on steps 3, 6, ..., 18, 20, each A z = -n . (p_s(dU) - p_s(0)) for
+    the unit n toward the hit from the nominal position (here the state's: the first
+    step), the row bounding the distance n . (h - p_s) from below; tolerance 1e-6 as
+    in the rows test above."""
+    rng = np.random.default_rng(5)
+    cs = ConstraintSettings(max_tilt_deg=25.0, wall_every_steps=3, hits_per_step=1)
+    c = ConstrainedController(MODEL, PFC, cs)
+    steps = [3, 6, 9, 12, 15, 18, 20]
+    assert c.n_rows == 40 + 10 + (10 + 1) * 8 + len(steps)
+    x, x_prev, ref, _, u_prev = random_case(rng, speed_mps=0.3)
+    hit = x[[X, Y]] + [0.6, 0.0]
+    stepped(c, x, x_prev, ref, hit[None, :], u_prev)
+    _, _, a, bl, _ = c.last_problem()
+    nz = c.n_variables
+    first = 50 + 11 * 8
+    assert (bl[nz + first:nz + first + len(steps)] > -INF / 2).all()
+    free_xy = literal_prediction(x, x_prev, u_prev, np.zeros((10, 4)))[0][:, [X, Y]]
+    for k, s in enumerate(steps):
+        mv = rng.normal(size=(10, 4)) * [0.5, 0.1, 0.1, 0.002]
+        shift = literal_prediction(x, x_prev, u_prev, mv)[0][s - 1, [X, Y]] - free_xy[s - 1]
+        n = (hit - x[[X, Y]]) / np.linalg.norm(hit - x[[X, Y]])
+        assert a[first + k, :40] @ mv.ravel() == pytest.approx(-(n @ shift), abs=1e-6), s
+        assert a[first + k, 41] == 1.0 and a[first + k, 40] == 0.0  # the wall slack only
+
+
 def test_bounds_are_the_documented_ones():
     """Increments: a fraction of each input's range (U1 4 T_max, U2 and U3 2 T_max, U4
     4 T_max d/kf); slacks in [0, inf); thrust rows [T_min - T_prev, T_max - T_prev]
