@@ -15,7 +15,8 @@ import numpy as np
 from quadbug_mj.planning.scan import RangeScan
 
 __all__ = ["PerceptionMemory", "FAR_M", "as_complex"]
-FAR_M = 1.0e9  # sentinel position of empty memory slots
+#: sentinel position of empty memory slots
+FAR_M = 1.0e9  # pragma: no mutate (1e9 +- 1 alike: any value far beyond every map)
 
 
 _F64 = np.dtype(np.float64)
@@ -43,27 +44,27 @@ class PerceptionMemory:
         self._followed = np.zeros(size, bool)
         # per slot: a bridge point (follow.py), not seen but written to shut a gap
         self._virtual = np.zeros(size, bool)
-        self._new_slots = self._ring[:0]
+        self._new_slots = self._ring[:0]  # pragma: no mutate (step() remembers a scan, writing this, before any read)
 
     # ----------------------------------------------------------------- public
     @property
     def memory_xy(self) -> np.ndarray:
         """(k, 2) copy of the remembered obstacle points (for tests and overlays)."""
-        m = self._mem[self._mem.real < 0.5 * FAR_M]
+        m = self._mem[self._mem.real != FAR_M]  # the slots written
         return np.stack([m.real, m.imag], axis=1)
 
     @property
     def followed_xy(self) -> np.ndarray:
         """(k, 2) copy of the remembered points on the boundary being followed (follow.py);
         meaningful while following."""
-        m = self._mem[(self._mem.real < 0.5 * FAR_M) & self._followed]
+        m = self._mem[(self._mem.real != FAR_M) & self._followed]
         return np.stack([m.real, m.imag], axis=1)
 
     def _remember(self, scan: RangeScan) -> int:
         d = scan.distances_m
         idx = (d < math.inf).nonzero()[0]
         k = idx.size
-        if k == 0:
+        if k == 0:  # pragma: no mutate (only faster: an empty scan through _write writes nothing, returns no slots)
             self._new_slots = self._ring[:0]
             return 0
         pts = as_complex(scan.origins_xy)[idx] + d[idx] * as_complex(scan.directions_xy)[idx]
@@ -74,7 +75,7 @@ class PerceptionMemory:
         """Write points into the ring (oldest overwritten first); returns their slots,
         whose followed and bridge flags are cleared."""
         k = pts.size
-        cap = self._mem.shape[0]
+        cap = self._mem.size
         if k > cap:
             pts = pts[-cap:]
             k = cap
