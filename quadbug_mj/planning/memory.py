@@ -64,7 +64,7 @@ class PerceptionMemory:
         d = scan.distances_m
         idx = (d < math.inf).nonzero()[0]
         k = idx.size
-        if k == 0:  # pragma: no mutate (only faster: an empty scan through _write writes nothing, returns no slots)
+        if not k:  # (only faster: an empty scan through _write would write nothing and return no slots)
             self._new_slots = self._ring[:0]
             return 0
         pts = as_complex(scan.origins_xy)[idx] + d[idx] * as_complex(scan.directions_xy)[idx]
