@@ -124,6 +124,10 @@ MODULES: dict[str, list[str]] = {
     "disturbances/sensors.py": ["test_disturbances.py", "test_result_files.py"],
     "sim/ir_ring.py": ["test_sensing_cones.py", "test_world_build.py", "test_composition.py"],
     "maps/clearance.py": ["test_hardening.py"],
+    # the map files, their meshes and the paper's tables
+    "maps/loading.py": ["test_maps.py", "test_hardening.py", "test_meshes.py"],
+    "maps/meshes/validation.py": ["test_meshes.py"],
+    "outputs/tables.py": ["test_outputs.py"],
 }
 
 OPERATORS_EXCLUDED = [
