@@ -643,3 +643,23 @@ def test_a_task_dask_cannot_finish_is_reported_lost_and_the_others_arrive(tmp_pa
                                        lambda j, m: lost.__setitem__(j.job_id, m), tmp_path)
     assert results == {"a": "a", "b": "b"}
     assert lost == {"bad": "Dask could not finish this flight: RuntimeError: injected failure in bad"}
+
+
+def test_a_flight_that_raises_is_an_error_row_timed_by_the_wall_clock(tmp_path):
+    """A map file that is not there (no map error recorded: it vanished after the map
+    phase): fly_flight's own catch makes the error row, and its wall time is the call's
+    (between 0 and the time the test measured around it)."""
+    from quadbug_mj.campaigns import fly_flight
+    from quadbug_mj.campaigns.grid import FlightSpec
+
+    spec = FlightSpec(map_label="m", family="file", map_file=str(tmp_path / "gone.xml"), seed=0, planner="bug2")
+    t0 = time.perf_counter()
+    row = fly_flight(spec)
+    elapsed = time.perf_counter() - t0
+    assert row["outcome"] == "error" and "gone.xml" in row["message"]
+    assert 0.0 <= row["wall_time_s"] <= elapsed
+
+
+def test_a_local_pool_describes_its_size_in_words():
+    assert LocalPool(1).describe() == "a local pool of 1 process"
+    assert LocalPool(3).describe() == "a local pool of 3 processes"

@@ -184,7 +184,8 @@ class LocalPool:
     def close(self) -> None:
         """Stop the worker processes (a later run() starts new ones)."""
         if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
+            # run() returns with its futures done, or has shut the pool itself: none is queued here
+            self._pool.shutdown(wait=True, cancel_futures=True)  # pragma: no mutate (so cancel_futures alike)
             self._pool = None
 
     def run(self, fn: Callable, jobs: Sequence, on_result: Callable, on_lost: Callable, work_dir: Path) -> None:
