@@ -200,7 +200,8 @@ class LocalPool:
         while pending:  # bounded: every round finishes a job or adds a loss to one
             suspects = [j for j in pending.values() if losses.get(j.job_id, 0) > 0]
             if suspects:  # one at a time in a pool of its own: a death then names its flight
-                batch, pool = suspects[:1], self._new_pool(1)
+                batch = suspects[:1]
+                pool = self._new_pool(len(batch))
             else:
                 batch = list(pending.values())
                 if self._pool is None:
