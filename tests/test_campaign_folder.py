@@ -711,3 +711,23 @@ def test_a_dask_scheduler_is_reached_by_address_and_by_scheduler_file(tmp_path):
             dc = DaskCluster(client=client)
             dc.close()
             assert client.status == "running"  # given: left open for its owner
+
+
+def test_a_job_that_raises_in_a_local_pool_is_reported_lost_with_its_exception(tmp_path):
+    """A job function that raises (or a result that cannot travel back): that job is
+    reported lost with the exception's type and text; the others' results arrive."""
+    import functools
+
+    import campaign_hooks as hooks
+
+    results, lost = {}, {}
+    pool = LocalPool(2)
+    try:
+        pool.run(functools.partial(hooks.raise_for, failing="bad"),
+                 [hooks.Job("a"), hooks.Job("bad"), hooks.Job("b")],
+                 lambda j, r: results.__setitem__(j.job_id, r), lambda j, m: lost.__setitem__(j.job_id, m),
+                 tmp_path / "work")
+    finally:
+        pool.close()
+    assert results == {"a": "a", "b": "b"}
+    assert lost == {"bad": "RuntimeError: injected failure in bad"}
