@@ -531,6 +531,10 @@ def test_a_start_beside_the_hills_peak_inside_the_hill_is_refused():
         _clearance(HILL_GEOM, (1.25, 1, 4.3), 0.38)
     # the same point above a sunken hill (base 2 m down: surface 2.5 m) is clear by 1.8 m
     _clearance(HILL_GEOM.replace('pos="1 1 0"', 'pos="1 1 -2"'), (1.25, 1, 4.3), 0.38)
+    # the hill moved to y = -8 (its base still at z = 0): the same start beside its peak, inside
+    with pytest.raises(MapError, match=r"start \(1.25, -8, 4.3\) is inside obstacle 'hill' \(a height field "
+                                       r"whose surface there is at z = 4.500 m\)"):
+        _clearance(HILL_GEOM.replace('pos="1 1 0"', 'pos="1 -8 0"'), (1.25, -8, 4.3), 0.38)
 
 
 def test_a_start_over_the_hills_flank_is_judged_by_the_highest_point_of_its_disc():

@@ -105,7 +105,10 @@ def check_clearance_3d(model: mujoco.MjModel, data: mujoco.MjData, probe_geom: i
             p = np.asarray(xyz, float)
             place_probe(p)
             centre, half = world_aabbs(model, data)
-            near = geoms[np.all(np.abs(centre[geoms] - p) <= half[geoms] + radius_m, axis=1)]
+            offset, reach = np.abs(centre[geoms] - p), half[geoms] + radius_m
+            # a geom exactly R beyond its box is at distance 0: the exact check accepts it as well
+            within = offset <= reach  # pragma: no mutate (so < and <= alike)
+            near = geoms[np.all(within, axis=1)]
             for g in near:
                 name = model.geom(int(g)).name or f"geom{int(g)}"
                 if int(model.geom_type[g]) == _HFIELD:
