@@ -355,7 +355,7 @@ def test_tilt_rows_every_third_step_end_on_the_last_predicted_step():
 
 
 def test_wall_rows_every_third_step_end_on_the_last_predicted_step():
-    """wall_every_steps = 3, 1 hit a step, one hit straight ahead within reach: the
+    """wall_every_steps = 3, 1 hit a step, one hit ahead within reach (0.6 m, diagonal): the
     wall rows are on steps 3, 6, ..., 18, 20, each A z = -n . (p_s(dU) - p_s(0)) for
     the unit n toward the hit from the nominal position (here the state's: the first
     step), the row bounding the distance n . (h - p_s) from below; tolerance 1e-6 as
@@ -366,7 +366,8 @@ def test_wall_rows_every_third_step_end_on_the_last_predicted_step():
     steps = [3, 6, 9, 12, 15, 18, 20]
     assert c.n_rows == 40 + 10 + (10 + 1) * 8 + len(steps)
     x, x_prev, ref, _, u_prev = random_case(rng, speed_mps=0.3)
-    hit = x[[X, Y]] + [0.6, 0.0]
+    hit = x[[X, Y]] + [0.4, 0.45]  # diagonal: n is the direction from the vehicle itself, both components
+    assert abs(x[X]) > 0.1 and abs(x[Y]) > 0.1  # a nominal at the origin's x or y would turn n away
     stepped(c, x, x_prev, ref, hit[None, :], u_prev)
     _, _, a, bl, _ = c.last_problem()
     nz = c.n_variables
@@ -494,6 +495,7 @@ def test_a_solver_failure_is_counted_and_reported():
     ({"tilt_every_steps": 0}, "tilt_every_steps"),
     ({"max_increment_fraction": 0.0}, "max_increment_fraction"),
     ({"max_yaw_torque_fraction": 2.0}, "max_yaw_torque_fraction"),
+    ({"max_yaw_torque_fraction": 0.0}, "max_yaw_torque_fraction"),  # (0, 1]: no yaw at all is refused
     ({"min_thrust_fraction": 0.3}, "min_thrust_fraction"),
     ({"wall_standoff_m": -0.1}, "wall_standoff_m"),
     ({"tilt_slack_weights": (1.0,)}, "tilt_slack_weights"),
