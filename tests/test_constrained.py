@@ -498,6 +498,9 @@ def test_a_solver_failure_is_counted_and_reported():
     ({"max_yaw_torque_fraction": 0.0}, "max_yaw_torque_fraction"),  # (0, 1]: no yaw at all is refused
     ({"min_thrust_fraction": 0.3}, "min_thrust_fraction"),
     ({"wall_standoff_m": -0.1}, "wall_standoff_m"),
+    ({"wall_standoff_m": 0.0}, "wall_standoff_m must be > 0"),  # > 0, not >= 0: each of the three
+    ({"wall_reach_m": 0.0}, "wall_reach_m must be > 0"),
+    ({"primal_tol": 0.0}, "primal_tol must be > 0"),
     ({"tilt_slack_weights": (1.0,)}, "tilt_slack_weights"),
     ({"terminal_tilt_time_s": float("inf")}, "terminal_tilt_time_s"),
     ({"max_increment_fraction": 1.5}, "max_increment_fraction"),
@@ -527,8 +530,8 @@ def test_the_slacks_are_weighted_by_their_own_weights():
 
 
 def test_settings_at_their_upper_limits_are_accepted():
-    cs = ConstraintSettings(max_increment_fraction=1.0, max_yaw_torque_fraction=1.0)
-    assert cs.max_increment_fraction == 1.0 and cs.max_yaw_torque_fraction == 1.0
+    cs = ConstraintSettings(max_increment_fraction=1.0, max_yaw_torque_fraction=1.0, max_tilt_deg=60.0)
+    assert cs.max_increment_fraction == 1.0 and cs.max_yaw_torque_fraction == 1.0 and cs.max_tilt_deg == 60.0
 
 
 @pytest.mark.parametrize("velocity_weight, extra", [(0.0, []), (0.4, [DX, DY, DZ])])

@@ -33,6 +33,8 @@ __all__ = ["ConstraintSettings", "ConstrainedController", "MAX_TILT_LIMIT_DEG"]
 MAX_TILT_LIMIT_DEG = 60.0
 #: Most range hits one step takes (32 beams).
 MAX_HITS = 64
+#: A step whose tilt or wall slack exceeds this used its slack (the report's slack_steps).
+_SLACK_USED = 1e-6
 
 
 @dataclass(frozen=True)
@@ -247,12 +249,10 @@ class ConstrainedController(PredictiveFunctionalController):
 
     def observe_obstacles(self, points_xy: np.ndarray) -> None:
         """The range hits [m, world xy] the next step keeps its standoff from."""
-        pts = points_xy
-        if not (type(pts) is np.ndarray and pts.dtype == np.float64 and pts.ndim == 2 and pts.shape[1] == 2):
-            pts = np.asarray(points_xy, float)
-            if pts.size and (pts.ndim != 2 or pts.shape[1] != 2):
-                raise ValueError(f"obstacle points must be an (n, 2) array of world x, y [m], got shape {pts.shape}")
-            pts = pts.reshape(-1, 2)
+        pts = np.asarray(points_xy, float)  # an (n, 2) float array as it is, no copy
+        if pts.size and (pts.ndim != 2 or pts.shape[1] != 2):
+            raise ValueError(f"obstacle points must be an (n, 2) array of world x, y [m], got shape {pts.shape}")
+        pts = pts.reshape(-1, 2)
         n, finite = _kernels.copy_finite_points(pts, self._hits)  # the first MAX_HITS
         if not finite:
             raise ValueError("obstacle points contain NaN or infinite values")
@@ -296,7 +296,7 @@ class ConstrainedController(PredictiveFunctionalController):
             if sol.exitflag in (1, 2) and np.isfinite(sol.z).all():
                 du = sol.z[:self._m * N_INPUTS]
                 s_tilt, s_wall = float(sol.z[-2]), float(sol.z[-1])
-                if s_tilt > 1e-6 or s_wall > 1e-6:
+                if max(s_tilt, s_wall) > _SLACK_USED:  # pragma: no mutate (>= differs only at exactly 1e-6)
                     rep.slack_steps += 1
                 rep.tilt_slack_max_rad = max(rep.tilt_slack_max_rad, s_tilt)
                 rep.wall_slack_max_m = max(rep.wall_slack_max_m, s_wall)
