@@ -184,6 +184,25 @@ def _empty_scan():
                      distances_m=np.full(3, np.inf), range_m=0.3)
 
 
+@pytest.mark.parametrize("dtype", [np.float32, np.int64])
+def test_as_complex_converts_an_array_that_is_not_float64(dtype):
+    """float32 (8 bytes a point) and int64 (16 bytes, the size of a complex128, so a
+    raw view would read the integers' bits as floats): both become x + iy exactly."""
+    from quadbug_mj.planning.memory import as_complex
+    xy = np.array([[1, 2], [3, -4], [5, 7]], dtype=dtype)
+    np.testing.assert_array_equal(as_complex(xy), np.array([1 + 2j, 3 - 4j, 5 + 7j]))
+
+
+def test_an_empty_scan_adds_no_points_and_names_no_new_slots():
+    """The slots a scan wrote (what the follower grows its boundary from): three for a
+    scan of three hits, then none for a scan that hit nothing, the three kept."""
+    planner = Bug2Planner((0.3, -0.2), (50.0, -0.2), PlannerSettings(memory_size=16))
+    assert planner._remember(_scan([(10.0, 30.0), (10.5, 30.0), (11.0, 30.0)], origin=(10.0, 29.0))) == 3
+    assert sorted(planner._new_slots.tolist()) == [0, 1, 2]
+    assert planner._remember(_empty_scan()) == 0
+    assert planner._new_slots.size == 0 and len(planner.memory_xy) == 3
+
+
 def test_memory_ring_keeps_the_last_points_as_a_deque_does():
     """Scans of 5, 5, 6 (fills the 16 slots exactly), 7 (wraps), 20 (more than
     the memory) and 3 points, against a deque(maxlen=16)."""

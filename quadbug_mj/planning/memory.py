@@ -74,11 +74,9 @@ class PerceptionMemory:
     def _write(self, pts: np.ndarray) -> np.ndarray:
         """Write points into the ring (oldest overwritten first); returns their slots,
         whose followed and bridge flags are cleared."""
-        k = pts.size
         cap = self._mem.size
-        if k > cap:
-            pts = pts[-cap:]
-            k = cap
+        pts = pts[-cap:]  # the newest cap points (all of them when they fit)
+        k = pts.size
         head = self._mem_head
         end = head + k
         if end <= cap:  # pragma: no mutate (equivalent: at end == cap the else branch fills the same slots)
