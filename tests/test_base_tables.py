@@ -198,7 +198,8 @@ def test_an_empty_scan_adds_no_points_and_names_no_new_slots():
     scan of three hits, then none for a scan that hit nothing, the three kept."""
     planner = Bug2Planner((0.3, -0.2), (50.0, -0.2), PlannerSettings(memory_size=16))
     assert planner._remember(_scan([(10.0, 30.0), (10.5, 30.0), (11.0, 30.0)], origin=(10.0, 29.0))) == 3
-    assert sorted(planner._new_slots.tolist()) == [0, 1, 2]
+    # the slots named hold this scan's points (1e-12: a unit direction times its length)
+    np.testing.assert_allclose(planner._mem[planner._new_slots], [10 + 30j, 10.5 + 30j, 11 + 30j], atol=1e-12)
     assert planner._remember(_empty_scan()) == 0
     assert planner._new_slots.size == 0 and len(planner.memory_xy) == 3
 

@@ -37,7 +37,7 @@ class PerceptionMemory:
 
     def _init_memory(self, size: int) -> None:
         self._mem = np.full(size, complex(FAR_M, FAR_M))
-        self._mem_head = 0
+        self._mem_head = 0  # pragma: no mutate (a circular ring: from any first slot it fills and overwrites alike)
         self._ring = np.arange(size)
         # per slot: the point lies on the boundary being followed (follow.py); a slot
         # that is written again forgets it
