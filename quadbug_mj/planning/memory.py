@@ -8,8 +8,6 @@ never matter. :meth:`PerceptionMemory._remember` adds a scan's hits. ``numpy`` o
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from quadbug_mj.planning.scan import RangeScan
@@ -62,7 +60,7 @@ class PerceptionMemory:
 
     def _remember(self, scan: RangeScan) -> int:
         d = scan.distances_m
-        idx = (d < math.inf).nonzero()[0]
+        idx = np.isfinite(d).nonzero()[0]  # the beams that hit
         k = idx.size
         if not k:  # (only faster: an empty scan through _write would write nothing and return no slots)
             self._new_slots = self._ring[:0]
