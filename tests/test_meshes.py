@@ -366,6 +366,7 @@ BAD_MESHES = [
     ("pentagon.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nf 1 2 3 4 5\n", {},
      "triangles and quads only"),
     ("badindex.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n", {}, "face indices outside"),
+    ("oneover.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n", {}, "face indices outside its 3 vertices"),
     ("garbage.obj", "v 0 zero 0\n", {}, "is not valid OBJ"),
     ("huge.stl", "MM", {}, "millimetres? pass --mesh-scale 0.001"),
     ("tiny.stl", "TINY", {}, "less than 0.01 m"),
@@ -480,3 +481,53 @@ def test_quadbug_fly_refuses_bad_meshes_with_exit_2(tmp_path, capsys, extra, fra
     assert code == cli.EXIT_USAGE
     assert fragment in capsys.readouterr().err
     assert not out.exists()  # nothing written
+
+
+# -- a right tetrahedron, hand-worked: area 3 x 1/2 + sqrt(3)/2, volume 1/6 (scale 2: x4, x8) --
+TET_V = np.array([(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1)], float)
+TET_F = np.array([(0, 2, 1), (0, 1, 3), (0, 3, 2), (1, 2, 3)])  # outward normals
+
+
+def _tet_msh() -> bytes:
+    """MuJoCo's legacy binary MSH (mujoco/msh2obj.py's layout): counts nv nn nt nf, then
+    float32 vertices and int32 faces (no normals, no texture coordinates)."""
+    return (np.array([4, 0, 0, 4], "<i4").tobytes() + TET_V.astype("<f4").tobytes()
+            + TET_F.astype("<i4").tobytes())
+
+
+def _tet_obj() -> str:
+    return "".join(f"v {x:g} {y:g} {z:g}\n" for x, y, z in TET_V) + "".join(
+        f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in TET_F)
+
+
+@pytest.mark.parametrize("name", ["tet.msh", "tet.obj", "tet.stl"])
+def test_a_tetrahedron_in_each_format_reads_as_the_hand_worked_solid(tmp_path, name):
+    """Read at scale 2: 4 vertices, 4 faces, extents 2 m, area 4 (3/2 + sqrt(3)/2),
+    volume and hull volume 8/6, watertight and convex (1e-9: float32 of small integers
+    is exact; the rest is double arithmetic)."""
+    from quadbug_mj.maps.meshes.validation import write_binary_stl
+
+    p = tmp_path / name
+    if name.endswith(".msh"):
+        p.write_bytes(_tet_msh())
+    elif name.endswith(".obj"):
+        p.write_text(_tet_obj())
+    else:
+        write_binary_stl(p, TET_V, TET_F)
+    info = validate_mesh(p, scale=2.0)
+    assert (info.n_vertices, info.n_faces) == (4, 4)
+    assert info.extent_m == (2.0, 2.0, 2.0)
+    assert info.area_m2 == pytest.approx(4 * (1.5 + math.sqrt(3) / 2), abs=1e-9)
+    assert info.volume_m3 == pytest.approx(8 / 6, abs=1e-9) and info.hull_volume_m3 == pytest.approx(8 / 6, abs=1e-9)
+    assert info.watertight and info.convex
+
+
+@pytest.mark.parametrize("outline", [[(0, 0), (3, 0), (3, 2), (0, 2)], [(0, 0), (0, 2), (3, 2), (3, 0)]],
+                         ids=["counter-clockwise", "clockwise"])
+def test_a_prism_faces_outward_whichever_way_its_outline_runs(outline):
+    """trimesh's signed volume (a second code path): +3 x 2 x 1.5 = +9 m^3 for either
+    winding of the outline, so every face points out; closed (winding consistent)."""
+    v, f = prism_mesh(Polygon(outline), 0.0, 1.5)
+    m = trimesh.Trimesh(v, f, process=False)
+    assert m.is_winding_consistent and m.is_watertight
+    assert m.volume == pytest.approx(9.0, abs=1e-12)

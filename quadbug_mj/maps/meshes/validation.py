@@ -177,7 +177,7 @@ def _read_obj(path: Path, data: bytes) -> tuple[np.ndarray, np.ndarray]:
                 raise
             raise _fail(path, f"line {lineno} ({raw.strip()[:40]!r}) is not valid OBJ: {e}",
                         "export the mesh again as OBJ") from None
-    return np.asarray(verts, float).reshape(-1, 3), np.asarray(faces, np.int64).reshape(-1, 3)
+    return np.asarray(verts, float).reshape(len(verts), 3), np.asarray(faces, np.int64).reshape(len(faces), 3)
 
 
 def _read_msh(path: Path, data: bytes) -> tuple[np.ndarray, np.ndarray]:
@@ -190,9 +190,9 @@ def _read_msh(path: Path, data: bytes) -> tuple[np.ndarray, np.ndarray]:
     if min(nv, nn, nt, nf) < 0 or len(data) != 16 + 4 * (3 * nv + 3 * nn + 2 * nt + 3 * nf):
         raise _fail(path, "is not a MuJoCo legacy binary MSH file (its counts do not match its size; "
                     "a gmsh .msh is for flexcomp, not <mesh>)", "convert it to binary STL or OBJ")
-    verts = np.frombuffer(data, "<f4", 3 * nv, 16).astype(float).reshape(-1, 3)
+    verts = np.frombuffer(data, "<f4", 3 * nv, 16).astype(float).reshape(nv, 3)
     faces = np.frombuffer(data, "<i4", 3 * nf, 16 + 4 * (3 * nv + 3 * nn + 2 * nt)).astype(np.int64)
-    return verts, faces.reshape(-1, 3)
+    return verts, faces.reshape(nf, 3)
 
 
 def _read_bytes(path: Path) -> bytes:
@@ -342,7 +342,8 @@ def prism_mesh(polygon: Polygon, z_min_m: float, z_max_m: float) -> tuple[np.nda
     outward normals. For examples and tests (trimesh's extrusion needs a
     triangulation package this project does not install; shapely's constrained
     Delaunay triangulation does the caps)."""
-    poly = shapely.geometry.polygon.orient(polygon, 1.0)  # counter-clockwise exterior
+    # counter-clockwise exterior (orient takes any sign >= 0 for it: 0.0 and 2.0 alike)
+    poly = shapely.geometry.polygon.orient(polygon, 1.0)  # pragma: no mutate
     if poly.interiors:
         raise ValueError("prism_mesh: polygons with holes are not supported")
     ring = np.asarray(poly.exterior.coords[:-1], float)
