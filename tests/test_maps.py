@@ -232,3 +232,43 @@ def test_check_endpoints_table(tmp_path):
             check_endpoints(m, start, goal, VEHICLE_RADIUS_M)
         assert fragment in str(info.value), (start, goal, str(info.value))
     check_endpoints(m, (2.5 - VEHICLE_RADIUS_M - 1e-9, 0, 5), (0, 0, 5), VEHICLE_RADIUS_M)  # just clear
+
+
+def test_a_large_height_field_is_drawn_by_pooled_cells_where_it_rises(tmp_path):
+    """257 x 257 samples over 25.6 x 25.6 m (0.1 m apart) are max-pooled in 3 x 3
+    blocks (ceil(257 / 128) = 3). The samples of XML rows and columns 100..105 rise to
+    6 m, into the band 4.5..5.5. Columns: pooled cells 33..35, each 0.3 m, from sample
+    99 - 1/2 to 107 + 1/2, i.e. -12.8 + 0.1 x (98.5 .. 107.5) = -2.95 .. -2.05 m about
+    the field's centre x = 15. Rows: MuJoCo reads the XML's first row at +y (its ray
+    finds the raise at y = 17.5), so data rows 151..156, pooled 50..52: 2.15 .. 3.05 m
+    about y = 15 (1e-9: sums of tenths)."""
+    n = 257
+    z = np.zeros((n, n))
+    z[100:106, 100:106] = 1.0
+    elevation = " ".join("1" if v else "0" for v in z.ravel())
+    path = _write(tmp_path, '<geom name="field" type="hfield" hfield="h" pos="15 15 0"/>',
+                  asset=f'<hfield name="h" nrow="{n}" ncol="{n}" size="12.8 12.8 6 0.1" elevation="{elevation}"/>')
+    m = load_map(path, altitude_band_m=(4.5, 5.5))
+    fp = dict(zip(m.obstacle_names, m.footprints))
+    assert fp["field"].bounds == pytest.approx((12.05, 17.15, 12.95, 18.05), abs=1e-9)
+    assert fp["field"].area == pytest.approx(0.9 * 0.9, abs=1e-9)
+    import mujoco  # the surface itself, by MuJoCo's ray: raised at y = 17.5, not at 12.5
+    model = mujoco.MjModel.from_xml_path(str(path))
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    down = np.array([0.0, 0.0, -1.0])
+    assert 10 - mujoco.mj_rayHfield(model, data, 0, np.array([12.5, 17.5, 10.0]), down) == pytest.approx(6.0)
+    assert 10 - mujoco.mj_rayHfield(model, data, 0, np.array([12.5, 12.5, 10.0]), down) == pytest.approx(0.0)
+
+
+def test_a_wall_plane_is_its_rectangle_with_a_slab_behind(tmp_path):
+    """A plane turned to face +x (zaxis 1 0 0) at (4, 2, 5), size 2 x 3: in the plane
+    its local y runs along world y (+-3 m) and its local x along world z; the slab is
+    0.05 m behind the face: the footprint is x 3.95..4, y -1..5. Size 0 draws 50 m."""
+    path = _write(tmp_path, '<geom name="wall" type="plane" pos="4 2 5" zaxis="1 0 0" size="2 3 0.1"/>')
+    fp = dict(zip(*(lambda m: (m.obstacle_names, m.footprints))(load_map(path, altitude_band_m=(4.5, 5.5)))))
+    assert fp["wall"].bounds == pytest.approx((3.95, -1.0, 4.0, 5.0), abs=1e-9)
+    path = _write(tmp_path, '<geom name="wall" type="plane" pos="4 2 5" zaxis="1 0 0" size="0 0 0.1"/>',
+                  name="inf.xml")
+    fp = dict(zip(*(lambda m: (m.obstacle_names, m.footprints))(load_map(path, altitude_band_m=(4.5, 5.5)))))
+    assert fp["wall"].bounds == pytest.approx((3.95, -48.0, 4.0, 52.0), abs=1e-9)

@@ -272,8 +272,9 @@ def _hfield_footprint(model: mujoco.MjModel, data: mujoco.MjData, g: int, band: 
     for i, j in above:  # cell (i, j) of the pooled grid covers samples i*step.., j*step..
         x0, x1 = -rx + dx * (j * step - 0.5), -rx + dx * ((j + 1) * step - 0.5)
         y0, y1 = -ry + dy * (i * step - 0.5), -ry + dy * ((i + 1) * step - 0.5)
-        corners = np.array([[x0, y0, 0], [x1, y0, 0], [x1, y1, 0], [x0, y1, 0]]) @ rot.T + pos
-        cells.append(Polygon(corners[:, :2]))
+        # the cell's corners in the field's plane, (x, y, 0) rotated: their world x, y
+        corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]) @ rot[:2, :2].T + pos[:2]
+        cells.append(Polygon(corners))
     return unary_union(cells)
 
 
