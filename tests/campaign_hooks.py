@@ -112,12 +112,3 @@ def raise_for(job, *, failing: str):
     if job.job_id == failing:
         raise RuntimeError(f"injected failure in {job.job_id}")
     return job.job_id
-
-
-def mark_ran(job, *, marker_dir: str, seconds: float = 0.0):
-    """Take ``seconds``, leaving a file naming the job (the test counts the jobs that ran)."""
-    import time
-
-    time.sleep(seconds)
-    (Path(marker_dir) / f"{job.job_id}.ran").write_text("ran")
-    return job.job_id

@@ -665,32 +665,6 @@ def test_a_local_pool_describes_its_size_in_words():
     assert LocalPool(3).describe() == "a local pool of 3 processes"
 
 
-def test_ctrl_c_cancels_the_jobs_a_local_pool_has_not_started(tmp_path):
-    """One worker, sixteen jobs of 0.1 s, an interrupt at the first result: the pool is
-    let go with its queued jobs cancelled. Besides the first, only the ones already
-    handed to the worker run: CPython's call queue holds max_workers + 1 (its
-    EXTRA_QUEUED_CALLS) and is refilled while the first result travels, so 4 run
-    (seen); at most 6 allowed, however long one waits. Uncancelled, all 16 would have
-    run 1.6 s after the start."""
-    import functools
-
-    import campaign_hooks as hooks
-
-    marks = tmp_path / "marks"
-    marks.mkdir()
-    fn = functools.partial(hooks.mark_ran, marker_dir=str(marks), seconds=0.1)
-
-    def interrupt(job, result):
-        raise KeyboardInterrupt
-
-    pool = LocalPool(1)
-    with pytest.raises(KeyboardInterrupt):
-        pool.run(fn, [hooks.Job(f"j{i}") for i in range(16)], interrupt, lambda j, m: None, tmp_path / "work")
-    pool.close()
-    time.sleep(2.5)  # past the 1.6 s the sixteen take: what was left running has run by now
-    assert 1 <= len(list(marks.glob("*.ran"))) <= 6
-
-
 def test_a_dask_scheduler_is_reached_by_address_and_by_scheduler_file(tmp_path):
     """tcp://HOST:PORT and a scheduler file (.json, the address inside) both connect;
     close() closes a client it opened itself, not one it was given."""

@@ -211,6 +211,8 @@ def test_no_active_constraint_gives_the_unconstrained_pfc_move():
         np.testing.assert_allclose(a.thrusts_n, b.thrusts_n, rtol=0, atol=1e-12)
     assert c.report.active_steps == 0 and c.report.qp_iterations == 0
     assert c.report.wall_rows_max == 0 and c.report.slack_steps == 0   # no hits, no rows
+    d = c.report.to_dict()  # nothing relaxed: the largest slacks are 0, not a sentinel
+    assert d["tilt_slack_max_deg"] == 0.0 and d["wall_slack_max_m"] == 0.0 and d["qp_failure_messages"] == []
 
 
 def test_a_binding_tilt_limit_changes_the_move():
@@ -527,6 +529,16 @@ def test_the_slacks_are_weighted_by_their_own_weights():
     assert scale in (1.0, 2.0)
     assert hess[-1, -1] == pytest.approx(scale * 5e4, rel=1e-12)
     assert (f[-2], f[-1]) == (3e5, 7e3)
+
+
+def test_the_default_slack_weights_cost_what_the_docstring_says():
+    """ConstraintSettings' doc: 1 deg of tilt slack costs about 5e3, 1 cm of wall slack
+    about 1e2 (quadratic w_q s^2 + linear w_l s), so tilt outranks walls; "about": 10 %."""
+    cs = ConstraintSettings()
+    (tq, tl), (wq, wl) = cs.tilt_slack_weights, cs.wall_slack_weights
+    s = math.radians(1.0)
+    assert tq * s ** 2 + tl * s == pytest.approx(5e3, rel=0.1)
+    assert wq * 0.01 ** 2 + wl * 0.01 == pytest.approx(1e2, rel=0.1)
 
 
 def test_settings_at_their_upper_limits_are_accepted():

@@ -166,7 +166,7 @@ class ConstraintReport:
             "tilt_slack_max_deg": math.degrees(self.tilt_slack_max_rad),
             "wall_slack_max_m": self.wall_slack_max_m,
             "wall_rows_max": self.wall_rows_max,
-            "qp_failure_messages": self.failure_messages[:5],
+            "qp_failure_messages": list(self.failure_messages),  # step() keeps at most 5
         }
 
 
