@@ -531,3 +531,56 @@ def test_a_prism_faces_outward_whichever_way_its_outline_runs(outline):
     m = trimesh.Trimesh(v, f, process=False)
     assert m.is_winding_consistent and m.is_watertight
     assert m.volume == pytest.approx(9.0, abs=1e-12)
+
+
+def test_a_binary_stl_whose_header_starts_with_solid_is_read_as_binary(tmp_path):
+    """Some exporters write "solid" into a binary STL's 80-byte header: its size
+    (84 + 50 x faces) says binary, so it is read, not refused as ASCII."""
+    from quadbug_mj.maps.meshes.validation import _binary_stl
+
+    p = tmp_path / "solid_header.stl"
+    data = _binary_stl(TET_V, TET_F)
+    p.write_bytes(b"solid exported by a CAD tool".ljust(80, b" ") + data[80:])
+    info = validate_mesh(p)
+    assert (info.n_faces, info.watertight) == (4, True)
+
+
+def test_an_obj_of_quads_is_split_into_triangles(tmp_path):
+    """A unit cube of 6 quads: 12 triangles, closed, volume 1 (each quad a, b, c, d
+    becomes a b c and a c d)."""
+    from quadbug_mj.maps.meshes.validation import read_mesh
+
+    v = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n"
+    f = "f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n"
+    p = tmp_path / "cube.obj"
+    p.write_text(v + f)
+    verts, faces = read_mesh(p)
+    info = validate_mesh(p)
+    assert faces.shape == (12, 3) and faces[:2].tolist() == [[0, 3, 2], [0, 2, 1]]
+    assert info.watertight and info.volume_m3 == pytest.approx(1.0, abs=1e-12) and info.convex
+
+
+def test_an_msh_with_normals_and_texture_coordinates_is_read(tmp_path):
+    """The MSH layout's normals (3 floats each) and texture coordinates (2 each) sit
+    between the vertices and the faces: a tetrahedron with 4 of each reads as without."""
+    normals = np.ones((4, 3), "<f4")
+    tex = np.zeros((4, 2), "<f4")
+    data = (np.array([4, 4, 4, 4], "<i4").tobytes() + TET_V.astype("<f4").tobytes() + normals.tobytes()
+            + tex.tobytes() + TET_F.astype("<i4").tobytes())
+    p = tmp_path / "tet_nt.msh"
+    p.write_bytes(data)
+    info = validate_mesh(p)
+    assert (info.n_vertices, info.n_faces) == (4, 4) and info.volume_m3 == pytest.approx(1 / 6, abs=1e-9)
+
+
+@pytest.mark.parametrize("scale, ok", [(500.0, True), (500.5, False), (0.01, True), (0.0099, False)])
+def test_the_extent_limits_are_inclusive(tmp_path, scale, ok):
+    """The tetrahedron is 1 m across: at scale 500 exactly MAX_EXTENT_M (500 m) and at
+    0.01 exactly MIN_EXTENT_M (1 cm) it is taken; just beyond either, refused."""
+    p = tmp_path / "tet.obj"
+    p.write_text(_tet_obj())
+    if ok:
+        assert max(validate_mesh(p, scale=scale).extent_m) == pytest.approx(scale, rel=1e-12)
+    else:
+        with pytest.raises(MeshError, match="units are probably not metres"):
+            validate_mesh(p, scale=scale)

@@ -248,7 +248,8 @@ def _check_inside(path: Path, roots: Sequence[Path]) -> None:
 # -- geometry -------------------------------------------------------------------
 
 def _tri_area(v: np.ndarray, f: np.ndarray) -> float:
-    return float(0.5 * np.linalg.norm(np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]), axis=1).sum())
+    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    return float(0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1).sum())
 
 
 def _signed_volume(v: np.ndarray, f: np.ndarray) -> float:
