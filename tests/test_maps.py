@@ -272,3 +272,22 @@ def test_a_wall_plane_is_its_rectangle_with_a_slab_behind(tmp_path):
                   name="inf.xml")
     fp = dict(zip(*(lambda m: (m.obstacle_names, m.footprints))(load_map(path, altitude_band_m=(4.5, 5.5)))))
     assert fp["wall"].bounds == pytest.approx((3.95, -48.0, 4.0, 52.0), abs=1e-9)
+
+
+def test_a_height_field_inside_the_band_is_drawn_and_one_under_its_floor_is_not(tmp_path):
+    """A raise to 5.0 m: inside the band 4.5..5.5 (above its floor, under its ceiling),
+    so drawn; the band moved up to 5.2..6.2 leaves it under the floor: not drawn."""
+    n = 5
+    elevation = " ".join("1" if (i, j) == (2, 2) else "0" for i in range(n) for j in range(n))
+    path = _write(tmp_path, '<geom name="field" type="hfield" hfield="h" pos="5 5 0"/>',
+                  asset=f'<hfield name="h" nrow="{n}" ncol="{n}" size="2 2 5 0.1" elevation="{elevation}"/>')
+    fp = dict(zip(*(lambda m: (m.obstacle_names, m.footprints))(load_map(path, altitude_band_m=(4.5, 5.5)))))
+    assert fp["field"].bounds == pytest.approx((4.5, 4.5, 5.5, 5.5), abs=1e-9)  # the 1 m cell round (5, 5)
+    assert "field" not in load_map(path, altitude_band_m=(5.2, 6.2)).obstacle_names
+
+
+@pytest.mark.parametrize("start", [(1.0, math.nan, 5.0), (1.0, 2.0), (1.0, math.inf, 5.0)])
+def test_an_endpoint_that_is_not_three_finite_numbers_is_refused(tmp_path, start):
+    path = _write(tmp_path, '<geom name="ground" type="plane" size="20 20 0.1"/>')
+    with pytest.raises(MapError, match=r"start .* must be 3 finite numbers \(x, y, z\) \[m\]"):
+        load_map(path, start_xyz=start, goal_xyz=(3.0, 3.0, 5.0))
