@@ -498,6 +498,7 @@ def test_a_solver_failure_is_counted_and_reported():
     ({"max_increment_fraction": 0.0}, "max_increment_fraction"),
     ({"max_yaw_torque_fraction": 2.0}, "max_yaw_torque_fraction"),
     ({"max_yaw_torque_fraction": 0.0}, "max_yaw_torque_fraction"),  # (0, 1]: no yaw at all is refused
+    ({"max_yaw_torque_fraction": -0.5}, "max_yaw_torque_fraction"),
     ({"min_thrust_fraction": 0.3}, "min_thrust_fraction"),
     ({"wall_standoff_m": -0.1}, "wall_standoff_m"),
     ({"wall_standoff_m": 0.0}, "wall_standoff_m must be > 0"),  # > 0, not >= 0: each of the three
@@ -542,6 +543,8 @@ def test_the_default_slack_weights_cost_what_the_docstring_says():
 
 
 def test_settings_at_their_upper_limits_are_accepted():
+    # (and slack weights below 1: any positive weight is one)
+    assert ConstraintSettings(wall_slack_weights=(0.5, 0.25)).wall_slack_weights == (0.5, 0.25)
     cs = ConstraintSettings(max_increment_fraction=1.0, max_yaw_torque_fraction=1.0, max_tilt_deg=60.0)
     assert cs.max_increment_fraction == 1.0 and cs.max_yaw_torque_fraction == 1.0 and cs.max_tilt_deg == 60.0
 
