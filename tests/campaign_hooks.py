@@ -112,3 +112,11 @@ def raise_for(job, *, failing: str):
     if job.job_id == failing:
         raise RuntimeError(f"injected failure in {job.job_id}")
     return job.job_id
+
+
+def pid_of_worker(job):
+    """The worker's pid (a short pause, so that both workers of a pool take jobs)."""
+    import time
+
+    time.sleep(0.05)
+    return os.getpid()

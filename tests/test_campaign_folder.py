@@ -705,3 +705,18 @@ def test_a_job_that_raises_in_a_local_pool_is_reported_lost_with_its_exception(t
         pool.close()
     assert results == {"a": "a", "b": "b"}
     assert lost == {"bad": "RuntimeError: injected failure in bad"}
+
+
+def test_a_local_pool_of_two_flies_its_jobs_on_two_worker_processes(tmp_path):
+    """Six jobs, no worker lost: they share the pool's two processes (at most two pids),
+    not a fresh process each (as jobs under suspicion would get)."""
+    import campaign_hooks as hooks
+
+    pids = {}
+    pool = LocalPool(2)
+    try:
+        pool.run(hooks.pid_of_worker, [hooks.Job(f"j{i}") for i in range(6)],
+                 lambda j, r: pids.__setitem__(j.job_id, r), lambda j, m: None, tmp_path / "work")
+    finally:
+        pool.close()
+    assert len(pids) == 6 and 1 <= len(set(pids.values())) <= 2
