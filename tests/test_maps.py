@@ -291,3 +291,13 @@ def test_an_endpoint_that_is_not_three_finite_numbers_is_refused(tmp_path, start
     path = _write(tmp_path, '<geom name="ground" type="plane" size="20 20 0.1"/>')
     with pytest.raises(MapError, match=r"start .* must be 3 finite numbers \(x, y, z\) \[m\]"):
         load_map(path, start_xyz=start, goal_xyz=(3.0, 3.0, 5.0))
+
+
+def test_the_altitude_limits_and_the_default_band(tmp_path):
+    """No endpoints: the band is the paper's 5 m +- 0.5 m. An endpoint at 0.6 m is flown
+    (above MIN_ALTITUDE_M = 0.5 m), one at 0.4 m refused naming the limit."""
+    path = _write(tmp_path, '<geom name="ground" type="plane" size="20 20 0.1"/>')
+    assert load_map(path).altitude_band_m == (4.5, 5.5)
+    assert load_map(path, start_xyz=(1.0, 1.0, 0.6), goal_xyz=(3.0, 1.0, 0.6)).start_xyz == (1.0, 1.0, 0.6)
+    with pytest.raises(MapError, match=r"the start altitude z = 0.4 m is below 0.5 m"):
+        load_map(path, start_xyz=(1.0, 1.0, 0.4), goal_xyz=(3.0, 1.0, 0.6))
