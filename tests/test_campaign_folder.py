@@ -10,6 +10,7 @@ tests write rows by hand.
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import subprocess
@@ -720,3 +721,23 @@ def test_a_local_pool_of_two_flies_its_jobs_on_two_worker_processes(tmp_path):
     finally:
         pool.close()
     assert len(pids) == 6 and 1 <= len(set(pids.values())) <= 2
+
+
+def test_a_local_pool_interrupted_once_runs_the_next_jobs(tmp_path):
+    """An interrupt lets the pool go; the same LocalPool then starts a fresh one for
+    the next run() (the map phase and the flights share it), not the one shut down."""
+    import campaign_hooks as hooks
+
+    def interrupt(job, result):
+        raise KeyboardInterrupt
+
+    pool = LocalPool(1)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            pool.run(functools.partial(hooks.raise_for, failing="none"), [hooks.Job("a")], interrupt, lambda j, m: None, tmp_path / "w1")
+        got = {}
+        pool.run(functools.partial(hooks.raise_for, failing="none"), [hooks.Job("b"), hooks.Job("c")],
+                 lambda j, r: got.__setitem__(j.job_id, r), lambda j, m: None, tmp_path / "w2")
+    finally:
+        pool.close()
+    assert got == {"b": "b", "c": "c"}

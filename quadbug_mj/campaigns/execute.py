@@ -172,7 +172,8 @@ class LocalPool:
         self._pool: ProcessPoolExecutor | None = None  # kept across run() calls (the map phase, the flights)
 
     def describe(self) -> str:
-        return f"a local pool of {self.workers} process{'es' if self.workers > 1 else ''}"
+        # workers >= 1 (__init__): > 1 and != 1 alike
+        return f"a local pool of {self.workers} process{'es' if self.workers > 1 else ''}"  # pragma: no mutate
 
     def _new_pool(self, n: int) -> ProcessPoolExecutor:
         if _FORK:  # the stack imported here once; every worker starts with it (no second import)
