@@ -172,8 +172,7 @@ class LocalPool:
         self._pool: ProcessPoolExecutor | None = None  # kept across run() calls (the map phase, the flights)
 
     def describe(self) -> str:
-        # workers >= 1 (__init__): > 1 and != 1 alike
-        return f"a local pool of {self.workers} process{'es' if self.workers > 1 else ''}"  # pragma: no mutate
+        return f"a local pool of {self.workers} process{'' if self.workers == 1 else 'es'}"
 
     def _new_pool(self, n: int) -> ProcessPoolExecutor:
         if _FORK:  # the stack imported here once; every worker starts with it (no second import)
