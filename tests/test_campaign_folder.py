@@ -741,3 +741,9 @@ def test_a_local_pool_interrupted_once_runs_the_next_jobs(tmp_path):
     finally:
         pool.close()
     assert got == {"b": "b", "c": "c"}
+
+
+def test_a_campaign_folder_is_made_with_its_missing_parents(tmp_path):
+    with campaign_folder(tmp_path / "runs" / "2026" / "calm") as out:
+        assert out.is_dir()
+    assert (tmp_path / "runs" / "2026" / "calm").is_dir()
