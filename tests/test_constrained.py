@@ -211,6 +211,8 @@ def test_no_active_constraint_gives_the_unconstrained_pfc_move():
         np.testing.assert_allclose(a.thrusts_n, b.thrusts_n, rtol=0, atol=1e-12)
     assert c.report.active_steps == 0 and c.report.qp_iterations == 0
     assert c.report.wall_rows_max == 0 and c.report.slack_steps == 0   # no hits, no rows
+    d = c.report.to_dict()  # nothing relaxed: the largest slacks are 0, not a sentinel
+    assert d["tilt_slack_max_deg"] == 0.0 and d["wall_slack_max_m"] == 0.0 and d["qp_failure_messages"] == []
 
 
 def test_a_binding_tilt_limit_changes_the_move():
@@ -308,6 +310,78 @@ def test_rows_are_the_predicted_thrusts_tilts_and_wall_distances():
             np.testing.assert_allclose(dp @ n_fit, lhs, atol=1e-6)
             assert np.linalg.norm(n_fit) == pytest.approx(1.0, abs=1e-5)
             assert a[r, 41] == 1.0 and a[r, 40] == 0.0
+
+
+def test_the_constrained_steps_are_every_kth_and_the_horizons_end():
+    """_every(k, p): hand-worked lists; the end p is always in, once."""
+    from quadbug_mj.control.constrained.controller import _every
+
+    assert _every(3, 20).tolist() == [3, 6, 9, 12, 15, 18, 20]
+    assert _every(2, 20).tolist() == [2, 4, 6, 8, 10, 12, 14, 16, 18, 20]
+    assert _every(1, 4).tolist() == [1, 2, 3, 4]
+    assert _every(7, 7).tolist() == [7] and _every(9, 7).tolist() == [7]
+
+
+def test_tilt_rows_every_third_step_end_on_the_last_predicted_step():
+    """tilt_every_steps = 3 on a 20-step horizon (20 not a multiple of 3): the tilt rows
+    are on steps 3, 6, ..., 18 and on 20, each equal to the literal prediction's
+    n . (phi, theta)_s (1e-7: the kernel's Taylor hold, as in the test above); then the
+    8 terminal rows. No walls, so nothing follows them."""
+    rng = np.random.default_rng(21)
+    cs = ConstraintSettings(max_tilt_deg=25.0, tilt_every_steps=3, walls=False)
+    c = ConstrainedController(MODEL, PFC, cs)
+    steps = [3, 6, 9, 12, 15, 18, 20]
+    assert c.n_rows == 40 + 10 + (len(steps) + 1) * 8
+    x, x_prev, ref, hits, u_prev = random_case(rng)
+    stepped(c, x, x_prev, ref, hits, u_prev)
+    _, _, a, _, bu = c.last_problem()
+    assert a.shape[0] == c.n_rows
+    nz = c.n_variables
+    du = rng.normal(size=(10, 4)) * [0.5, 0.1, 0.1, 0.002]
+    z = np.concatenate([du.ravel(), [0.0, 0.0]])
+    xs, _ = literal_prediction(x, x_prev, u_prev, du)
+    az = a @ z
+    row = 50
+    for s in steps:
+        for d in tilt_directions(8):
+            free_part = cs.tilt_bound_rad - bu[nz + row]
+            assert az[row] + free_part == pytest.approx(d @ xs[s - 1][[PHI, THETA]], abs=1e-7), (s, d)
+            assert a[row, 40] == -1.0 and a[row, 41] == 0.0  # the tilt slack only
+            row += 1
+    for d in tilt_directions(8):  # the terminal rows, at step 20
+        free_part = cs.tilt_bound_rad - bu[nz + row]
+        want = d @ (xs[19][[PHI, THETA]] + cs.terminal_tilt_time_s * xs[19][[DPHI, DTHETA]])
+        assert az[row] + free_part == pytest.approx(want, abs=1e-7)
+        row += 1
+    assert row == a.shape[0]
+
+
+def test_wall_rows_every_third_step_end_on_the_last_predicted_step():
+    """wall_every_steps = 3, 1 hit a step, one hit ahead within reach (0.6 m, diagonal): the
+    wall rows are on steps 3, 6, ..., 18, 20, each A z = -n . (p_s(dU) - p_s(0)) for
+    the unit n toward the hit from the nominal position (here the state's: the first
+    step), the row bounding the distance n . (h - p_s) from below; tolerance 1e-6 as
+    in the rows test above."""
+    rng = np.random.default_rng(5)
+    cs = ConstraintSettings(max_tilt_deg=25.0, wall_every_steps=3, hits_per_step=1)
+    c = ConstrainedController(MODEL, PFC, cs)
+    steps = [3, 6, 9, 12, 15, 18, 20]
+    assert c.n_rows == 40 + 10 + (10 + 1) * 8 + len(steps)
+    x, x_prev, ref, _, u_prev = random_case(rng, speed_mps=0.3)
+    hit = x[[X, Y]] + [0.4, 0.45]  # diagonal: n is the direction from the vehicle itself, both components
+    assert abs(x[X]) > 0.1 and abs(x[Y]) > 0.1  # a nominal at the origin's x or y would turn n away
+    stepped(c, x, x_prev, ref, hit[None, :], u_prev)
+    _, _, a, bl, _ = c.last_problem()
+    nz = c.n_variables
+    first = 50 + 11 * 8
+    assert (bl[nz + first:nz + first + len(steps)] > -INF / 2).all()
+    free_xy = literal_prediction(x, x_prev, u_prev, np.zeros((10, 4)))[0][:, [X, Y]]
+    for k, s in enumerate(steps):
+        mv = rng.normal(size=(10, 4)) * [0.5, 0.1, 0.1, 0.002]
+        shift = literal_prediction(x, x_prev, u_prev, mv)[0][s - 1, [X, Y]] - free_xy[s - 1]
+        n = (hit - x[[X, Y]]) / np.linalg.norm(hit - x[[X, Y]])
+        assert a[first + k, :40] @ mv.ravel() == pytest.approx(-(n @ shift), abs=1e-6), s
+        assert a[first + k, 41] == 1.0 and a[first + k, 40] == 0.0  # the wall slack only
 
 
 def test_bounds_are_the_documented_ones():
@@ -423,8 +497,13 @@ def test_a_solver_failure_is_counted_and_reported():
     ({"tilt_every_steps": 0}, "tilt_every_steps"),
     ({"max_increment_fraction": 0.0}, "max_increment_fraction"),
     ({"max_yaw_torque_fraction": 2.0}, "max_yaw_torque_fraction"),
+    ({"max_yaw_torque_fraction": 0.0}, "max_yaw_torque_fraction"),  # (0, 1]: no yaw at all is refused
+    ({"max_yaw_torque_fraction": -0.5}, "max_yaw_torque_fraction"),
     ({"min_thrust_fraction": 0.3}, "min_thrust_fraction"),
     ({"wall_standoff_m": -0.1}, "wall_standoff_m"),
+    ({"wall_standoff_m": 0.0}, "wall_standoff_m must be > 0"),  # > 0, not >= 0: each of the three
+    ({"wall_reach_m": 0.0}, "wall_reach_m must be > 0"),
+    ({"primal_tol": 0.0}, "primal_tol must be > 0"),
     ({"tilt_slack_weights": (1.0,)}, "tilt_slack_weights"),
     ({"terminal_tilt_time_s": float("inf")}, "terminal_tilt_time_s"),
     ({"max_increment_fraction": 1.5}, "max_increment_fraction"),
@@ -453,9 +532,21 @@ def test_the_slacks_are_weighted_by_their_own_weights():
     assert (f[-2], f[-1]) == (3e5, 7e3)
 
 
+def test_the_default_slack_weights_cost_what_the_docstring_says():
+    """ConstraintSettings' doc: 1 deg of tilt slack costs about 5e3, 1 cm of wall slack
+    about 1e2 (quadratic w_q s^2 + linear w_l s), so tilt outranks walls; "about": 10 %."""
+    cs = ConstraintSettings()
+    (tq, tl), (wq, wl) = cs.tilt_slack_weights, cs.wall_slack_weights
+    s = math.radians(1.0)
+    assert tq * s ** 2 + tl * s == pytest.approx(5e3, rel=0.1)
+    assert wq * 0.01 ** 2 + wl * 0.01 == pytest.approx(1e2, rel=0.1)
+
+
 def test_settings_at_their_upper_limits_are_accepted():
-    cs = ConstraintSettings(max_increment_fraction=1.0, max_yaw_torque_fraction=1.0)
-    assert cs.max_increment_fraction == 1.0 and cs.max_yaw_torque_fraction == 1.0
+    # (and slack weights below 1: any positive weight is one)
+    assert ConstraintSettings(wall_slack_weights=(0.5, 0.25)).wall_slack_weights == (0.5, 0.25)
+    cs = ConstraintSettings(max_increment_fraction=1.0, max_yaw_torque_fraction=1.0, max_tilt_deg=60.0)
+    assert cs.max_increment_fraction == 1.0 and cs.max_yaw_torque_fraction == 1.0 and cs.max_tilt_deg == 60.0
 
 
 @pytest.mark.parametrize("velocity_weight, extra", [(0.0, []), (0.4, [DX, DY, DZ])])

@@ -130,6 +130,10 @@ MODULES: dict[str, list[str]] = {
     "disturbances/settings.py": ["test_disturbances.py", "test_faithful_world.py", "test_disturbed_flights.py"],
     "disturbances/__init__.py": ["test_faithful_world.py", "test_disturbances.py", "test_disturbed_flights.py",
                                  "test_result_files.py"],
+    # the map files, their meshes and the paper's tables
+    "maps/loading.py": ["test_maps.py", "test_hardening.py", "test_meshes.py"],
+    "maps/meshes/validation.py": ["test_meshes.py"],
+    "outputs/tables.py": ["test_outputs.py"],
 }
 
 OPERATORS_EXCLUDED = [

@@ -172,7 +172,7 @@ class LocalPool:
         self._pool: ProcessPoolExecutor | None = None  # kept across run() calls (the map phase, the flights)
 
     def describe(self) -> str:
-        return f"a local pool of {self.workers} process{'es' if self.workers > 1 else ''}"
+        return f"a local pool of {self.workers} process{'' if self.workers == 1 else 'es'}"
 
     def _new_pool(self, n: int) -> ProcessPoolExecutor:
         if _FORK:  # the stack imported here once; every worker starts with it (no second import)
@@ -184,7 +184,8 @@ class LocalPool:
     def close(self) -> None:
         """Stop the worker processes (a later run() starts new ones)."""
         if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
+            # run() returns with its futures done, or has shut the pool itself: none is queued here
+            self._pool.shutdown(wait=True, cancel_futures=True)  # pragma: no mutate (so cancel_futures alike)
             self._pool = None
 
     def run(self, fn: Callable, jobs: Sequence, on_result: Callable, on_lost: Callable, work_dir: Path) -> None:
@@ -199,7 +200,8 @@ class LocalPool:
         while pending:  # bounded: every round finishes a job or adds a loss to one
             suspects = [j for j in pending.values() if losses.get(j.job_id, 0) > 0]
             if suspects:  # one at a time in a pool of its own: a death then names its flight
-                batch, pool = suspects[:1], self._new_pool(1)
+                batch = suspects[:1]
+                pool = self._new_pool(len(batch))
             else:
                 batch = list(pending.values())
                 if self._pool is None:
@@ -487,6 +489,7 @@ def _run_campaign(campaign, out, executor, flight_fn, progress, on_start, on_not
     with CsvStore(out / "maps.csv", MAP_COLUMNS, key="map") as maps:
         for text in maps.repairs:
             on_notice(text)
+        made_before = set(maps.rows)
         todo = [j for j in jobs if j.label not in maps or not Path(maps.rows[j.label]["map_file"]).is_file()
                 or maps.rows[j.label]["error"]]
         if todo:
@@ -495,6 +498,8 @@ def _run_campaign(campaign, out, executor, flight_fn, progress, on_start, on_not
                              "map_file": job.map_file, "reachable": None, "marginal": None, "shortest_path_m": None,
                              "straight_m": None, "error": message})
             executor.run(make_map, todo, lambda job, row: maps.append(row), map_lost, out)
+            if any(j.label in made_before for j in todo):  # their new rows replace the old ones in the file
+                maps.rewrite()
         entries = dict(maps.rows)
     with CsvStore(out / "runs.csv", columns, key="run_id") as runs:
         for text in runs.repairs:

@@ -98,7 +98,7 @@ class IrRing:
         if not (n >= 1 and rays >= 1 and radius >= 0 and 0 <= half < 90 and rng > 0):
             raise ValueError(f"vehicle ring numerics out of range: ir_sensor_count={n}, ir_rays_per_cone={rays}, "
                              f"ir_ring_radius={radius}, ir_cone_half_angle={half}, ir_range={rng}")
-        axis = np.full(n, -1, np.intp)
+        found: dict[int, int] = {}  # sensor index -> its axis rangefinder's id
         cone, owner = [], []
         for s in range(model.nsensor):
             if model.sensor_type[s] != mujoco.mjtSensor.mjSENS_RANGEFINDER:
@@ -109,16 +109,17 @@ class IrRing:
             name = name[len(prefix):]
             m = _AXIS.match(name)
             if m and int(m.group(1)) < n:
-                axis[int(m.group(1))] = s
+                found[int(m.group(1))] = s
                 continue
             m = _CONE.match(name)
             if m and int(m.group(1)) < n:
                 cone.append(s)
                 owner.append(int(m.group(1)))
-        if (axis < 0).any():
-            missing = [f"ir{i:02d}" for i in np.flatnonzero(axis < 0)]
-            raise ValueError(f"the vehicle model lacks the axis rangefinders {missing[:4]}...; "
-                             "regenerate the ring with models/make_ir_ring.py")
+        missing = [f"{prefix}ir{i:02d}" for i in range(n) if i not in found]
+        if missing:
+            raise ValueError(f"the vehicle model lacks the axis rangefinders {missing[:4]}"
+                             f"{'...' if len(missing) > 4 else ''}; regenerate the ring with models/make_ir_ring.py")
+        axis = np.array([found[i] for i in range(n)], np.intp)
         cone_ids = np.asarray(cone, np.intp)
         owner_arr = np.asarray(owner, np.intp)
         delta = np.zeros(len(cone_ids))
@@ -126,8 +127,10 @@ class IrRing:
             za = _site_zaxis(model, int(model.sensor_objid[s]))
             zo = _site_zaxis(model, int(model.sensor_objid[axis[o]]))
             delta[j] = math.atan2(zo[0] * za[1] - zo[1] * za[0], zo[0] * za[0] + zo[1] * za[1])
-        if len(cone_ids) and np.abs(delta).max() > math.radians(half) + 1e-6:
-            raise ValueError(f"a cone ray leaves its axis by {math.degrees(np.abs(delta).max()):.2f} deg, "
+        widest = float(np.abs(delta).max()) if len(cone_ids) else 0.0
+        allowed = math.radians(half) + 1e-6  # the file's zaxes are written to 9-12 digits
+        if widest > allowed:  # pragma: no mutate (> and >= differ only at exactly the tolerance's end)
+            raise ValueError(f"a cone ray leaves its axis by {math.degrees(widest):.2f} deg, "
                              f"more than ir_cone_half_angle = {half} deg; regenerate with models/make_ir_ring.py")
         return cls(sensor_count=n, ring_radius_m=radius, half_angle_deg=half, rays_per_cone=rays,
                    default_range_m=rng, axis_sensor_ids=axis, cone_sensor_ids=cone_ids,
@@ -136,7 +139,7 @@ class IrRing:
     @property
     def has_cones(self) -> bool:
         """True when the cones' extra rays are in the model (not stripped)."""
-        return len(self.cone_sensor_ids) > 0
+        return bool(self.cone_sensor_ids.size)
 
     @property
     def ray_count(self) -> int:
