@@ -271,7 +271,7 @@ def test_imu_turn_on_bias_and_walk_have_their_sigmas():
     assert np.var(np.array(ends)) == pytest.approx(0.001 ** 2 * 100 * TS, rel=0.15)
     assert ImuSettings(gyro_bias_radps=1e-3).biased and not ImuSettings(gyro_bias_radps=1e-3).exact
     with pytest.raises(ValueError, match="bias_rng"):
-        ImuNoise(s, np.random.default_rng(0))
+        ImuNoise(s, np.random.default_rng(0), TS)
 
 
 def test_an_unbiased_imu_reads_as_before_biases_were_modelled():
@@ -283,6 +283,32 @@ def test_an_unbiased_imu_reads_as_before_biases_were_modelled():
     acc, gyr = a.apply(np.array([0.1, 0.2, 9.8]), np.array([0.01, -0.02, 0.03]))
     np.testing.assert_array_equal(acc, [0.1 + 0.05 * n[0], 0.2 + 0.05 * n[1], 9.8 + 0.05 * n[2]])
     np.testing.assert_array_equal(gyr, [0.01 + 0.002 * n[3], -0.02 + 0.002 * n[4], 0.03 + 0.002 * n[5]])
+
+
+def test_a_fix_is_the_truth_plus_its_walking_bias_plus_its_noise_from_the_draws():
+    """The fix of each period rebuilt from the generator's own stream (500 periods of 6
+    normals: noise x, y, z, then the walk's x, y, z): truth + bias + sigma n, the bias
+    the running sum of walk sqrt(Ts) n, on each axis (non-default sigma and walk)."""
+    sigma, walk = 0.03, 0.2
+    fix = PositionFix(PositionFixSettings(noise_m=sigma, bias_walk_mps05=walk), TS, np.random.default_rng(9))
+    draws = np.random.default_rng(9).standard_normal((500, 6))
+    truth = np.array([1.0, -2.0, 5.0])
+    bias = np.zeros(3)
+    for k in range(30):
+        bias += walk * math.sqrt(TS) * draws[k, 3:]
+        j, z = fix.measure(k, truth)
+        assert j == k
+        np.testing.assert_allclose(z, truth + bias + sigma * draws[k, :3], atol=1e-12)
+
+
+@pytest.mark.parametrize("near", ["lost", "minimum"])
+def test_a_reading_at_exactly_the_minimum_range_is_kept(near):
+    """The minimum range is the nearest reading a ranger gives: a reading of exactly
+    min_range_m is that reading, lost or clamped only below it."""
+    model = InfraredFaultModel(InfraredFaults(min_range_m=0.04, near_reading=near), 2, np.random.default_rng(0))
+    out = model.apply(0.0, np.array([0.04, 0.0399]), 0.4)
+    assert out[0] == 0.04
+    assert out[1] == (np.inf if near == "lost" else 0.04)
 
 
 @pytest.mark.parametrize("near, expected", [("lost", np.inf), ("minimum", 0.04)])

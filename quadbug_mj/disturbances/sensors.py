@@ -192,7 +192,7 @@ class ImuNoise:
     ``bias_rng`` (needed when the settings have a bias) draws the turn-on biases at
     construction, then the walks, one row a period."""
 
-    def __init__(self, settings: ImuSettings, rng: np.random.Generator, sample_time_s: float = 0.02,
+    def __init__(self, settings: ImuSettings, rng: np.random.Generator, sample_time_s: float,
                  bias_rng: np.random.Generator | None = None) -> None:
         self.settings, self.rng = settings, rng
         self._draws = BlockDraws(rng, 6)
