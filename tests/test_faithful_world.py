@@ -301,6 +301,20 @@ def test_a_fix_is_the_truth_plus_its_walking_bias_plus_its_noise_from_the_draws(
         np.testing.assert_allclose(z, truth + bias + sigma * draws[k, :3], atol=1e-12)
 
 
+def test_a_late_fix_arrives_only_once_its_period_was_measured():
+    """A 50 Hz fix 0.1 s (5 periods) late: nothing arrives in periods 0-4 (no period before
+    the flight is measured), the first fix in period 5 measures period 0, then one a
+    period; a noisy reading pushed to the ring's range or beyond reads nothing in range."""
+    fix = PositionFix(PositionFixSettings(latency_s=0.1), TS, np.random.default_rng(2))
+    got = [fix.measure(k, np.array([0.1 * k, 0.0, 5.0])) for k in range(9)]
+    assert got[:5] == [None] * 5
+    assert [g[0] for g in got[5:]] == [0, 1, 2, 3]
+    np.testing.assert_allclose(got[5][1], [0.0, 0.0, 5.0], atol=1e-15)
+    ring = InfraredFaultModel(InfraredFaults(dropout=1e-12), 2, np.random.default_rng(0))
+    out = ring.apply(0.0, np.array([0.4, 0.3999]), 0.4)
+    assert out[0] == np.inf and out[1] == 0.3999
+
+
 @pytest.mark.parametrize("near", ["lost", "minimum"])
 def test_a_reading_at_exactly_the_minimum_range_is_kept(near):
     """The minimum range is the nearest reading a ranger gives: a reading of exactly

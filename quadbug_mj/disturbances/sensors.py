@@ -6,7 +6,7 @@ Infrared (:class:`InfraredFaultModel`), applied to each planar reading d of a
 1. a reading whose obstacle is nearer than ``min_range_m`` is lost (or, with
    ``near_reading = "minimum"``, a time-of-flight ranger's, reads ``min_range_m``);
 2. a hit gets Gaussian noise, sigma = noise_m + noise_per_m * d (a reading is
-   never below 0; one pushed beyond the range reads "nothing in range");
+   never below 0; one pushed to the range or beyond reads "nothing in range");
 3. with probability ``dropout`` a reading is lost;
 4. a stuck sensor repeats, from its time on, the reading it gave last before it.
 
