@@ -301,6 +301,38 @@ def test_a_fix_is_the_truth_plus_its_walking_bias_plus_its_noise_from_the_draws(
         np.testing.assert_allclose(z, truth + bias + sigma * draws[k, :3], atol=1e-12)
 
 
+def test_the_gauss_markov_error_and_the_imu_biases_rebuilt_from_their_draws():
+    """The fix's Gauss-Markov error from its generator's stream (3 normals for the
+    stationary start, then 3 a period: e' = phi e + sigma sqrt(1 - phi^2) n), and the
+    IMU's turn-on biases from theirs (6 normals: accelerometer x, y, z, gyro x, y, z,
+    times the sigmas), each axis its own draw."""
+    sigma, tau = 0.02, 0.5
+    fix = PositionFix(PositionFixSettings(markov_sigma_m=sigma, markov_time_s=tau), TS,
+                      np.random.default_rng(1), np.random.default_rng(7))
+    rng = np.random.default_rng(7)
+    e = sigma * rng.standard_normal(3)
+    steps = rng.standard_normal((500, 3))
+    phi = math.exp(-TS / tau)
+    truth = np.array([2.0, 3.0, 5.0])
+    for k in range(20):
+        e = phi * e + sigma * math.sqrt(1 - phi * phi) * steps[k]
+        np.testing.assert_allclose(fix.measure(k, truth)[1], truth + e, atol=1e-15)
+    imu = ImuNoise(ImuSettings(accel_bias_mps2=0.05, gyro_bias_radps=0.003), np.random.default_rng(1), TS,
+                   np.random.default_rng(8))
+    n = np.random.default_rng(8).standard_normal(6)
+    acc, gyr = imu.apply(np.array([0.1, -0.2, 9.8]), np.array([0.01, 0.02, -0.03]))
+    np.testing.assert_allclose(acc, np.array([0.1, -0.2, 9.8]) + 0.05 * n[:3], atol=1e-15)
+    np.testing.assert_allclose(gyr, np.array([0.01, 0.02, -0.03]) + 0.003 * n[3:], atol=1e-15)
+
+
+def test_stuck_sensors_given_as_lists_are_kept_as_pairs():
+    """[[sensor, time]] as a TOML file or a caller gives them: stored as (sensor, time)
+    pairs; a triple is refused by name."""
+    assert InfraredFaults(stuck=[[5, 10.0], (2, 1.5)]).stuck == ((5, 10.0), (2, 1.5))
+    with pytest.raises(ValueError, match=r"infrared.stuck entry \[5, 10.0, 1\]"):
+        InfraredFaults(stuck=[[5, 10.0, 1]])
+
+
 def test_a_late_fix_arrives_only_once_its_period_was_measured():
     """A 50 Hz fix 0.1 s (5 periods) late: nothing arrives in periods 0-4 (no period before
     the flight is measured), the first fix in period 5 measures period 0, then one a

@@ -63,7 +63,7 @@ class BlockDraws:
         return row
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True)  # pragma: no mutate (the cache flag: where numba keeps the compiled code)
 def _ir_kernel(d, draws, noise_m, noise_per_m, min_range_m, dropout, range_m,
                near_minimum):  # pragma: no cover
     """In place: steps 1-3 of the module doc for one period's readings ``d``;
@@ -206,7 +206,7 @@ class ImuNoise:
             n = bias_rng.standard_normal(6).tolist()
             self.accel_bias = [s.accel_bias_mps2 * v for v in n[:3]]
             self.gyro_bias = [s.gyro_bias_radps * v for v in n[3:]]
-            if s.accel_bias_walk > 0 or s.gyro_bias_walk > 0:
+            if s.accel_bias_walk > 0 or s.gyro_bias_walk > 0:  # pragma: no mutate (>= 0 draws walks of size 0: the same readings)
                 root = math.sqrt(sample_time_s)
                 self._walks = (BlockDraws(bias_rng, 6), s.accel_bias_walk * root, s.gyro_bias_walk * root)
 
