@@ -57,6 +57,8 @@ def check_invariants(r, final_error_max_m: float | None = None) -> None:
 
 # -- hovering in a steady wind -----------------------------------------------------------
 def _empty_world(tmp_path: Path):
+    """An empty map (a ground plane) compiled with the vehicle at (5, 5, 5), and its plant."""
+    tmp_path.mkdir(parents=True, exist_ok=True)
     p = tmp_path / "empty.xml"
     p.write_text('<mujoco><custom><numeric name="start" data="5 5 5"/><numeric name="goal" data="6 5 5"/>'
                  '<numeric name="sensor_range" data="0.4"/></custom><worldbody>'

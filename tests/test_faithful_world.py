@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -26,33 +25,13 @@ from quadbug_mj.disturbances.wind import (FOOT_M, KNOT_MPS, WindField, dryden_pa
                                           w20_from_mean_wind)
 from quadbug_mj.estimation import ErrorStateKalmanFilter, EskfSettings
 from quadbug_mj.estimation import eskf as eskf_module
-from quadbug_mj.maps.loading import load_map
 from quadbug_mj.mission.assembly import MissionSettings, arrival_for, fly_mission, prepare_mission
 from quadbug_mj.outputs.files import load_result
-from quadbug_mj.sim.dynamics import DX, DY, DZ, PHI, PSI, THETA, X, Y, Z, quat_from_euler
-from quadbug_mj.sim.plant import Plant
-from quadbug_mj.sim.world import build_world
+from quadbug_mj.sim.dynamics import DX, DY, DZ, PHI, THETA, X, Y, Z, quat_from_euler
+from test_disturbed_flights import _empty_world  # the empty map of the disturbed flights' tests
 
 TS = 0.02
 PV = [X, Y, Z, DX, DY, DZ]
-
-
-def _empty_world(tmp_path: Path):
-    tmp_path.mkdir(parents=True, exist_ok=True)
-    p = tmp_path / "empty.xml"
-    p.write_text('<mujoco><custom><numeric name="start" data="5 5 5"/><numeric name="goal" data="6 5 5"/>'
-                 '<numeric name="sensor_range" data="0.4"/></custom><worldbody>'
-                 '<geom type="plane" size="20 20 0.1"/></worldbody></mujoco>')
-    world = build_world(load_map(p))
-    plant = Plant(world.model, world.data, prefix=world.vehicle_prefix, contact_probe=world.contacts,
-                  probe_distance_m=world.clearance_probe_m)
-    return world, plant
-
-
-def _rotation(q) -> np.ndarray:
-    m = np.zeros(9)
-    mujoco.mju_quat2Mat(m, np.asarray(q, float))
-    return m.reshape(3, 3)
 
 
 # -- drag ---------------------------------------------------------------------------------
