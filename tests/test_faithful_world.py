@@ -757,3 +757,26 @@ def test_a_campaign_sweeps_the_named_worlds_as_one_axis():
     assert row.disturbances.seed == 4 and row.disturbances.imu.gyro_bias_radps > 0
     calm = mission_settings_of("bug2", (("world", "calm"),), 4)
     assert calm.disturbances.calm
+
+
+@pytest.mark.parametrize("make, ok", [
+    (lambda: WindSettings(w20_mps=40.0), True), (lambda: WindSettings(w20_mps=39.5), True),
+    (lambda: WindSettings(w20_mps=40.5), False),
+    (lambda: VehicleFaults(mass_error=1.0), True), (lambda: VehicleFaults(mass_error=1.5), False),
+    (lambda: VehicleFaults(mass_error=-0.5), True), (lambda: VehicleFaults(mass_error=-0.6), False),
+])
+def test_settings_bounds_are_inclusive_at_their_ends(make, ok):
+    """The documented ranges (W20 0-40 m/s; a mass error -0.5 to 1), their ends accepted,
+    just beyond them refused by name."""
+    if ok:
+        make()
+    else:
+        with pytest.raises(ValueError, match=r"w20_mps|mass_error"):
+            make()
+
+
+def test_a_rotor_fault_before_the_flight_is_refused():
+    from quadbug_mj.disturbances import RotorFault
+    assert RotorFault(2, 0.8, 0.0).time_s == 0.0
+    with pytest.raises(ValueError, match=r"rotor fault.time_s = -0.5 must be >= 0"):
+        RotorFault(2, 0.8, -0.5)
