@@ -780,3 +780,19 @@ def test_a_rotor_fault_before_the_flight_is_refused():
     assert RotorFault(2, 0.8, 0.0).time_s == 0.0
     with pytest.raises(ValueError, match=r"rotor fault.time_s = -0.5 must be >= 0"):
         RotorFault(2, 0.8, -0.5)
+
+
+def test_a_gust_blows_only_within_its_window():
+    """A 1-cosine gust from t = 2 s for 4 s, across a steady wind: the field's cross
+    component is zero before it starts and after it ends, and (V/2)(1 - cos 2 pi s)
+    inside (CS-25.341's shape), sampled every 0.25 s."""
+    from quadbug_mj.disturbances import Gust
+    g = Gust(start_s=2.0, duration_s=4.0, speed_mps=3.0, from_deg=180.0)   # from the south: +y
+    field = WindField(WindSettings(speed_mps=1.0, from_deg=270.0, gusts=(g,)), altitude_m=5.0, step_s=0.25,
+                      rng=np.random.default_rng(0))
+    t = 0.25 * np.arange(40)
+    v = np.array([field.velocity(x) for x in t])
+    s = (t - 2.0) / 4.0
+    want = np.where((s >= 0) & (s <= 1), 1.5 * (1 - np.cos(2 * np.pi * s)), 0.0)
+    np.testing.assert_allclose(v[:, 1], want, atol=1e-12)
+    assert (v[t < 2.0, 1] == 0).all() and (v[t > 6.0, 1] == 0).all() and v[:, 1].max() == pytest.approx(3.0)
