@@ -795,4 +795,6 @@ def test_a_gust_blows_only_within_its_window():
     s = (t - 2.0) / 4.0
     want = np.where((s >= 0) & (s <= 1), 1.5 * (1 - np.cos(2 * np.pi * s)), 0.0)
     np.testing.assert_allclose(v[:, 1], want, atol=1e-12)
-    assert (v[t < 2.0, 1] == 0).all() and (v[t > 6.0, 1] == 0).all() and v[:, 1].max() == pytest.approx(3.0)
+    # (the mean wind from 270 deg has a cross component of 1.8e-16 m/s: cos 270 deg in floating point)
+    assert np.abs(v[t < 2.0, 1]).max() < 1e-12 and np.abs(v[t > 6.0, 1]).max() < 1e-12
+    assert v[:, 1].max() == pytest.approx(3.0)
