@@ -302,6 +302,18 @@ def test_the_gauss_markov_error_and_the_imu_biases_rebuilt_from_their_draws():
     acc, gyr = imu.apply(np.array([0.1, -0.2, 9.8]), np.array([0.01, 0.02, -0.03]))
     np.testing.assert_allclose(acc, np.array([0.1, -0.2, 9.8]) + 0.05 * n[:3], atol=1e-15)
     np.testing.assert_allclose(gyr, np.array([0.01, 0.02, -0.03]) + 0.003 * n[3:], atol=1e-15)
+    # and their walks: after the 6 turn-on normals, 6 a period (accelerometer x, y, z, gyro x, y, z)
+    walking = ImuNoise(ImuSettings(accel_bias_mps2=0.05, accel_bias_walk=0.01, gyro_bias_walk=0.002),
+                       np.random.default_rng(1), TS, np.random.default_rng(8))
+    ba, bg = 0.05 * n[:3], 0.0 * n[3:]
+    walks = np.random.default_rng(8)
+    walks.standard_normal(6)
+    w = walks.standard_normal((500, 6))
+    for k in range(5):
+        ba, bg = ba + 0.01 * math.sqrt(TS) * w[k, :3], bg + 0.002 * math.sqrt(TS) * w[k, 3:]
+        acc, gyr = walking.apply(np.zeros(3), np.zeros(3))
+        np.testing.assert_allclose(acc, ba, atol=1e-15)
+        np.testing.assert_allclose(gyr, bg, atol=1e-15)
 
 
 def test_stuck_sensors_given_as_lists_are_kept_as_pairs():
@@ -764,14 +776,20 @@ def test_a_campaign_sweeps_the_named_worlds_as_one_axis():
     (lambda: WindSettings(w20_mps=40.5), False),
     (lambda: VehicleFaults(mass_error=1.0), True), (lambda: VehicleFaults(mass_error=1.5), False),
     (lambda: VehicleFaults(mass_error=-0.5), True), (lambda: VehicleFaults(mass_error=-0.6), False),
+    (lambda: WindSettings(roughness_m=2.0), True), (lambda: WindSettings(roughness_m=2.5), False),
+    (lambda: WindSettings(altitude_m=0.1), True), (lambda: WindSettings(altitude_m=0.0), False),
+    (lambda: VehicleFaults(motor_time_constant_s=0.5), True),
+    (lambda: VehicleFaults(motor_time_constant_s=0.6), False),
+    (lambda: InfraredFaults(stuck=((0, 1.0), (31, 2.0))), True), (lambda: InfraredFaults(stuck=((True, 1.0),)), False),
 ])
 def test_settings_bounds_are_inclusive_at_their_ends(make, ok):
-    """The documented ranges (W20 0-40 m/s; a mass error -0.5 to 1), their ends accepted,
-    just beyond them refused by name."""
+    """The documented ranges (W20 0-40 m/s, z0 up to 2 m, a Dryden altitude above 0, a
+    mass error -0.5 to 1, a motor lag up to 0.5 s, stuck sensors 0-31 by whole number),
+    their ends accepted, just beyond them refused by name."""
     if ok:
         make()
     else:
-        with pytest.raises(ValueError, match=r"w20_mps|mass_error"):
+        with pytest.raises(ValueError, match=r"w20_mps|mass_error|roughness_m|altitude_m|motor_time|stuck"):
             make()
 
 

@@ -47,7 +47,8 @@ class BlockDraws:
     stream as one draw a period: numpy fills an array in order); ``next()`` is a row.
     ``kind`` "normal" or "uniform"."""
 
-    def __init__(self, rng: np.random.Generator, width: int, kind: str = "normal", block: int = 500) -> None:
+    def __init__(self, rng: np.random.Generator, width: int, kind: str = "normal",
+                 block: int = 500) -> None:  # pragma: no mutate (any block size draws the same stream)
         self.rng, self.width, self.kind, self.block = rng, width, kind, block
         self._rows = np.empty((0, width))
         self._i = 0
@@ -91,7 +92,7 @@ class InfraredFaultModel:
                 raise ValueError(f"infrared.stuck sensor {index} does not exist: the ring has "
                                  f"{n_sensors} sensors (0-{n_sensors - 1})")
         self.settings, self.rng, self.n = settings, rng, n_sensors
-        self._block = np.empty((0, 2 * n_sensors))
+        self._block = np.empty((0, 2 * n_sensors))  # pragma: no mutate (empty: refilled before its first use)
         self._row = 0
         self._stuck = sorted(settings.stuck, key=lambda s: s[1])
         self._held = np.full(n_sensors, np.inf)
