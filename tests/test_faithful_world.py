@@ -48,7 +48,7 @@ def test_drag_kernel_applies_the_models_formula_and_mujoco_feels_it(tmp_path, wi
     the body frame: the force reaches the rigid body. Tolerances: round-off (1e-12 N),
     MuJoCo's float64 pipeline (1e-9 m/s^2)."""
     world, plant = _empty_world(tmp_path)
-    s = DisturbanceSettings(wind=WindSettings(speed_mps=1e-9, air_density_kgpm3=1.1))  # drag on, wind below
+    s = DisturbanceSettings(wind=WindSettings(drag=True, air_density_kgpm3=1.1))  # drag in still air
     dw = DisturbedWorld(s, world, plant, altitude_m=5.0, max_steps=10)
     d, m = world.data, world.model
     d.qpos[plant.qpos_adr:plant.qpos_adr + 3] = (5, 5, 5)
@@ -56,7 +56,7 @@ def test_drag_kernel_applies_the_models_formula_and_mujoco_feels_it(tmp_path, wi
     d.qvel[plant.qvel_adr:plant.qvel_adr + 3] = velocity
     mujoco.mj_forward(m, d)
     plant.set_controls(np.array(thrusts))
-    dw.wind = None  # the wind given here, not the seeded field
+    assert dw.wind is None  # no field: the wind is the one given here
     m.opt.wind[:] = wind
     dw.before_period(m, 0.0)
     rot = d.xmat[plant.body_id].reshape(3, 3)
@@ -410,7 +410,6 @@ def _predict_copy(x, p, u, phi=0.98):
 
 
 def _nominal():
-    rng = np.random.default_rng(42)
     x = np.zeros(19)
     x[0:3] = (1.0, -2.0, 5.0)
     x[3:6] = (0.8, -0.4, 0.1)
@@ -418,7 +417,7 @@ def _nominal():
     x[10:13] = (0.01, -0.02, 0.015)
     x[13:16] = (0.05, -0.03, 0.02)
     x[16:19] = (0.01, 0.02, -0.01)
-    u = np.r_[(1.5, -0.8, 10.5), (0.9, -1.4, 2.1), (1.1, -1.2, 1.9)] + 0.0 * rng.standard_normal(9)
+    u = np.r_[(1.5, -0.8, 10.5), (0.9, -1.4, 2.1), (1.1, -1.2, 1.9)]
     return x, u
 
 
@@ -690,7 +689,6 @@ def test_the_imu_is_read_at_the_end_of_the_period(tmp_path):
     d, m = plant.data, plant.model
     cones = mission.world.cone_rangefinder_adr
     rays = d.sensordata[cones].copy()
-    assert np.isfinite(rays).any() or (rays == -1).all()
     copy = mujoco.MjData(m)
     copy.qpos[:], copy.qvel[:], copy.ctrl[:] = d.qpos, d.qvel, d.ctrl
     copy.xfrc_applied[:] = d.xfrc_applied

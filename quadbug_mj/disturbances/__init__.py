@@ -159,9 +159,6 @@ class DisturbedWorld:
             sd = world.data.sensordata  # views into mjData, made once
             self._accel_view = sd[self._accel_adr:self._accel_adr + 3]
             self._gyro_view = sd[self._gyro_adr:self._gyro_adr + 3]
-            # the error-state filter reads the IMU at the period's end (MuJoCo's sensor
-            # stage of a step sees the state at the step's start, 5 ms before)
-            self._end_of_period = s.estimator == "eskf"
             self.filter = (self._eskf(s, ts, plant.params.gravity_mps2) if s.estimator == "eskf"
                            else self._position_filter(s, ts, plant.params.gravity_mps2))
             self.state_source = _StateSource(self)
@@ -283,7 +280,7 @@ class DisturbedWorld:
         if k < len(self.estimates):
             self.estimates[k] = x
             f = self.filter
-            if self._end_of_period:  # the error-state filter: from its covariance, no copies
+            if self.reads_imu_itself:  # the error-state filter: from its covariance, no copies
                 p = f.covariance_view
                 self.covariances[k] = p[:6, :6]
                 np.sqrt(p.diagonal()[6:9], out=self.attitude_sigmas[k])
@@ -308,7 +305,8 @@ class DisturbedWorld:
         if self._first:  # period 0: the start estimate
             self._first = False
             return self.estimates[0].copy()
-        if self._end_of_period:  # the IMU at the period's end: MuJoCo's own sensor stages
+        if self.reads_imu_itself:  # the IMU at the period's end: MuJoCo's own sensor stages
+            # (a step's sensor stage sees the state at the step's start, 5 ms before)
             m, d = plant.model, plant.data
             if plant.far_from_everything:  # no contact possible: collision detection skipped too
                 opt = m.opt
