@@ -17,6 +17,7 @@ from scipy.stats import chi2
 
 from quadbug_mj.cli import main
 from quadbug_mj.disturbances import (DisturbanceSettings, DisturbedWorld, ImuSettings, InfraredFaults,
+                                     hover_error_sigma_m,
                                      PositionFixSettings, VehicleFaults, WindSettings, load_disturbances)
 from quadbug_mj.disturbances.drag import DragCoefficients, drag_force_body
 from quadbug_mj.disturbances.sensors import ImuNoise, InfraredFaultModel, PositionFix
@@ -26,6 +27,7 @@ from quadbug_mj.disturbances.wind import (FOOT_M, KNOT_MPS, WindField, dryden_pa
 from quadbug_mj.estimation import ErrorStateKalmanFilter, EskfSettings
 from quadbug_mj.estimation import eskf as eskf_module
 from quadbug_mj.mission.assembly import MissionSettings, arrival_for, fly_mission, prepare_mission
+from quadbug_mj.mission.flight import Outcome
 from quadbug_mj.outputs.files import load_result
 from quadbug_mj.sim.dynamics import DX, DY, DZ, PHI, THETA, X, Y, Z, quat_from_euler
 from test_disturbed_flights import _empty_world  # the empty map of the disturbed flights' tests
@@ -628,13 +630,26 @@ def test_paper_flights_reach_with_biased_imu_and_correlated_fix(map_name, planne
 def test_the_arrival_derives_its_band_from_the_fix_errors():
     """1 cm plus two sigmas of the fix's white and Gauss-Markov errors (in quadrature);
     the speed 1 cm/s plus two sigmas of the Gauss-Markov error's mean rate over the
-    1 s hold, sigma sqrt(2 (1 - exp(-T / tau))) / T (by hand: 2 cm, 1 s: 0.04496)."""
+    1 s hold, sigma sqrt(2 (1 - exp(-T / tau))) / T (by hand: 2 cm, 1 s: 0.04496), and
+    on the estimate two of sqrt(2) sigma_e / T for the white noise the filter leaves
+    (sigma_e held against a Monte Carlo of the filter below)."""
     s = DisturbanceSettings(position_fix=PositionFixSettings(noise_m=0.015, markov_sigma_m=0.02))
     a = arrival_for((0, 0, 5), s, estimated=True)
     assert a.radius_m == pytest.approx(0.01 + 2 * 0.025)
-    assert a.speed_mps == pytest.approx(0.01 + 2 * 0.02 * math.sqrt(2 * (1 - math.exp(-1.0))))
-    white = arrival_for((0, 0, 5), DisturbanceSettings(position_fix=PositionFixSettings(noise_m=0.015)), True)
-    assert white.radius_m == pytest.approx(0.04) and white.speed_mps == 0.01
+    assert a.speed_mps == pytest.approx(0.01 + 2 * 0.02 * math.sqrt(2 * (1 - math.exp(-1.0)))
+                                        + 2 * math.sqrt(2) * hover_error_sigma_m(s, 0.02, 9.81))
+    assert arrival_for((0, 0, 5), s, estimated=False).speed_mps == pytest.approx(
+        0.01 + 2 * 0.02 * math.sqrt(2 * (1 - math.exp(-1.0))))
+    white_fix = DisturbanceSettings(position_fix=PositionFixSettings(noise_m=0.015))
+    white = arrival_for((0, 0, 5), white_fix, True)
+    assert white.radius_m == pytest.approx(0.04)
+    # flown on the estimate: two of sqrt(2) sigma_e / T for the filtered white noise (and its
+    # own sample time: 0.05 s fixes at 20 Hz leave a larger sigma_e than 0.02 s at 50 Hz)
+    assert white.speed_mps == pytest.approx(0.01 + 2 * math.sqrt(2) * hover_error_sigma_m(white_fix, 0.02, 9.81))
+    assert arrival_for((0, 0, 5), white_fix, False).speed_mps == 0.01  # the exact state: no filter error
+    slow = arrival_for((0, 0, 5), white_fix, True, sample_time_s=0.05)
+    assert slow.speed_mps == pytest.approx(0.01 + 2 * math.sqrt(2) * hover_error_sigma_m(white_fix, 0.05, 9.81))
+    assert slow.speed_mps > white.speed_mps
     # turbulence: + 0.08 s sigma_u on the radius, and that over the hold on the speed
     from quadbug_mj.mission.assembly import TURBULENCE_HOLD_ALLOWANCE_S
     windy = DisturbanceSettings(wind=WindSettings(speed_mps=4.0, turbulence="mean_wind"))
@@ -814,3 +829,51 @@ def test_a_gust_blows_only_within_its_window():
     # (the mean wind from 270 deg has a cross component of 1.8e-16 m/s: cos 270 deg in floating point)
     assert np.abs(v[t < 2.0, 1]).max() < 1e-12 and np.abs(v[t > 6.0, 1]).max() < 1e-12
     assert v[:, 1].max() == pytest.approx(3.0)
+
+
+@pytest.mark.parametrize("estimator, noise_m, rate_hz", [("eskf", 0.2, 50.0), ("eskf", 0.07, 5.0),
+                                                       ("position", 0.12, 10.0)])
+def test_the_hover_error_sigma_bounds_a_monte_carlo_of_the_filter_at_rest(estimator, noise_m, rate_hz):
+    """hover_error_sigma_m against the filter itself fed seeded white fixes at rest for
+    240 s: the error's spread is at most sigma_e (the filter's P is its own claim, a
+    little above what exact IMU readings leave) and not far below it (>= 0.6 sigma_e:
+    the floors' slack), and the truth's mean rate over the 1 s hold (here the error's
+    change / 1 s, per axis) spreads at most sqrt(2) sigma_e, the arrival tolerance's
+    premise. Tolerances: 6 % for a spread measured on about 240 independent seconds
+    (1 / sqrt(2 x 240) is 4.6 %)."""
+    from quadbug_mj.disturbances import eskf_filter, position_filter
+
+    ts, g = 0.02, 9.81
+    s = DisturbanceSettings(estimator=estimator, position_fix=PositionFixSettings(noise_m=noise_m, rate_hz=rate_hz))
+    sigma_e = hover_error_sigma_m(s, ts, g)
+    f = (eskf_filter if estimator == "eskf" else position_filter)(s, ts, g)
+    f.start([0.0, 0.0, 5.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], np.zeros(3))
+    rng = np.random.default_rng(2712)
+    every = int(round(1.0 / (rate_hz * ts)))
+    n, skip, hold = 12500, 500, int(round(1.0 / ts))
+    err = np.empty((n, 2))
+    for k in range(1, n + 1):
+        fix = (k, np.array([0.0, 0.0, 5.0]) + noise_m * rng.standard_normal(3)) if k % every == 0 else None
+        f.step_state(np.array([0.0, 0.0, g]), np.zeros(3), fix)
+        err[k - 1] = f.position[:2]
+    err = err[skip:]
+    spread = err.std(axis=0)
+    rate = (err[hold:] - err[:-hold]) / (hold * ts)
+    assert (spread <= 1.06 * sigma_e).all() and (spread >= 0.6 * sigma_e).all(), (spread, sigma_e)
+    assert (rate.std(axis=0) <= 1.06 * math.sqrt(2) * sigma_e).all(), (rate.std(axis=0), sigma_e)
+    assert sigma_e > noise_m / 20  # a real filter error, not a value that hides the term
+
+
+def test_a_noisy_fix_at_the_goal_is_reached_not_missed():
+    """paper-2 flown on the estimate of a 0.2 m fix (seed 10): the vehicle sits within a few
+    cm of the goal, far inside the 0.41 m radius, but its mean rate over a 1 s hold follows
+    the filter's error (about 2.5 cm/s in 3-D); with the speed tolerance of 1 cm/s alone no
+    hold was ever slow enough and the flight ended MISSED at 24.8 s. Reached, on the
+    truth, within the derived tolerance."""
+    ms = MissionSettings(disturbances=DisturbanceSettings(seed=10, position_fix=PositionFixSettings(noise_m=0.2)))
+    r = fly_mission("paper-2", ms)
+    assert r.outcome is Outcome.REACHED, r.message
+    assert r.extra["state_source"] == "estimate" and r.contacts == 0
+    goal = np.array([9.0, 9.0, 5.0])
+    assert np.linalg.norm(r.states[-1, [X, Y, Z]] - goal) <= 0.01 + 2 * 0.2
+    assert r.extra["final_error_m"] <= 0.01 + 2 * 0.2

@@ -51,7 +51,8 @@ from quadbug_mj.disturbances.wind import WindField
 
 __all__ = ["DisturbanceSettings", "WindSettings", "Gust", "InfraredFaults", "PositionFixSettings",
            "ImuSettings", "VehicleFaults", "RotorFault", "TURBULENCE_LEVELS", "STATE_SOURCES",
-           "load_disturbances", "DisturbedWorld", "IMU_ACCEL", "IMU_GYRO"]
+           "load_disturbances", "DisturbedWorld", "IMU_ACCEL", "IMU_GYRO", "eskf_filter", "position_filter",
+           "hover_error_sigma_m"]
 
 _X, _Y, _PSI = X, Y, PSI  # (module constants: the kernel compiles them in)
 #: Below this yaw error the scan is only shifted to the estimated position: the turn
@@ -185,35 +186,10 @@ class DisturbedWorld:
             plant.disturbance = self
 
     def _position_filter(self, s: DisturbanceSettings, ts: float, gravity: float) -> InertialKalmanFilter:
-        """The earlier filter (estimator = "position"): position, velocity, an
-        acceleration bias per axis, the gyro integrated."""
-        return InertialKalmanFilter(EstimatorSettings(
-            sample_time_s=ts, accel_sigma_mps2=math.hypot(s.imu.accel_noise_mps2, MODEL_ACCEL_SIGMA_MPS2),
-            fix_sigma_m=s.position_fix.noise_m,
-            vertical_accel_sigma_mps2=math.hypot(s.imu.accel_noise_mps2, VERTICAL_ACCEL_FLOOR_MPS2),
-            initial_position_sigma_m=max(s.position_fix.noise_m, 1e-3),
-            bias_sigma_mps2=gravity * ts * math.hypot(s.imu.gyro_noise_radps, ATTITUDE_DRIFT_FLOOR_RADPS),
-            vertical_bias_sigma_mps2=gravity * ts * ATTITUDE_DRIFT_FLOOR_RADPS,
-            gravity_mps2=gravity, max_delay_steps=self.fix.delay_steps))
+        return position_filter(s, ts, gravity, self.fix.delay_steps)
 
     def _eskf(self, s: DisturbanceSettings, ts: float, gravity: float) -> ErrorStateKalmanFilter:
-        """The error-state filter, told the simulated sensors' noises (its floors:
-        what a held sample and a 50 Hz rate integration miss, and a bias that may
-        drift a little even when the settings give none)."""
-        imu, fix = s.imu, s.position_fix
-        return ErrorStateKalmanFilter(EskfSettings(
-            sample_time_s=ts, accel_sigma_mps2=math.hypot(imu.accel_noise_mps2, ESKF_ACCEL_FLOOR_MPS2),
-            gyro_sigma_radps=math.hypot(imu.gyro_noise_radps, ATTITUDE_DRIFT_FLOOR_RADPS),
-            fix_sigma_m=fix.noise_m, fix_markov_sigma_m=fix.markov_sigma_m,
-            fix_markov_time_s=fix.markov_time_s, fix_walk=fix.bias_walk_mps05,
-            gyro_bias_sigma_radps=max(imu.gyro_bias_radps, ESKF_GYRO_BIAS_FLOOR_RADPS),
-            accel_bias_sigma_mps2=max(imu.accel_bias_mps2, ESKF_ACCEL_BIAS_FLOOR_MPS2),
-            gyro_bias_walk=max(imu.gyro_bias_walk, ESKF_GYRO_WALK_FLOOR),
-            accel_bias_walk=max(imu.accel_bias_walk, ESKF_ACCEL_WALK_FLOOR),
-            # the filter starts at the known start (the true position, at rest, its attitude):
-            # its own uncertainty is small, the fix's correlated error is not (f = 0, sigma_m)
-            initial_position_sigma_m=1e-3,
-            gravity_mps2=gravity, max_delay_steps=self.fix.delay_steps))
+        return eskf_filter(s, ts, gravity, self.fix.delay_steps)
 
     @classmethod
     def build(cls, settings: DisturbanceSettings | None, world, plant, *, altitude_m: float,
@@ -346,3 +322,77 @@ class DisturbedWorld:
                               **{k: v for k, v in dataclasses.asdict(self.filter.settings).items()
                                  if k != "sample_time_s"}}
         return d
+
+
+def position_filter(s: DisturbanceSettings, ts: float, gravity: float, delay_steps: int = 0) -> InertialKalmanFilter:
+    """The earlier filter (estimator = "position"): position, velocity, an
+    acceleration bias per axis, the gyro integrated."""
+    return InertialKalmanFilter(EstimatorSettings(
+        sample_time_s=ts, accel_sigma_mps2=math.hypot(s.imu.accel_noise_mps2, MODEL_ACCEL_SIGMA_MPS2),
+        fix_sigma_m=s.position_fix.noise_m,
+        vertical_accel_sigma_mps2=math.hypot(s.imu.accel_noise_mps2, VERTICAL_ACCEL_FLOOR_MPS2),
+        initial_position_sigma_m=max(s.position_fix.noise_m, 1e-3),
+        bias_sigma_mps2=gravity * ts * math.hypot(s.imu.gyro_noise_radps, ATTITUDE_DRIFT_FLOOR_RADPS),
+        vertical_bias_sigma_mps2=gravity * ts * ATTITUDE_DRIFT_FLOOR_RADPS,
+        gravity_mps2=gravity, max_delay_steps=delay_steps))
+
+
+def eskf_filter(s: DisturbanceSettings, ts: float, gravity: float, delay_steps: int = 0) -> ErrorStateKalmanFilter:
+    """The error-state filter, told the simulated sensors' noises (its floors:
+    what a held sample and a 50 Hz rate integration miss, and a bias that may
+    drift a little even when the settings give none)."""
+    imu, fix = s.imu, s.position_fix
+    return ErrorStateKalmanFilter(EskfSettings(
+        sample_time_s=ts, accel_sigma_mps2=math.hypot(imu.accel_noise_mps2, ESKF_ACCEL_FLOOR_MPS2),
+        gyro_sigma_radps=math.hypot(imu.gyro_noise_radps, ATTITUDE_DRIFT_FLOOR_RADPS),
+        fix_sigma_m=fix.noise_m, fix_markov_sigma_m=fix.markov_sigma_m,
+        fix_markov_time_s=fix.markov_time_s, fix_walk=fix.bias_walk_mps05,
+        gyro_bias_sigma_radps=max(imu.gyro_bias_radps, ESKF_GYRO_BIAS_FLOOR_RADPS),
+        accel_bias_sigma_mps2=max(imu.accel_bias_mps2, ESKF_ACCEL_BIAS_FLOOR_MPS2),
+        gyro_bias_walk=max(imu.gyro_bias_walk, ESKF_GYRO_WALK_FLOOR),
+        accel_bias_walk=max(imu.accel_bias_walk, ESKF_ACCEL_WALK_FLOOR),
+        # the filter starts at the known start (the true position, at rest, its attitude):
+        # its own uncertainty is small, the fix's correlated error is not (f = 0, sigma_m)
+        initial_position_sigma_m=1e-3,
+        gravity_mps2=gravity, max_delay_steps=delay_steps))
+
+
+#: Periods the covariance recursion of :func:`hover_error_sigma_m` runs at most (100 s
+#: at 50 Hz; the filters settle in a few seconds) and the relative change that ends it.
+HOVER_SIGMA_MAX_PERIODS = 5000
+HOVER_SIGMA_RTOL = 1e-6
+
+
+def hover_error_sigma_m(settings: DisturbanceSettings, ts: float, gravity: float) -> float:
+    """The largest steady-state standard deviation of the estimate's horizontal position
+    error on one axis, for a vehicle hovering at rest, from the fix's white noise.
+
+    The filter of ``settings.estimator`` is built as a flight builds it (but with the
+    fix's Gauss-Markov error and bias walk taken out: the arrival tolerance counts
+    those itself) and stepped on exact readings at rest, a fix every
+    ``round(1 / (rate_hz ts))`` periods, on time: a Kalman filter's covariance does not
+    depend on the readings' values, only on the state it is linearised about (here
+    hover, held). The recursion runs until a whole fix cycle changes the largest
+    variance by under :data:`HOVER_SIGMA_RTOL`; the value is the largest over that
+    cycle (the prior just before a fix). 0 when the fix has no white noise."""
+    fix = settings.position_fix
+    if fix.noise_m <= 0.0:
+        return 0.0
+    white = dataclasses.replace(settings, position_fix=dataclasses.replace(
+        fix, markov_sigma_m=0.0, bias_walk_mps05=0.0, latency_s=0.0))
+    make = eskf_filter if settings.estimator == "eskf" else position_filter
+    f = make(white, ts, gravity)
+    f.start([0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], np.zeros(3))
+    every = max(1, int(round(1.0 / (fix.rate_hz * ts))))
+    accel, gyro, at = np.array([0.0, 0.0, gravity]), np.zeros(3), np.zeros(3)
+    axes = (0, 1) if settings.estimator == "eskf" else (0,)  # the position filter: (p, v, b) for x and y alike
+    largest, previous = 0.0, -1.0
+    for k in range(1, HOVER_SIGMA_MAX_PERIODS + 1):
+        f.step_state(accel, gyro, (k, at) if k % every == 0 else None)
+        p = np.asarray(f.P)
+        largest = max(largest, *(float(p[i, i]) for i in axes))
+        if k % every == 0:  # a cycle ends with its fix: compare its largest with the last one's
+            if previous > 0.0 and abs(largest - previous) <= HOVER_SIGMA_RTOL * previous:
+                break
+            previous, largest = largest, 0.0
+    return math.sqrt(max(largest, previous))

@@ -29,7 +29,7 @@ import shapely
 
 from quadbug_mj.control import SpeedDecision, braking_decel_mps2, govern_speed, holdable_tilt_deg, make_controller
 from quadbug_mj.control.pfc import PredictiveFunctionalController
-from quadbug_mj.disturbances import DisturbanceSettings, DisturbedWorld
+from quadbug_mj.disturbances import DisturbanceSettings, DisturbedWorld, hover_error_sigma_m
 from quadbug_mj.errors import MapError
 from quadbug_mj.maps.loading import MapSpec, load_map
 from quadbug_mj.maps.meshes import MeshObstacle, validate_mesh
@@ -67,7 +67,8 @@ TURBULENCE_HOLD_ALLOWANCE_S = 0.08
 
 
 def arrival_for(goal_xyz, disturbances: DisturbanceSettings | None, estimated: bool,
-                user: tuple[float, float, float] | None = None) -> Arrival:
+                user: tuple[float, float, float] | None = None, *, sample_time_s: float = 0.02,
+                gravity_mps2: float = 9.81) -> Arrival:
     """The tolerance that judges a flight's arrival, on MuJoCo's true state.
 
     * The paper's calm world (no disturbance): :data:`PAPER_ARRIVAL`, the speed
@@ -79,7 +80,12 @@ def arrival_for(goal_xyz, disturbances: DisturbanceSettings | None, estimated: b
       filter 1.4-1.6 cm a axis, its steady-state Riccati solution); the speed 1 cm/s
       plus, with a Gauss-Markov error e, two standard deviations of its mean rate over
       the hold T, sigma sqrt(2 (1 - exp(-T / tau))) / T (the truth wanders with the
-      estimate's error while the estimate holds still); in turbulence both grow by
+      estimate's error while the estimate holds still); flown on the estimate, the
+      same for the error the filter leaves of the fix's white noise: two of sqrt(2)
+      sigma_e / T, sigma_e the filter's steady-state position sigma at hover
+      (:func:`~quadbug_mj.disturbances.hover_error_sigma_m`, for ``sample_time_s``;
+      sqrt(2) sigma_e bounds the change's sigma over T for an error correlated
+      positively over it: 0.43-0.63 at 1 s for 0.05-0.2 m fixes); in turbulence both grow by
       what it moves a hovering vehicle within the hold
       (:data:`TURBULENCE_HOLD_ALLOWANCE_S` sigma_u, and that over the hold); the speed
       judged as the mean velocity over the 1 s hold (in turbulence the vehicle holds its place to
@@ -104,6 +110,9 @@ def arrival_for(goal_xyz, disturbances: DisturbanceSettings | None, estimated: b
         if fix.markov_sigma_m > 0:  # the fix error's mean rate over the hold, two sigmas
             tau = fix.markov_time_s
             speed += 2.0 * fix.markov_sigma_m * math.sqrt(2.0 * (1.0 - math.exp(-hold / tau))) / hold
+        if estimated and fix.noise_m > 0:  # the filtered white noise's change over the hold, two sigmas
+            sigma_e = hover_error_sigma_m(disturbances, sample_time_s, gravity_mps2)
+            speed += 2.0 * math.sqrt(2.0) * sigma_e / hold
         sigma_u = turbulence_parameters(disturbances.wind, float(goal_xyz[2]))["sigma_u_mps"]
         if sigma_u > 0:  # the turbulence's push within the hold (TURBULENCE_HOLD_ALLOWANCE_S)
             radius += TURBULENCE_HOLD_ALLOWANCE_S * sigma_u
@@ -206,7 +215,8 @@ class Mission:
         source = PlannerReference(self.world, self.planner if planner is None else planner, float(self.goal_xyz[2]),
                                   max_steps, scan=dw.scan if dw is not None and dw.faulty_scan else None)
         estimated = dw is not None and dw.state_source is not None
-        arrival = arrival_for(self.goal_xyz, self.settings.disturbances, estimated, self.settings.arrival)
+        arrival = arrival_for(self.goal_xyz, self.settings.disturbances, estimated, self.settings.arrival,
+                              sample_time_s=ts, gravity_mps2=self.plant.params.gravity_mps2)
         flight = FlightSettings(max_time_s=self.max_time_s, arrival=arrival,
                                 record_prediction=self.settings.record_prediction)
         return source, flight
