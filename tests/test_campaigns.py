@@ -412,6 +412,29 @@ def test_interrupt_keeps_finished_rows_and_resume_completes(tiny_map, tmp_path):
     assert not set(p.name.split(".")[0] for p in tmp_path.glob("*.flown")) & set(kept)
 
 
+def test_interrupt_stops_the_flights_in_the_air(tiny_map, tmp_path):
+    """Ctrl-C (here: the caller's KeyboardInterrupt at the first row) stops the worker
+    processes at once: the flight a worker holds (at 0.4 m it waits up to a minute for a
+    file no one writes) is not flown on for rows no one takes, and no worker outlives
+    the sweep. Waited for up to 20 s, a third of the held flight's minute."""
+    import multiprocessing
+    import time
+
+    release = tmp_path / "never"
+    fn = functools.partial(hooks.hold_until, release=str(release), sensor_range_m=0.4)
+
+    def stop_at_once(row):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_campaign(_campaign(tiny_map), tmp_path, executor=LocalPool(1), flight_fn=fn, progress=stop_at_once)
+    t0 = time.monotonic()
+    while multiprocessing.active_children() and time.monotonic() - t0 < 20.0:
+        time.sleep(0.05)
+    assert not multiprocessing.active_children()
+    assert len(_rows(tmp_path)) == 1  # the row taken before the interrupt is kept
+
+
 # -- summary.md against runs.csv ----------------------------------------------------------
 def _parse_tables(text: str) -> list[list[dict[str, str]]]:
     tables, cur, head = [], None, None

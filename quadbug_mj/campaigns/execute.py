@@ -162,6 +162,25 @@ def _tracked(fn: Callable, job, marker_dir: str):
             pass
 
 
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Shut a pool down and stop its worker processes: a worker otherwise flies on the
+    flight it holds and the one queued behind it, whose rows no one will take, and the
+    interpreter waits for them at exit (a Ctrl-C'd sweep stayed a flight or two).
+    ``terminate_workers`` from Python 3.14; before it, the pool's processes (read
+    before the shutdown, which forgets them)."""
+    stop = getattr(pool, "terminate_workers", None)
+    if stop is not None:  # pragma: no cover - Python >= 3.14
+        stop()
+        return
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        if proc.is_alive():
+            proc.terminate()
+    for proc in procs:
+        proc.join(timeout=5.0)
+
+
 class LocalPool:
     """Processes on this machine (module doc). ``workers`` default: all cores."""
 
@@ -224,8 +243,8 @@ class LocalPool:
                         continue
                     pending.pop(j.job_id, None)
                     on_result(j, result)
-            except BaseException:
-                pool.shutdown(wait=False, cancel_futures=True)
+            except BaseException:  # Ctrl-C, or a row the caller could not take: stop the flights in the air
+                _stop_workers(pool)
                 if pool is self._pool:
                     self._pool = None
                 raise
