@@ -308,6 +308,34 @@ def test_bug1_goes_round_the_whole_obstacle_and_leaves_at_its_closest_point():
     assert np.linalg.norm(result.events[2].position_xy - foot) < s.return_radius_m
 
 
+def test_bug1_that_cannot_leave_at_its_closest_point_flies_a_fallback_lap_then_says_unreachable():
+    """Scripted (margin 0.17 m, return radius 0.3 m): a hit at H = (0, 0); on the lap
+    L = (0.5, -1) is closer than H with the way free, so the lap's closing at H is
+    "closest" (no verdict) and leave_point_xy is L; at L the way is shut (a point ahead),
+    so no leave, and the next closing is a "fallback lap", not a verdict; only the
+    fallback lap's own closing, with no leave on it, is "unreachable"."""
+    r = 0.3
+    s = Script(Bug1Planner, progress_margin_m=0.17, return_radius_m=r)
+    s.step(0.0, points=blocker(0.0))
+    assert s.step(0.5, -1.0).mode is Mode.FOLLOW_BOUNDARY  # a candidate, no leave while exploring
+    np.testing.assert_allclose(s.planner.leave_point_xy, world(0.5, -1.0), atol=1e-12)
+
+    def lap(shut):  # out from near H and back within the return radius (the closest approach last)
+        modes = []
+        for c in (0.5 * r, 1.5 * r, r - 0.01, 2 * r + 0.05, 2 * r + 1.5, 2 * r + 0.05, r + 0.02, r - 0.01, r - 0.005):
+            modes.append(s.step(-c, 0.0, points=blocker(-c) if shut else ()).mode)
+        return modes
+
+    lap(False)
+    assert s.kinds() == ["hit", "closest"]
+    for _ in range(2):  # at L with the way shut: no leave
+        assert s.step(0.5, -1.0, points=[(0.55, -0.5)]).mode is Mode.FOLLOW_BOUNDARY
+    modes = lap(True)
+    assert s.kinds() == ["hit", "closest", "fallback lap", "unreachable"]
+    first = modes.index(Mode.UNREACHABLE)
+    assert Mode.UNREACHABLE not in modes[:first] and all(m is Mode.UNREACHABLE for m in modes[first:])
+
+
 def test_com_does_not_terminate_in_a_trap_the_others_leave():
     """A long U-shaped trap open away from the goal (Lumelsky and Stepanov's example of
     Com's failure): Com leaves each arm's outside as soon as the way looks clear, flies

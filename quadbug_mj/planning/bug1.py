@@ -29,8 +29,6 @@ each); the tight and fallback laps add their perimeters, as for Bug2 (:mod:`.bug
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from quadbug_mj.planning.online_bug2 import OnlineBug2Planner
@@ -53,39 +51,39 @@ class Bug1Planner(OnlineBug2Planner):
                  settings: PlannerSettings | None = None) -> None:
         super().__init__(start_xy, goal_xy, settings)
         self._phase = _EXPLORE
-        self._best_d, self._best_c, self._best_lap_m = math.inf, 0j, 0.0
+        self._best: tuple[float, complex, float] | None = None  # the lap's closest point: d_goal, where, lap [m]
 
     @property
     def leave_point_xy(self) -> np.ndarray | None:
         """(2,) the closest point the lap found (where Bug1 leaves), None before it."""
-        return None if not math.isfinite(self._best_d) else np.array((self._best_c.real, self._best_c.imag))
+        return None if self._best is None else np.array((self._best[1].real, self._best[1].imag))
 
     def _on_hit(self, pos: complex) -> None:
         self._phase = _EXPLORE
-        self._best_d, self._best_c, self._best_lap_m = math.inf, 0j, 0.0
+        self._best = None
         self._set_turn(1.0 if self.settings.follow == "left" else -1.0)
 
     def _may_leave(self, pos: complex) -> bool:
         if self._phase == _EXPLORE:
-            return abs(self._goal_c - pos) < self._best_d  # a candidate: test its way
+            return self._best is None or abs(self._goal_c - pos) < self._best[0]  # a candidate: test its way
         if self._phase == _TO_CLOSEST:
-            return abs(pos - self._best_c) < self.settings.return_radius_m
+            return abs(pos - self._best[1]) < self.settings.return_radius_m
         return True
 
     def _accept_leave(self, pos: complex, d_goal: float) -> bool:
         if self._phase == _EXPLORE:
-            self._best_d, self._best_c, self._best_lap_m = d_goal, pos, self._lap_m
+            self._best = (d_goal, pos, self._lap_m)
             return False
         return True
 
     def _closed_lap(self, time_s: float, pos: complex, d_goal: float) -> bool:
         if self._phase == _EXPLORE:
-            if not math.isfinite(self._best_d):
+            if self._best is None:
                 return False  # nothing closer with the way free: the shared verdicts
             self._phase = _TO_CLOSEST
             self._event(time_s, "closest", pos, d_goal)
             lap = self._lap_m
-            if self._best_lap_m > 0.5 * lap:
+            if self._best[2] > 0.5 * lap:  # pragma: no mutate (at exactly half a lap both ways are as short)
                 self._set_turn(-self._turn)  # the shorter way back round (starts a lap here)
             else:
                 self._new_lap_here(pos)
