@@ -352,6 +352,7 @@ def test_com_does_not_terminate_in_a_trap_the_others_leave():
 
 
 # ------------------------------------------------------------ flights (MuJoCo)
+@pytest.mark.long
 @pytest.mark.parametrize("name", ["bug1", "com", "com1", "alg1", "alg2", "distbug", "tangentbug", "visbug"])
 def test_family_flies_the_papers_scenario_2_in_mujoco(name):
     """Each planner by its name on the paper's scenario 2 (MuJoCo's plant, the default
@@ -390,6 +391,7 @@ def test_bug2_after_a_leave_beyond_the_goal_flies_back_along_the_line(cls):
     assert (np.linalg.norm(plan.reference_xy - goal, axis=1) < 1.0).all()
 
 
+@pytest.mark.long
 def test_paper_scripts_fly_the_planners_named(tmp_path):
     """``scenarios/paper_2.py --planner bug1 --planner tangentbug``: those two flights,
     their folders and the comparison figure read back; an unknown name exits 2 before
