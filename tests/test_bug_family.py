@@ -308,6 +308,34 @@ def test_bug1_goes_round_the_whole_obstacle_and_leaves_at_its_closest_point():
     assert np.linalg.norm(result.events[2].position_xy - foot) < s.return_radius_m
 
 
+@pytest.mark.parametrize("follow", ["left", "right"])
+def test_bug1_follows_the_settings_side_and_flies_the_shorter_way_to_its_closest_point(follow):
+    """A 1.0 x 1.6 m box across the line, the goal 0.5 m to its left beyond it: the
+    closest point lies 0.4 of the lap round one way and 0.6 the other. Either side, Bug1
+    starts round the box as online-Bug2 does (its positions 0.3 s after the hit are
+    online-Bug2's: the settings' side) and flies from "closest" to "leave" at most half a
+    lap (turning back when the point lies beyond half: following right), plus the return
+    radius."""
+    s = PlannerSettings(return_radius_m=0.3, follow=follow)
+    start, goal = np.array([0.0, 0.0]), np.array([6.0, 0.5])
+    obstacles = [box(3.0, 0.0, 1.0, 1.6)]
+    rec = PlannerRecorder(Bug1Planner(start, goal, s))
+    r = run(rec, obstacles, start, goal, max_time_s=120.0)
+    check_planner_invariants(rec)
+    other = run(OnlineBug2Planner(start, goal, s), obstacles, start, goal, max_time_s=120.0)
+    assert r.outcome is Outcome.REACHED and [e.kind for e in r.events][:3] == ["hit", "closest", "leave"]
+    k_hit, k_closest, k_leave = (int(round(e.time_s / s.sample_time_s)) for e in r.events[:3])
+    k_other = int(round(other.events[0].time_s / s.sample_time_s))
+    assert k_other == k_hit
+    np.testing.assert_allclose(r.path_xy[k_hit:k_hit + 16], other.path_xy[k_hit:k_hit + 16], atol=1e-9)
+
+    def flown(a, b):
+        return float(np.linalg.norm(np.diff(r.path_xy[a:b + 1], axis=0), axis=1).sum())
+
+    lap = flown(k_hit, k_closest)
+    assert flown(k_closest, k_leave) <= 0.5 * lap + s.return_radius_m
+
+
 def test_bug1_that_cannot_leave_at_its_closest_point_flies_a_fallback_lap_then_says_unreachable():
     """Scripted (margin 0.17 m, return radius 0.3 m): a hit at H = (0, 0); on the lap
     L = (0.5, -1) is closer than H with the way free, so the lap's closing at H is
