@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 from scipy.signal import welch
+from scipy.spatial.transform import Rotation
 
 from quadbug_mj.disturbances import (DisturbanceSettings, Gust, ImuSettings, InfraredFaults,
                                      PositionFixSettings, RotorFault, VehicleFaults, WindSettings,
@@ -379,6 +380,96 @@ def test_gyro_integration_turns_the_attitude():
     assert x[4] == pytest.approx(0.5, abs=1e-12)
     # the forward specific force 1 m/s^2 turned with the body: v = int (cos 0.5t, sin 0.5t)
     assert f.velocity[1] > 0.1 and f.velocity[0] < 1.0
+
+
+#: the filter's two paths: fixes on time only (one compiled call a period) and a kept
+#: history for late fixes (Python, replayed); (max_delay_steps, delay of the fixes)
+FILTER_PATHS = [pytest.param(0, 0, id="compiled-on-time"), pytest.param(4, 0, id="python-on-time"),
+                pytest.param(5, 3, id="python-late-replayed")]
+
+
+@pytest.mark.parametrize("max_delay, delay", FILTER_PATHS)
+def test_filter_equals_a_nine_state_kalman_filter_written_out_with_matrices(max_delay, delay):
+    """The filter against the textbook Kalman filter of the nine states (p, v, b) with
+    3 x 3 blocks, F = [[I, Ts I, -Ts^2/2 I], [0, I, -Ts I], [0, 0, I]], its Q from
+    G diag(sigma_a^2) G' and the bias walks, H = [I 0 0]: an independent computation
+    (numpy matrices, all axes at once, no per-axis groups). Every sigma and Ts unequal
+    and not 1; an attitude at identity and no rotation, so a = f - g. Fixes on some
+    periods only, on time or D periods late (replayed over the stored inputs: the
+    result equals the matrix filter fed those fixes on time)."""
+    ts, sa, sz, sp, sb, sbz = 0.025, 0.15, 0.06, 0.04, 0.003, 0.001
+    sp0, sv0, sb0, grav = 0.05, 0.08, 0.3, 9.80665
+    f = InertialKalmanFilter(EstimatorSettings(
+        sample_time_s=ts, accel_sigma_mps2=sa, vertical_accel_sigma_mps2=sz, fix_sigma_m=sp,
+        initial_position_sigma_m=sp0, initial_velocity_sigma_mps=sv0, bias_sigma_mps2=sb,
+        vertical_bias_sigma_mps2=sbz, initial_bias_sigma_mps2=sb0, gravity_mps2=grav,
+        max_delay_steps=max_delay))
+    p0, v0 = np.array([1.2, -0.7, 3.1]), np.array([0.3, -0.2, 0.1])
+    f.start(p0, v0, [1, 0, 0, 0], np.zeros(3))
+    rng = np.random.default_rng(17)
+    n = 30
+    accel = rng.normal(0, 0.6, (n + 1, 3)) + [0.05, -0.04, grav + 0.02]
+    fixes = p0 + rng.normal(0, 0.3, (n + 1, 3))
+    measured = [k for k in range(1, n + 1) if k % 3 != 1]      # periods whose fix exists
+    for k in range(1, n + 1):
+        j = k - delay
+        f.step(accel[k], np.zeros(3), (j, fixes[j]) if j in measured else None)
+
+    eye, zero = np.eye(3), np.zeros((3, 3))
+    h = ts * ts / 2
+    big_f = np.block([[eye, ts * eye, -h * eye], [zero, eye, -ts * eye], [zero, zero, eye]])
+    big_g = np.vstack([h * eye, ts * eye, zero])
+    big_q = big_g @ np.diag([sa, sa, sz]) ** 2 @ big_g.T + np.diag([0] * 6 + [sb, sb, sbz]) ** 2
+    big_h = np.hstack([eye, zero, zero])
+    x = np.concatenate([p0, v0, np.zeros(3)])
+    p = np.diag([sp0] * 3 + [sv0] * 3 + [sb0] * 3) ** 2
+    for k in range(1, n + 1):
+        x = big_f @ x + big_g @ (accel[k] - [0, 0, grav])
+        p = big_f @ p @ big_f.T + big_q
+        if k in measured and k <= n - delay:                   # arrived by period n
+            gain = p @ big_h.T @ np.linalg.inv(big_h @ p @ big_h.T + sp ** 2 * eye)
+            x = x + gain @ (fixes[k] - big_h @ x)
+            p = p - gain @ big_h @ p
+    # rounding only: the same sums in another order (30 periods, values <= 10)
+    np.testing.assert_allclose(f.position, x[:3], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(f.velocity, x[3:6], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(f.accel_bias, x[6:], rtol=1e-12, atol=1e-12)
+    axis = [0, 3, 6]                                          # x's (p, v, b) in the nine
+    np.testing.assert_allclose(f.P, p[np.ix_(axis, axis)], rtol=1e-9, atol=1e-16)
+    np.testing.assert_allclose(f.P_vertical, p[np.ix_([2, 5, 8], [2, 5, 8])], rtol=1e-9, atol=1e-16)
+    np.testing.assert_allclose(f.covariance(), p[:6, :6], rtol=1e-9, atol=1e-16)
+
+
+@pytest.mark.parametrize("max_delay, delay", FILTER_PATHS[:2])
+def test_gyro_integration_follows_a_ramping_rate_about_a_tilted_axis(max_delay, delay):
+    """A body rate about one fixed axis n (all three components unequal) growing
+    linearly, w(t) = n (r0 + r1 t), from a tilted start: the attitude after 1 s is
+    q0 (x) exp(n theta / 2) with theta = r0 T + r1 T^2 / 2 (scipy's rotations; the
+    trapezoid of the rates read at t_k and t_{k+1} is exact for a rate linear in time
+    about a fixed axis), on the compiled and the Python path; the specific force, held
+    in the body, is turned with it: v and p follow the sums of R(q_{k+1}) f - g."""
+    ts, r0, r1, n_steps = 0.025, 0.4, 1.3, 40
+    axis = np.array([0.48, -0.6, 0.64])                      # a unit vector
+    start = Rotation.from_euler("xyz", [0.3, -0.2, 0.7])
+    f = InertialKalmanFilter(EstimatorSettings(sample_time_s=ts, accel_sigma_mps2=0.1, fix_sigma_m=0.02,
+                                               max_delay_steps=max_delay))
+    qx, qy, qz, qw = start.as_quat()
+    p0, v0 = np.array([0.5, 1.5, 4.0]), np.array([0.2, -0.1, 0.05])
+    f.start(p0, v0, [qw, qx, qy, qz], axis * r0)
+    force = np.array([0.7, -0.4, 9.5])
+    p, v = p0.copy(), v0.copy()
+    for k in range(1, n_steps + 1):
+        f.step(force, axis * (r0 + r1 * k * ts), None)
+        t = k * ts
+        a = (start * Rotation.from_rotvec(axis * (r0 * t + r1 * t * t / 2))).apply(force) - [0, 0, 9.81]
+        p, v = p + ts * v + ts * ts / 2 * a, v + ts * a
+    t_end = n_steps * ts
+    want = (start * Rotation.from_rotvec(axis * (r0 * t_end + r1 * t_end ** 2 / 2))).as_quat()
+    got = f.attitude_wxyz
+    # rounding only (40 products of unit quaternions); q and -q are one attitude
+    np.testing.assert_allclose(np.roll(got, -1) * np.sign(got[0] * want[3]), want, atol=1e-12)
+    np.testing.assert_allclose(f.velocity, v, atol=1e-11)
+    np.testing.assert_allclose(f.position, p, atol=1e-11)
 
 
 # -- settings ---------------------------------------------------------------------
