@@ -784,25 +784,31 @@ def test_a_campaign_sweeps_the_named_worlds_as_one_axis():
     assert calm.disturbances.calm
 
 
-@pytest.mark.parametrize("make, ok", [
-    (lambda: WindSettings(w20_mps=40.0), True), (lambda: WindSettings(w20_mps=39.5), True),
-    (lambda: WindSettings(w20_mps=40.5), False),
-    (lambda: VehicleFaults(mass_error=1.0), True), (lambda: VehicleFaults(mass_error=1.5), False),
-    (lambda: VehicleFaults(mass_error=-0.5), True), (lambda: VehicleFaults(mass_error=-0.6), False),
-    (lambda: WindSettings(roughness_m=2.0), True), (lambda: WindSettings(roughness_m=2.5), False),
-    (lambda: WindSettings(altitude_m=0.1), True), (lambda: WindSettings(altitude_m=0.0), False),
-    (lambda: VehicleFaults(motor_time_constant_s=0.5), True),
-    (lambda: VehicleFaults(motor_time_constant_s=0.6), False),
-    (lambda: InfraredFaults(stuck=((0, 1.0), (31, 2.0))), True), (lambda: InfraredFaults(stuck=((True, 1.0),)), False),
+@pytest.mark.parametrize("make, refused", [
+    (lambda: WindSettings(w20_mps=40.0), None), (lambda: WindSettings(w20_mps=39.5), None),
+    (lambda: WindSettings(w20_mps=40.5), r"wind\.w20_mps = 40\.5"),
+    (lambda: VehicleFaults(mass_error=1.0), None),
+    (lambda: VehicleFaults(mass_error=1.5), r"vehicle\.mass_error = 1\.5 must be <= 1"),
+    (lambda: VehicleFaults(mass_error=-0.5), None),
+    (lambda: VehicleFaults(mass_error=-0.6), r"vehicle\.mass_error = -0\.6 must be >= -0\.5"),
+    (lambda: WindSettings(roughness_m=2.0), None),
+    (lambda: WindSettings(roughness_m=2.5), r"wind\.roughness_m = 2\.5 must be <= 2"),
+    (lambda: WindSettings(altitude_m=0.1), None),
+    (lambda: WindSettings(altitude_m=0.0), r"wind\.altitude_m = 0 must be > 0"),
+    (lambda: VehicleFaults(motor_time_constant_s=0.5), None),
+    (lambda: VehicleFaults(motor_time_constant_s=0.6), r"vehicle\.motor_time_constant_s = 0\.6 must be <= 0\.5"),
+    (lambda: InfraredFaults(stuck=((0, 1.0), (31, 2.0))), None),
+    (lambda: InfraredFaults(stuck=((32, 1.0),)), r"infrared\.stuck entry \(32, 1\.0\)"),
+    (lambda: InfraredFaults(stuck=((True, 1.0),)), r"infrared\.stuck entry \(True, 1\.0\)"),
 ])
-def test_settings_bounds_are_inclusive_at_their_ends(make, ok):
+def test_settings_bounds_are_inclusive_at_their_ends(make, refused):
     """The documented ranges (W20 0-40 m/s, z0 up to 2 m, a Dryden altitude above 0, a
     mass error -0.5 to 1, a motor lag up to 0.5 s, stuck sensors 0-31 by whole number),
     their ends accepted, just beyond them refused by name."""
-    if ok:
+    if refused is None:
         make()
     else:
-        with pytest.raises(ValueError, match=r"w20_mps|mass_error|roughness_m|altitude_m|motor_time|stuck"):
+        with pytest.raises(ValueError, match=refused):
             make()
 
 
