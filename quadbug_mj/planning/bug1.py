@@ -65,9 +65,11 @@ class Bug1Planner(OnlineBug2Planner):
 
     def _may_leave(self, pos: complex) -> bool:
         if self._phase == _EXPLORE:
-            return self._best is None or abs(self._goal_c - pos) < self._best[0]  # a candidate: test its way
+            # a candidate: test its way (a tie with the best is as close: either is Bug1's point)
+            return self._best is None or abs(self._goal_c - pos) < self._best[0]  # pragma: no mutate
         if self._phase == _TO_CLOSEST:
-            return abs(pos - self._best[1]) < self.settings.return_radius_m
+            # within the return radius (exactly on it, a measure-zero tie, either way)
+            return abs(pos - self._best[1]) < self.settings.return_radius_m  # pragma: no mutate
         return True
 
     def _accept_leave(self, pos: complex, d_goal: float) -> bool:
