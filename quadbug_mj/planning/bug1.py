@@ -65,11 +65,13 @@ class Bug1Planner(OnlineBug2Planner):
 
     def _may_leave(self, pos: complex) -> bool:
         if self._phase == _EXPLORE:
-            # a candidate: test its way (a tie with the best is as close: either is Bug1's point)
-            return self._best is None or abs(self._goal_c - pos) < self._best[0]  # pragma: no mutate
+            if self._best is None:
+                return True  # a candidate: test its way
+            d_goal = abs(self._goal_c - pos)
+            return d_goal < self._best[0]  # pragma: no mutate (a tie is as close: either is Bug1's point)
         if self._phase == _TO_CLOSEST:
-            # within the return radius (exactly on it, a measure-zero tie, either way)
-            return abs(pos - self._best[1]) < self.settings.return_radius_m  # pragma: no mutate
+            off = abs(pos - self._best[1])
+            return off < self.settings.return_radius_m  # pragma: no mutate (exactly on the radius: either)
         return True
 
     def _accept_leave(self, pos: complex, d_goal: float) -> bool:
