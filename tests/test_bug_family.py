@@ -364,6 +364,28 @@ def test_bug1_that_cannot_leave_at_its_closest_point_flies_a_fallback_lap_then_s
     assert Mode.UNREACHABLE not in modes[:first] and all(m is Mode.UNREACHABLE for m in modes[first:])
 
 
+def test_bug1_on_its_fallback_lap_leaves_where_online_bug2_would():
+    """As above up to the fallback lap (the way at L shut); on that lap a point 0.7 m on,
+    closer than H by more than the margin with the way free, is a leave (online-Bug2's
+    rule, not "the closest point" any more), and the vehicle goes to the goal."""
+    r = 0.3
+    s = Script(Bug1Planner, progress_margin_m=0.17, return_radius_m=r)
+    s.step(0.0, points=blocker(0.0))
+    s.step(0.5, -1.0)
+    for c in (0.5 * r, 1.5 * r, r - 0.01, 2 * r + 0.05, 2 * r + 1.5, 2 * r + 0.05, r + 0.02, r - 0.01, r - 0.005):
+        s.step(-c, 0.0)
+    assert s.kinds() == ["hit", "closest"]
+    for _ in range(2):
+        s.step(0.5, -1.0, points=[(0.55, -0.5)])
+    for c in (0.5 * r, 1.5 * r, r - 0.01, 2 * r + 0.05, 2 * r + 1.5, 2 * r + 0.05, r + 0.02, r - 0.01, r - 0.005):
+        s.step(-c, 0.0, points=blocker(-c))
+        if s.kinds()[-1] == "fallback lap":
+            break
+    assert s.kinds() == ["hit", "closest", "fallback lap"]
+    assert s.step(0.7, 0.4).mode is Mode.GO_TO_GOAL
+    assert s.kinds() == ["hit", "closest", "fallback lap", "leave"]
+
+
 def test_com_does_not_terminate_in_a_trap_the_others_leave():
     """A long U-shaped trap open away from the goal (Lumelsky and Stepanov's example of
     Com's failure): Com leaves each arm's outside as soon as the way looks clear, flies
