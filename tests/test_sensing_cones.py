@@ -8,6 +8,7 @@ plane wall, and a pole placed where the paper's single rays cannot see it.
 from __future__ import annotations
 
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -228,9 +229,10 @@ def _numeric_line(name: str) -> str:
 
 
 def vehicle_with(numerics: dict[str, str] | None = None, replace: dict[str, str] | None = None,
-                 drop_rangefinders: tuple[str, ...] = ()) -> mujoco.MjModel:
+                 drop_rangefinders: tuple[str, ...] = (), cones: bool = True) -> mujoco.MjModel:
     """The vehicle MJCF with some ring numerics set, some text replaced, some
-    rangefinders removed (the file has no includes: the edited text compiles alone)."""
+    rangefinders removed, with ``cones=False`` every cone ray's rangefinder (the
+    paper's single-ray ring; the file has no includes: the edited text compiles alone)."""
     text = VEHICLE_TEXT
     for name, data in (numerics or {}).items():
         old = _numeric_line(name)
@@ -243,6 +245,9 @@ def vehicle_with(numerics: dict[str, str] | None = None, replace: dict[str, str]
         old = f'<rangefinder name="{name}" site="{name}" cutoff="0.4"/>'
         assert text.count(old) == 1, name
         text = text.replace(old, "")
+    if not cones:
+        text, removed = re.subn(r'<rangefinder name="ir\d\d_r\d+"[^>]*/>', "", text)
+        assert removed == 32 * 8, removed
     return mujoco.MjModel.from_xml_string(text)
 
 
@@ -252,7 +257,9 @@ def vehicle_with(numerics: dict[str, str] | None = None, replace: dict[str, str]
     {"ir_ring_radius": "-0.01"},       # a ring of negative radius
     {"ir_cone_half_angle": "-1"},      # a negative half-angle
     {"ir_cone_half_angle": "90"},      # a cone as wide as a half-plane: its edge rays never leave the ring
+    {"ir_cone_half_angle": "135"},     # wider still: past the half-plane, not only at it
     {"ir_range": "0"},                 # a sensor that sees nothing
+    {"ir_range": "-0.4"},              # a negative range: below the bound, not only at it
 ])
 def test_ring_numerics_out_of_range_are_refused(numerics):
     with pytest.raises(ValueError, match="vehicle ring numerics out of range") as exc:
@@ -271,6 +278,16 @@ def test_ring_numerics_at_the_edges_of_their_ranges_are_accepted():
     # one sensor: its axis and the 8 extra rays of its own cone, none of the other 31's
     assert len(ring.axis_sensor_ids) == 1 and len(ring.cone_sensor_ids) == 8
     assert (ring.cone_owner == 0).all()
+
+
+def test_a_single_ray_ring_may_have_a_zero_half_angle():
+    """The half-angle's lower bound is legal: the paper's ring (one ray a sensor, the
+    cones' 256 rangefinders removed) with ir_rays_per_cone = 1 and a half-angle of
+    exactly 0 deg is read, its 32 axis rays and no cone ray; -1 deg is refused
+    (test_ring_numerics_out_of_range_are_refused)."""
+    ring = IrRing.from_model(vehicle_with({"ir_rays_per_cone": "1", "ir_cone_half_angle": "0"}, cones=False))
+    assert (ring.sensor_count, ring.rays_per_cone, ring.half_angle_deg) == (32, 1, 0.0)
+    assert not ring.has_cones and ring.ray_count == 32 and ring.cone_delta_rad.size == 0
 
 
 def test_fewer_sensors_than_the_file_has_take_only_their_own_rays():

@@ -108,7 +108,7 @@ class IrRing:
                 continue
             name = name[len(prefix):]
             m = _AXIS.match(name)
-            if m and int(m.group(1)) < n:
+            if m:  # an axis past the count is stored too, never read (only 0..n-1 are)
                 found[int(m.group(1))] = s
                 continue
             m = _CONE.match(name)
@@ -127,11 +127,12 @@ class IrRing:
             za = _site_zaxis(model, int(model.sensor_objid[s]))
             zo = _site_zaxis(model, int(model.sensor_objid[axis[o]]))
             delta[j] = math.atan2(zo[0] * za[1] - zo[1] * za[0], zo[0] * za[0] + zo[1] * za[1])
-        widest = float(np.abs(delta).max()) if len(cone_ids) else 0.0
-        allowed = math.radians(half) + 1e-6  # the file's zaxes are written to 9-12 digits
-        if widest > allowed:  # pragma: no mutate (> and >= differ only at exactly the tolerance's end)
-            raise ValueError(f"a cone ray leaves its axis by {math.degrees(widest):.2f} deg, "
-                             f"more than ir_cone_half_angle = {half} deg; regenerate with models/make_ir_ring.py")
+        if len(cone_ids):  # a ring without cone rays has none to leave its cone
+            widest = float(np.abs(delta).max())
+            allowed = math.radians(half) + 1e-6  # the file's zaxes are written to 9-12 digits
+            if widest > allowed:  # pragma: no mutate (> and >= differ only at exactly the tolerance's end)
+                raise ValueError(f"a cone ray leaves its axis by {math.degrees(widest):.2f} deg, more than "
+                                 f"ir_cone_half_angle = {half} deg; regenerate with models/make_ir_ring.py")
         return cls(sensor_count=n, ring_radius_m=radius, half_angle_deg=half, rays_per_cone=rays,
                    default_range_m=rng, axis_sensor_ids=axis, cone_sensor_ids=cone_ids,
                    cone_owner=owner_arr, cone_delta_rad=delta)
