@@ -595,3 +595,67 @@ def test_a_rotated_box_is_found_by_its_world_bounding_box():
     with pytest.raises(MapError, match=r"start \(5, 5.8, 5\) is inside obstacle 'bar'"):
         _clearance(bar, (5, 5.8, 5), 0.38)
     _clearance(bar, (5.8, 5, 5), 0.38)
+
+
+def _ramp(toward_deg: float) -> str:
+    """A 4 x 4 m height field at the origin whose surface is the plane rising toward
+    ``toward_deg``: 4 m at the centre, 8 / (4 (cos + sin)) = 1.464 m a metre uphill for
+    60 deg (a plane sampled at the grid's vertices: each triangle is the plane itself).
+    The MJCF's first elevation row is the field's +y edge."""
+    c, s = math.cos(math.radians(toward_deg)), math.sin(math.radians(toward_deg))
+    grid = np.linspace(-2.0, 2.0, 9)
+    rows = [[(x * c + y * s + 2 * (c + s)) / (4 * (c + s)) for x in grid] for y in grid[::-1]]
+    elevation = " ".join(f"{v:.12f}" for row in rows for v in row)
+    return f'<asset><hfield name="ramp" nrow="9" ncol="9" size="2 2 8 0.1" elevation="{elevation}"/></asset>'
+
+
+def test_a_slope_rising_toward_60_deg_is_read_at_its_rims_highest_point():
+    """Over a plane rising toward 60 deg, the highest point of the disc of R = 1 m is on
+    its rim at 60 deg: 4 + 1.464 = 5.464 m (the rings are sampled every 30 deg from +x,
+    60 deg among them). A start at z = 6 has 0.536 m to it (printed to 1 mm; the field's
+    float32 heights are good to 1e-6 m), and the height to climb to is 6.46 m; 6.47 is clear."""
+    ramp = '<geom name="ramp" type="hfield" hfield="ramp" pos="0 0 0"/>'
+    with pytest.raises(MapError, match=r"start \(0, 0, 6\) is over obstacle 'ramp' \(a height field\) "
+                                       r"with only 0.536 m to its surface, within the vehicle radius 1.0 m; "
+                                       r"raise the start to z >= 6.46 m"):
+        _clearance(ramp, (0, 0, 6), 1.0, head=_ramp(60))
+    _clearance(ramp, (0, 0, 6.47), 1.0, head=_ramp(60))
+
+
+def test_a_start_exactly_on_a_height_fields_surface_is_over_it_not_inside():
+    """The centre inside means strictly below the surface: a start exactly on the 4 m
+    peak of the hill (binary fractions: the surface read is 4.0 exactly) is over it with
+    0.000 m to spare, refused as such; 0.1 mm lower it is inside."""
+    hill4 = HILL.replace('size="2 2 6 0.1"', 'size="2 2 4 0.1"')
+    with pytest.raises(MapError, match=r"start \(1, 1, 4\) is over obstacle 'hill' \(a height field\) "
+                                       r"with only 0.000 m to its surface"):
+        _clearance(HILL_GEOM, (1, 1, 4.0), 0.25, head=hill4)
+    with pytest.raises(MapError, match=r"start \(1, 1, 3.9999\) is inside obstacle 'hill' \(a height field "
+                                       r"whose surface there is at z = 4.000 m\)"):
+        _clearance(HILL_GEOM, (1, 1, 3.9999), 0.25, head=hill4)
+
+
+def test_a_sphere_exactly_touching_a_box_is_clear():
+    """Too near is a distance < 0: the sphere of R = 0.5 m around (6.5, 5, 5) touches the
+    box's face x = 6 (MuJoCo's sphere-box distance, exactly 0 for these binary fractions)
+    and is clear; 0.1 mm nearer it is refused, 0.500 m from the face (printed to 1 mm)."""
+    box = '<geom name="b" type="box" pos="5 5 5" size="1 1 1"/>'
+    _clearance(box, (6.5, 5, 5), 0.5)
+    with pytest.raises(MapError, match=r"start \(6.4999, 5, 5\) is 0.500 m from obstacle 'b', within"):
+        _clearance(box, (6.4999, 5, 5), 0.5)
+
+
+@pytest.mark.parametrize("edge_z, sign, told", [(4.0, -1, "under obstacle 'b' with 0.354 m of headroom"),
+                                                 (6.0, 1, "over obstacle 'b', 0.354 m above it")])
+def test_exactly_45_deg_off_a_box_edge_is_beside_it(edge_z, sign, told):
+    """The nearest point is an edge of the box 4..6 at x = 6: seen from (6.25, 5, edge
+    +- 0.25) it is as far across as up or down (binary fractions: exactly 45 deg), which
+    is beside, told by the distance 0.25 sqrt 2 = 0.354 m; 0.1 mm further below (or
+    above) the edge it is under (or over)."""
+    box = '<geom name="b" type="box" pos="5 5 5" size="1 1 1"/>'
+    z = edge_z + sign * 0.25
+    with pytest.raises(MapError, match=rf"start \(6.25, 5, {z:g}\) is 0.354 m from obstacle 'b', within"):
+        _clearance(box, (6.25, 5, z), 0.5)
+    z = edge_z + sign * 0.2501
+    with pytest.raises(MapError, match=rf"start \(6.25, 5, {z:g}\) is {told}"):
+        _clearance(box, (6.25, 5, z), 0.5)

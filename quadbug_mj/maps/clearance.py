@@ -18,8 +18,9 @@ How, per geom type:
   centre's own signed distance: < 0 inside; the nearest point says whether the
   geom is above, below or beside);
 * height field: ``mj_rayHfield`` straight down at the centre and at 24 points of
-  two rings (R/2, R) around it: the centre is inside when it lies below the
-  surface there, too near when the highest sampled surface is above z - R.
+  two rings (R/2, R; every 30 deg from +x) around it: the centre is inside when
+  it lies below the surface there, too near when the highest sampled surface is
+  above z - R.
 
 A box test on the geoms' world AABBs (``geom_aabb``) skips geoms farther than R
 in any axis, so thousands of obstacles beside the route cost little.
@@ -67,7 +68,7 @@ def _hfield_heights(model, data, g: int, xy_points: np.ndarray) -> np.ndarray:
     out = np.full(len(xy_points), -math.inf)
     for i, (x, y) in enumerate(xy_points):
         d = mujoco.mj_rayHfield(model, data, g, np.array([x, y, top]), down)
-        if d >= 0:
+        if d >= 0:  # pragma: no mutate (a miss is -1, a hit at least the start's 1 m above the top: > 0 alike)
             out[i] = top - d
     return out
 
@@ -75,7 +76,8 @@ def _hfield_heights(model, data, g: int, xy_points: np.ndarray) -> np.ndarray:
 def _ring_points(xy: np.ndarray, radius_m: float) -> np.ndarray:
     ang = np.linspace(0.0, 2 * math.pi, 12, endpoint=False)
     ring = np.stack([np.cos(ang), np.sin(ang)], axis=1)
-    return np.concatenate([xy[None, :], xy + 0.5 * radius_m * ring, xy + radius_m * ring])
+    # a half turn maps the 12 angles onto themselves: xy - r u samples the very points of xy + r u
+    return np.concatenate([xy[None, :], xy + 0.5 * radius_m * ring, xy + radius_m * ring])  # pragma: no mutate (see above)
 
 
 def check_clearance_3d(model: mujoco.MjModel, data: mujoco.MjData, probe_geom: int,
@@ -134,7 +136,7 @@ def check_clearance_3d(model: mujoco.MjModel, data: mujoco.MjData, probe_geom: i
                 model.geom_rbound[probe_geom] = _TINY_M
                 # the centre is within R of the geom here (the sphere of R meets it): distmax R caps nothing
                 dist = mujoco.mj_geomDistance(model, data, probe_geom, int(g), radius_m, fromto)
-                if dist < 0:
+                if dist < 0:  # pragma: no mutate (< and <= differ only for a centre exactly the probe's 1e-9 m out)
                     raise MapError(f"map {where}: {label} {_fmt(p)} is inside obstacle {name!r}; move "
                                    f"the {label} out of it, at least {radius_m} m (the vehicle radius) "
                                    "from every obstacle")
