@@ -233,6 +233,61 @@ def test_infrared_min_range_and_stuck_sensor():
         InfraredFaultModel(InfraredFaults(stuck=((31, 0.0),)), 16, np.random.default_rng(0))
 
 
+def test_a_stuck_sensor_index_just_past_the_ring_is_refused_the_last_one_kept():
+    """Sensors are 0..n-1: on a 16-sensor ring, sensor 16 is refused by name and
+    range; sensor 15 sticks (its reading of 0.25 m held when the exact one is gone)."""
+    with pytest.raises(ValueError, match=r"infrared.stuck sensor 16 does not exist: the ring has "
+                                         r"16 sensors \(0-15\)"):
+        InfraredFaultModel(InfraredFaults(stuck=((16, 0.5),)), 16, np.random.default_rng(0))
+    model = InfraredFaultModel(InfraredFaults(stuck=((15, 0.5),)), 16, np.random.default_rng(0))
+    d = np.full(16, 0.25)
+    assert model.apply(0.0, d, 0.4)[15] == 0.25
+    assert model.apply(0.5, np.full(16, np.inf), 0.4)[15] == 0.25
+
+
+def test_a_noisy_reading_is_the_draws_rebuilt_and_never_below_zero():
+    """One period rebuilt from the generator's own stream (500 periods of 16 normals,
+    then 500 of 16 uniforms): the reading max(d + (noise_m + noise_per_m d) n, 0), or
+    nothing in range at or past the range; a 1 cm reading under 0.3 m of noise goes
+    below zero for about half the draws, which read 0 (exact: the same expression)."""
+    s = InfraredFaults(noise_m=0.3, noise_per_m=0.5)
+    model = InfraredFaultModel(s, 16, np.random.default_rng(11))
+    rng = np.random.default_rng(11)
+    normals, _ = rng.standard_normal((500, 16)), rng.random((500, 16))
+    exact = np.r_[np.full(8, 0.01), np.full(8, 1.2)]
+    for k in range(3):
+        expected = np.maximum(exact + (0.3 + 0.5 * exact) * normals[k], 0.0)
+        expected[expected >= 2.0] = np.inf
+        got = model.apply(0.02 * k, exact, 2.0)
+        np.testing.assert_array_equal(got, expected)
+        assert (got[:8] == 0.0).any()
+
+
+class _ConstantDraws:
+    """A stand-in generator drawing one value for every normal and one for every uniform."""
+
+    def __init__(self, normal: float, uniform: float) -> None:
+        self.normal, self.uniform = normal, uniform
+
+    def standard_normal(self, shape):
+        return np.full(shape, self.normal)
+
+    def random(self, shape):
+        return np.full(shape, self.uniform)
+
+
+def test_a_dropout_loses_a_reading_only_when_its_uniform_is_below_it():
+    """Lost with probability ``dropout``: the uniform draw (numpy's random(), on [0, 1))
+    below it. So a dropout of 0 never loses a reading, not even at a draw of exactly 0,
+    and a uniform exactly at the dropout keeps it; one just below is lost."""
+    d = np.full(4, 0.2)
+    assert (InfraredFaultModel(InfraredFaults(), 4, _ConstantDraws(0.0, 0.0)).apply(0.0, d, 0.4) == 0.2).all()
+    keep = InfraredFaultModel(InfraredFaults(dropout=0.25), 4, _ConstantDraws(0.0, 0.25))
+    assert (keep.apply(0.0, d, 0.4) == 0.2).all()
+    lose = InfraredFaultModel(InfraredFaults(dropout=0.25), 4, _ConstantDraws(0.0, np.nextafter(0.25, 0.0)))
+    assert np.isinf(lose.apply(0.0, d, 0.4)).all()
+
+
 # -- position fix -------------------------------------------------------------------
 def test_position_fix_rate_latency_noise_and_bias_walk():
     ts = 0.02
@@ -258,6 +313,20 @@ def test_position_fix_rate_latency_noise_and_bias_walk():
     w = np.array([white.measure(k, np.ones(3))[1] for k in range(20000)]) - 1.0
     assert w.std() == pytest.approx(0.02, rel=0.02)
     assert abs(np.corrcoef(w[1:, 0], w[:-1, 0])[0, 1]) < 5 / math.sqrt(20000)  # white
+
+
+def test_a_fix_faster_than_the_control_period_arrives_once_a_period():
+    """At most one fix a control period: a 50 Hz fix on a 20 Hz controller (Ts = 0.05 s:
+    0.4 periods between fixes, rounded to 0) arrives every period, each period's own
+    truth (no noise, no walk: exact), at 20 Hz; at Ts = 0.03 s (0.67 periods, rounded
+    to 1) likewise, at 33.3 Hz."""
+    for ts in (0.05, 0.03):
+        fix = PositionFix(PositionFixSettings(noise_m=0.0, rate_hz=50.0), ts, np.random.default_rng(4))
+        assert fix.effective_rate_hz == pytest.approx(1.0 / ts, rel=1e-12)  # one division's round-off
+        for k in range(6):
+            truth = np.array([0.3 * k, 1.0, 5.0 - 0.1 * k])
+            j, z = fix.measure(k, truth)
+            assert j == k and z == truth.tolist()
 
 
 # -- vehicle ------------------------------------------------------------------------

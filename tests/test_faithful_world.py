@@ -257,13 +257,15 @@ def test_imu_turn_on_bias_and_walk_have_their_sigmas():
 
 def test_an_unbiased_imu_reads_as_before_biases_were_modelled():
     """White noise only: the readings are MuJoCo's plus the noise, bit for bit, whatever
-    the bias generator would have drawn (a seed's noisy flights keep their draws)."""
+    the bias generator would have drawn (a seed's noisy flights keep their draws): each
+    period its own row of 6 normals (accelerometer x, y, z, gyro x, y, z) of the stream."""
     s = ImuSettings(accel_noise_mps2=0.05, gyro_noise_radps=0.002)
     a = ImuNoise(s, np.random.default_rng(3), TS, np.random.default_rng(4))
-    n = np.random.default_rng(3).standard_normal((500, 6))[0]
-    acc, gyr = a.apply(np.array([0.1, 0.2, 9.8]), np.array([0.01, -0.02, 0.03]))
-    np.testing.assert_array_equal(acc, [0.1 + 0.05 * n[0], 0.2 + 0.05 * n[1], 9.8 + 0.05 * n[2]])
-    np.testing.assert_array_equal(gyr, [0.01 + 0.002 * n[3], -0.02 + 0.002 * n[4], 0.03 + 0.002 * n[5]])
+    rows = np.random.default_rng(3).standard_normal((500, 6))
+    for n in rows[:4]:
+        acc, gyr = a.apply(np.array([0.1, 0.2, 9.8]), np.array([0.01, -0.02, 0.03]))
+        np.testing.assert_array_equal(acc, [0.1 + 0.05 * n[0], 0.2 + 0.05 * n[1], 9.8 + 0.05 * n[2]])
+        np.testing.assert_array_equal(gyr, [0.01 + 0.002 * n[3], -0.02 + 0.002 * n[4], 0.03 + 0.002 * n[5]])
 
 
 def test_a_fix_is_the_truth_plus_its_walking_bias_plus_its_noise_from_the_draws():
