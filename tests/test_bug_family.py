@@ -222,6 +222,63 @@ def test_visbug_cuts_to_the_m_line_point_its_ring_proves_and_no_farther(margin):
     assert float(toward @ to_q) / (np.linalg.norm(toward) * np.linalg.norm(to_q)) > 0.999
 
 
+def test_visbug_cuts_only_where_its_memory_leaves_the_way_free():
+    """On a 2 m lookout (proof 1.8 m): a point P = (1.25, -1.2) seen at (1.25, -1.85) (1.85 m
+    off the m-line, past the proof: no cut there) and not seen again. From (0.9, -1.75) the
+    m-line points in sight span along 0.17 (the margin) to 0.9 + sqrt(1.8^2 - 1.75^2); the
+    straight way to each of them passes within the standoff of P (checked here on 400 of
+    them, by the point-to-segment distance), so VisBug does not cut; without P it cuts to the
+    farthest (analytic)."""
+    margin, reach = 0.17, 1.8
+    x3 = (0.9, -1.75)
+    p = (1.25, -1.2)
+    half = math.sqrt(reach ** 2 - x3[1] ** 2)
+    for remembered in (False, True):
+        s = Script(VisBugPlanner, range_m=2.0, progress_margin_m=margin)
+        assert s.settings.vehicle_radius_m + 2.0 - s.settings.standoff_m == pytest.approx(reach)
+        s.step(0.0, points=blocker(0.0))
+        assert s.step(1.25, -1.85, points=[p] if remembered else ()).mode is Mode.FOLLOW_BOUNDARY
+        mode = s.step(*x3).mode
+        if not remembered:
+            assert mode is Mode.GO_TO_GOAL and s.kinds() == ["hit", "leave"]
+            np.testing.assert_allclose(s.planner.shortcuts[0][1], world(x3[0] + half), atol=1e-9)
+            continue
+        a, q = np.array(x3), np.stack([np.linspace(margin, x3[0] + half, 400), np.zeros(400)], axis=1)
+        d = q - a
+        t = np.clip(((np.array(p) - a) @ d.T) / np.einsum("ij,ij->i", d, d), 0.0, 1.0)
+        gap = np.linalg.norm(a + t[:, None] * d - np.array(p), axis=1)
+        assert gap.max() < s.settings.standoff_m  # every cut runs into P: none is free
+        assert mode is Mode.FOLLOW_BOUNDARY and s.kinds() == ["hit"] and not s.planner.shortcuts
+
+
+def test_visbug_does_not_cut_through_a_gap_its_follower_treats_as_shut():
+    """Two remembered posts 1.19 m apart at y = -1.1 (each seen once from 1.85 m off the
+    m-line, where no cut is in the proof), straight above (0.8, -1.75): the disc of the
+    standoff (0.58 m) would pass between them (0.595 m each side of the vertical way), but
+    they are closer than the follower's link (1.2 m): a shut gap. Every straight way from
+    there to an m-line point in sight crosses the segment between the posts (checked on
+    400 of them), so VisBug does not cut; without the posts it cuts."""
+    margin, reach = 0.17, 1.8
+    x3 = np.array([0.8, -1.75])
+    posts = np.array([[0.8 - 0.595, -1.1], [0.8 + 0.595, -1.1]])
+    half = math.sqrt(reach ** 2 - x3[1] ** 2)
+    for remembered in (False, True):
+        s = Script(VisBugPlanner, range_m=2.0, progress_margin_m=margin)
+        assert 2 * s.settings.standoff_m < posts[1, 0] - posts[0, 0] < s.planner._link_m
+        s.step(0.0, points=blocker(0.0))
+        for post in posts:
+            assert s.step(post[0], -1.85, points=[tuple(post)] if remembered else ()).mode is Mode.FOLLOW_BOUNDARY
+        mode = s.step(*x3).mode
+        if not remembered:
+            assert mode is Mode.GO_TO_GOAL and s.kinds() == ["hit", "leave"]
+            continue
+        along = np.linspace(max(x3[0] - half, margin), x3[0] + half, 400)
+        # the way to (a, 0) meets y = -1.1 at x3 + (a - x3) (0.65 / 1.75): between the posts?
+        cross_x = x3[0] + (along - x3[0]) * (-1.1 - x3[1]) / (0.0 - x3[1])
+        assert ((cross_x > posts[0, 0]) & (cross_x < posts[1, 0])).all()
+        assert mode is Mode.FOLLOW_BOUNDARY and s.kinds() == ["hit"] and not s.planner.shortcuts
+
+
 # ------------------------------------------------------------ flights (sim2d)
 def grown_perimeter(polygons, standoff_m) -> float:
     return sum(Polygon(p).buffer(standoff_m).exterior.length for p in polygons)

@@ -73,7 +73,7 @@ class VisBugPlanner(FallbackLap, Bug2Planner):
         self._q: complex | None = None  # the m-line point a leave would cut to, this step
         self._cut: complex | None = None  # the one GO_TO_GOAL flies to, after a leave
         self._cuts_off = False  # a cut ended in a hit before the m-line: Bug2 from then on
-        self._offline_hit = False
+        self._offline_hit = False  # pragma: no mutate (read only after a hit sets it)
         self.shortcuts: list[tuple[float, np.ndarray]] = []
 
     def _on_hit(self, pos: complex) -> None:
@@ -84,7 +84,7 @@ class VisBugPlanner(FallbackLap, Bug2Planner):
         # a hit off the m-line (on the way to a cut's point): Bug2's proof needs its hit
         # point on the line; its lap closing first flies a fallback lap under online-Bug2's
         # rule (the way free toward the goal, closer than this hit by delta)
-        self._offline_hit = abs(self._offset_and_along(pos)[0]) > self.settings.m_line_tolerance_m
+        self._offline_hit = self._off_line(pos)
 
     def _lap_is_proof(self) -> bool:
         return not self._offline_hit  # Bug2's proof needs its hit point on the m-line
@@ -94,13 +94,13 @@ class VisBugPlanner(FallbackLap, Bug2Planner):
         reaches straight from ``pos`` (module docstring), or None."""
         offset, along = self._offset_and_along(pos)
         reach = self._proof_m
-        if abs(offset) >= reach:
+        if abs(offset) >= reach:  # pragma: no mutate (at exactly the reach the stretch below is empty too)
             return None
         # the stretch of the segment in sight, and closer to the goal than the threshold
         half = math.sqrt(reach * reach - offset * offset)
         lo = max(along - half, self._line_len - self._leave_below_m, 0.0)
         hi = min(along + half, self._line_len)
-        if not lo < hi:
+        if not lo < hi:  # pragma: no mutate (lo == hi: a single point, a measure-zero tie)
             return None
         pts = self._seen_points(pos)
         rho = self.settings.standoff_m
@@ -133,7 +133,7 @@ class VisBugPlanner(FallbackLap, Bug2Planner):
         if self._q is not None:
             self._cut = self._q
             self.shortcuts.append((self._now, np.array((self._q.real, self._q.imag))))
-        elif self._fallback and abs(self._offset_and_along(self._here)[0]) > self.settings.m_line_tolerance_m:
+        elif self._fallback and self._off_line(self._here):
             # online-Bug2's leave off the m-line: straight at the goal as online-Bug2 (the
             # m-line from a projection far off would run through the walls between)
             self._cut = self._goal_c
@@ -147,10 +147,14 @@ class VisBugPlanner(FallbackLap, Bug2Planner):
             return self._line_to(pos, self._goal_c)  # online-Bug2's leave: toward the goal
         return super()._leave_line(pos)
 
+    def _off_line(self, pos: complex) -> bool:
+        """Farther from the m-line than its tolerance."""
+        return abs(self._offset_and_along(pos)[0]) > self.settings.m_line_tolerance_m
+
     def _line_to(self, pos: complex, q: complex):
         v = q - pos
         dist = abs(v)
-        u = v / dist if dist > 1e-9 else self._u
+        u = v / dist if dist > 1e-9 else self._u  # pragma: no mutate (dist exactly 1e-9 or 0: measure zero)
         return pos, u, dist + abs(self._goal_c - q), self._m_line_xy
 
     def _m_line(self, pos: complex):
@@ -158,7 +162,7 @@ class VisBugPlanner(FallbackLap, Bug2Planner):
         if cut is not None and self.mode is Mode.GO_TO_GOAL:
             # the straight way from off the line meets it only at Q: to Q, then Bug2's (from
             # beyond the goal, the line back would start at a projection inside a wall)
-            if abs(self._offset_and_along(pos)[0]) > self.settings.m_line_tolerance_m:
+            if self._off_line(pos):
                 return self._line_to(pos, cut)
             self._cut = None  # on the m-line: Bug2's from here
         return super()._m_line(pos)
