@@ -330,8 +330,8 @@ def _prepare(module: str, sample: int | None, fresh: bool, copy: Path, log,
 
     db = WORK / f"{_slug(module)}.sqlite"
     cfg = WORK / f"{_slug(module)}.toml"
-    if fresh and db.exists():
-        db.unlink()
+    if db.exists() and (fresh or db.stat().st_size == 0):
+        db.unlink()  # an empty file is no session (sqlite3.connect() on a missing one makes it)
     if db.exists():
         if grow_sample and sample is not None:
             _grow_sample(module, sample, copy, log)
@@ -430,7 +430,8 @@ def report(modules: list[str], min_score: float) -> tuple[str, bool]:
     details = []
     total_k = total_t = 0
     for module in modules:
-        if not (WORK / f"{_slug(module)}.sqlite").exists():
+        db = WORK / f"{_slug(module)}.sqlite"
+        if not db.exists() or db.stat().st_size == 0:
             lines.append(f"| {module} | (not run) | | | | | | |")
             ok = False
             continue
