@@ -60,7 +60,8 @@ _EPS = 1e-9
 #: events inside a boundary episode: the shared ones and the family's ("closest": Bug1
 #: flies on to its closest point; "reverse": Alg1, Alg2 turn back; "fallback lap": a lap
 #: under the hit point's threshold; "cycle": the lap starts again on a cycle)
-_IN_EPISODE = ("tight lap", "stall", "loop", "near lap", "closest", "reverse", "fallback lap", "cycle")
+_IN_EPISODE = ("tight lap", "stall", "loop", "near lap", "closest", "reverse", "fallback lap", "cycle",
+               "broken promise")
 #: events that start a lap at their own position (its return test against it)
 _LAP_START = ("hit", "tight lap", "closest", "reverse", "cycle")
 #: events at a lap's closing (back at its start moving the same way)
@@ -273,12 +274,21 @@ def check_planner_invariants(rec: PlannerRecorder) -> dict[str, int]:
     hits = leaves = 0
     earlier: list[float] = []
     d_path = np.hypot(*(pos - goal).T)  # the distance to the goal at every step
-    d_hit, k_hit, fallback, closest_seen = math.inf, 0, False, False
+    d_hit, k_hit, fallback, closest_seen, broken = math.inf, 0, False, False, math.inf
+    promise = math.inf  # DistBug: the next hit's distance a second-rule leave promised
     for e, k in zip(planner.events, step_of):
         if e.kind == "hit":
             hits += 1
             earlier.append(e.distance_to_goal_m)
-            d_hit, k_hit, fallback, closest_seen = e.distance_to_goal_m, k, False, False
+            d_hit, k_hit, fallback, closest_seen, broken = e.distance_to_goal_m, k, False, False, math.inf
+            if isinstance(planner, DistBugPlanner):
+                # a hit farther than the promise is declared a broken promise, and only such a hit
+                nxt_kinds = [x.kind for x in planner.events if x.time_s == e.time_s]
+                assert ("broken promise" in nxt_kinds) == (d_hit > promise), (
+                    f"DistBug hit at {d_hit:.4f} m, promised {promise:.4f}, events {nxt_kinds}")
+                promise = math.inf
+        elif e.kind == "broken promise":
+            broken = min(d_hit, float(d_path[:k + 1].min()))
         elif e.kind == "fallback lap":
             fallback = True
         elif e.kind == "closest":
@@ -309,6 +319,8 @@ def check_planner_invariants(rec: PlannerRecorder) -> dict[str, int]:
                 continue
             if fallback:  # a lap under the hit point's threshold (online-Bug2's rule)
                 assert d < d_hit - delta, f"fallback leave at {d:.4f} m, hit at {d_hit:.4f}"
+            elif broken < math.inf:  # DistBug after a broken promise: closer than hit and d_min
+                assert d < broken - delta, f"DistBug leave at {d:.4f} m after a broken promise ({broken:.4f})"
             elif isinstance(planner, ComPlanner):
                 pass  # no progress asked (the way clear as far as the ring reads: below)
             elif isinstance(planner, (Com1Planner, Alg2Planner)):
@@ -320,6 +332,8 @@ def check_planner_invariants(rec: PlannerRecorder) -> dict[str, int]:
                 f = _seen_free_m(rec, k, goal, rho, proof)
                 assert f >= d - 1e-9 or d - f <= d_min - delta + 1e-9, (
                     f"DistBug left at {d:.4f} m with F = {f:.4f}, d_min = {d_min:.4f}")
+                if f < d - 1e-9:  # by the second rule: the next hit within d_min - step / 2
+                    promise = d_min - 0.5 * delta
             else:
                 assert d < min(earlier) - delta, (
                     f"leave at {d:.4f} m from the goal, not closer than the earlier hits and leaves "

@@ -119,6 +119,32 @@ def test_distbug_leaves_when_the_free_range_promises_a_step_of_progress(step_m):
         assert (mode is Mode.GO_TO_GOAL) is leaves, (f, s.kinds())
 
 
+def test_distbug_hit_farther_than_its_leave_promised_leaves_only_as_online_bug2():
+    """On a 2 m lookout (proof 1.8 m; margin 0.17 m): a leave by the second rule at
+    d = 9.85 m (F = 1.8 m, d - F <= d_min - step) promises the next hit within
+    d_min - step / 2 = 9.765 m; a hit 0.05 m on, at 9.80 m, breaks it (event "broken
+    promise"). That episode leaves only closer than the hit and d_min by the margin
+    (9.63 m): not at 9.7 m, 2 m off the line with the way free and F = 1.8 m (where the
+    second rule alone would), at 9.6 m yes. Without the check the same leave and hit repeat for ever where
+    the ring misses an edge (indoor-29208 with a 0.05 m fix)."""
+    s = Script(DistBugPlanner, range_m=2.0, progress_margin_m=0.17)
+    s.step(0.0, points=blocker(0.0))
+    assert s.step(0.2, -1.0).mode is Mode.GO_TO_GOAL and s.kinds() == ["hit", "leave"]
+    d_leave = math.hypot(9.8, 1.0)
+    assert s.planner.free_range_m == pytest.approx(1.8)
+    assert s.step(0.25, -1.0, points=blocker(0.25, -1.0)).mode is Mode.FOLLOW_BOUNDARY
+    assert s.kinds() == ["hit", "leave", "hit", "broken promise"]
+    d_hit = math.hypot(9.75, 1.0)
+    assert d_hit > d_leave - 0.5 * 0.17  # farther than promised
+    for d, leaves in ((9.7, False), (9.6, True)):  # 2 m off the line, clear of the blocker
+        x = 10.0 - math.sqrt(d * d - 4.0)
+        if not leaves:  # the second rule alone would leave here
+            f = s.planner.free_range(complex(*world(x, -2.0)))
+            assert f == pytest.approx(1.8) and d - f <= min(d_hit, d_leave) - 0.17
+        mode = s.step(x, -2.0).mode
+        assert (mode is Mode.GO_TO_GOAL) is leaves and (s.kinds()[-1] == "leave") is leaves
+
+
 def test_distbug_free_range_against_a_hand_worked_disc():
     """A disc of radius 0.5 moving along +x meets a point at (2, 0.3) after
     2 - sqrt(0.25 - 0.09) = 1.6 m; points behind or beside it never stop it; the

@@ -14,6 +14,9 @@ range toward the goal promises progress.
         vehicle has been to the goal; step = progress_margin_m
         back at the hit point after a lap: "fallback lap" under online-Bug2's rule
         (the hit point's threshold), whose closing is UNREACHABLE
+        a hit farther from the goal than a second-rule leave promised: "broken
+        promise", the episode leaves under online-Bug2's local test closer than the
+        hit and d_min by delta; its lap closing flies the fallback lap
 
 The range is the whole ring's: with a lookout ring (``sensor_range_m`` above the
 follow range, :class:`~quadbug_mj.planning.settings.PlannerSettings`) F reaches up to
@@ -25,7 +28,11 @@ toward T, so the next hit lies at most ``d_min - step`` from it: the hit distanc
 by ``step`` and there are at most ``|start - goal| / step + 1`` hits; a leave by the
 first rule reaches the goal. The ring's 32 beams may miss a thin obstacle at range,
 so F can promise too much: the next hit may then lie farther than ``d_min - step``;
-the fallback lap keeps an episode finite. Verdict: online-Bug2's (:mod:`.online_bug2`),
+the fallback lap keeps an episode finite, and a hit farther than the promise (d_min at
+the leave less half the step) is a "broken promise": that episode leaves only closer than
+the hit point and d_min by step (so d_min falls by at least half a step every episode),
+under online-Bug2's local test (our completion: a ring that missed a door post's edge made
+the same leave and hit for 25 minutes). Verdict: online-Bug2's (:mod:`.online_bug2`),
 after the fallback lap; a lap that closes under the hit point's threshold directly is
 the same proof. Path: Kamon and Rivlin bound it by Bug2's.
 """
@@ -56,7 +63,23 @@ class DistBugPlanner(FallbackLap, OnlineBug2Planner):
     def __init__(self, start_xy: np.ndarray, goal_xy: np.ndarray,
                  settings: PlannerSettings | None = None) -> None:
         super().__init__(start_xy, goal_xy, settings)
-        self.free_range_m = 0.0  # F of the last boundary step (for tests and overlays)
+        self.free_range_m = 0.0  # pragma: no mutate (F of the last boundary step, for tests and overlays; set before read)
+        self._by_range = False  # the last step's leave test passed by the second rule
+        self._promise_m = math.inf  # the next hit's distance a second-rule leave promised
+        self._broken = False  # this episode's hit broke that promise: online-Bug2's rule
+
+    def _on_hit(self, pos: complex) -> None:
+        super()._on_hit(pos)
+        d_goal = abs(self._goal_c - pos)
+        self._broken = d_goal > self._promise_m
+        if self._broken:
+            # F promised a hit at most d_min - step away and the ring missed what is here:
+            # this episode leaves under online-Bug2's local test, closer than the hit and
+            # than d_min by delta (d_min then falls by delta or half a step every episode:
+            # termination); a lap closing without a leave flies the fallback lap
+            self._leave_below_m = min(d_goal, self._closest_m) - self.settings.progress_margin_m
+            self._event(self._now, "broken promise", pos, d_goal)
+        self._promise_m = math.inf
 
     def _lap_is_proof(self) -> bool:
         return False  # F's rule is no threshold: the fallback lap first
@@ -65,6 +88,10 @@ class DistBugPlanner(FallbackLap, OnlineBug2Planner):
         return math.inf  # the rule is F's (_may_leave); the fallback lap sets the hit point's
 
     def _leave_threshold(self, d_goal: float) -> float:
+        if self._by_range and not (self._fallback or self._broken):
+            # Kamon and Rivlin: the next hit lies at most d_min - step from the goal; held
+            # to half the step (the hit is declared a little short of F's end)
+            self._promise_m = self._closest_m - 0.5 * self.settings.progress_margin_m
         return math.inf
 
     def free_range(self, pos: complex) -> float:
@@ -72,8 +99,9 @@ class DistBugPlanner(FallbackLap, OnlineBug2Planner):
         return self._free_toward_goal(pos)[0]
 
     def _may_leave(self, pos: complex) -> bool:
-        if self._fallback:
+        if self._fallback or self._broken:
             return True  # online-Bug2's rule: the threshold does the rest
         d = abs(self._goal_c - pos)
         f = self.free_range_m = self.free_range(pos)
-        return f >= d or d - f <= self._closest_m - self.settings.progress_margin_m
+        self._by_range = f < d  # the goal not in free view: a leave here makes a promise
+        return f >= d or d - f <= self._closest_m - self.settings.progress_margin_m  # pragma: no mutate (a tie at <=)
