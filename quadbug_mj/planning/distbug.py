@@ -63,7 +63,8 @@ class DistBugPlanner(FallbackLap, OnlineBug2Planner):
     def __init__(self, start_xy: np.ndarray, goal_xy: np.ndarray,
                  settings: PlannerSettings | None = None) -> None:
         super().__init__(start_xy, goal_xy, settings)
-        self.free_range_m = 0.0  # pragma: no mutate (F of the last boundary step, for tests and overlays; set before read)
+        # F of the last boundary step (for tests and overlays; set before it is read)
+        self.free_range_m = 0.0  # pragma: no mutate
         self._by_range = False  # the last step's leave test passed by the second rule
         self._promise_m = math.inf  # the next hit's distance a second-rule leave promised
         self._broken = False  # this episode's hit broke that promise: online-Bug2's rule
