@@ -191,6 +191,29 @@ def test_alg_turns_back_once_while_following_at_a_stored_point():
     assert s.kinds().count("reverse") == 1
 
 
+@pytest.mark.parametrize("cls", [Alg1Planner, Alg2Planner])
+def test_alg_turns_back_once_an_episode_past_two_stored_points(cls):
+    """Two earlier episodes stored hit and leave points at x = 0, 0.2 and 3.0, 3.2 (margin
+    0.1 m, return radius 0.3 m); the third, from a hit at x = 6, comes beside the second's
+    (one "reverse": the follower turns right), departs, and comes beside the first's: no
+    second turn back, the side kept. Every event's distance is its point's to the goal."""
+    s = Script(cls, progress_margin_m=0.1, return_radius_m=0.3)
+    for x in (0.0, 3.0):
+        s.step(x, points=blocker(x))
+        s.step(x + 0.2)
+    s.step(6.0, points=blocker(6.0))
+    assert s.kinds() == ["hit", "leave", "hit", "leave", "hit"]
+    s.step(5.0, 1.0)
+    s.step(3.1, 0.1)
+    assert s.kinds()[-1] == "reverse" and s.planner.following_side == "right"
+    s.step(2.0, 1.0)
+    s.step(0.1, 0.1)
+    assert s.kinds().count("reverse") == 1 and s.planner.following_side == "right"
+    goal = s.planner.goal_xy
+    for e in s.planner.events:
+        assert e.distance_to_goal_m == pytest.approx(float(np.hypot(*(e.position_xy - goal))), abs=1e-12)
+
+
 @pytest.mark.parametrize("range_m, wall_x, low, end_y", [(2.0, 2.0, -1.0, 0.5), (1.2, 1.2, -0.6, 0.4)])
 def test_tangent_bug_heads_for_the_tangent_of_an_endpoint_it_sees(range_m, wall_x, low, end_y):
     """A wall across the way, seen whole from the origin, its upper end nearer the line

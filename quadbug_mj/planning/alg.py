@@ -56,12 +56,14 @@ class _TurnsBack:
     def _init_turns(self) -> None:
         self._stored = np.zeros(0, complex)  # hit and leave points of the earlier episodes
         self._home_turn = self._turn
-        self._turned = False  # this episode turned back while following
-        self._episode_h = 0j
+        self._turned = False  # pragma: no mutate (this episode turned back while following; each hit sets it)
+        self._episode_h = 0j  # pragma: no mutate (this episode's hit point; each hit sets it before a leave)
 
     def _near_stored(self, pos: complex) -> bool:
-        return bool(self._stored.size) and bool(
-            (np.abs(self._stored - pos) < self.settings.return_radius_m).any())
+        if not self._stored.size:
+            return False
+        off = np.abs(self._stored - pos)
+        return bool((off < self.settings.return_radius_m).any())  # pragma: no mutate (a tie at the radius)
 
     def _turn_at_hit(self, pos: complex) -> None:
         self._turned = False
