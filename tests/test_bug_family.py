@@ -21,6 +21,7 @@ from quadbug_mj.planning import (BUILTIN_PLANNERS, Alg1Planner, Alg2Planner, Bug
                                  ComPlanner, DistBugPlanner, Mode, OnlineBug2Planner, PlannerSettings,
                                  TangentBugPlanner, VisBugPlanner)
 from quadbug_mj.planning.distbug import free_range_m
+from quadbug_mj.planning.scan import RangeScan
 from quadbug_mj.planning.sim2d import Outcome, run
 from test_invariants import START, U, scan_of, world
 from test_planning import BOUND_SLACK_M, BOUND_SLACK_REL, box, bug2_bound_m, random_map, ring_wall
@@ -220,7 +221,7 @@ def test_tangent_bug_heads_for_the_tangent_of_an_endpoint_it_sees(range_m, wall_
     than its lower one: the motion to goal heads for the point where the line from the
     vehicle touches the upper end's disc of the standoff (hand-worked: the end E seen
     from the origin, standoff rho: the tangent at angle arg(E) + asin(rho / |E|), at
-    sqrt(|E|^2 - rho^2))."""
+    sqrt(|E|^2 - rho^2)), and keeps it a step on (the tangent from there)."""
     s = PlannerSettings(sensor_range_m=range_m)
     rho = s.standoff_m
     planner = TangentBugPlanner(np.zeros(2), np.array([6.0, 0.0]), s)
@@ -232,6 +233,38 @@ def test_tangent_bug_heads_for_the_tangent_of_an_endpoint_it_sees(range_m, wall_
     assert plan.mode is Mode.GO_TO_GOAL
     assert complex(*planner.subgoal_xy) == pytest.approx(tangent, abs=1e-9)
     np.testing.assert_allclose(plan.m_line_xy[1], planner.subgoal_xy)
+    # 5 cm on toward it, the same end seen: its heuristic falls, the heading is kept (the
+    # tangent from there), no switch to the goal
+    p1 = 0.05 * tangent / abs(tangent)
+    here = np.array([p1.real, p1.imag])
+    planner.step(0.02, here, scan_of(here, np.c_[np.full_like(ys, wall_x), ys], range_m))
+    rel = end - p1
+    heading = np.angle(rel) + math.asin(rho / abs(rel))
+    tangent1 = p1 + math.sqrt(abs(rel) ** 2 - rho ** 2) * complex(math.cos(heading), math.sin(heading))
+    assert complex(*planner.subgoal_xy) == pytest.approx(tangent1, abs=1e-9)
+
+
+@pytest.mark.parametrize("range_m", [2.0, 1.2])
+def test_tangent_bug_heads_for_the_goal_when_its_way_is_free_beside_a_wall(range_m):
+    """A wall beside the way (from 0.1 m past the standoff up): the ring sees its lower end,
+    an endpoint as in the test above, but the disc toward the goal passes below it
+    (its free range reaches the ring's proof: independent disc-clearance check here), so
+    the motion to goal heads for the goal itself, not the endpoint's tangent."""
+    s = PlannerSettings(sensor_range_m=range_m)
+    wall_x = 0.5 * range_m
+    planner = TangentBugPlanner(np.zeros(2), np.array([6.0, 0.0]), s)
+    ys = np.linspace(s.standoff_m + 0.1, s.standoff_m + 0.3, 12)
+    wall = np.c_[np.full_like(ys, wall_x), ys]
+    seen = scan_of(np.zeros(2), wall, range_m)
+    # and 32 beams all round that see nothing (the wall's ends are then endpoints)
+    a = np.linspace(0.0, 2.0 * np.pi, 32, endpoint=False) + 0.05
+    free = np.c_[np.cos(a), np.sin(a)]
+    scan = RangeScan(np.r_[seen.origins_xy, s.vehicle_radius_m * free], np.r_[seen.directions_xy, free],
+                     np.r_[seen.distances_m, np.full(32, np.inf)], range_m)
+    plan = planner.step(0.0, np.zeros(2), scan)
+    assert np.abs(wall[:, 1]).min() > s.standoff_m  # the disc along y = 0 clears every point
+    assert plan.mode is Mode.GO_TO_GOAL
+    np.testing.assert_allclose(planner.subgoal_xy, [6.0, 0.0], atol=0.0)
 
 
 def test_tangent_bug_with_a_range_near_zero_flies_as_a_contact_bug():
