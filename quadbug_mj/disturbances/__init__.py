@@ -52,7 +52,7 @@ from quadbug_mj.disturbances.wind import WindField
 __all__ = ["DisturbanceSettings", "WindSettings", "Gust", "InfraredFaults", "PositionFixSettings",
            "ImuSettings", "VehicleFaults", "RotorFault", "TURBULENCE_LEVELS", "STATE_SOURCES",
            "load_disturbances", "DisturbedWorld", "IMU_ACCEL", "IMU_GYRO", "eskf_filter", "position_filter",
-           "hover_error_sigma_m"]
+           "state_filter", "hover_error_sigma_m"]
 
 _X, _Y, _PSI = X, Y, PSI  # (module constants: the kernel compiles them in)
 #: Below this yaw error the scan is only shifted to the estimated position: the turn
@@ -160,8 +160,7 @@ class DisturbedWorld:
             sd = world.data.sensordata  # views into mjData, made once
             self._accel_view = sd[self._accel_adr:self._accel_adr + 3]
             self._gyro_view = sd[self._gyro_adr:self._gyro_adr + 3]
-            self.filter = (self._eskf(s, ts, plant.params.gravity_mps2) if s.estimator == "eskf"
-                           else self._position_filter(s, ts, plant.params.gravity_mps2))
+            self.filter = state_filter(s, ts, plant.params.gravity_mps2, self.fix.delay_steps)
             self.state_source = _StateSource(self)
         self._qpos = world.data.qpos[world.qpos_adr:world.qpos_adr + 7]  # a view, made once
         self.hooks_plant = self.wind is not None or self.actuation is not None or self.drag is not None
@@ -184,12 +183,6 @@ class DisturbedWorld:
         self._psi_true = 0.0
         if self.hooks_plant:
             plant.disturbance = self
-
-    def _position_filter(self, s: DisturbanceSettings, ts: float, gravity: float) -> InertialKalmanFilter:
-        return position_filter(s, ts, gravity, self.fix.delay_steps)
-
-    def _eskf(self, s: DisturbanceSettings, ts: float, gravity: float) -> ErrorStateKalmanFilter:
-        return eskf_filter(s, ts, gravity, self.fix.delay_steps)
 
     @classmethod
     def build(cls, settings: DisturbanceSettings | None, world, plant, *, altitude_m: float,
@@ -357,6 +350,12 @@ def eskf_filter(s: DisturbanceSettings, ts: float, gravity: float, delay_steps: 
         gravity_mps2=gravity, max_delay_steps=delay_steps))
 
 
+def state_filter(s: DisturbanceSettings, ts: float, gravity: float, delay_steps: int = 0):
+    """The filter of ``s.estimator``, as a flight builds it."""
+    make = eskf_filter if s.estimator == "eskf" else position_filter
+    return make(s, ts, gravity, delay_steps)
+
+
 #: Periods the covariance recursion of :func:`hover_error_sigma_m` runs at most (100 s
 #: at 50 Hz; the filters settle in a few seconds) and the relative change that ends it.
 HOVER_SIGMA_MAX_PERIODS = 5000
@@ -380,8 +379,7 @@ def hover_error_sigma_m(settings: DisturbanceSettings, ts: float, gravity: float
         return 0.0
     white = dataclasses.replace(settings, position_fix=dataclasses.replace(
         fix, markov_sigma_m=0.0, bias_walk_mps05=0.0, latency_s=0.0))
-    make = eskf_filter if settings.estimator == "eskf" else position_filter
-    f = make(white, ts, gravity)
+    f = state_filter(white, ts, gravity)
     f.start([0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], np.zeros(3))
     every = max(1, int(round(1.0 / (fix.rate_hz * ts))))
     accel, gyro, at = np.array([0.0, 0.0, gravity]), np.zeros(3), np.zeros(3)
