@@ -105,4 +105,4 @@ class DistBugPlanner(FallbackLap, OnlineBug2Planner):
         d = abs(self._goal_c - pos)
         f = self.free_range_m = self.free_range(pos)
         self._by_range = f < d  # the goal not in free view: a leave here makes a promise
-        return f >= d or d - f <= self._closest_m - self.settings.progress_margin_m  # pragma: no mutate (a tie at <=)
+        return f >= d or d - f <= self._closest_m - self.settings.progress_margin_m

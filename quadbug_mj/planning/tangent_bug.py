@@ -149,8 +149,8 @@ class TangentBugPlanner(FallbackLap, OnlineBug2Planner):
         dirs = as_complex(scan.directions_xy)
         order = np.argsort(np.angle(dirs))
         dirs, dist, hit = dirs[order], dist[order], hit[order]
-        # (a beam without a hit is no endpoint, whatever point stands for it)
-        pts = as_complex(scan.origins_xy)[order] + np.where(hit, dist, 0.0) * dirs  # pragma: no mutate
+        reach = np.where(hit, dist, 0.0)  # pragma: no mutate (a beam without a hit is no endpoint)
+        pts = as_complex(scan.origins_xy)[order] + reach * dirs
         rho = self.settings.standoff_m
         cands = []
         for step in (1, -1):  # the neighbour after (counter-clockwise) and before each beam
@@ -187,7 +187,9 @@ class TangentBugPlanner(FallbackLap, OnlineBug2Planner):
             return OnlineBug2Planner._m_line(self, pos)
         delta = target - pos
         d = abs(delta)
-        u = delta / d if d else complex(1.0)  # pragma: no mutate (at its subgoal exactly: measure zero)
+        u = complex(1.0)  # pragma: no mutate (at its subgoal exactly, any heading: measure zero)
+        if d:
+            u = delta / d
         return pos, u, d + abs(self._goal_c - target), (np.array((pos.real, pos.imag)), self.subgoal_xy.copy())
 
     def _leave_line(self, pos: complex):

@@ -154,7 +154,9 @@ class VisBugPlanner(FallbackLap, Bug2Planner):
     def _line_to(self, pos: complex, q: complex):
         v = q - pos
         dist = abs(v)
-        u = v / dist if dist > 1e-9 else self._u  # pragma: no mutate (dist exactly 1e-9 or 0: measure zero)
+        u = self._u
+        if dist > 1e-9:  # pragma: no mutate (dist exactly 1e-9 or 0: measure zero)
+            u = v / dist
         return pos, u, dist + abs(self._goal_c - q), self._m_line_xy
 
     def _m_line(self, pos: complex):
